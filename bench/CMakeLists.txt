@@ -1,0 +1,5 @@
+# Google Benchmark programs. Run: build/bench/bench_downward --benchmark_repetitions=5
+add_executable(bench_downward bench_downward.cpp)
+target_link_libraries(bench_downward PRIVATE monoalt::vision monoalt::altitude benchmark::benchmark
+  opencv_imgcodecs monoalt_warnings)
+target_compile_definitions(bench_downward PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

@@ -1,0 +1,22 @@
+# Every dependency comes from a Debian 12 package; nothing is downloaded at build time.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui video)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(spdlog REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(hwy REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(GEOGRAPHICLIB REQUIRED IMPORTED_TARGET geographiclib)
+pkg_check_modules(LIBGPS REQUIRED IMPORTED_TARGET libgps)
+pkg_check_modules(COMEDI REQUIRED IMPORTED_TARGET comedilib)
+if(MONOALT_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(MONOALT_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()
+
+# OpenCV split by what a target may use: the pure core gets core/imgproc only.
+add_library(monoalt_opencv_core INTERFACE)
+target_link_libraries(monoalt_opencv_core INTERFACE opencv_core opencv_imgproc)
+target_include_directories(monoalt_opencv_core SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})

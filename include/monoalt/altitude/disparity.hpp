@@ -1,0 +1,39 @@
+// Disparity of the frame pair from the direction vectors (SPEC section 3 step 7): a robust plane
+// d(x, y) = a + b x + c y evaluated at the principal point (default), or the paper's low quantile.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "monoalt/vision/motion_field.hpp"
+
+namespace monoalt::altitude {
+
+enum class DisparityModel { plane, paper };
+
+struct DisparityParams {
+  DisparityModel model = DisparityModel::plane;
+  double quantile = 0.2;         ///< paper model: quantile of the along-track magnitudes
+  int irls_iterations = 10;      ///< plane model: Tukey-biweight reweighting rounds
+  double tukey_c = 4.685;        ///< biweight cut-off, in robust sigmas
+  double min_scale_px = 0.02;    ///< floor of the robust residual scale
+  int min_vectors = 6;
+};
+
+struct DisparityResult {
+  bool valid = false;
+  double disparity_px = 0.0;     ///< along-track shift at the principal point, frame pixels
+  int inliers = 0;               ///< vectors with non-zero final weight
+  double residual_scale_px = 0.0;
+  double a = 0.0, b = 0.0, c = 0.0;  ///< plane d = a + b (x - cx) + c (y - cy)
+};
+
+/// Along-track magnitude of a vector for flying direction theta (SPEC section 2 angles).
+double alongTrackPx(double u_px, double v_px, double direction_deg);
+
+/// Uses the direction vectors of `field` (field.direction must be valid).
+DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d principal_point_px,
+                                  const DisparityParams& params);
+
+}  // namespace monoalt::altitude

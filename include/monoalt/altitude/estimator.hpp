@@ -1,0 +1,57 @@
+// Altitude of one frame pair: disparity, GPS baseline, eq. 3, calibration table, filter.
+#pragma once
+
+#include <string>
+
+#include "monoalt/altitude/calibration_table.hpp"
+#include "monoalt/altitude/disparity.hpp"
+#include "monoalt/altitude/filter.hpp"
+#include "monoalt/gps/ground_speed.hpp"
+#include "monoalt/vision/motion_field.hpp"
+
+namespace monoalt::altitude {
+
+struct AltitudeParams {
+  DisparityParams disparity;
+  FilterParams filter;
+  double focal_length_px = 800.0;              ///< f / W_pixel of eq. 3, full-frame pixels
+  cv::Point2d principal_point_px{319.5, 239.5};
+  double min_speed_mps = 3.0;                  ///< below this the baseline is too short to trust
+};
+
+/// One row of altitude.csv (SPEC section 8), plus the reason when invalid.
+struct AltitudeSample {
+  double utc_s = core::kNaN;       ///< the current frame's time
+  bool valid = false;
+  double direction_deg = core::kNaN;
+  int feature_blocks = 0;
+  int trusted_blocks = 0;
+  int direction_blocks = 0;
+  double disparity_px = core::kNaN;
+  double speed_mps = core::kNaN;
+  double baseline_m = core::kNaN;
+  double altitude_raw_m = core::kNaN;  ///< eq. 3 then the calibration table, before the filter
+  double altitude_m = core::kNaN;      ///< filtered
+  std::string reason;                  ///< empty when valid
+};
+
+class AltitudeEstimator {
+public:
+  AltitudeEstimator(AltitudeParams params, CalibrationTable calibration);
+
+  /// `field` from MotionAnalyser on the pair (t_previous_s, t_current_s), which are the
+  /// exposure times of the two fields used; `speed` sampled at their mid-time.
+  AltitudeSample update(const vision::MotionField& field, double t_previous_s, double t_current_s,
+                        const gps::SpeedSample& speed);
+  /// A frame that has no pair (the first frame, or after a gap).
+  AltitudeSample noPair(double utc_s, const std::string& reason);
+
+  [[nodiscard]] const AltitudeParams& params() const { return params_; }
+
+private:
+  AltitudeParams params_;
+  CalibrationTable calibration_;
+  AltitudeFilter filter_;
+};
+
+}  // namespace monoalt::altitude

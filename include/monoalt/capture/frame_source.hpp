@@ -1,0 +1,52 @@
+// FrameSource: one small interface per camera stream; backends are a video file with its frames
+// CSV (replay, file-backed live runs) and, later, a V4L2 device.
+#pragma once
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "monoalt/core/frame.hpp"
+
+namespace monoalt::capture {
+
+/// A capture problem; what() is one line naming the file or device.
+class CaptureError : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+class FrameSource {
+public:
+  virtual ~FrameSource() = default;
+  /// Next frame, or false at the regular end of the stream. Throws CaptureError on a fault.
+  virtual bool next(core::Frame& frame) = 0;
+  /// A short description for logs, e.g. "file:FLIGHT/down.mkv".
+  [[nodiscard]] virtual std::string describe() const = 0;
+};
+
+/// Reads a frames CSV (header "frame,utc"): frame numbers 0, 1, 2... in order, times strictly
+/// increasing. Throws CaptureError "<path>:<line>: <what>".
+std::vector<double> readFramesCsv(const std::string& path);
+
+/// Plays a video file with its frames CSV. The video and CSV must agree frame for frame:
+/// a video that ends early or runs on past the CSV is a CaptureError naming both files.
+class VideoFileSource final : public FrameSource {
+public:
+  VideoFileSource(const std::string& video_path, const std::string& frames_csv_path);
+  ~VideoFileSource() override;
+  bool next(core::Frame& frame) override;
+  [[nodiscard]] std::string describe() const override;
+  [[nodiscard]] std::size_t frameCount() const { return utc_.size(); }
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::string video_path_;
+  std::string csv_path_;
+  std::vector<double> utc_;
+  int next_index_ = 0;
+};
+
+}  // namespace monoalt::capture

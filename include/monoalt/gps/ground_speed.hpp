@@ -1,0 +1,54 @@
+// Ground speed from GPS fixes, at any time: geodesic (the paper), receiver, or fused (default).
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "monoalt/core/gps_fix.hpp"
+
+namespace monoalt::gps {
+
+enum class SpeedSource { geodesic, receiver, fused };
+
+struct GroundSpeedParams {
+  SpeedSource source = SpeedSource::fused;
+  double window_s = 0.5;        ///< geodesic: sliding window length (paper's method)
+  double max_age_s = 1.0;       ///< a speed whose newest fix is older than this is stale
+  // fused: constant-velocity Kalman filter in a local tangent plane
+  double accel_noise_mps2 = 0.5;    ///< process noise, white acceleration spectral density sqrt
+  double position_sigma_m = 2.0;    ///< per-axis position measurement sigma
+  double speed_sigma_mps = 0.05;    ///< receiver speed-over-ground sigma
+  double course_sigma_deg = 0.5;    ///< receiver course sigma (at speed)
+};
+
+struct SpeedSample {
+  bool valid = false;
+  double speed_mps = core::kNaN;
+  double course_deg = core::kNaN;  ///< track over ground, true north, [0, 360)
+  double age_s = core::kNaN;       ///< t minus the time of the newest fix at or before t
+  std::string reason;              ///< why invalid: "no fix", "stale (age 1.3 s)", ...
+};
+
+/// Precomputes per-fix speed estimates once, then answers speedAt(t) by linear interpolation
+/// between the two fixes bracketing t (holding the last one up to max_age_s after it).
+/// The fused filter is causal (forward pass only), so replay equals what a live run would see.
+class GroundSpeedEstimator {
+public:
+  GroundSpeedEstimator(std::vector<core::GpsFix> fixes, GroundSpeedParams params);
+
+  [[nodiscard]] SpeedSample speedAt(double utc_s) const;
+  [[nodiscard]] const GroundSpeedParams& params() const { return params_; }
+  [[nodiscard]] const std::vector<core::GpsFix>& fixes() const { return fixes_; }
+  /// Per-fix estimates (same index as fixes()); NaN where none could be formed.
+  [[nodiscard]] const std::vector<double>& speedAtFixes() const { return speed_mps_; }
+
+private:
+  std::vector<core::GpsFix> fixes_;
+  GroundSpeedParams params_;
+  std::vector<double> speed_mps_;
+  std::vector<double> course_deg_;
+  std::vector<std::size_t> estimated_;  // indices of fixes with a finite speed, for speedAt's searches
+};
+
+}  // namespace monoalt::gps

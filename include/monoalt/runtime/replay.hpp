@@ -1,0 +1,65 @@
+// The replay driver: runs a recorded (or simulated) flight bundle through the same pipeline and
+// control laws as the daemon and writes telemetry, a plot and a summary.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "monoalt/gps/nmea.hpp"
+#include "monoalt/runtime/settings.hpp"
+
+namespace monoalt::runtime {
+
+/// Paths of a flight bundle (SPEC section 8).
+struct FlightBundle {
+  std::string dir;
+  [[nodiscard]] std::string path(const std::string& name) const { return dir + "/" + name; }
+  [[nodiscard]] std::string flightYaml() const { return path("flight.yaml"); }
+};
+
+struct ReplayOptions {
+  FlightBundle bundle;
+  std::string out_dir;
+  bool manual_mode = false;  ///< run the control laws as in MANUAL (default: AUTO)
+  bool plot = true;
+  /// Called every few hundred frames with (frames done, frames total).
+  std::function<void(std::size_t, std::size_t)> progress;
+};
+
+/// Statistics of |x| for a summary: median and 95th percentile (NaN when empty).
+struct ErrorStats {
+  std::size_t count = 0;
+  double median = 0.0;
+  double p95 = 0.0;
+  double max = 0.0;
+};
+ErrorStats errorStats(std::vector<double> abs_values);
+
+struct ReplaySummary {
+  std::size_t frames = 0;
+  std::size_t pairs = 0;
+  std::size_t valid = 0;
+  double altitude_median_m = 0.0, altitude_min_m = 0.0, altitude_max_m = 0.0;
+  gps::NmeaStats nmea;
+  std::size_t gps_fixes = 0;
+  bool has_truth = false;
+  ErrorStats altitude_raw_err_pct;   ///< |raw - truth| / truth, percent
+  ErrorStats altitude_filt_err_pct;
+  ErrorStats direction_err_deg;
+  ErrorStats speed_err_pct;          ///< |GPS speed used - true speed| / true, percent
+  ErrorStats disparity_err_pct;
+  std::vector<std::string> warnings;
+  double seconds = 0.0;              ///< flight duration covered
+  std::string error;                 ///< a fatal error met part-way (outputs hold what came before)
+};
+
+/// Runs the replay. Throws std::runtime_error (one line, naming the file) for a bundle that cannot
+/// be started; a fault part-way (e.g. truncated video) is reported in summary.error after every
+/// frame before it has been written.
+ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options);
+
+/// The human summary printed on stdout.
+std::string formatSummary(const ReplaySummary& s);
+
+}  // namespace monoalt::runtime

@@ -1,0 +1,76 @@
+// Settings of every module, loaded from YAML with the precedence of SPEC section 8:
+// built-in defaults < flight.yaml < --config FILE < --set KEY=VALUE. Every key is validated.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "monoalt/altitude/estimator.hpp"
+#include "monoalt/control/supervisor.hpp"
+#include "monoalt/gps/ground_speed.hpp"
+#include "monoalt/vision/motion_field.hpp"
+
+namespace monoalt::runtime {
+
+/// A configuration problem; what() is one line naming the file and key.
+class ConfigError : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+struct CameraSettings {
+  int width = 640;
+  int height = 480;
+  bool interlaced = true;
+  vision::FieldParity field = vision::FieldParity::top;
+  double focal_length_px = 800.0;
+  bool principal_point_set = false;
+  cv::Point2d principal_point_px{319.5, 239.5};
+};
+
+struct Settings {
+  CameraSettings down;
+  CameraSettings forward{640, 480, true, vision::FieldParity::top, 500.0, false, {319.5, 239.5}};
+  vision::MotionParams motion;
+  altitude::AltitudeParams altitude;
+  std::string calibration_table_path;  ///< empty: no calibration table
+  gps::GroundSpeedParams speed;
+  control::SupervisorParams control;
+  // Live-only keys (validated and kept for the daemon).
+  std::string gps_host = "localhost";
+  int gps_port = 2947;
+
+  /// Copies the camera keys into the pipeline parameter structs (principal point default: centre).
+  void finalise();
+};
+
+/// Builds Settings from layers. Each layer is YAML text with a source name for messages.
+class SettingsLoader {
+public:
+  /// Adds a YAML document (file contents). Throws ConfigError on a YAML syntax error.
+  void addYaml(const std::string& text, const std::string& source);
+  /// Reads and adds a file. Throws ConfigError if it cannot be read.
+  void addFile(const std::string& path);
+  /// Adds one "key.path=value" override (value parsed as YAML). Throws ConfigError if malformed.
+  void addOverride(const std::string& assignment);
+
+  /// Validates every key and returns the settings. Unknown keys become warnings.
+  [[nodiscard]] Settings load() const;
+  [[nodiscard]] const std::vector<std::string>& warnings() const { return warnings_; }
+
+  struct Entry {
+    std::string key;     ///< dotted path, e.g. "down.focal_length_px"
+    std::string value;   ///< YAML of the value
+    std::string source;  ///< file name or "--set"
+  };
+
+private:
+  std::vector<Entry> entries_;  // later entries win
+  mutable std::vector<std::string> warnings_;
+};
+
+/// Every known key with its default and documentation, for `monoalt config --list` and docs.
+std::vector<std::string> knownKeys();
+
+}  // namespace monoalt::runtime

@@ -1,0 +1,38 @@
+// Telemetry CSV writers (SPEC section 8 columns, fixed formatting so runs are byte-identical).
+#pragma once
+
+#include <cstdio>
+#include <string>
+
+#include "monoalt/altitude/estimator.hpp"
+#include "monoalt/control/supervisor.hpp"
+
+namespace monoalt::runtime {
+
+/// Formats a double with printf precision, "nan" for NaN/inf.
+std::string formatValue(double v, int decimals);
+
+/// A CSV file opened with its header; every row is flushed so nothing is lost on a crash.
+class CsvFile {
+public:
+  CsvFile(const std::string& path, const std::string& header);
+  ~CsvFile();
+  CsvFile(const CsvFile&) = delete;
+  CsvFile& operator=(const CsvFile&) = delete;
+  void writeLine(const std::string& line);
+  [[nodiscard]] const std::string& path() const { return path_; }
+
+private:
+  std::string path_;
+  std::FILE* file_ = nullptr;
+};
+
+inline constexpr const char* kAltitudeHeader =
+    "frame,utc,valid,direction_deg,feature_blocks,trusted_blocks,direction_blocks,disparity_px,speed_mps,"
+    "baseline_m,altitude_raw_m,altitude_m";
+inline constexpr const char* kControlHeader = "utc,mode,delta_h_m,pitch_v,roll_v";
+
+std::string altitudeRow(int frame, const altitude::AltitudeSample& s);
+std::string controlRow(const control::ControlOutput& c);
+
+}  // namespace monoalt::runtime

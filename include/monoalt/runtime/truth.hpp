@@ -1,0 +1,20 @@
+// Reader of truth.csv (simulated flights): columns found by header name, unknown ones ignored.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace monoalt::runtime {
+
+struct TruthTable {
+  std::vector<std::string> columns;
+  std::map<int, std::map<std::string, double>> rows;  ///< frame -> column -> value
+  [[nodiscard]] double get(int frame, const std::string& column) const;  ///< NaN if absent
+};
+
+/// Returns nullopt and a warning if the file is missing or unusable (never fatal).
+std::optional<TruthTable> readTruthCsv(const std::string& path, std::string& warning);
+
+}  // namespace monoalt::runtime

@@ -1,0 +1,72 @@
+// The downward vision stages joined: feature blocks, SAD matching, sub-pixel refinement, trust,
+// direction. Input: two grid images (fields); output: per-block vectors in frame pixels.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "monoalt/vision/block_matcher.hpp"
+#include "monoalt/vision/direction.hpp"
+#include "monoalt/vision/feature_blocks.hpp"
+#include "monoalt/vision/field.hpp"
+#include "monoalt/vision/subpixel.hpp"
+#include "monoalt/vision/trust.hpp"
+
+namespace monoalt::vision {
+
+struct MotionParams {
+  FieldParams field;
+  FeatureParams features;
+  int search_x_px = 32;  ///< search half-range, frame pixels (u)
+  int search_y_px = 32;  ///< search half-range, frame pixels (v); 16 field rows when interlaced
+  bool subpixel = true;
+  SubpixelFit subpixel_fit = SubpixelFit::lucas_kanade;  // measured best; see docs/accuracy.md
+  TrustParams trust;
+  DirectionParams direction;
+  cv::Point2d principal_point_px{319.5, 239.5};  ///< frame pixels
+
+  [[nodiscard]] SearchParams search() const {
+    return {features.block_size, search_x_px, search_y_px / rowScale(field)};
+  }
+};
+
+struct BlockMotion {
+  BlockTile tile;               ///< grid position and edge points
+  cv::Point2d centre_px;        ///< block centre, frame pixels
+  BlockStatus status = BlockStatus::featureless;
+  MatchResult match;            ///< integer result, grid units
+  double u_px = 0.0;            ///< refined motion vector, frame pixels
+  double v_px = 0.0;
+  bool direction_vector = false;
+};
+
+struct MotionField {
+  std::vector<BlockMotion> blocks;
+  int feature_blocks = 0;
+  int trusted_blocks = 0;
+  int sobel_threshold = 0;  ///< the edge threshold used on this frame
+  DirectionResult direction;
+};
+
+/// Reusable analyser: holds scratch buffers so a frame pair allocates nothing once warm.
+/// Deterministic; no I/O.
+class MotionAnalyser {
+public:
+  explicit MotionAnalyser(MotionParams params);
+  /// `previous` and `current` are grid images from extractField (same size).
+  const MotionField& analyse(const cv::Mat& previous, const cv::Mat& current);
+  [[nodiscard]] const MotionParams& params() const { return params_; }
+  [[nodiscard]] const MotionField& result() const { return field_; }
+
+private:
+  MotionParams params_;
+  MatchWorkspace workspace_;
+  std::vector<BlockTile> tiles_;
+  std::vector<MotionVector> vectors_;
+  std::vector<std::size_t> vector_block_;
+  std::vector<double> floors_;
+  MotionField field_;
+};
+
+}  // namespace monoalt::vision

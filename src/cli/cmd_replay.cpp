@@ -1,0 +1,73 @@
+// `monoalt replay FLIGHT_DIR --out OUT_DIR`: deterministic re-run of a recorded flight.
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include <spdlog/spdlog.h>
+
+#include "cli/commands.hpp"
+#include "monoalt/runtime/replay.hpp"
+#include "monoalt/runtime/settings.hpp"
+
+namespace monoalt::cli {
+namespace {
+
+struct ReplayArgs {
+  std::string bundle, out, config, mode = "auto";
+  std::vector<std::string> sets;
+  bool no_plot = false;
+  bool quiet = false;
+};
+
+int runReplayCommand(const ReplayArgs& a) {
+  runtime::SettingsLoader loader;
+  runtime::Settings settings;
+  try {
+    const std::string flight_yaml = a.bundle + "/flight.yaml";
+    if (std::filesystem::exists(flight_yaml)) loader.addFile(flight_yaml);
+    if (!a.config.empty()) loader.addFile(a.config);
+    for (const auto& s : a.sets) loader.addOverride(s);
+    settings = loader.load();
+  } catch (const runtime::ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  }
+  for (const auto& w : loader.warnings()) spdlog::warn("{}", w);
+  runtime::ReplayOptions options;
+  options.bundle.dir = a.bundle;
+  options.out_dir = a.out;
+  options.manual_mode = a.mode == "manual";
+  options.plot = !a.no_plot;
+  if (!a.quiet) {
+    options.progress = [](std::size_t done, std::size_t total) {
+      std::fprintf(stderr, "replay: frame %zu/%zu\n", done, total);
+    };
+  }
+  const runtime::ReplaySummary summary = runtime::runReplay(settings, options);
+  std::cout << runtime::formatSummary(summary);
+  if (!summary.error.empty()) {
+    spdlog::error("{}", summary.error);
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+void addReplay(CLI::App& app, Commands& commands) {
+  auto args = std::make_shared<ReplayArgs>();
+  CLI::App* sub = app.add_subcommand("replay", "Re-run a recorded or simulated flight bundle");
+  sub->add_option("FLIGHT_DIR", args->bundle, "Flight bundle directory")->required();
+  sub->add_option("--out", args->out, "Output directory (altitude.csv, control.csv, altitude.png)")->required();
+  sub->add_option("--config", args->config, "YAML config (over the bundle's flight.yaml)");
+  sub->add_option("--set", args->sets, "KEY=VALUE override, e.g. --set down.focal_length_px=812")
+      ->take_all()->allow_extra_args(false);
+  sub->add_option("--mode", args->mode, "Control laws as in auto or manual")->capture_default_str()
+      ->check(CLI::IsMember({"auto", "manual"}));
+  sub->add_flag("--no-plot", args->no_plot, "Skip the PNG plot");
+  sub->add_flag("--quiet", args->quiet, "No progress lines");
+  sub->callback([args, &commands] { commands.run = [args] { return runReplayCommand(*args); }; });
+}
+
+}  // namespace monoalt::cli

@@ -1,0 +1,25 @@
+// monoalt: one executable, one subcommand per job (simulate, replay; run and ctl come with the daemon).
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "cli/commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"monoalt: vision-based terrain hold for small fixed-wing UAVs (ground-station daemon)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "monoalt 0.1.0");
+  monoalt::cli::Commands commands;
+  monoalt::cli::addSimulate(app, commands);
+  monoalt::cli::addReplay(app, commands);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    return commands.run();
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,302 @@
+// YAML settings: layering, validation of type and range per key, warnings for unknown keys.
+#include "monoalt/runtime/settings.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+namespace monoalt::runtime {
+namespace {
+
+using Apply = std::function<void(const YAML::Node&, Settings&)>;
+
+struct KeySpec {
+  std::string key;
+  std::string doc;  // "type, range, default: meaning"
+  Apply apply;
+};
+
+// Thrown by the converters; the loader adds source and key.
+struct BadValue {
+  std::string what;
+};
+
+std::string scalarText(const YAML::Node& n) {
+  if (n.IsScalar()) return n.Scalar();
+  YAML::Emitter e;
+  e << YAML::Flow << n;
+  return e.c_str();
+}
+
+double toDouble(const YAML::Node& n, double lo, double hi) {
+  double v = 0.0;
+  if (!n.IsScalar() || !YAML::convert<double>::decode(n, v) || !std::isfinite(v)) {
+    throw BadValue{"expected a number"};
+  }
+  if (v < lo || v > hi) {
+    std::ostringstream os;
+    os << "must be in [" << lo << ", " << hi << "]";
+    throw BadValue{os.str()};
+  }
+  return v;
+}
+
+int toInt(const YAML::Node& n, int lo, int hi) {
+  long long v = 0;
+  if (!n.IsScalar() || !YAML::convert<long long>::decode(n, v)) throw BadValue{"expected an integer"};
+  if (v < lo || v > hi) {
+    throw BadValue{"must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]"};
+  }
+  return static_cast<int>(v);
+}
+
+bool toBool(const YAML::Node& n) {
+  bool v = false;
+  if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) throw BadValue{"expected true or false"};
+  return v;
+}
+
+std::string toString(const YAML::Node& n) {
+  if (!n.IsScalar()) throw BadValue{"expected a string"};
+  return n.Scalar();
+}
+
+template <typename E>
+E toEnum(const YAML::Node& n, const std::vector<std::pair<std::string, E>>& options) {
+  std::string names;
+  if (n.IsScalar()) {
+    for (const auto& [name, value] : options) {
+      if (n.Scalar() == name) return value;
+    }
+  }
+  for (const auto& o : options) names += (names.empty() ? "" : "|") + o.first;
+  throw BadValue{"expected one of " + names};
+}
+
+cv::Point2d toPoint(const YAML::Node& n) {
+  if (!n.IsSequence() || n.size() != 2) throw BadValue{"expected [x, y]"};
+  return {toDouble(n[0], -1e6, 1e6), toDouble(n[1], -1e6, 1e6)};
+}
+
+void addCameraKeys(std::vector<KeySpec>& k, const std::string& prefix, CameraSettings Settings::*cam) {
+  k.push_back({prefix + ".width", "int [16, 8192], 640: frame width, pixels",
+               [cam](const YAML::Node& n, Settings& s) { (s.*cam).width = toInt(n, 16, 8192); }});
+  k.push_back({prefix + ".height", "int [16, 8192], 480: frame height, pixels",
+               [cam](const YAML::Node& n, Settings& s) { (s.*cam).height = toInt(n, 16, 8192); }});
+  k.push_back({prefix + ".interlaced", "bool, true: use one field of each frame",
+               [cam](const YAML::Node& n, Settings& s) { (s.*cam).interlaced = toBool(n); }});
+  k.push_back({prefix + ".field", "top|bottom, top: which field (top = even rows, first in time)",
+               [cam](const YAML::Node& n, Settings& s) {
+                 (s.*cam).field = toEnum<vision::FieldParity>(
+                     n, {{"top", vision::FieldParity::top}, {"bottom", vision::FieldParity::bottom}});
+               }});
+  k.push_back({prefix + ".focal_length_px", "number (0, 1e5], 800 (down) / 500 (forward): f / W_pixel, frame pixels",
+               [cam](const YAML::Node& n, Settings& s) {
+                 (s.*cam).focal_length_px = toDouble(n, 1e-3, 1e5);
+               }});
+  k.push_back({prefix + ".principal_point_px", "[x, y], image centre: principal point, frame pixels",
+               [cam](const YAML::Node& n, Settings& s) {
+                 (s.*cam).principal_point_px = toPoint(n);
+                 (s.*cam).principal_point_set = true;
+               }});
+}
+
+const std::vector<KeySpec>& registry() {
+  static const std::vector<KeySpec> keys = [] {
+    std::vector<KeySpec> k;
+    addCameraKeys(k, "down", &Settings::down);
+    addCameraKeys(k, "forward", &Settings::forward);
+    k.push_back({"down.block_size", "int [8, 64], 32: feature block side, grid pixels",
+                 [](const YAML::Node& n, Settings& s) { s.motion.features.block_size = toInt(n, 8, 64); }});
+    k.push_back({"down.sobel_threshold", "int [1, 2040], 160: edge point if |Gx|+|Gy| >= this",
+                 [](const YAML::Node& n, Settings& s) { s.motion.features.sobel_threshold = toInt(n, 1, 2040); }});
+    k.push_back({"down.feature_rule", "adaptive|paper, adaptive: Sobel threshold fixed (paper) or from the image",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.motion.features.rule = toEnum<vision::FeatureRule>(
+                       n, {{"adaptive", vision::FeatureRule::adaptive}, {"paper", vision::FeatureRule::paper}});
+                 }});
+    k.push_back({"down.min_sobel_threshold", "int [1, 2040], 40: adaptive rule floor",
+                 [](const YAML::Node& n, Settings& s) { s.motion.features.min_sobel_threshold = toInt(n, 1, 2040); }});
+    k.push_back({"down.feature_quantile", "number [0, 1], 0.75: adaptive rule, quantile of |Gx|+|Gy|",
+                 [](const YAML::Node& n, Settings& s) { s.motion.features.adaptive_quantile = toDouble(n, 0, 1); }});
+    k.push_back({"down.min_edge_points", "int [0, 4096], 30: feature block if more edge points than this",
+                 [](const YAML::Node& n, Settings& s) { s.motion.features.min_edge_points = toInt(n, 0, 4096); }});
+    k.push_back({"down.search_x_px", "int [1, 256], 32: horizontal search half-range, frame pixels",
+                 [](const YAML::Node& n, Settings& s) { s.motion.search_x_px = toInt(n, 1, 256); }});
+    k.push_back({"down.search_y_px", "int [2, 256], 32: vertical search half-range, frame pixels (16 field rows)",
+                 [](const YAML::Node& n, Settings& s) { s.motion.search_y_px = toInt(n, 2, 256); }});
+    k.push_back({"down.subpixel", "bool, true: sub-pixel refinement of each match",
+                 [](const YAML::Node& n, Settings& s) { s.motion.subpixel = toBool(n); }});
+    k.push_back({"down.subpixel_fit", "equiangular|parabola|lucas_kanade, lucas_kanade: refinement method",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.motion.subpixel_fit = toEnum<vision::SubpixelFit>(
+                       n, {{"equiangular", vision::SubpixelFit::equiangular},
+                           {"parabola", vision::SubpixelFit::parabola},
+                           {"lucas_kanade", vision::SubpixelFit::lucas_kanade}});
+                 }});
+    k.push_back({"down.trust_rule", "adaptive|paper, adaptive: SAD_min rule (a)",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.motion.trust.rule = toEnum<vision::TrustRule>(
+                       n, {{"adaptive", vision::TrustRule::adaptive}, {"paper", vision::TrustRule::paper}});
+                 }});
+    k.push_back({"down.epsilon", "number [0, 255], 5: paper rule (a), grey levels per pixel",
+                 [](const YAML::Node& n, Settings& s) { s.motion.trust.epsilon = toDouble(n, 0, 255); }});
+    k.push_back({"down.alpha", "number [0, 255], 2: rule (b), SAD_2 - SAD_min >= alpha * block area",
+                 [](const YAML::Node& n, Settings& s) { s.motion.trust.alpha = toDouble(n, 0, 255); }});
+    k.push_back({"down.trust_floor_ratio", "number (0, 100], 1.0: adaptive (a), SAD floor / slope, pixels",
+                 [](const YAML::Node& n, Settings& s) { s.motion.trust.floor_ratio = toDouble(n, 1e-6, 100); }});
+    k.push_back({"down.trust_noise_ratio", "number (0, 100], 2.5: adaptive (a), floor / frame median floor",
+                 [](const YAML::Node& n, Settings& s) { s.motion.trust.noise_ratio = toDouble(n, 1e-6, 100); }});
+    k.push_back({"down.trust_second_ratio", "number [0, 100], 0.5: adaptive (b), (SAD_2 - SAD_min) / slope",
+                 [](const YAML::Node& n, Settings& s) { s.motion.trust.second_ratio = toDouble(n, 0, 100); }});
+    k.push_back({"down.direction_tolerance_deg", "number (0, 45], 2: direction vectors within this of theta_max",
+                 [](const YAML::Node& n, Settings& s) { s.motion.direction.tolerance_deg = toDouble(n, 1e-3, 45); }});
+    k.push_back({"down.disparity_model", "plane|paper, plane: disparity from a robust plane fit or a low quantile",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.altitude.disparity.model = toEnum<altitude::DisparityModel>(
+                       n, {{"plane", altitude::DisparityModel::plane}, {"paper", altitude::DisparityModel::paper}});
+                 }});
+    k.push_back({"down.disparity_quantile", "number [0, 1], 0.2: paper model quantile",
+                 [](const YAML::Node& n, Settings& s) { s.altitude.disparity.quantile = toDouble(n, 0, 1); }});
+    k.push_back({"down.filter", "none|median5|kalman, kalman: altitude filter (raw always logged)",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.altitude.filter.kind = toEnum<altitude::FilterKind>(
+                       n, {{"none", altitude::FilterKind::none},
+                           {"median5", altitude::FilterKind::median5},
+                           {"kalman", altitude::FilterKind::kalman}});
+                 }});
+    k.push_back({"down.calibration_table", "path, empty: CSV baseline_m,detected_m,actual_m (SPEC section 6)",
+                 [](const YAML::Node& n, Settings& s) { s.calibration_table_path = toString(n); }});
+    k.push_back({"gps.speed_source", "fused|geodesic|receiver, fused: ground speed source",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.speed.source = toEnum<gps::SpeedSource>(n, {{"fused", gps::SpeedSource::fused},
+                                                                  {"geodesic", gps::SpeedSource::geodesic},
+                                                                  {"receiver", gps::SpeedSource::receiver}});
+                 }});
+    k.push_back({"gps.window_s", "number (0, 10], 0.5: geodesic sliding window",
+                 [](const YAML::Node& n, Settings& s) { s.speed.window_s = toDouble(n, 1e-3, 10); }});
+    k.push_back({"gps.max_age_s", "number (0, 60], 1.0: older GPS speed is stale",
+                 [](const YAML::Node& n, Settings& s) { s.speed.max_age_s = toDouble(n, 1e-3, 60); }});
+    k.push_back({"gps.min_speed_mps", "number [0, 100], 3.0: no altitude below this ground speed",
+                 [](const YAML::Node& n, Settings& s) { s.altitude.min_speed_mps = toDouble(n, 0, 100); }});
+    k.push_back({"gps.host", "string, localhost: gpsd host (live)",
+                 [](const YAML::Node& n, Settings& s) { s.gps_host = toString(n); }});
+    k.push_back({"gps.port", "int [1, 65535], 2947: gpsd port (live)",
+                 [](const YAML::Node& n, Settings& s) { s.gps_port = toInt(n, 1, 65535); }});
+    k.push_back({"control.target_altitude_m", "number [1, 1000], 30: target height above ground",
+                 [](const YAML::Node& n, Settings& s) { s.control.pitch.target_altitude_m = toDouble(n, 1, 1000); }});
+    k.push_back({"control.roll_gain_v_per_deg", "number [0, 1], 0.05: roll P gain",
+                 [](const YAML::Node& n, Settings& s) { s.control.roll.gain_v_per_deg = toDouble(n, 0, 1); }});
+    k.push_back({"control.pitch_invert", "bool, false: pitch servo polarity",
+                 [](const YAML::Node& n, Settings& s) { s.control.pitch.invert = toBool(n); }});
+    k.push_back({"control.roll_invert", "bool, false: roll servo polarity",
+                 [](const YAML::Node& n, Settings& s) { s.control.roll.invert = toBool(n); }});
+    k.push_back({"failsafe.altitude_timeout_s", "number (0, 60], 0.5: pitch neutral without valid altitude",
+                 [](const YAML::Node& n, Settings& s) { s.control.altitude_timeout_s = toDouble(n, 1e-3, 60); }});
+    k.push_back({"failsafe.skyline_timeout_s", "number (0, 60], 0.5: roll neutral without valid skyline",
+                 [](const YAML::Node& n, Settings& s) { s.control.skyline_timeout_s = toDouble(n, 1e-3, 60); }});
+    // Live daemon keys: accepted here so one config file serves run and replay.
+    for (const char* key : {"capture.down.source", "capture.down.device", "capture.down.pixel_format",
+                            "capture.down.video", "capture.down.frames_csv", "capture.forward.source",
+                            "capture.forward.device", "capture.forward.pixel_format", "capture.forward.video",
+                            "capture.forward.frames_csv", "dac.kind", "dac.device", "dac.csv_path", "control.socket"}) {
+      k.push_back({key, "string: live daemon (issue 4)", [](const YAML::Node& n, Settings&) { (void)toString(n); }});
+    }
+    for (const char* key : {"capture.down.input", "capture.forward.input", "dac.pitch_channel", "dac.roll_channel"}) {
+      k.push_back({key, "int: live daemon (issue 4)", [](const YAML::Node& n, Settings&) { (void)toInt(n, 0, 255); }});
+    }
+    return k;
+  }();
+  return keys;
+}
+
+void flatten(const YAML::Node& node, const std::string& prefix, const std::string& source,
+             std::vector<SettingsLoader::Entry>& out) {
+  if (node.IsMap()) {
+    for (const auto& kv : node) {
+      const std::string key = kv.first.as<std::string>();
+      flatten(kv.second, prefix.empty() ? key : prefix + "." + key, source, out);
+    }
+  } else if (!prefix.empty()) {
+    out.push_back({prefix, scalarText(node), source});
+  }
+}
+
+}  // namespace
+
+void Settings::finalise() {
+  for (CameraSettings* cam : {&down, &forward}) {
+    if (!cam->principal_point_set) cam->principal_point_px = {(cam->width - 1) / 2.0, (cam->height - 1) / 2.0};
+  }
+  motion.field = {down.interlaced, down.field};
+  motion.principal_point_px = down.principal_point_px;
+  altitude.focal_length_px = down.focal_length_px;
+  altitude.principal_point_px = down.principal_point_px;
+}
+
+void SettingsLoader::addYaml(const std::string& text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(source + ":" + std::to_string(e.mark.line + 1) + ": YAML error: " + e.msg);
+  }
+  if (root.IsNull()) return;
+  if (!root.IsMap()) throw ConfigError(source + ": expected a mapping of keys at the top level");
+  flatten(root, "", source, entries_);
+}
+
+void SettingsLoader::addFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path + ": cannot read config file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  addYaml(ss.str(), path);
+}
+
+void SettingsLoader::addOverride(const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw ConfigError("--set " + assignment + ": expected KEY=VALUE, e.g. down.focal_length_px=812");
+  }
+  entries_.push_back({assignment.substr(0, eq), assignment.substr(eq + 1), "--set"});
+}
+
+Settings SettingsLoader::load() const {
+  warnings_.clear();
+  std::map<std::string, const KeySpec*> specs;
+  for (const auto& k : registry()) specs.emplace(k.key, &k);
+  Settings s;
+  for (const Entry& e : entries_) {
+    auto it = specs.find(e.key);
+    if (it == specs.end()) {
+      warnings_.push_back(e.source + ": unknown key '" + e.key + "' ignored");
+      continue;
+    }
+    YAML::Node value;
+    try {
+      value = YAML::Load(e.value);
+    } catch (const YAML::Exception&) {
+      throw ConfigError(e.source + ": key '" + e.key + "': cannot parse value '" + e.value + "'");
+    }
+    try {
+      it->second->apply(value, s);
+    } catch (const BadValue& bad) {
+      throw ConfigError(e.source + ": key '" + e.key + "': " + bad.what + ", got '" + e.value + "'");
+    }
+  }
+  s.finalise();
+  return s;
+}
+
+std::vector<std::string> knownKeys() {
+  std::vector<std::string> out;
+  for (const auto& k : registry()) out.push_back(k.key + ": " + k.doc);
+  return out;
+}
+
+}  // namespace monoalt::runtime

@@ -1,0 +1,73 @@
+// Direction histogram and the 8-sector validity rule.
+#include "monoalt/vision/direction.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace monoalt::vision {
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+double wrap360(double a) {
+  a = std::fmod(a, 360.0);
+  return a < 0.0 ? a + 360.0 : a;
+}
+
+double circularDistanceDeg(double a, double b) {
+  const double d = std::abs(wrap360(a - b));
+  return d > 180.0 ? 360.0 - d : d;
+}
+
+}  // namespace
+
+double vectorAngleDeg(double u_px, double v_px) { return wrap360(std::atan2(-v_px, u_px) * kDeg); }
+
+DirectionResult findDirection(const std::vector<MotionVector>& vectors, cv::Point2d principal_point_px,
+                              const DirectionParams& params) {
+  DirectionResult r;
+  r.is_direction_vector.assign(vectors.size(), false);
+  std::array<int, 360> hist{};
+  std::vector<double> angles(vectors.size(), 0.0);
+  std::vector<bool> binned(vectors.size(), false);
+  int binned_count = 0;
+  for (std::size_t i = 0; i < vectors.size(); ++i) {
+    const auto& v = vectors[i];
+    if (std::hypot(v.u_px, v.v_px) < params.min_magnitude_px) continue;
+    angles[i] = vectorAngleDeg(v.u_px, v.v_px);
+    binned[i] = true;
+    ++binned_count;
+    ++hist[static_cast<std::size_t>(static_cast<int>(angles[i]) % 360)];
+  }
+  if (binned_count == 0) return r;
+  // Circular mean filter; the integer sum is the mean up to a constant factor.
+  const int half = params.smoothing_bins / 2;
+  int best_bin = 0;
+  int best_sum = -1;
+  for (int b = 0; b < 360; ++b) {
+    int sum = 0;
+    for (int k = -half; k <= half; ++k) sum += hist[static_cast<std::size_t>((b + k + 360) % 360)];
+    if (sum > best_sum) {
+      best_sum = sum;
+      best_bin = b;
+    }
+  }
+  r.theta_max_deg = best_bin + 0.5;
+  double sx = 0.0, sy = 0.0;
+  for (std::size_t i = 0; i < vectors.size(); ++i) {
+    if (!binned[i] || circularDistanceDeg(angles[i], r.theta_max_deg) > params.tolerance_deg) continue;
+    r.is_direction_vector[i] = true;
+    ++r.direction_blocks;
+    sx += std::cos(angles[i] / kDeg);
+    sy += std::sin(angles[i] / kDeg);
+    const cv::Point2d c = vectors[i].centre_px;
+    const double phi = wrap360(std::atan2(-(c.y - principal_point_px.y), c.x - principal_point_px.x) * kDeg);
+    ++r.sector_counts[static_cast<std::size_t>(std::min(7, static_cast<int>(phi / 45.0)))];
+  }
+  r.direction_deg = r.direction_blocks > 0 ? wrap360(std::atan2(sy, sx) * kDeg) : 0.0;
+  for (int c : r.sector_counts) r.valid_sectors += c >= params.min_vectors_per_sector ? 1 : 0;
+  r.valid = r.valid_sectors >= params.min_valid_sectors;
+  return r;
+}
+
+}  // namespace monoalt::vision

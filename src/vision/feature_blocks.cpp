@@ -1,0 +1,73 @@
+// Sobel edge-point counts per block: one pass computes |Gx| + |Gy| and its histogram, a second
+// counts points above the threshold per block.
+#include "monoalt/vision/feature_blocks.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <cstdlib>
+#include <stdexcept>
+
+namespace monoalt::vision {
+
+FeatureStats selectFeatureBlocks(const cv::Mat& grey, const FeatureParams& params, std::vector<BlockTile>& out) {
+  if (grey.type() != CV_8UC1) throw std::invalid_argument("selectFeatureBlocks: expected 8-bit grey");
+  const int bs = params.block_size;
+  const int cols = grey.cols / bs;
+  const int rows = grey.rows / bs;
+  const int width = cols * bs;
+  const int height = rows * bs;
+  out.assign(static_cast<std::size_t>(cols * rows), BlockTile{});
+  for (int by = 0; by < rows; ++by) {
+    for (int bx = 0; bx < cols; ++bx) {
+      BlockTile& t = out[static_cast<std::size_t>(by * cols + bx)];
+      t.x = bx * bs;
+      t.y = by * bs;
+    }
+  }
+  FeatureStats stats;
+  if (cols == 0 || rows == 0) return stats;
+  // |Gx| + |Gy| of the 3x3 Sobel is at most 8 * 255 = 2040.
+  thread_local cv::Mat magnitude;
+  magnitude.create(height, width, CV_16UC1);
+  std::array<std::uint32_t, 2041> hist{};
+  const int last_row = grey.rows - 1;
+  const int last_col = grey.cols - 1;
+  for (int y = 0; y < height; ++y) {
+    const std::uint8_t* up = grey.ptr<std::uint8_t>(std::max(y - 1, 0));
+    const std::uint8_t* mid = grey.ptr<std::uint8_t>(y);
+    const std::uint8_t* dn = grey.ptr<std::uint8_t>(std::min(y + 1, last_row));
+    auto* mag = magnitude.ptr<std::uint16_t>(y);
+    for (int x = 0; x < width; ++x) {
+      const int xl = std::max(x - 1, 0);
+      const int xr = std::min(x + 1, last_col);
+      const int gx = (up[xr] - up[xl]) + 2 * (mid[xr] - mid[xl]) + (dn[xr] - dn[xl]);
+      const int gy = (dn[xl] - up[xl]) + 2 * (dn[x] - up[x]) + (dn[xr] - up[xr]);
+      const int m = std::abs(gx) + std::abs(gy);
+      mag[x] = static_cast<std::uint16_t>(m);
+      ++hist[static_cast<std::size_t>(m)];
+    }
+  }
+  stats.threshold = params.sobel_threshold;
+  if (params.rule == FeatureRule::adaptive) {
+    const auto target = static_cast<std::uint64_t>(params.adaptive_quantile * double(width) * double(height));
+    std::uint64_t seen = 0;
+    int q = 0;
+    while (q < 2040 && seen + hist[static_cast<std::size_t>(q)] <= target) seen += hist[static_cast<std::size_t>(q++)];
+    stats.threshold = std::clamp(q, params.min_sobel_threshold, std::max(params.min_sobel_threshold, params.sobel_threshold));
+  }
+  const auto threshold = static_cast<std::uint16_t>(stats.threshold);
+  for (int y = 0; y < height; ++y) {
+    const auto* mag = magnitude.ptr<std::uint16_t>(y);
+    BlockTile* row_tiles = &out[static_cast<std::size_t>((y / bs) * cols)];
+    for (int bx = 0; bx < cols; ++bx) {
+      int count = 0;
+      for (int x = bx * bs; x < (bx + 1) * bs; ++x) count += mag[x] >= threshold ? 1 : 0;
+      row_tiles[bx].edge_points += count;
+    }
+  }
+  for (BlockTile& t : out) t.feature = t.edge_points > params.min_edge_points;
+  return stats;
+}
+
+}  // namespace monoalt::vision

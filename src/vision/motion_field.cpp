@@ -1,0 +1,82 @@
+// Joins the downward vision stages for one frame pair.
+#include "monoalt/vision/motion_field.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace monoalt::vision {
+
+MotionAnalyser::MotionAnalyser(MotionParams params) : params_(params) {}
+
+const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Mat& current) {
+  if (previous.size() != current.size()) throw std::invalid_argument("MotionAnalyser: image sizes differ");
+  const SearchParams search = params_.search();
+  const int bs = params_.features.block_size;
+  const double row_scale = rowScale(params_.field);
+  const double row_offset = rowOffset(params_.field);
+  field_.sobel_threshold = selectFeatureBlocks(current, params_.features, tiles_).threshold;
+  field_.blocks.resize(tiles_.size());
+  field_.feature_blocks = 0;
+  field_.trusted_blocks = 0;
+  vectors_.clear();
+  vector_block_.clear();
+  floors_.clear();
+  for (std::size_t i = 0; i < tiles_.size(); ++i) {
+    BlockMotion& b = field_.blocks[i];
+    b = BlockMotion{};
+    b.tile = tiles_[i];
+    // Grid pixel (x, r) is frame pixel (x, r * scale + offset); centres use pixel-centre coordinates.
+    b.centre_px = {b.tile.x + (bs - 1) / 2.0, (b.tile.y + (bs - 1) / 2.0) * row_scale + row_offset};
+    if (!b.tile.feature) continue;
+    ++field_.feature_blocks;
+    b.match = matchBlock(current, previous, b.tile.x, b.tile.y, search, workspace_);
+    if (b.match.valid) floors_.push_back(sadCone(b.match).floor);
+  }
+  // The frame's typical floor (noise, aliasing) sets the scale of the adaptive rule (a).
+  double frame_floor = 0.0;
+  if (!floors_.empty()) {
+    auto mid = floors_.begin() + static_cast<std::ptrdiff_t>(floors_.size() / 2);
+    std::nth_element(floors_.begin(), mid, floors_.end());
+    frame_floor = *mid;
+  }
+  for (std::size_t i = 0; i < tiles_.size(); ++i) {
+    BlockMotion& b = field_.blocks[i];
+    if (!b.tile.feature) continue;
+    b.status = judgeMatch(b.match, bs, params_.trust, frame_floor);
+    if (b.status != BlockStatus::trusted) continue;
+    double dx = b.match.dx;
+    double dy = b.match.dy;
+    if (params_.subpixel) {
+      const auto& n = b.match.neighbour_sad;
+      const double s0 = b.match.sad_min;
+      switch (params_.subpixel_fit) {
+        case SubpixelFit::equiangular:
+          dx += equiangularOffset(n[0], s0, n[1]);
+          dy += equiangularOffset(n[2], s0, n[3]);
+          break;
+        case SubpixelFit::parabola:
+          dx += parabolaOffset(n[0], s0, n[1]);
+          dy += parabolaOffset(n[2], s0, n[3]);
+          break;
+        case SubpixelFit::lucas_kanade:
+          // Start from the equiangular estimate; it is kept if the gradient refinement fails.
+          dx += equiangularOffset(n[0], s0, n[1]);
+          dy += equiangularOffset(n[2], s0, n[3]);
+          refineLucasKanade(current, previous, b.tile.x, b.tile.y, bs, dx, dy);
+          break;
+      }
+    }
+    b.u_px = dx;
+    b.v_px = dy * row_scale;
+    ++field_.trusted_blocks;
+    vectors_.push_back({b.u_px, b.v_px, b.centre_px});
+    vector_block_.push_back(i);
+  }
+  field_.direction = findDirection(vectors_, params_.principal_point_px, params_.direction);
+  for (std::size_t k = 0; k < vectors_.size(); ++k) {
+    field_.blocks[vector_block_[k]].direction_vector = field_.direction.is_direction_vector[k];
+  }
+  return field_;
+}
+
+}  // namespace monoalt::vision

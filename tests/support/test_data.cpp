@@ -1,0 +1,55 @@
+// Test fixtures: paths into data/ and cached real photographs.
+#include "support/test_data.hpp"
+
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace monoalt::test {
+
+std::string dataPath(const std::string& relative) { return std::string(MONOALT_DATA_DIR) + "/" + relative; }
+
+const cv::Mat& aerialTexture(const std::string& name, double scale) {
+  static std::map<std::pair<std::string, double>, cv::Mat> cache;
+  auto key = std::make_pair(name, scale);
+  auto it = cache.find(key);
+  if (it != cache.end()) return it->second;
+  cv::Mat img = cv::imread(dataPath("textures/" + name), cv::IMREAD_COLOR);
+  if (img.empty()) throw std::runtime_error("cannot read texture " + dataPath("textures/" + name));
+  if (scale != 1.0) {
+    cv::Mat small;
+    cv::resize(img, small, cv::Size(), scale, scale, cv::INTER_AREA);
+    img = small;
+  }
+  return cache.emplace(key, img).first->second;
+}
+
+const std::vector<std::string>& aerialTextureNames() {
+  static const std::vector<std::string> names = {"aerial_construction_roads_1.jpg",
+                                                 "aerial_farm_road_nir_1.jpg", "aerial_island_town_1.jpg"};
+  return names;
+}
+
+cv::Mat greyCrop(const cv::Mat& bgr, int x, int y, int w, int h) {
+  cv::Mat grey;
+  cv::cvtColor(bgr(cv::Rect(x, y, w, h)), grey, cv::COLOR_BGR2GRAY);
+  return grey;
+}
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    ADD_FAILURE() << "cannot read " << path;
+    return {};
+  }
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace monoalt::test

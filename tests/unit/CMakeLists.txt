@@ -1,0 +1,6 @@
+add_subdirectory(vision)
+add_subdirectory(gps)
+add_subdirectory(altitude)
+add_subdirectory(control)
+add_subdirectory(sim)
+add_subdirectory(runtime)

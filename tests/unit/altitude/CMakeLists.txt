@@ -1,0 +1,2 @@
+monoalt_test(test_altitude SOURCES test_calibration_table.cpp test_filter.cpp
+  LIBS monoalt::altitude LABELS unit)

@@ -1,0 +1,1 @@
+monoalt_test(test_gps SOURCES test_nmea.cpp test_ground_speed.cpp LIBS monoalt::gps LABELS unit)

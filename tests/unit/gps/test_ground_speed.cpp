@@ -1,0 +1,392 @@
+// Ground speed tests: synthetic straight-line flights with known speed, noise-free and noisy.
+#include <gtest/gtest.h>
+
+#include <GeographicLib/Geodesic.hpp>
+#include <GeographicLib/LocalCartesian.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <random>
+#include <vector>
+
+#include "monoalt/core/time.hpp"
+#include "monoalt/gps/ground_speed.hpp"
+#include "monoalt/gps/nmea.hpp"
+#include "support/test_data.hpp"
+
+namespace monoalt::gps {
+namespace {
+
+const double kStart_s = core::utcSeconds(2024, 5, 1, 10 * 3600.0);
+constexpr double kLat0_deg = 48.2175;
+constexpr double kLon0_deg = 8.4145;
+
+struct Noise {
+  double position_m = 0.0;  // per axis
+  double speed_mps = 0.0;
+  double course_deg = 0.0;
+};
+
+struct Flight {
+  std::vector<core::GpsFix> fixes;
+  std::vector<double> true_speed_mps;
+  std::vector<double> true_course_deg;
+};
+
+/// Fixes along one geodesic from (kLat0, kLon0) with azimuth `course0_deg`; the distance flown
+/// at time t is `distance(t)`, its derivative `speed(t)`. Receiver speed/course when `receiver`.
+Flight flyGeodesic(double course0_deg, double rate_hz, double duration_s,
+                   const std::function<double(double)>& distance_m, const std::function<double(double)>& speed_mps,
+                   bool receiver, const Noise& noise, unsigned seed) {
+  const GeographicLib::Geodesic& geod = GeographicLib::Geodesic::WGS84();
+  const GeographicLib::LocalCartesian plane(kLat0_deg, kLon0_deg, 0.0);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  Flight out;
+  const int n = static_cast<int>(std::lround(duration_s * rate_hz)) + 1;
+  for (int k = 0; k < n; ++k) {
+    core::GpsFix f;
+    f.utc_s = kStart_s + k / rate_hz;
+    // Distance from the stored time, so that time rounding cannot look like a speed error.
+    const double t = f.utc_s - kStart_s;
+    double lat = 0.0;
+    double lon = 0.0;
+    double azi2 = 0.0;
+    geod.Direct(kLat0_deg, kLon0_deg, course0_deg, distance_m(t), lat, lon, azi2);
+    if (noise.position_m > 0.0) {
+      double x = 0.0;
+      double y = 0.0;
+      double z = 0.0;
+      plane.Forward(lat, lon, 0.0, x, y, z);
+      double h = 0.0;
+      plane.Reverse(x + noise.position_m * gauss(rng), y + noise.position_m * gauss(rng), z, lat, lon, h);
+    }
+    f.has_position = true;
+    f.quality = 1;
+    f.lat_deg = lat;
+    f.lon_deg = lon;
+    const double azi = std::fmod(azi2 + 360.0, 360.0);
+    if (receiver) {
+      f.speed_mps = speed_mps(t) + noise.speed_mps * gauss(rng);
+      f.course_deg = std::fmod(azi + noise.course_deg * gauss(rng) + 360.0, 360.0);
+    }
+    out.fixes.push_back(f);
+    out.true_speed_mps.push_back(speed_mps(t));
+    out.true_course_deg.push_back(azi);
+  }
+  return out;
+}
+
+Flight straight(double speed_mps, double course_deg, double rate_hz, double duration_s, bool receiver,
+                const Noise& noise = {}, unsigned seed = 1) {
+  return flyGeodesic(
+      course_deg, rate_hz, duration_s, [=](double t) { return speed_mps * t; }, [=](double) { return speed_mps; },
+      receiver, noise, seed);
+}
+
+GroundSpeedParams paramsFor(SpeedSource source) {
+  GroundSpeedParams p;
+  p.source = source;
+  return p;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? core::kNaN : v[v.size() / 2];
+}
+
+/// |estimate - truth| at the fixes from `first` on.
+std::vector<double> errors(const GroundSpeedEstimator& e, const Flight& f, std::size_t first) {
+  std::vector<double> out;
+  for (std::size_t i = first; i < f.fixes.size(); ++i) out.push_back(std::abs(e.speedAtFixes()[i] - f.true_speed_mps[i]));
+  return out;
+}
+
+double courseError(double a_deg, double b_deg) { return std::abs(std::remainder(a_deg - b_deg, 360.0)); }
+
+TEST(GroundSpeedGeodesic, ExactOnNoiseFreeStraightLine) {
+  const Flight f = straight(12.0, 37.0, 10.0, 60.0, false);
+  const GroundSpeedEstimator e(f.fixes, paramsFor(SpeedSource::geodesic));
+  ASSERT_EQ(e.speedAtFixes().size(), f.fixes.size());
+  EXPECT_TRUE(std::isnan(e.speedAtFixes()[0])) << "one fix has no speed";
+  for (std::size_t i = 1; i < f.fixes.size(); ++i) {
+    ASSERT_NEAR(e.speedAtFixes()[i], 12.0, 12.0 * 1e-6) << "fix " << i;
+    const SpeedSample s = e.speedAt(f.fixes[i].utc_s);
+    ASSERT_TRUE(s.valid);
+    EXPECT_LT(courseError(s.course_deg, f.true_course_deg[i]), 1e-6);
+  }
+}
+
+TEST(GroundSpeedGeodesic, AveragesOverTheWindowOrUsesThePreviousFix) {
+  // 10 m/s, then 14 m/s from t = 5 s.
+  const auto distance = [](double t) { return t < 5.0 ? 10.0 * t : 50.0 + 14.0 * (t - 5.0); };
+  const auto speed = [](double t) { return t < 5.0 ? 10.0 : 14.0; };
+  const Flight f = flyGeodesic(37.0, 10.0, 10.0, distance, speed, false, {}, 1);
+  GroundSpeedParams p = paramsFor(SpeedSource::geodesic);
+  p.window_s = 0.5;
+  const GroundSpeedEstimator windowed(f.fixes, p);
+  // At t = 5.3 s the window [4.8, 5.3] holds 0.2 s at 10 m/s and 0.3 s at 14 m/s.
+  EXPECT_NEAR(windowed.speedAtFixes()[53], (0.2 * 10.0 + 0.3 * 14.0) / 0.5, 1e-5);
+  EXPECT_NEAR(windowed.speedAtFixes()[40], 10.0, 1e-5);
+  EXPECT_NEAR(windowed.speedAtFixes()[60], 14.0, 1e-5);
+  p.window_s = 0.05;  // shorter than the fix interval: the previous fix is used
+  const GroundSpeedEstimator pairwise(f.fixes, p);
+  EXPECT_NEAR(pairwise.speedAtFixes()[51], 14.0, 1e-5);
+  EXPECT_NEAR(pairwise.speedAtFixes()[50], 10.0, 1e-5);
+}
+
+TEST(GroundSpeedGeodesic, SkipsFixesWithoutPosition) {
+  Flight f = straight(12.0, 37.0, 1.0, 10.0, false);
+  f.fixes[5].has_position = false;
+  const GroundSpeedEstimator e(f.fixes, paramsFor(SpeedSource::geodesic));
+  EXPECT_TRUE(std::isnan(e.speedAtFixes()[5]));
+  EXPECT_NEAR(e.speedAtFixes()[6], 12.0, 1e-5) << "from fix 4 over 2 s";
+}
+
+TEST(GroundSpeedReceiver, PassesThroughAndInterpolates) {
+  const Flight f = straight(12.0, 37.0, 10.0, 10.0, true, {0.0, 0.05, 0.5}, 3);
+  const GroundSpeedEstimator e(f.fixes, paramsFor(SpeedSource::receiver));
+  for (std::size_t i = 0; i < f.fixes.size(); ++i) {
+    EXPECT_EQ(e.speedAtFixes()[i], f.fixes[i].speed_mps);
+    const SpeedSample s = e.speedAt(f.fixes[i].utc_s);
+    ASSERT_TRUE(s.valid);
+    EXPECT_EQ(s.speed_mps, f.fixes[i].speed_mps);
+    EXPECT_NEAR(s.course_deg, f.fixes[i].course_deg, 1e-9);
+    EXPECT_EQ(s.age_s, 0.0);
+  }
+  const double t = 0.25 * f.fixes[10].utc_s + 0.75 * f.fixes[11].utc_s;
+  const SpeedSample s = e.speedAt(t);
+  ASSERT_TRUE(s.valid);
+  EXPECT_NEAR(s.speed_mps, 0.25 * f.fixes[10].speed_mps + 0.75 * f.fixes[11].speed_mps, 1e-6);
+  EXPECT_NEAR(s.age_s, 0.075, 1e-6);
+  EXPECT_TRUE(s.reason.empty());
+}
+
+TEST(GroundSpeedReceiver, CourseTakesTheShortArcThroughNorth) {
+  std::vector<core::GpsFix> fixes(2);
+  fixes[0].utc_s = kStart_s;
+  fixes[0].speed_mps = 10.0;
+  fixes[0].course_deg = 350.0;
+  fixes[1].utc_s = kStart_s + 1.0;
+  fixes[1].speed_mps = 12.0;
+  fixes[1].course_deg = 10.0;
+  const GroundSpeedEstimator e(fixes, paramsFor(SpeedSource::receiver));
+  const SpeedSample mid = e.speedAt(kStart_s + 0.5);
+  ASSERT_TRUE(mid.valid);
+  EXPECT_NEAR(mid.speed_mps, 11.0, 1e-9);
+  EXPECT_NEAR(courseError(mid.course_deg, 0.0), 0.0, 1e-9);
+  EXPECT_GE(mid.course_deg, 0.0);
+  EXPECT_LT(mid.course_deg, 360.0);
+  const SpeedSample quarter = e.speedAt(kStart_s + 0.25);
+  EXPECT_NEAR(quarter.course_deg, 355.0, 1e-9);
+}
+
+TEST(GroundSpeedStaleness, HoldsThenGoesStaleAndExplainsWhy) {
+  const Flight f = straight(12.0, 37.0, 10.0, 5.0, true);
+  const GroundSpeedEstimator e(f.fixes, paramsFor(SpeedSource::receiver));
+  const double first = f.fixes.front().utc_s;
+  const double last = f.fixes.back().utc_s;
+
+  const SpeedSample before = e.speedAt(first - 0.01);
+  EXPECT_FALSE(before.valid);
+  EXPECT_EQ(before.reason, "no fix before t");
+  EXPECT_TRUE(std::isnan(before.speed_mps));
+
+  const SpeedSample held = e.speedAt(last + 0.5);
+  ASSERT_TRUE(held.valid);
+  EXPECT_EQ(held.speed_mps, f.fixes.back().speed_mps);
+  EXPECT_NEAR(held.age_s, 0.5, 1e-6);
+
+  const SpeedSample edge = e.speedAt(last + 1.0);
+  EXPECT_TRUE(edge.valid) << "an age of exactly max_age_s is still fresh";
+
+  const SpeedSample stale = e.speedAt(last + 1.3);
+  EXPECT_FALSE(stale.valid);
+  EXPECT_EQ(stale.reason, "stale (age 1.3 s > 1.0 s)");
+  EXPECT_NEAR(stale.age_s, 1.3, 1e-6);
+  EXPECT_TRUE(std::isnan(stale.speed_mps));
+
+  EXPECT_FALSE(e.speedAt(core::kNaN).valid);
+  const GroundSpeedEstimator empty({}, paramsFor(SpeedSource::fused));
+  EXPECT_EQ(empty.speedAt(last).reason, "no fix before t");
+}
+
+TEST(GroundSpeedStaleness, AgeCountsFromTheNewestFixWithASpeed) {
+  Flight f = straight(12.0, 37.0, 10.0, 5.0, true);
+  // The receiver lost its fix for the last 1.5 s: fixes without position or speed.
+  for (std::size_t i = f.fixes.size() - 15; i < f.fixes.size(); ++i) {
+    f.fixes[i].has_position = false;
+    f.fixes[i].speed_mps = core::kNaN;
+  }
+  for (const SpeedSource source : {SpeedSource::receiver, SpeedSource::fused, SpeedSource::geodesic}) {
+    const GroundSpeedEstimator e(f.fixes, paramsFor(source));
+    const SpeedSample s = e.speedAt(f.fixes.back().utc_s);
+    EXPECT_FALSE(s.valid);
+    EXPECT_EQ(s.reason, "stale (age 1.5 s > 1.0 s)");
+  }
+  std::vector<core::GpsFix> no_speed = f.fixes;
+  for (core::GpsFix& x : no_speed) x.speed_mps = core::kNaN;
+  const GroundSpeedEstimator receiver(no_speed, paramsFor(SpeedSource::receiver));
+  const SpeedSample s = receiver.speedAt(no_speed[10].utc_s);
+  EXPECT_FALSE(s.valid);
+  EXPECT_EQ(s.reason, "no speed estimate at or before t");
+}
+
+TEST(GroundSpeedFused, NoiseFreePositionsOnlyStartFromTheFirstTwoFixes) {
+  const Flight f = straight(12.0, 37.0, 10.0, 30.0, false);
+  const GroundSpeedEstimator e(f.fixes, paramsFor(SpeedSource::fused));
+  EXPECT_TRUE(std::isnan(e.speedAtFixes()[0])) << "no velocity from one position";
+  for (std::size_t i = 1; i < f.fixes.size(); ++i) {
+    ASSERT_NEAR(e.speedAtFixes()[i], 12.0, 1e-4) << "fix " << i;
+    ASSERT_LT(courseError(e.speedAt(f.fixes[i].utc_s).course_deg, f.true_course_deg[i]), 1e-3);
+  }
+}
+
+TEST(GroundSpeedFused, NoiseFreeWithReceiverStartsFromTheReceiver) {
+  const Flight f = straight(12.0, 37.0, 10.0, 30.0, true);
+  const GroundSpeedEstimator e(f.fixes, paramsFor(SpeedSource::fused));
+  EXPECT_EQ(e.speedAtFixes()[0], 12.0);
+  for (std::size_t i = 0; i < f.fixes.size(); ++i) ASSERT_NEAR(e.speedAtFixes()[i], 12.0, 1e-4) << "fix " << i;
+}
+
+TEST(GroundSpeedFused, BeatsTheReceiverNoiseOnAStraightLine) {
+  // 12 m/s at 37 degrees, 10 Hz, 2 m position noise, receiver speed noise 0.05 m/s.
+  const Noise noise{2.0, 0.05, 0.5};
+  std::vector<double> fused_err;
+  std::vector<double> default_err;
+  std::vector<double> receiver_err;
+  std::vector<double> geodesic_err;
+  for (unsigned seed = 1; seed <= 5; ++seed) {
+    const Flight f = straight(12.0, 37.0, 10.0, 120.0, true, noise, seed);
+    const std::size_t settled = 100;  // 10 s
+    // A straight, steady flight: the filter may assume gentle accelerations.
+    GroundSpeedParams steady = paramsFor(SpeedSource::fused);
+    steady.accel_noise_mps2 = 0.05;
+    for (double x : errors(GroundSpeedEstimator(f.fixes, steady), f, settled)) fused_err.push_back(x);
+    for (double x : errors(GroundSpeedEstimator(f.fixes, paramsFor(SpeedSource::fused)), f, settled)) {
+      default_err.push_back(x);
+    }
+    for (double x : errors(GroundSpeedEstimator(f.fixes, paramsFor(SpeedSource::receiver)), f, settled)) {
+      receiver_err.push_back(x);
+    }
+    for (double x : errors(GroundSpeedEstimator(f.fixes, paramsFor(SpeedSource::geodesic)), f, settled)) {
+      geodesic_err.push_back(x);
+    }
+  }
+  const double fused = median(fused_err);
+  const double defaults = median(default_err);
+  const double receiver = median(receiver_err);
+  const double geodesic = median(geodesic_err);
+  RecordProperty("fused_median_err_mps", std::to_string(fused));
+  RecordProperty("default_median_err_mps", std::to_string(defaults));
+  // A Gaussian's median |error| is 0.674 sigma: 0.034 m/s for the receiver.
+  EXPECT_NEAR(receiver, 0.674 * 0.05, 0.004);
+  EXPECT_LT(fused, 0.02);
+  EXPECT_LT(fused, 0.6 * receiver);
+  EXPECT_LT(defaults, receiver) << "the default tuning must not be worse than the raw receiver";
+  // The paper's method, over 0.5 s with 2 m position noise, is far worse: that is why fused exists.
+  EXPECT_GT(geodesic, 10.0 * fused);
+}
+
+TEST(GroundSpeedFused, FollowsASpeedChange) {
+  // 10 m/s, accelerating at 1 m/s^2 from t = 20 s to t = 30 s, then 20 m/s.
+  const auto distance = [](double t) {
+    if (t < 20.0) return 10.0 * t;
+    if (t < 30.0) return 200.0 + 10.0 * (t - 20.0) + 0.5 * (t - 20.0) * (t - 20.0);
+    return 350.0 + 20.0 * (t - 30.0);
+  };
+  const auto speed = [](double t) { return t < 20.0 ? 10.0 : t < 30.0 ? 10.0 + (t - 20.0) : 20.0; };
+  const Flight f = flyGeodesic(200.0, 10.0, 50.0, distance, speed, true, {2.0, 0.05, 0.5}, 11);
+  const GroundSpeedEstimator e(f.fixes, paramsFor(SpeedSource::fused));
+  double worst = 0.0;
+  for (std::size_t i = 10; i < f.fixes.size(); ++i) {
+    worst = std::max(worst, std::abs(e.speedAtFixes()[i] - f.true_speed_mps[i]));
+  }
+  EXPECT_LT(worst, 0.25) << "lag through a 1 m/s^2 acceleration with the default tuning";
+}
+
+TEST(GroundSpeedFused, AGapLongerThanTwoSecondsRestarts) {
+  // 12 m/s at 37 degrees, then silence, then 20 m/s at 90 degrees from the same start point.
+  const auto run = [](double gap_s) {
+    Flight a = straight(12.0, 37.0, 10.0, 10.0, true);
+    const Flight b = straight(20.0, 90.0, 10.0, 10.0, true);
+    for (core::GpsFix fix : b.fixes) {
+      fix.utc_s += 10.0 + gap_s;
+      a.fixes.push_back(fix);
+    }
+    return a.fixes;
+  };
+  const std::vector<core::GpsFix> long_gap = run(2.5);
+  const GroundSpeedEstimator restarted(long_gap, paramsFor(SpeedSource::fused));
+  const std::size_t after = 101;  // first fix after the gap
+  EXPECT_NEAR(restarted.speedAtFixes()[after], 20.0, 1e-9) << "a fresh start takes the receiver's velocity";
+  EXPECT_NEAR(restarted.speedAt(long_gap[after].utc_s).course_deg, 90.0, 1e-6);
+
+  const std::vector<core::GpsFix> short_gap = run(1.5);
+  const GroundSpeedEstimator continued(short_gap, paramsFor(SpeedSource::fused));
+  const double blended = continued.speedAtFixes()[after];
+  EXPECT_GT(std::abs(blended - 20.0), 0.01) << "within 2 s the filter carries on and blends";
+  for (std::size_t i = after; i < short_gap.size(); ++i) EXPECT_TRUE(std::isfinite(continued.speedAtFixes()[i]));
+}
+
+TEST(GroundSpeedFused, SpeedWithoutCourseAndFixesWithoutPosition) {
+  Flight f = straight(12.0, 37.0, 10.0, 20.0, true, {1.0, 0.05, 0.5}, 5);
+  for (std::size_t i = 0; i < f.fixes.size(); ++i) {
+    if (i % 3 == 0) f.fixes[i].course_deg = core::kNaN;  // speed only
+    if (i % 7 == 3) f.fixes[i].has_position = false;     // velocity only
+  }
+  const GroundSpeedEstimator e(f.fixes, paramsFor(SpeedSource::fused));
+  for (std::size_t i = 1; i < f.fixes.size(); ++i) {
+    ASSERT_TRUE(std::isfinite(e.speedAtFixes()[i])) << "fix " << i;
+  }
+  EXPECT_LT(median(errors(e, f, 50)), 0.05);
+}
+
+TEST(GroundSpeed, DeterministicAndPure) {
+  const Flight f = straight(12.0, 37.0, 10.0, 20.0, true, {2.0, 0.05, 0.5}, 9);
+  for (const SpeedSource source : {SpeedSource::geodesic, SpeedSource::receiver, SpeedSource::fused}) {
+    const GroundSpeedEstimator a(f.fixes, paramsFor(source));
+    const GroundSpeedEstimator b(f.fixes, paramsFor(source));
+    ASSERT_EQ(a.speedAtFixes().size(), b.speedAtFixes().size());
+    for (std::size_t i = 0; i < a.speedAtFixes().size(); ++i) {
+      const double x = a.speedAtFixes()[i];
+      const double y = b.speedAtFixes()[i];
+      EXPECT_TRUE(x == y || (std::isnan(x) && std::isnan(y)));
+    }
+    const double t = f.fixes[77].utc_s + 0.03;
+    EXPECT_EQ(a.speedAt(t).speed_mps, a.speedAt(t).speed_mps);
+    EXPECT_EQ(a.speedAt(t).speed_mps, b.speedAt(t).speed_mps);
+  }
+}
+
+TEST(GroundSpeed, UnsortedInputIsOrdered) {
+  const Flight f = straight(12.0, 37.0, 10.0, 5.0, true);
+  std::vector<core::GpsFix> shuffled = f.fixes;
+  std::mt19937 rng(4);
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  shuffled.push_back(f.fixes[3]);  // a duplicate time
+  const GroundSpeedEstimator e(shuffled, paramsFor(SpeedSource::receiver));
+  ASSERT_EQ(e.fixes().size(), f.fixes.size());
+  for (std::size_t i = 1; i < e.fixes().size(); ++i) EXPECT_GT(e.fixes()[i].utc_s, e.fixes()[i - 1].utc_s);
+}
+
+TEST(GroundSpeedRealLog, FusedAgreesWithTheGarminReceiver) {
+  // 2 s fixes with gaps of up to 16 s: the filter restarts at every long gap.
+  const NmeaLog log = parseNmea(test::readFile(test::dataPath("nmea/nmea_car_garmin_geko301_regensburg.nmea")));
+  const GroundSpeedEstimator fused(log.fixes, paramsFor(SpeedSource::fused));
+  const GroundSpeedEstimator receiver(log.fixes, paramsFor(SpeedSource::receiver));
+  std::vector<double> diff;
+  for (std::size_t i = 0; i < log.fixes.size(); ++i) {
+    const double a = fused.speedAtFixes()[i];
+    const double b = receiver.speedAtFixes()[i];
+    if (std::isfinite(a) && std::isfinite(b)) diff.push_back(std::abs(a - b));
+  }
+  ASSERT_GT(diff.size(), 700u);
+  // The receiver prints 0.1 kn (0.05 m/s); a car's speed changes by metres per second between
+  // 2 s fixes, so the filter smooths more than that, but not much.
+  EXPECT_LT(median(diff), 0.3);
+}
+
+}  // namespace
+}  // namespace monoalt::gps

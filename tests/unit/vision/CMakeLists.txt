@@ -1,0 +1,1 @@
+# Vision unit tests: being written.
