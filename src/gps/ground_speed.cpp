@@ -2,6 +2,7 @@
 #include "monoalt/gps/ground_speed.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -28,8 +29,6 @@ constexpr double kMinSpeedForSpeedOnly_mps = 1.0;
 
 using Vec2 = Eigen::Vector2d;
 using Mat2 = Eigen::Matrix2d;
-using Vec4 = Eigen::Matrix<double, 4, 1>;
-using Mat4 = Eigen::Matrix<double, 4, 4>;
 
 double wrap360(double deg) {
   double r = std::fmod(deg, 360.0);
@@ -69,14 +68,78 @@ void geodesicSpeeds(const std::vector<core::GpsFix>& fixes, double window_s, std
   }
 }
 
-/// Constant-velocity Kalman filter, state [east, north, v_east, v_north] in a tangent plane.
+/// Running estimate of the epoch-to-epoch position sigma from the third differences of evenly
+/// spaced positions, p3 - 3 p2 + 3 p1 - p0: white noise of sigma s gives a variance of 20 s^2 per
+/// axis, while a motion of constant acceleration gives zero (a jerk j gives j dt^3, negligible at
+/// GPS rates), and so does any slow wander of the position error.
+class PositionScatter {
+public:
+  void clear() {
+    count_ = 0;
+    filled_ = 0;
+    next_ = 0;
+  }
+
+  void add(double t_s, const Vec2& p) {
+    if (count_ == kHistory) {
+      std::rotate(t_.begin(), t_.begin() + 1, t_.end());
+      std::rotate(p_.begin(), p_.begin() + 1, p_.end());
+      --count_;
+    }
+    t_[count_] = t_s;
+    p_[count_] = p;
+    ++count_;
+    if (count_ < kHistory) return;
+    const double dt = t_[1] - t_[0];
+    for (std::size_t i = 2; i < kHistory; ++i) {
+      if (std::abs(t_[i] - t_[i - 1] - dt) > kEvenTolerance * dt) return;  // unevenly spaced
+    }
+    const Vec2 d3 = p_[3] - 3.0 * p_[2] + 3.0 * p_[1] - p_[0];
+    sum_sq_[next_] = d3.squaredNorm() / (2.0 * 20.0);
+    next_ = (next_ + 1) % kWindow;
+    filled_ = std::min(filled_ + 1, kWindow);
+  }
+
+  /// Mean per-axis variance over the window, or NaN until enough epochs were seen.
+  [[nodiscard]] double variance() const {
+    if (filled_ < kMinEpochs) return core::kNaN;
+    double sum = 0.0;
+    for (std::size_t i = 0; i < filled_; ++i) sum += sum_sq_[i];
+    return sum / static_cast<double>(filled_);
+  }
+
+private:
+  static constexpr std::size_t kHistory = 4;
+  static constexpr std::size_t kWindow = 50;     // epochs (5 s at 10 Hz)
+  static constexpr std::size_t kMinEpochs = 10;  // 20 squares: sigma known to about 16%
+  static constexpr double kEvenTolerance = 0.01;
+  std::array<double, kHistory> t_{};
+  std::array<Vec2, kHistory> p_{};
+  std::array<double, kWindow> sum_sq_{};
+  std::size_t count_ = 0;
+  std::size_t filled_ = 0;
+  std::size_t next_ = 0;
+};
+
+/// Kalman filter in a tangent plane, state [s, u, a, c] per axis (east, north): s the position
+/// the fixes report, u and a its velocity and acceleration, c the velocity of the position error
+/// (its slow wander). The true velocity is u - c: the positions give u with very little short-term
+/// noise, the receiver's speed and course give u - c, so the filter learns the wander's velocity
+/// c and keeps the positions' precision without their drift. White jerk and acceleration drive
+/// (s, u, a); c is a first-order Gauss-Markov process.
 class VelocityFilter {
 public:
   explicit VelocityFilter(const GroundSpeedParams& p)
-      : q_(p.accel_noise_mps2 * p.accel_noise_mps2),
-        r_pos_(std::max(p.position_sigma_m, 1e-3) * std::max(p.position_sigma_m, 1e-3)),
+      : q_snap_(p.snap_noise_mps4 * p.snap_noise_mps4),
+        q_jerk_(p.jerk_noise_mps3 * p.jerk_noise_mps3),
+        q_accel_(p.accel_noise_mps2 * p.accel_noise_mps2),
+        r_pos_fixed_(std::max(p.position_sigma_m, 1e-4) * std::max(p.position_sigma_m, 1e-4)),
+        r_pos_min_(std::max(p.position_sigma_min_m, 1e-4) * std::max(p.position_sigma_min_m, 1e-4)),
+        adapt_(p.adapt_position_sigma),
         sigma_speed_(std::max(p.speed_sigma_mps, 1e-4)),
-        sigma_course_rad_(std::max(p.course_sigma_deg, 0.0) * kDegToRad) {}
+        sigma_course_rad_(std::max(p.course_sigma_deg, 0.0) * kDegToRad),
+        drift_var_(std::max(p.drift_rate_sigma_mps, 0.0) * std::max(p.drift_rate_sigma_mps, 0.0)),
+        drift_time_s_(std::max(p.drift_rate_time_s, 1e-3)) {}
 
   /// Runs the filter over the fix and returns (speed, course) after its update, NaN if none.
   std::pair<double, double> step(const core::GpsFix& f) {
@@ -89,12 +152,13 @@ public:
       start(f);
       return output(f);
     }
-    const bool speed_usable = speed_only && velocity_known_ && x_.tail<2>().norm() >= kMinSpeedForSpeedOnly_mps;
+    const bool speed_usable = speed_only && velocity_known_ && velocity().norm() >= kMinSpeedForSpeedOnly_mps;
     if (!pos && !vel && !speed_usable) return none();  // nothing to learn from this fix
 
     predict(f.utc_s - last_s_);
     last_s_ = f.utc_s;
     const Mat2 m = rotationAt(f);
+    if (pos) scatter_.add(f.utc_s, measuredPosition(f));
     if (vel && !velocity_known_ && pos) {
       start(f);  // the first fix gave a position only: begin again here, with a velocity
     } else if (vel && !velocity_known_) {
@@ -113,94 +177,165 @@ public:
   }
 
 private:
-  using H2 = Eigen::Matrix<double, 2, 4>;
+  static constexpr int kN = 10;
+  using Vec8 = Eigen::Matrix<double, kN, 1>;
+  using Mat8 = Eigen::Matrix<double, kN, kN>;
+  using H2 = Eigen::Matrix<double, 2, kN>;
+  // Offsets of the 2-vectors in the state.
+  static constexpr int kS = 0;
+  static constexpr int kU = 2;
+  static constexpr int kA = 4;
+  static constexpr int kJ = 6;
+  static constexpr int kC = 8;
+  static constexpr int kOrder = 4;  // s, u, a, j per axis
+  // Prior sigma of the acceleration at a start: a manoeuvring aircraft, not a rocket.
+  static constexpr double kStartAccelSigma_mps2 = 1.0;
+  static constexpr double kStartJerkSigma_mps3 = 1.0;
 
   static std::pair<double, double> none() { return {core::kNaN, core::kNaN}; }
 
+  [[nodiscard]] Vec2 velocity() const { return x_.segment<2>(kU) - x_.segment<2>(kC); }
+
   static H2 positionH() {
     H2 h = H2::Zero();
-    h(0, 0) = h(1, 1) = 1.0;
+    h(0, kS) = h(1, kS + 1) = 1.0;
     return h;
   }
 
-  Mat2 positionR() const { return Mat2::Identity() * r_pos_; }
+  [[nodiscard]] double positionVariance() const {
+    if (!adapt_) return r_pos_fixed_;
+    const double v = scatter_.variance();
+    return std::isfinite(v) ? std::max(v, r_pos_min_) : r_pos_fixed_;
+  }
 
+  [[nodiscard]] Mat2 positionR() const { return Mat2::Identity() * positionVariance(); }
+
+  /// The receiver measures the true velocity u - c.
   static H2 velocityH() {
     H2 h = H2::Zero();
-    h(0, 2) = h(1, 3) = 1.0;
+    h(0, kU) = h(1, kU + 1) = 1.0;
+    h(0, kC) = h(1, kC + 1) = -1.0;
     return h;
   }
 
   void start(const core::GpsFix& f) {
     // A new tangent plane per start keeps the plane's distortion negligible on long flights.
     plane_.Reset(f.lat_deg, f.lon_deg, 0.0);
+    scatter_.clear();
+    scatter_.add(f.utc_s, Vec2::Zero());
     x_.setZero();
     p_.setZero();
-    p_(0, 0) = p_(1, 1) = r_pos_;
+    p_.block<2, 2>(kS, kS) = positionR();
     velocity_known_ = false;
     started_ = true;
     last_s_ = f.utc_s;
     if (hasVelocity(f)) setVelocity(receiverVelocity(f, Mat2::Identity()));
   }
 
+  /// Starts u, a and c from a measured true velocity v = u - c (c at its prior, zero).
   void setVelocity(const std::pair<Vec2, Mat2>& v) {
-    x_.tail<2>() = v.first;
-    p_.block<2, 2>(2, 2) = v.second;
-    p_.block<2, 2>(0, 2).setZero();
-    p_.block<2, 2>(2, 0).setZero();
+    const Mat2 pc = Mat2::Identity() * drift_var_;
+    const Mat2 pss = p_.block<2, 2>(kS, kS);
+    p_.setZero();
+    p_.block<2, 2>(kS, kS) = pss;
+    x_.segment<2>(kU) = v.first;
+    x_.segment<4>(kA).setZero();
+    x_.segment<2>(kC).setZero();
+    p_.block<2, 2>(kU, kU) = v.second + pc;
+    p_.block<2, 2>(kU, kC) = pc;
+    p_.block<2, 2>(kC, kU) = pc;
+    p_.block<2, 2>(kC, kC) = pc;
+    startHigherDerivatives();
     velocity_known_ = true;
+  }
+
+  /// Acceleration and jerk at their priors, zero; a jerk that no noise drives stays zero.
+  void startHigherDerivatives() {
+    p_.block<2, 2>(kA, kA) = Mat2::Identity() * (kStartAccelSigma_mps2 * kStartAccelSigma_mps2);
+    const double jerk_var = q_snap_ > 0.0 ? kStartJerkSigma_mps3 * kStartJerkSigma_mps3 : 0.0;
+    p_.block<2, 2>(kJ, kJ) = Mat2::Identity() * jerk_var;
   }
 
   /// Second fix without any receiver velocity: difference the two positions.
   void startVelocityFromTwoFixes(const Vec2& z) {
     // predict() left the first fix's position in place while the velocity was unknown.
     const double dt = dt_;
-    const Mat2 p1 = p_.block<2, 2>(0, 0);
+    const Mat2 p1 = p_.block<2, 2>(kS, kS);
     const Mat2 r = positionR();
-    x_.tail<2>() = (z - x_.head<2>()) / dt;
-    x_.head<2>() = z;
-    p_.block<2, 2>(0, 0) = r;
-    p_.block<2, 2>(0, 2) = r / dt;
-    p_.block<2, 2>(2, 0) = r / dt;
-    p_.block<2, 2>(2, 2) = (r + p1) / (dt * dt);
+    p_.setZero();
+    x_.segment<2>(kU) = (z - x_.segment<2>(kS)) / dt;
+    x_.segment<2>(kS) = z;
+    x_.segment<4>(kA).setZero();
+    x_.segment<2>(kC).setZero();
+    p_.block<2, 2>(kS, kS) = r;
+    p_.block<2, 2>(kS, kU) = r / dt;
+    p_.block<2, 2>(kU, kS) = r / dt;
+    p_.block<2, 2>(kU, kU) = (r + p1) / (dt * dt);
+    startHigherDerivatives();
+    p_.block<2, 2>(kC, kC) = Mat2::Identity() * drift_var_;
     velocity_known_ = true;
   }
 
   void predict(double dt) {
     dt_ = dt;
     if (!velocity_known_) return;  // nothing moves the state until a velocity is known
-    Mat4 f = Mat4::Identity();
-    f(0, 2) = f(1, 3) = dt;
-    // Discretised white acceleration of spectral density q.
-    Mat4 q = Mat4::Zero();
-    const double d3 = q_ * dt * dt * dt / 3.0;
-    const double d2 = q_ * dt * dt / 2.0;
-    const double d1 = q_ * dt;
-    q(0, 0) = q(1, 1) = d3;
-    q(0, 2) = q(2, 0) = q(1, 3) = q(3, 1) = d2;
-    q(2, 2) = q(3, 3) = d1;
+    const double decay = std::exp(-dt / drift_time_s_);
+    // Per axis: [s u a j], with white snap, jerk and acceleration noise driving j, a and u.
+    const auto fact = [](int n) { return n <= 1 ? 1.0 : n == 2 ? 2.0 : 6.0; };
+    const auto power = [dt](int n) { return std::pow(dt, n); };
+    Eigen::Matrix4d fk = Eigen::Matrix4d::Zero();
+    for (int i = 0; i < kOrder; ++i) {
+      for (int j = i; j < kOrder; ++j) fk(i, j) = power(j - i) / fact(j - i);
+    }
+    Eigen::Matrix4d qk = Eigen::Matrix4d::Zero();
+    const std::array<double, 3> densities{q_accel_, q_jerk_, q_snap_};  // noise on u', a', j'
+    for (int m = 1; m < kOrder; ++m) {
+      const double qm = densities[static_cast<std::size_t>(m - 1)];
+      if (qm == 0.0) continue;
+      for (int i = 0; i <= m; ++i) {
+        for (int j = 0; j <= m; ++j) {
+          const int e = 2 * m - i - j + 1;
+          qk(i, j) += qm * power(e) / (fact(m - i) * fact(m - j) * e);
+        }
+      }
+    }
+    Mat8 f = Mat8::Zero();
+    Mat8 q = Mat8::Zero();
+    for (int axis = 0; axis < 2; ++axis) {
+      const std::array<int, kOrder> idx{kS + axis, kU + axis, kA + axis, kJ + axis};
+      for (std::size_t i = 0; i < idx.size(); ++i) {
+        for (std::size_t j = 0; j < idx.size(); ++j) {
+          f(idx[i], idx[j]) = fk(static_cast<int>(i), static_cast<int>(j));
+          q(idx[i], idx[j]) = qk(static_cast<int>(i), static_cast<int>(j));
+        }
+      }
+      f(kC + axis, kC + axis) = decay;
+      q(kC + axis, kC + axis) = drift_var_ * (1.0 - decay * decay);
+    }
     x_ = f * x_;
     p_ = f * p_ * f.transpose() + q;
   }
 
   template <int N>
-  void update(const Eigen::Matrix<double, N, 4>& h, const Eigen::Matrix<double, N, 1>& z,
+  void update(const Eigen::Matrix<double, N, kN>& h, const Eigen::Matrix<double, N, 1>& z,
               const Eigen::Matrix<double, N, N>& r) {
     const Eigen::Matrix<double, N, N> s = h * p_ * h.transpose() + r;
-    const Eigen::Matrix<double, 4, N> k = p_ * h.transpose() * s.inverse();
+    const Eigen::Matrix<double, kN, N> k = p_ * h.transpose() * s.inverse();
     x_ += k * (z - h * x_);
     // Joseph form: stays symmetric and positive definite with very unequal sigmas.
-    const Mat4 i_kh = Mat4::Identity() - k * h;
+    const Mat8 i_kh = Mat8::Identity() - k * h;
     p_ = i_kh * p_ * i_kh.transpose() + k * r * k.transpose();
     p_ = 0.5 * (p_ + p_.transpose()).eval();
   }
 
   void updateSpeed(double speed_mps) {
-    const Vec2 v = x_.tail<2>();
+    const Vec2 v = velocity();
     const double norm = v.norm();
-    Eigen::Matrix<double, 1, 4> h = Eigen::Matrix<double, 1, 4>::Zero();
-    h(0, 2) = v.x() / norm;
-    h(0, 3) = v.y() / norm;
+    Eigen::Matrix<double, 1, kN> h = Eigen::Matrix<double, 1, kN>::Zero();
+    h(0, kU) = v.x() / norm;
+    h(0, kU + 1) = v.y() / norm;
+    h(0, kC) = -h(0, kU);
+    h(0, kC + 1) = -h(0, kU + 1);
     // Linearised about the current velocity, so the innovation uses the true |v|.
     const Eigen::Matrix<double, 1, 1> z{speed_mps - norm + (h * x_)(0)};
     const Eigen::Matrix<double, 1, 1> r{sigma_speed_ * sigma_speed_};
@@ -227,7 +362,7 @@ private:
       double lat = 0.0;
       double lon = 0.0;
       double h = 0.0;
-      plane_.Reverse(x_(0), x_(1), 0.0, lat, lon, h, m);
+      plane_.Reverse(x_(kS), x_(kS + 1), 0.0, lat, lon, h, m);
     }
     Mat2 r;
     r << m[0], m[1], m[3], m[4];
@@ -248,28 +383,36 @@ private:
 
   std::pair<double, double> output(const core::GpsFix& f) const {
     if (!velocity_known_) return none();
-    const Vec2 v_local = rotationAt(f).transpose() * x_.tail<2>().eval();
+    const Vec2 v_local = rotationAt(f).transpose() * velocity();
     const double speed = v_local.norm();
-    const double course = speed > 0.0 ? wrap360(std::atan2(v_local.x(), v_local.y()) * kRadToDeg) : core::kNaN;
+    const double course =
+        speed > 0.0 ? wrap360(std::atan2(v_local.x(), v_local.y()) * kRadToDeg) : core::kNaN;
     return {speed, course};
   }
 
-  double q_;
-  double r_pos_;
+  double q_snap_;
+  double q_jerk_;
+  double q_accel_;
+  double r_pos_fixed_;
+  double r_pos_min_;
+  bool adapt_;
   double sigma_speed_;
   double sigma_course_rad_;
+  double drift_var_;
+  double drift_time_s_;
   GeographicLib::LocalCartesian plane_{GeographicLib::Geocentric::WGS84()};
-  Vec4 x_ = Vec4::Zero();
-  Mat4 p_ = Mat4::Zero();
+  PositionScatter scatter_;
+  Vec8 x_ = Vec8::Zero();
+  Mat8 p_ = Mat8::Zero();
   bool started_ = false;
   bool velocity_known_ = false;
   double last_s_ = 0.0;
   double dt_ = 0.0;
 };
 
-std::string seconds(double s) {
+std::string seconds(double s, int decimals) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.1f", s);
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, s);
   return buf;
 }
 
@@ -300,7 +443,8 @@ GroundSpeedEstimator::GroundSpeedEstimator(std::vector<core::GpsFix> fixes, Grou
       break;
     case SpeedSource::fused: {
       VelocityFilter filter(params_);
-      for (std::size_t i = 0; i < fixes_.size(); ++i) std::tie(speed_mps_[i], course_deg_[i]) = filter.step(fixes_[i]);
+      for (std::size_t i = 0; i < fixes_.size(); ++i)
+        std::tie(speed_mps_[i], course_deg_[i]) = filter.step(fixes_[i]);
       break;
     }
   }
@@ -333,9 +477,9 @@ SpeedSample GroundSpeedEstimator::speedAt(double utc_s) const {
   const std::size_t i0 = *std::prev(after);
   out.age_s = utc_s - fixes_[i0].utc_s;
   if (out.age_s > params_.max_age_s) {
-    std::string age = seconds(out.age_s);
-    const std::string limit = seconds(params_.max_age_s);
-    if (age == limit) age = std::to_string(out.age_s);  // keep "1.04 > 1.0" from reading "1.0 > 1.0"
+    std::string age = seconds(out.age_s, 1);
+    const std::string limit = seconds(params_.max_age_s, 1);
+    if (age == limit) age = seconds(out.age_s, 3);  // so that 1.04 s does not read "1.0 s > 1.0 s"
     out.reason = "stale (age " + age + " s > " + limit + " s)";
     return out;
   }

@@ -427,8 +427,9 @@ std::int64_t nearestDay(std::int64_t ref_day, std::int64_t ref_tod_us, std::int6
 
 std::string timeText(std::int64_t tod_us) {
   const std::int64_t ms = tod_us / 1000;
-  return formatted("%02d:%02d:%02d.%03d", static_cast<int>(ms / 3'600'000), static_cast<int>(ms / 60'000 % 60),
-                   static_cast<int>(ms / 1000 % 60), static_cast<int>(ms % 1000));
+  return formatted("%02d:%02d:%02d.%03d", static_cast<int>(ms / 3'600'000),
+                   static_cast<int>(ms / 60'000 % 60), static_cast<int>(ms / 1000 % 60),
+                   static_cast<int>(ms % 1000));
 }
 
 /// yyyy-mm-dd of days since 1970-01-01 (Howard Hinnant's civil_from_days).
@@ -457,16 +458,16 @@ void splitFields(std::string_view body, std::vector<std::string_view>& out) {
   std::size_t start = 0;
   while (true) {
     const std::size_t comma = body.find(',', start);
-    out.push_back(body.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
+    out.push_back(
+        body.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
 }
 
 bool isAddress(std::string_view a) {
-  return !a.empty() && std::all_of(a.begin(), a.end(), [](char c) {
-    return (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
-  });
+  return !a.empty() && std::all_of(a.begin(), a.end(),
+                                   [](char c) { return (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9'); });
 }
 
 }  // namespace
@@ -478,7 +479,8 @@ std::string checkSentence(std::string_view sentence) {
 
 std::string withChecksum(std::string_view body) {
   // The checksum covers everything between the start character and '*'.
-  const std::string_view covered = !body.empty() && (body[0] == '$' || body[0] == '!') ? body.substr(1) : body;
+  const std::string_view covered =
+      !body.empty() && (body[0] == '$' || body[0] == '!') ? body.substr(1) : body;
   return std::string(body) + formatted("*%02X", xorOf(covered));
 }
 
@@ -500,7 +502,8 @@ NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
   std::size_t pos = 0;
   while (pos < text.size()) {
     const std::size_t nl = text.find('\n', pos);
-    std::string_view line = text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
+    std::string_view line =
+        text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
     pos = nl == std::string_view::npos ? text.size() : nl + 1;
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
@@ -514,14 +517,23 @@ NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
     Check check = checkEnvelope(line);
     if (check.verdict == Verdict::ok) {
       splitFields(line.substr(1, line.find('*') - 1), fields);
-      if (!isAddress(fields[0])) check = {Verdict::malformed, "bad address field '" + std::string(fields[0].substr(0, 20)) + "'"};
+      if (!isAddress(fields[0]))
+        check = {Verdict::malformed, "bad address field '" + std::string(fields[0].substr(0, 20)) + "'"};
     }
     if (check.verdict != Verdict::ok) {
       switch (check.verdict) {
-        case Verdict::bad_checksum: ++st.bad_checksum; break;
-        case Verdict::missing_checksum: ++st.missing_checksum; break;
-        case Verdict::truncated: ++st.truncated; break;
-        default: ++st.malformed; break;
+        case Verdict::bad_checksum:
+          ++st.bad_checksum;
+          break;
+        case Verdict::missing_checksum:
+          ++st.missing_checksum;
+          break;
+        case Verdict::truncated:
+          ++st.truncated;
+          break;
+        default:
+          ++st.malformed;
+          break;
       }
       note(line_no, check.what);
       continue;
@@ -580,11 +592,13 @@ NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
   // rollover). Epochs before the first RMC date are dated backwards from it; a log without
   // any date stays on 1970-01-01.
   std::vector<std::int64_t> days(epochs.size(), 0);
-  const auto first_dated = std::find_if(epochs.begin(), epochs.end(), [](const Epoch& e) { return e.day.has_value(); });
+  const auto first_dated =
+      std::find_if(epochs.begin(), epochs.end(), [](const Epoch& e) { return e.day.has_value(); });
   const auto k = static_cast<std::size_t>(std::distance(epochs.begin(), first_dated));
   if (k < epochs.size()) {
     days[k] = *epochs[k].day;
-    for (std::size_t i = k; i-- > 0;) days[i] = nearestDay(days[i + 1], epochs[i + 1].tod_us, epochs[i].tod_us);
+    for (std::size_t i = k; i-- > 0;)
+      days[i] = nearestDay(days[i + 1], epochs[i + 1].tod_us, epochs[i].tod_us);
   }
 
   std::vector<NmeaIssue> order_issues;
@@ -606,7 +620,8 @@ NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
         if (order_issues.size() < params.max_issues) {
           const char* how = utc_us == last_utc_us ? "time repeated" : "time went backwards";
           const auto [now, before] = clocks(days[i], e.tod_us, days[last], epochs[last].tod_us);
-          order_issues.push_back({e.first_line, formatted("%s (%s after %s)", how, now.c_str(), before.c_str())});
+          order_issues.push_back(
+              {e.first_line, formatted("%s (%s after %s)", how, now.c_str(), before.c_str())});
         }
         continue;
       }

@@ -138,6 +138,8 @@ const std::vector<KeySpec>& registry() {
                            {"parabola", vision::SubpixelFit::parabola},
                            {"lucas_kanade", vision::SubpixelFit::lucas_kanade}});
                  }});
+    k.push_back({"down.lk_presmooth_sigma", "number [0, 5], 1.5: lucas_kanade pre-smoothing, grid pixels",
+                 [](const YAML::Node& n, Settings& s) { s.motion.lk_presmooth_sigma = toDouble(n, 0, 5); }});
     k.push_back({"down.trust_rule", "adaptive|paper, adaptive: SAD_min rule (a)",
                  [](const YAML::Node& n, Settings& s) {
                    s.motion.trust.rule = toEnum<vision::TrustRule>(
@@ -179,6 +181,12 @@ const std::vector<KeySpec>& registry() {
                  }});
     k.push_back({"gps.window_s", "number (0, 10], 0.5: geodesic sliding window",
                  [](const YAML::Node& n, Settings& s) { s.speed.window_s = toDouble(n, 1e-3, 10); }});
+    k.push_back({"gps.accel_noise_mps2", "number (0, 100], see code: fused filter process noise (white acceleration)",
+                 [](const YAML::Node& n, Settings& s) { s.speed.accel_noise_mps2 = toDouble(n, 1e-6, 100); }});
+    k.push_back({"gps.position_sigma_m", "number (0, 1000], 2.0: fused filter position measurement sigma",
+                 [](const YAML::Node& n, Settings& s) { s.speed.position_sigma_m = toDouble(n, 1e-6, 1000); }});
+    k.push_back({"gps.speed_sigma_mps", "number (0, 100], 0.05: fused filter receiver speed sigma",
+                 [](const YAML::Node& n, Settings& s) { s.speed.speed_sigma_mps = toDouble(n, 1e-6, 100); }});
     k.push_back({"gps.max_age_s", "number (0, 60], 1.0: older GPS speed is stale",
                  [](const YAML::Node& n, Settings& s) { s.speed.max_age_s = toDouble(n, 1e-3, 60); }});
     k.push_back({"gps.min_speed_mps", "number [0, 100], 3.0: no altitude below this ground speed",

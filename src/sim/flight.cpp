@@ -168,7 +168,6 @@ Terrain::Terrain(TerrainParams params) : params_(params) {
     throw std::invalid_argument("hills terrain needs wavelength_m > 0 and amplitude_m >= 0");
   Rng rng(params_.seed);
   const int count = rng.uniform() < 0.5 ? 3 : 4;
-  std::vector<double> weights;
   double weight_sum = 0.0;
   for (int i = 0; i < count; ++i) {
     // The first wave is the dominant one at exactly wavelength_m; the others within +-30% keep
@@ -178,11 +177,10 @@ Terrain::Terrain(TerrainParams params) : params_(params) {
     const double k = 2.0 * kPi / lambda_m;
     const double w = i == 0 ? 1.0 : rng.uniform(0.4, 0.9);
     waves_.push_back({k * std::sin(dir_rad), k * std::cos(dir_rad), rng.uniform(0.0, 2.0 * kPi), w});
-    weights.push_back(w);
     weight_sum += w;
   }
-  // Amplitudes sum to amplitude_m: the peak is reached where the phases line up.
-  for (auto& wave : waves_) wave.amp = params_.amplitude_m * wave.amp / weight_sum;
+  // Weights to amplitudes summing to amplitude_m: the peak, reached where the phases line up.
+  for (auto& wave : waves_) wave.amp *= params_.amplitude_m / weight_sum;
 }
 
 double Terrain::heightAt(double east_m, double north_m) const {

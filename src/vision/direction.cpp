@@ -52,7 +52,16 @@ DirectionResult findDirection(const std::vector<MotionVector>& vectors, cv::Poin
       best_bin = b;
     }
   }
-  r.theta_max_deg = best_bin + 0.5;
+  // The peak of a flat-topped filtered histogram (every vector in one bin gives 5 equal sums) is
+  // the middle of the plateau, not its first bin, which would sit 2 degrees low.
+  int run = 1;
+  while (run < 360) {
+    int sum = 0;
+    for (int k = -half; k <= half; ++k) sum += hist[static_cast<std::size_t>((best_bin + run + k + 720) % 360)];
+    if (sum != best_sum) break;
+    ++run;
+  }
+  r.theta_max_deg = wrap360(best_bin + (run - 1) / 2.0 + 0.5);
   double sx = 0.0, sy = 0.0;
   for (std::size_t i = 0; i < vectors.size(); ++i) {
     if (!binned[i] || circularDistanceDeg(angles[i], r.theta_max_deg) > params.tolerance_deg) continue;

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include <opencv2/imgproc.hpp>
+
 namespace monoalt::vision {
 
 MotionAnalyser::MotionAnalyser(MotionParams params) : params_(params) {}
@@ -32,12 +34,24 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
     b.match = matchBlock(current, previous, b.tile.x, b.tile.y, search, workspace_);
     if (b.match.valid) floors_.push_back(sadCone(b.match).floor);
   }
-  // The frame's typical floor (noise, aliasing) sets the scale of the adaptive rule (a).
+  // The frame's noise floor sets the scale of the adaptive rule (a); the lower quartile, so that
+  // occlusions covering most of the image cannot raise it.
   double frame_floor = 0.0;
   if (!floors_.empty()) {
-    auto mid = floors_.begin() + static_cast<std::ptrdiff_t>(floors_.size() / 2);
+    auto mid = floors_.begin() + static_cast<std::ptrdiff_t>(floors_.size() / 4);
     std::nth_element(floors_.begin(), mid, floors_.end());
     frame_floor = *mid;
+  }
+  // Gradient refinement on lightly smoothed images: the smoothing removes the aliased detail that
+  // biases a bilinear fit (worst on interlaced fields, sampled every other row).
+  cv::Mat lk_previous = previous, lk_current = current;
+  if (params_.subpixel && params_.subpixel_fit == SubpixelFit::lucas_kanade && params_.lk_presmooth_sigma > 0.0) {
+    cv::GaussianBlur(previous, smooth_previous_, {0, 0}, params_.lk_presmooth_sigma, params_.lk_presmooth_sigma,
+                     cv::BORDER_REPLICATE);
+    cv::GaussianBlur(current, smooth_current_, {0, 0}, params_.lk_presmooth_sigma, params_.lk_presmooth_sigma,
+                     cv::BORDER_REPLICATE);
+    lk_previous = smooth_previous_;
+    lk_current = smooth_current_;
   }
   for (std::size_t i = 0; i < tiles_.size(); ++i) {
     BlockMotion& b = field_.blocks[i];
@@ -62,7 +76,7 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
           // Start from the equiangular estimate; it is kept if the gradient refinement fails.
           dx += equiangularOffset(n[0], s0, n[1]);
           dy += equiangularOffset(n[2], s0, n[3]);
-          refineLucasKanade(current, previous, b.tile.x, b.tile.y, bs, dx, dy);
+          refineLucasKanade(lk_current, lk_previous, b.tile.x, b.tile.y, bs, dx, dy);
           break;
       }
     }

@@ -51,7 +51,10 @@ BlockStatus judgeMatch(const MatchResult& m, int block_size, const TrustParams& 
   const SadCone c = sadCone(m);
   const double mean_slope = 0.5 * (c.slope_x + c.slope_y);
   if (!(mean_slope > 0.0)) return BlockStatus::high_sad;
-  if (c.floor > params.floor_ratio * mean_slope && c.floor > params.noise_ratio * frame_floor) {
+  // Either rule alone may excuse a floor (low texture, or a noisy frame), but not a floor far
+  // beyond what any correct match shows (floor/slope stays below ~3 on real ground).
+  if (c.floor > params.max_floor_ratio * mean_slope ||
+      (c.floor > params.floor_ratio * mean_slope && c.floor > params.noise_ratio * frame_floor)) {
     return BlockStatus::high_sad;
   }
   // A unique V-cone rises by at least its gentler slope from the best match to any candidate two

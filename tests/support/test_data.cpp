@@ -1,7 +1,9 @@
 // Test fixtures: paths into data/ and cached real photographs.
 #include "support/test_data.hpp"
 
+#include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -50,6 +52,33 @@ std::string readFile(const std::string& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+}  // namespace monoalt::test
+
+namespace monoalt::test {
+
+std::map<std::string, std::vector<double>> readCsvColumns(const std::string& path) {
+  std::map<std::string, std::vector<double>> out;
+  std::istringstream in(readFile(path));
+  std::string line;
+  std::vector<std::string> names;
+  if (!std::getline(in, line)) return out;
+  {
+    std::istringstream hs(line);
+    std::string name;
+    while (std::getline(hs, name, ',')) names.push_back(name);
+  }
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    std::string cell;
+    for (std::size_t i = 0; i < names.size() && std::getline(ls, cell, ','); ++i) {
+      char* end = nullptr;
+      const double v = std::strtod(cell.c_str(), &end);
+      out[names[i]].push_back(end == cell.c_str() ? std::numeric_limits<double>::quiet_NaN() : v);
+    }
+  }
+  return out;
 }
 
 }  // namespace monoalt::test

@@ -25,3 +25,12 @@ cv::Mat greyCrop(const cv::Mat& bgr, int x, int y, int w, int h);
 std::string readFile(const std::string& path);
 
 }  // namespace monoalt::test
+
+#include <map>
+
+namespace monoalt::test {
+
+/// A numeric CSV by column name (non-numeric cells such as "AUTO" read as NaN).
+std::map<std::string, std::vector<double>> readCsvColumns(const std::string& path);
+
+}  // namespace monoalt::test

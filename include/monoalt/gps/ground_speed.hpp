@@ -15,11 +15,25 @@ struct GroundSpeedParams {
   SpeedSource source = SpeedSource::fused;
   double window_s = 0.5;        ///< geodesic: sliding window length (paper's method)
   double max_age_s = 1.0;       ///< a speed whose newest fix is older than this is stale
-  // fused: constant-velocity Kalman filter in a local tangent plane
-  double accel_noise_mps2 = 0.5;    ///< process noise, white acceleration spectral density sqrt
-  double position_sigma_m = 2.0;    ///< per-axis position measurement sigma
+  // fused: Kalman filter in a local tangent plane, state per axis = position, velocity,
+  // acceleration and jerk of the fixes, plus the velocity of their slow drift (learned against
+  // the receiver's Doppler speed and course, which see the true velocity). Causal.
+  double accel_noise_mps2 = 0.01;   ///< process noise, white acceleration spectral density sqrt
+  double position_sigma_m = 2.0;    ///< per-axis position measurement sigma (epoch to epoch); the
+                                    ///< starting value when adapt_position_sigma
   double speed_sigma_mps = 0.05;    ///< receiver speed-over-ground sigma
   double course_sigma_deg = 0.5;    ///< receiver course sigma (at speed)
+  double jerk_noise_mps3 = 0.0;     ///< process noise, white jerk spectral density sqrt
+  double snap_noise_mps4 = 0.2;     ///< process noise, white snap (a jerk state when > 0)
+  /// Learn the epoch-to-epoch position sigma from the scatter of the fixes (third differences of
+  /// evenly spaced positions, blind to any motion of constant acceleration), never below
+  /// position_sigma_min_m; position_sigma_m is used until enough fixes are seen, or always if off.
+  bool adapt_position_sigma = true;
+  double position_sigma_min_m = 0.005;
+  /// The position error's slow wander, seen as a velocity bias of the positions (per axis): its
+  /// sigma and correlation time (first-order Gauss-Markov). The receiver's Doppler speed observes it.
+  double drift_rate_sigma_mps = 0.03;
+  double drift_rate_time_s = 120.0;
 };
 
 struct SpeedSample {

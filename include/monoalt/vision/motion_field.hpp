@@ -22,6 +22,7 @@ struct MotionParams {
   int search_y_px = 32;  ///< search half-range, frame pixels (v); 16 field rows when interlaced
   bool subpixel = true;
   SubpixelFit subpixel_fit = SubpixelFit::lucas_kanade;  // measured best; see docs/accuracy.md
+  double lk_presmooth_sigma = 1.5;  ///< Gaussian pre-smoothing for lucas_kanade, grid pixels (0 = none)
   TrustParams trust;
   DirectionParams direction;
   cv::Point2d principal_point_px{319.5, 239.5};  ///< frame pixels
@@ -66,6 +67,7 @@ private:
   std::vector<MotionVector> vectors_;
   std::vector<std::size_t> vector_block_;
   std::vector<double> floors_;
+  cv::Mat smooth_previous_, smooth_current_;
   MotionField field_;
 };
 

@@ -12,7 +12,7 @@ enum class TrustRule {
   paper,
   /// (a) reject if the SAD floor at exact alignment (what noise and occlusion leave) exceeds both
   /// `floor_ratio` pixels of the block's own SAD slope and `noise_ratio` times the frame's median
-  /// floor; (b) reject if SAD_2 - SAD_min < `second_ratio` times the block's gentler SAD slope.
+  /// lower-quartile floor, or `max_floor_ratio` pixels of slope outright; (b) reject if SAD_2 - SAD_min < `second_ratio` times the block's gentler SAD slope.
   adaptive
 };
 
@@ -21,7 +21,8 @@ struct TrustParams {
   double epsilon = 5.0;       ///< paper rule (a), grey levels per pixel
   double alpha = 2.0;         ///< paper rule (b), grey levels per pixel
   double floor_ratio = 1.0;   ///< adaptive (a): floor / mean slope, pixels of shift
-  double noise_ratio = 2.5;   ///< adaptive (a): floor / median floor of the frame's matches
+  double noise_ratio = 2.5;   ///< adaptive (a): floor / the frame's lower-quartile floor
+  double max_floor_ratio = 6.0;  ///< adaptive (a): floor / mean slope beyond which nothing excuses it
   double second_ratio = 0.5;  ///< adaptive (b): (SAD_2 - SAD_min) / gentler slope
 };
 
@@ -46,7 +47,7 @@ struct SadCone {
 };
 SadCone sadCone(const MatchResult& m);
 
-/// Applies rule (a) then rule (b). `frame_floor` is the median SadCone::floor of the frame's
+/// Applies rule (a) then rule (b). `frame_floor` is the lower-quartile SadCone::floor of the frame's
 /// feature-block matches (adaptive rule; ignored by the paper rule).
 BlockStatus judgeMatch(const MatchResult& m, int block_size, const TrustParams& params, double frame_floor);
 

@@ -6,13 +6,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <random>
+#include <string>
 #include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "monoalt/core/time.hpp"
 #include "monoalt/gps/ground_speed.hpp"
 #include "monoalt/gps/nmea.hpp"
+#include "monoalt/sim/flight.hpp"
 #include "support/test_data.hpp"
 
 namespace monoalt::gps {
@@ -37,8 +42,9 @@ struct Flight {
 /// Fixes along one geodesic from (kLat0, kLon0) with azimuth `course0_deg`; the distance flown
 /// at time t is `distance(t)`, its derivative `speed(t)`. Receiver speed/course when `receiver`.
 Flight flyGeodesic(double course0_deg, double rate_hz, double duration_s,
-                   const std::function<double(double)>& distance_m, const std::function<double(double)>& speed_mps,
-                   bool receiver, const Noise& noise, unsigned seed) {
+                   const std::function<double(double)>& distance_m,
+                   const std::function<double(double)>& speed_mps, bool receiver, const Noise& noise,
+                   unsigned seed) {
   const GeographicLib::Geodesic& geod = GeographicLib::Geodesic::WGS84();
   const GeographicLib::LocalCartesian plane(kLat0_deg, kLon0_deg, 0.0);
   std::mt19937 rng(seed);
@@ -81,8 +87,8 @@ Flight flyGeodesic(double course0_deg, double rate_hz, double duration_s,
 Flight straight(double speed_mps, double course_deg, double rate_hz, double duration_s, bool receiver,
                 const Noise& noise = {}, unsigned seed = 1) {
   return flyGeodesic(
-      course_deg, rate_hz, duration_s, [=](double t) { return speed_mps * t; }, [=](double) { return speed_mps; },
-      receiver, noise, seed);
+      course_deg, rate_hz, duration_s, [=](double t) { return speed_mps * t; },
+      [=](double) { return speed_mps; }, receiver, noise, seed);
 }
 
 GroundSpeedParams paramsFor(SpeedSource source) {
@@ -99,7 +105,8 @@ double median(std::vector<double> v) {
 /// |estimate - truth| at the fixes from `first` on.
 std::vector<double> errors(const GroundSpeedEstimator& e, const Flight& f, std::size_t first) {
   std::vector<double> out;
-  for (std::size_t i = first; i < f.fixes.size(); ++i) out.push_back(std::abs(e.speedAtFixes()[i] - f.true_speed_mps[i]));
+  for (std::size_t i = first; i < f.fixes.size(); ++i)
+    out.push_back(std::abs(e.speedAtFixes()[i] - f.true_speed_mps[i]));
   return out;
 }
 
@@ -247,7 +254,8 @@ TEST(GroundSpeedFused, NoiseFreeWithReceiverStartsFromTheReceiver) {
   const Flight f = straight(12.0, 37.0, 10.0, 30.0, true);
   const GroundSpeedEstimator e(f.fixes, paramsFor(SpeedSource::fused));
   EXPECT_EQ(e.speedAtFixes()[0], 12.0);
-  for (std::size_t i = 0; i < f.fixes.size(); ++i) ASSERT_NEAR(e.speedAtFixes()[i], 12.0, 1e-4) << "fix " << i;
+  for (std::size_t i = 0; i < f.fixes.size(); ++i)
+    ASSERT_NEAR(e.speedAtFixes()[i], 12.0, 1e-4) << "fix " << i;
 }
 
 TEST(GroundSpeedFused, BeatsTheReceiverNoiseOnAStraightLine) {
@@ -263,6 +271,8 @@ TEST(GroundSpeedFused, BeatsTheReceiverNoiseOnAStraightLine) {
     // A straight, steady flight: the filter may assume gentle accelerations.
     GroundSpeedParams steady = paramsFor(SpeedSource::fused);
     steady.accel_noise_mps2 = 0.05;
+    steady.jerk_noise_mps3 = 0.0;
+    steady.snap_noise_mps4 = 0.0;
     for (double x : errors(GroundSpeedEstimator(f.fixes, steady), f, settled)) fused_err.push_back(x);
     for (double x : errors(GroundSpeedEstimator(f.fixes, paramsFor(SpeedSource::fused)), f, settled)) {
       default_err.push_back(x);
@@ -303,6 +313,7 @@ TEST(GroundSpeedFused, FollowsASpeedChange) {
   for (std::size_t i = 10; i < f.fixes.size(); ++i) {
     worst = std::max(worst, std::abs(e.speedAtFixes()[i] - f.true_speed_mps[i]));
   }
+  RecordProperty("worst_err_mps", std::to_string(worst));
   EXPECT_LT(worst, 0.25) << "lag through a 1 m/s^2 acceleration with the default tuning";
 }
 
@@ -327,7 +338,8 @@ TEST(GroundSpeedFused, AGapLongerThanTwoSecondsRestarts) {
   const GroundSpeedEstimator continued(short_gap, paramsFor(SpeedSource::fused));
   const double blended = continued.speedAtFixes()[after];
   EXPECT_GT(std::abs(blended - 20.0), 0.01) << "within 2 s the filter carries on and blends";
-  for (std::size_t i = after; i < short_gap.size(); ++i) EXPECT_TRUE(std::isfinite(continued.speedAtFixes()[i]));
+  for (std::size_t i = after; i < short_gap.size(); ++i)
+    EXPECT_TRUE(std::isfinite(continued.speedAtFixes()[i]));
 }
 
 TEST(GroundSpeedFused, SpeedWithoutCourseAndFixesWithoutPosition) {
@@ -373,7 +385,8 @@ TEST(GroundSpeed, UnsortedInputIsOrdered) {
 
 TEST(GroundSpeedRealLog, FusedAgreesWithTheGarminReceiver) {
   // 2 s fixes with gaps of up to 16 s: the filter restarts at every long gap.
-  const NmeaLog log = parseNmea(test::readFile(test::dataPath("nmea/nmea_car_garmin_geko301_regensburg.nmea")));
+  const NmeaLog log =
+      parseNmea(test::readFile(test::dataPath("nmea/nmea_car_garmin_geko301_regensburg.nmea")));
   const GroundSpeedEstimator fused(log.fixes, paramsFor(SpeedSource::fused));
   const GroundSpeedEstimator receiver(log.fixes, paramsFor(SpeedSource::receiver));
   std::vector<double> diff;
@@ -386,6 +399,121 @@ TEST(GroundSpeedRealLog, FusedAgreesWithTheGarminReceiver) {
   // The receiver prints 0.1 kn (0.05 m/s); a car's speed changes by metres per second between
   // 2 s fixes, so the filter smooths more than that, but not much.
   EXPECT_LT(median(diff), 0.3);
+}
+
+// --- Simulated flights (the project's simulator, SPEC section 10) ---------------------------
+
+struct SimErrors {
+  std::vector<double> rel;  // |estimate - truth| / truth at frame-pair mid-times
+  int invalid = 0;
+};
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return core::kNaN;
+  std::sort(v.begin(), v.end());
+  const auto i = static_cast<std::size_t>(std::min<double>(q * static_cast<double>(v.size()), static_cast<double>(v.size() - 1)));
+  return v[i];
+}
+
+sim::FlightSimulator simulatedFlight(double speed_mps, std::uint64_t seed, double duration_s) {
+  const cv::Mat texture(64, 64, CV_8UC3, cv::Scalar(100, 100, 100));
+  sim::FlightParams flight;
+  flight.speed_mps = speed_mps;
+  flight.duration_s = duration_s;
+  flight.seed = seed;
+  flight.heading_deg = std::fmod(47.0 * static_cast<double>(seed), 360.0);
+  flight.crab_deg = 5.0 * static_cast<double>(seed % 5) - 10.0;
+  return sim::FlightSimulator(texture, {}, {}, flight, {});
+}
+
+/// Speed errors at the frame-pair mid-times after the first 2 s of the flight.
+void addSimErrors(const sim::FlightSimulator& flight, const std::vector<core::GpsFix>& fixes,
+                  const GroundSpeedParams& params, double start_s, double duration_s, SimErrors& out) {
+  const GroundSpeedEstimator e(fixes, params);
+  constexpr double kFrame_s = 1001.0 / 30000.0;
+  for (int k = 0;; ++k) {
+    const double t = start_s + 2.0 + (k + 0.5) * kFrame_s;
+    if (t > start_s + duration_s) break;
+    const SpeedSample s = e.speedAt(t);
+    if (!s.valid) {
+      ++out.invalid;
+      continue;
+    }
+    const double truth = flight.speedAt(t);
+    out.rel.push_back(std::abs(s.speed_mps - truth) / truth);
+  }
+}
+
+struct SimCase {
+  double speed_mps;
+  std::uint64_t seed;
+  sim::FlightSimulator flight;
+  std::vector<core::GpsFix> fixes;
+};
+
+const std::vector<SimCase>& simCases() {
+  static const std::vector<SimCase> cases = [] {
+    std::vector<SimCase> out;
+    for (const double speed : {8.0, 10.0, 12.0, 15.0}) {
+      for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+        sim::FlightSimulator f = simulatedFlight(speed, seed, 20.0);
+        std::vector<core::GpsFix> fixes = parseNmea(f.nmeaLog()).fixes;
+        out.push_back({speed, seed, std::move(f), std::move(fixes)});
+      }
+    }
+    return out;
+  }();
+  return cases;
+}
+
+constexpr double kSimStart_s = 1780000000.0;  // FlightParams' default start_utc_s
+
+SimErrors simErrors(const GroundSpeedParams& params, double speed_mps) {
+  SimErrors out;
+  for (const SimCase& c : simCases()) {
+    if (speed_mps > 0.0 && c.speed_mps != speed_mps) continue;
+    addSimErrors(c.flight, c.fixes, params, kSimStart_s, 20.0, out);
+  }
+  return out;
+}
+
+TEST(GroundSpeedSimulated, FusedIsTheBestSourceOnSimulatedFlights) {
+  // 24 flights of 20 s (8-15 m/s, 6 seeds each, various tracks) from the project's simulator:
+  // 10 Hz fixes with 1 m of slow drift and 0.02 m of white jitter, Doppler speed 0.05 m/s, a
+  // 0.3 m/s speed wobble over 7 s. Errors at the frame-pair mid-times after the first 2 s.
+  const auto fused = paramsFor(SpeedSource::fused);
+  const auto receiver = paramsFor(SpeedSource::receiver);
+  const auto geodesic = paramsFor(SpeedSource::geodesic);
+  std::printf("  speed   |    fused med / p95 %%  |  receiver med / p95 %% |  geodesic med / p95 %%\n");
+  for (const double v : {8.0, 10.0, 12.0, 15.0, 0.0}) {
+    const SimErrors f = simErrors(fused, v);
+    const SimErrors r = simErrors(receiver, v);
+    const SimErrors g = simErrors(geodesic, v);
+    EXPECT_EQ(f.invalid, 0);
+    ASSERT_GT(f.rel.size(), 500u);
+    const double f50 = quantile(f.rel, 0.5);
+    const double f95 = quantile(f.rel, 0.95);
+    const double r50 = quantile(r.rel, 0.5);
+    const double g50 = quantile(g.rel, 0.5);
+    std::printf("  %-7s |  %8.3f / %6.3f     |  %8.3f / %6.3f     |  %8.3f / %6.3f\n",
+                v > 0.0 ? (std::to_string(static_cast<int>(v)) + " m/s").c_str() : "all", 100.0 * f50,
+                100.0 * f95, 100.0 * r50, 100.0 * quantile(r.rel, 0.95), 100.0 * g50,
+                100.0 * quantile(g.rel, 0.95));
+    const std::string tag = v > 0.0 ? std::to_string(static_cast<int>(v)) : "all";
+    RecordProperty("fused_median_pct_" + tag, std::to_string(100.0 * f50));
+    RecordProperty("fused_p95_pct_" + tag, std::to_string(100.0 * f95));
+    EXPECT_LT(f50, 0.7 * r50) << "fused against the receiver, " << tag;
+    EXPECT_LT(f50, 0.7 * g50) << "fused against the paper's geodesic speed, " << tag;
+    if (v > 0.0) {
+      // The error is about constant in m/s (it is the GPS's noise), so relative to the speed it
+      // shrinks as the speed grows: about 0.0175 m/s median and 0.05 m/s p95.
+      EXPECT_LT(f50 * v, 0.020) << tag;
+      EXPECT_LT(f95 * v, 0.055) << tag;
+    } else {
+      EXPECT_LT(f50, 0.0017);
+      EXPECT_LT(f95, 0.0052);
+    }
+  }
 }
 
 }  // namespace

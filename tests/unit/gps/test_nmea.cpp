@@ -59,8 +59,8 @@ std::int64_t jsonTime(const std::string& line) {
   if (at == std::string::npos) return -1;
   const std::string t = line.substr(at + 8, 24);
   const auto num = [&](std::size_t pos, std::size_t len) { return std::stoi(t.substr(pos, len)); };
-  const std::int64_t days = core::daysFromCivil(num(0, 4), static_cast<unsigned>(num(5, 2)),
-                                                static_cast<unsigned>(num(8, 2)));
+  const std::int64_t days =
+      core::daysFromCivil(num(0, 4), static_cast<unsigned>(num(5, 2)), static_cast<unsigned>(num(8, 2)));
   const std::int64_t tod_ms = ((num(11, 2) * 60 + num(14, 2)) * 60 + num(17, 2)) * 1000 + num(20, 3);
   return days * 86'400'000'000 + tod_ms * 1000;
 }
@@ -86,7 +86,8 @@ std::vector<Tpv> readTpvs(const std::string& chk) {
   std::vector<Tpv> out;
   std::set<std::string> decoded_tods;
   for (const std::string& line : splitLines(chk)) {
-    if (line.size() > 6 && line[0] == '$' && (line.compare(3, 4, "RMC,") == 0 || line.compare(3, 4, "GGA,") == 0)) {
+    if (line.size() > 6 && line[0] == '$' &&
+        (line.compare(3, 4, "RMC,") == 0 || line.compare(3, 4, "GGA,") == 0)) {
       decoded_tods.insert(field(line, 1).substr(0, 6));
     }
   }
@@ -95,8 +96,10 @@ std::vector<Tpv> readTpvs(const std::string& chk) {
   std::size_t n = 0;
   for (const std::string& line : splitLines(chk)) {
     ++n;
-    if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "RMC,") == 0) last_rmc_tod = field(line, 1).substr(0, 6);
-    if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "GGA,") == 0) last_gga_tod = field(line, 1).substr(0, 6);
+    if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "RMC,") == 0)
+      last_rmc_tod = field(line, 1).substr(0, 6);
+    if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "GGA,") == 0)
+      last_gga_tod = field(line, 1).substr(0, 6);
     if (line.rfind("{\"class\":\"TPV\"", 0) != 0) continue;
     Tpv t;
     t.line = n;
@@ -254,7 +257,8 @@ TEST(NmeaRealLogs, GarminCrlfLogWithoutVtg) {
   ASSERT_FALSE(log.fixes.empty());
   EXPECT_EQ(microseconds(log.fixes.front().utc_s),
             microseconds(core::utcSeconds(2010, 4, 11, 16 * 3600 + 57 * 60 + 44)));
-  EXPECT_EQ(microseconds(log.fixes.back().utc_s), microseconds(core::utcSeconds(2010, 4, 11, 17 * 3600 + 24 * 60)));
+  EXPECT_EQ(microseconds(log.fixes.back().utc_s),
+            microseconds(core::utcSeconds(2010, 4, 11, 17 * 3600 + 24 * 60)));
   double max_speed = 0.0;
   std::size_t without_position = 0;
   for (const core::GpsFix& f : log.fixes) {
@@ -313,7 +317,9 @@ TEST(NmeaChecksum, WithChecksumAndCheckSentence) {
   EXPECT_NE(checkSentence(body + "*4G").find("not hex"), std::string::npos);
   EXPECT_NE(checkSentence(body + "*471").find("after the checksum"), std::string::npos);
   EXPECT_NE(checkSentence(body.substr(1) + "*47").find("'$'"), std::string::npos);
-  EXPECT_NE(checkSentence("$GPGGA,12\x01" "3519*47").find("non-printable byte 0x01 at column 10"),
+  EXPECT_NE(checkSentence("$GPGGA,12\x01"
+                          "3519*47")
+                .find("non-printable byte 0x01 at column 10"),
             std::string::npos);
   EXPECT_EQ(checkSentence(""), "empty sentence");
   // '!' sentences (AIS) are covered the same way: everything after the start character.
@@ -436,8 +442,7 @@ TEST(NmeaDecode, ValidityFlags) {
 TEST(NmeaDecode, EpochsMergeAndGgaPositionWins) {
   const NmeaLog log = parseNmea(lines({
       "$GPRMC,100000,A,4807.000,N,01131.000,E,10.0,45.0,010120",
-      "$GPGGA,100000,4807.100,N,01131.100,E,1,08,0.9,545.4,M,46.9,M,,",
-      "$GPGSV,1,1,01,05,20,199,40",
+      "$GPGGA,100000,4807.100,N,01131.100,E,1,08,0.9,545.4,M,46.9,M,,", "$GPGSV,1,1,01,05,20,199,40",
       "$GPVTG,46.0,T,,M,,N,18.6,K",  // VTG joins the open epoch; km/h (1 decimal) beats 10.0 kn
       "$GPRMC,100001,A,4807.200,N,01131.200,E,10.0,45.0,010120",  // RMC only: its position
   }));
@@ -471,9 +476,7 @@ TEST(NmeaDates, MidnightRolloverForwardAndBeforeTheFirstRmc) {
   const std::string gga = ",4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,";
   const NmeaLog log = parseNmea(lines({
       "$GPGGA,235958" + gga,  // before the first RMC, which is already on the next day
-      "$GPGGA,235959" + gga,
-      "$GPRMC,000000,A,4807.038,N,01131.000,E,1.0,45.0,010100",
-      "$GPGGA,000001" + gga,
+      "$GPGGA,235959" + gga, "$GPRMC,000000,A,4807.038,N,01131.000,E,1.0,45.0,010100", "$GPGGA,000001" + gga,
       "$GPRMC,000002,A,4807.038,N,01131.000,E,1.0,45.0,311299",  // back by a day: skipped
       "$GPRMC,235959,A,4807.038,N,01131.000,E,1.0,45.0,310100",  // forward by a month: fine
       "$GPGGA,000000.5" + gga,  // no date of its own: the next day, 2000-02-01
@@ -488,7 +491,8 @@ TEST(NmeaDates, MidnightRolloverForwardAndBeforeTheFirstRmc) {
   EXPECT_EQ(log.stats.time_backwards, 1u);
   ASSERT_EQ(log.issues.size(), 1u);
   EXPECT_EQ(log.issues[0].line, 5u);
-  EXPECT_EQ(log.issues[0].what, "time went backwards (1999-12-31 00:00:02.000 after 2000-01-01 00:00:01.000)");
+  EXPECT_EQ(log.issues[0].what,
+            "time went backwards (1999-12-31 00:00:02.000 after 2000-01-01 00:00:01.000)");
 }
 
 TEST(NmeaDates, TimeGoingBackwardsOrRepeatingIsSkipped) {
@@ -524,24 +528,25 @@ TEST(NmeaGarbage, EachKindLandsInItsCounterWithItsLineNumber) {
   const std::string rmc = withChecksum("$GPRMC,100001,A,4807.038,N,01131.000,E,1.0,45.0,010120");
   std::string bad_sum = good;
   bad_sum[bad_sum.size() - 1] = bad_sum.back() == '0' ? '1' : '0';
-  const std::string text = "# a gpsd-style header\n" +        // 1 comment
-                           good + "\r\n" +                     // 2 used
-                           bad_sum + "\n" +                    // 3 bad checksum
-                           good.substr(0, good.find('*')) + "\n" +  // 4 missing checksum
-                           good.substr(0, good.size() - 1) + "\n" +  // 5 '*' and one digit: truncated
-                           withChecksum("$GPGGA,100002,4807.038,N") + "\n" +  // 6 too few fields: truncated
-                           withChecksum("$GPGGA,100003,4807.038,X,01131.000,E,1,08,0.9,545.4,M,,M,,") +
-                           "\n" +  // 7 bad hemisphere: malformed
-                           withChecksum("$GPRMC,100004,A,4807.038,N,01131.000,E,1.O,45.0,010120") +
-                           "\n" +  // 8 letter O in a number: malformed
-                           std::string(kBinary, sizeof kBinary - 1) + "\n" +  // 9 binary: malformed
-                           "\n" +                                                  // 10 empty
-                           "$GPRMC,100005,A,48" + "\n" +                            // 11 cut mid-way
-                           "GPGGA,100006,no dollar*11" + "\n" +                     // 12 malformed
-                           withChecksum("$GPGSV,1,1,01,05,20,199,40") + "\n" +      // 13 other
-                           withChecksum("$GPRMC,1000xx,A,4807.038,N,01131.000,E,1.0,45.0,010120") +
-                           "\n" +                 // 14 bad time: malformed
-                           rmc;                   // 15 used, no final newline
+  const std::vector<std::string> input = {
+      "# a gpsd-style header",                                                 // 1 comment
+      good + "\r",                                                             // 2 used (CRLF)
+      bad_sum,                                                                 // 3 bad checksum
+      good.substr(0, good.find('*')),                                          // 4 missing checksum
+      good.substr(0, good.size() - 1),                                         // 5 '*4': truncated
+      withChecksum("$GPGGA,100002,4807.038,N"),                                // 6 few fields: truncated
+      withChecksum("$GPGGA,100003,4807.038,X,01131.000,E,1,08,0.9,,M,,M,,"),   // 7 hemisphere X
+      withChecksum("$GPRMC,100004,A,4807.038,N,01131.000,E,1.O,45.0,010120"),  // 8 letter O in a number
+      std::string(kBinary, sizeof kBinary - 1),                                // 9 binary junk
+      "",                                                                      // 10 empty
+      "$GPRMC,100005,A,48",                                                    // 11 cut mid-way
+      "GPGGA,100006,no dollar*11",                                             // 12 no '$'
+      withChecksum("$GPGSV,1,1,01,05,20,199,40"),                              // 13 other
+      withChecksum("$GPRMC,1000xx,A,4807.038,N,01131.000,E,1.0,45.0,010120"),  // 14 bad time
+      rmc,                                                                     // 15 used, no newline
+  };
+  std::string text;
+  for (std::size_t i = 0; i < input.size(); ++i) text += input[i] + (i + 1 < input.size() ? "\n" : "");
   const NmeaLog log = parseNmea(text);
   const NmeaStats& s = log.stats;
   EXPECT_EQ(s.comments, 1u);
@@ -563,7 +568,8 @@ TEST(NmeaGarbage, EachKindLandsInItsCounterWithItsLineNumber) {
   EXPECT_NE(log.issues[3].what.find("GGA: 3 fields"), std::string::npos) << log.issues[3].what;
   EXPECT_NE(log.issues[4].what.find("hemisphere"), std::string::npos) << log.issues[4].what;
   EXPECT_NE(log.issues[5].what.find("speed '1.O'"), std::string::npos) << log.issues[5].what;
-  EXPECT_NE(log.issues[6].what.find("non-printable byte 0x00 at column 4"), std::string::npos) << log.issues[6].what;
+  EXPECT_NE(log.issues[6].what.find("non-printable byte 0x00 at column 4"), std::string::npos)
+      << log.issues[6].what;
   EXPECT_NE(log.issues[9].what.find("time"), std::string::npos) << log.issues[9].what;
   // The two good epochs survive untouched.
   ASSERT_EQ(log.fixes.size(), 2u);
@@ -573,10 +579,10 @@ TEST(NmeaGarbage, EachKindLandsInItsCounterWithItsLineNumber) {
 TEST(NmeaGarbage, OutOfRangeValuesAreMalformed) {
   const std::string tail = ",1,08,0.9,545.4,M,46.9,M,,";
   for (const std::string& body : std::vector<std::string>{
-           "$GPGGA,246000,4807.038,N,01131.000,E" + tail,  // hour 24
-           "$GPGGA,100000,9107.038,N,01131.000,E" + tail,  // latitude 91
-           "$GPGGA,100000,4867.038,N,01131.000,E" + tail,  // 67 minutes
-           "$GPGGA,100000,4807.038,N,18131.000,E" + tail,  // longitude 181
+           "$GPGGA,246000,4807.038,N,01131.000,E" + tail,                   // hour 24
+           "$GPGGA,100000,9107.038,N,01131.000,E" + tail,                   // latitude 91
+           "$GPGGA,100000,4867.038,N,01131.000,E" + tail,                   // 67 minutes
+           "$GPGGA,100000,4807.038,N,18131.000,E" + tail,                   // longitude 181
            "$GPGGA,100000,4807.038,N,01131.000,E,1,08,0.9,5e2,M,46.9,M,,",  // exponent
            "$GPGGA,100000,4807.038,N,01131.000,E,1,08,nan,545.4,M,46.9,M,,",
            "$GPGGA,100000,4807.038,N,01131.000,E,-1,08,0.9,545.4,M,46.9,M,,",
@@ -667,7 +673,8 @@ TEST(NmeaGarbage, CorruptedRealLogLosesOnlyTheCorruptedLines) {
     EXPECT_EQ(log.stats.lines, reference.stats.lines);
     EXPECT_EQ(log.stats.rejected(), hit.size());
     EXPECT_EQ(log.stats.used + log.stats.other_sentences + log.stats.rejected(), log.stats.lines);
-    for (const NmeaIssue& issue : log.issues) EXPECT_TRUE(hit.count(issue.line - 1)) << issue.line << ": " << issue.what;
+    for (const NmeaIssue& issue : log.issues)
+      EXPECT_TRUE(hit.count(issue.line - 1)) << issue.line << ": " << issue.what;
     for (const core::GpsFix& f : log.fixes) {
       const auto it = truth.find(microseconds(f.utc_s));
       ASSERT_NE(it, truth.end());

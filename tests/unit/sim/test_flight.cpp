@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/core/time.hpp"
+#include "monoalt/gps/nmea.hpp"
 #include "support/test_data.hpp"
 
 namespace monoalt::sim {
@@ -27,6 +28,17 @@ const cv::Mat& texture(const char* name = "aerial_island_town_1.jpg") {
   return test::aerialTexture(name, kTextureScale);
 }
 
+// For tests that render nothing or only check sizes: spares loading a photograph.
+const cv::Mat& smallTexture() {
+  static const cv::Mat tex = [] {
+    cv::Mat t(64, 64, CV_8UC3);
+    cv::RNG(1).fill(t, cv::RNG::UNIFORM, 0, 256);
+    return t;
+  }();
+  return tex;
+}
+
+// The geometry tests' defaults: progressive, noise-free, at the photos' real ground scale.
 struct Scenario {
   TerrainParams terrain;
   CameraParams camera;
@@ -142,7 +154,7 @@ TEST(FlightSimulator, RejectsEmptyTexture) {
 TEST(FlightSimulator, FrameTimingIsNtsc) {
   Scenario s;
   s.flight.duration_s = 3.0;
-  const auto sim = s.make();
+  const auto sim = s.make(smallTexture());
   // Frames exposed in [start, start + 3 s): 3 * 29.97 = 89.91, so 90.
   ASSERT_EQ(sim.frameCount(), 90);
   EXPECT_DOUBLE_EQ(sim.frameUtc(0), s.flight.start_utc_s);
@@ -153,7 +165,7 @@ TEST(FlightSimulator, FrameTimingIsNtsc) {
 
   // A duration of exactly 30 frame periods holds 30 frames, not 31.
   s.flight.duration_s = 30 * core::kNtscFramePeriod_s;
-  EXPECT_EQ(s.make().frameCount(), 30);
+  EXPECT_EQ(s.make(smallTexture()).frameCount(), 30);
 
   const cv::Mat img = sim.renderFrame(0);
   EXPECT_EQ(img.size(), cv::Size(640, 480));
@@ -172,7 +184,7 @@ TEST(FlightSimulator, TrajectoryIsCentredAndFollowsTrack) {
   s.flight.crab_deg = 10.0;
   s.flight.speed_wobble_mps = 1.5;
   s.flight.speed_wobble_period_s = 2.0;
-  const auto sim = s.make();
+  const auto sim = s.make(smallTexture());
   const double t0 = s.flight.start_utc_s;
   const cv::Point2d mid = sim.positionAt(t0 + 0.5 * s.flight.duration_s);
   EXPECT_NEAR(mid.x, 0.0, 1e-6);
@@ -307,7 +319,7 @@ TEST(FlightSimulator, BottomFieldIsExposedOneFieldLater) {
   EXPECT_GT(static_cast<double>(exact_odd) / static_cast<double>(total / 2), 0.99);
 
   // And the odd rows are displaced from where a progressive frame has them by
-  // speed * field period * f / altitude (about 4.45 px): measured on the odd fields.
+  // speed * field period * f / altitude (about 4.5 px): measured on the odd fields.
   auto oddField = [](const cv::Mat& img) {
     cv::Mat field(img.rows / 2, img.cols, img.type());
     for (int y = 0; y < field.rows; ++y) img.row(2 * y + 1).copyTo(field.row(y));
@@ -537,7 +549,7 @@ TEST(FlightSimulator, NmeaLogIsValidAndNearTheTruth) {
   Scenario s;
   s.flight.heading_deg = 200.0;
   s.flight.crab_deg = 8.0;
-  const auto sim = s.make();
+  const auto sim = s.make(smallTexture());
   const std::string log = sim.nmeaLog();
   const ParsedLog p = parseLog(log);
   // (3 s + 2 s) at 10 Hz.
@@ -572,9 +584,9 @@ TEST(FlightSimulator, NmeaLogIsValidAndNearTheTruth) {
   EXPECT_GT(speed_rms, 0.5 * s.gps.speed_sigma_mps);
   EXPECT_LT(speed_rms, 1.5 * s.gps.speed_sigma_mps);
 
-  EXPECT_EQ(log, s.make().nmeaLog());
+  EXPECT_EQ(log, s.make(smallTexture()).nmeaLog());
   s.flight.seed = 9;
-  EXPECT_NE(log, s.make().nmeaLog());
+  EXPECT_NE(log, s.make(smallTexture()).nmeaLog());
 }
 
 TEST(FlightSimulator, NoiseFreeNmeaDecodesToTheTrueTrajectory) {
@@ -588,7 +600,7 @@ TEST(FlightSimulator, NoiseFreeNmeaDecodesToTheTrueTrajectory) {
   s.gps.speed_sigma_mps = 0.0;
   s.gps.course_sigma_deg = 0.0;
   s.gps.write_vtg = false;
-  const auto sim = s.make();
+  const auto sim = s.make(smallTexture());
   const ParsedLog p = parseLog(sim.nmeaLog());
   ASSERT_EQ(p.rmc.size(), 40u);
   EXPECT_EQ(p.vtg, 0);
@@ -618,6 +630,25 @@ TEST(FlightSimulator, NoiseFreeNmeaDecodesToTheTrueTrajectory) {
   const cv::Point2d at_mid = sim.positionAt(mid);
   EXPECT_NEAR(at_mid.x, 0.0, 1e-6);
   EXPECT_NEAR(at_mid.y, 0.0, 1e-6);
+}
+
+// The project's own reader accepts every line and recovers the epochs: the two were written
+// apart, so this pins the format they share.
+TEST(FlightSimulator, NmeaLogReadsBackThroughTheGpsReader) {
+  Scenario s;
+  const auto sim = s.make(smallTexture());
+  const gps::NmeaLog log = gps::parseNmea(sim.nmeaLog());
+  EXPECT_EQ(log.stats.rejected(), 0u);
+  EXPECT_EQ(log.stats.used, 150u);
+  const auto truth = sim.trueFixes();
+  ASSERT_EQ(log.fixes.size(), truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    EXPECT_NEAR(log.fixes[i].utc_s, truth[i].utc_s, 1e-3);
+    EXPECT_TRUE(log.fixes[i].has_position);
+    EXPECT_NEAR(log.fixes[i].speed_mps, truth[i].speed_mps, 5.0 * s.gps.speed_sigma_mps + 1e-3);
+    EXPECT_NEAR(log.fixes[i].lat_deg, truth[i].lat_deg, 3e-5);  // ~3 m
+    EXPECT_NEAR(log.fixes[i].lon_deg, truth[i].lon_deg, 4e-5);
+  }
 }
 
 }  // namespace

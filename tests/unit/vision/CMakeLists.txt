@@ -1,1 +1,5 @@
-# Vision unit tests: being written.
+# Downward vision stage (SPEC sections 2 and 3): real aerial photos moved by known shifts.
+monoalt_test(test_vision
+  SOURCES test_field.cpp test_feature_blocks.cpp test_block_matcher.cpp test_subpixel.cpp test_trust.cpp
+          test_direction.cpp test_motion_field.cpp test_disparity.cpp
+  LIBS monoalt::vision monoalt::altitude LABELS unit)
