@@ -102,7 +102,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   CsvFile altitude_csv(options.out_dir + "/altitude.csv", kAltitudeHeader);
   CsvFile control_csv(options.out_dir + "/control.csv", kControlHeader);
 
-  std::vector<double> frames, raw, filt, truth_alt, valid_alt;
+  std::vector<double> frames, raw, filt, truth_alt, valid_alt, pitch_v, roll_v;
   std::vector<double> err_raw, err_filt, err_dir, err_speed, err_disp;
   control::ControlInput input;
   core::Frame frame;
@@ -121,7 +121,10 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
         input.altitude_m = s.altitude_m;
         input.altitude_utc_s = s.utc_s;
       }
-      control_csv.writeLine(controlRow(supervisor.update(input)));
+      const control::ControlOutput out = supervisor.update(input);
+      control_csv.writeLine(controlRow(out));
+      pitch_v.push_back(out.pitch_v);
+      roll_v.push_back(out.roll_v);
 
       frames.push_back(frame.index);
       raw.push_back(s.altitude_raw_m);
@@ -167,8 +170,14 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
     if (truth) series.push_back({"truth", frames, truth_alt, {40, 160, 40}, false});
     series.push_back({"raw (eq. 3)", frames, raw, {200, 120, 30}, true});
     series.push_back({"filtered", frames, filt, {30, 30, 200}, false});
+    const std::vector<double> target(frames.size(), settings.control.pitch.target_altitude_m);
+    series.insert(series.begin(), {"target", frames, target, {170, 170, 170}, false});
     ui::writePlot(options.out_dir + "/altitude.png",
-                  {{"Height above ground: " + bundle.dir, "frame", "altitude (m)", series}});
+                  {{"Height above ground: " + bundle.dir, "frame", "altitude (m)", series},
+                   {std::string("Control outputs (") + (options.manual_mode ? "MANUAL" : "AUTO") + ")", "frame",
+                    "volts",
+                    {{"pitch (Table 1)", frames, pitch_v, {30, 30, 200}, false},
+                     {"roll", frames, roll_v, {200, 120, 30}, false}}}});
   }
   return summary;
 }

@@ -25,8 +25,8 @@ struct BadValue {
   std::string what;
 };
 
+// The YAML text of a value, quoted where needed, so that parsing it again gives the same node.
 std::string scalarText(const YAML::Node& n) {
-  if (n.IsScalar()) return n.Scalar();
   YAML::Emitter e;
   e << YAML::Flow << n;
   return e.c_str();

@@ -1,0 +1,66 @@
+# monoalt example configuration: every key, with its unit, range and default.
+# Precedence (SPEC section 8): built-in defaults < the bundle's flight.yaml < --config FILE
+# < --set KEY=VALUE. Unknown keys are warned about; a wrong type or an out-of-range value is an
+# error naming the file and the key. Every value below is the built-in default.
+
+down:                          # downward camera and the altitude pipeline (SPEC section 3)
+  width: 640                   # frame width, pixels, [16, 8192]
+  height: 480                  # frame height, pixels, [16, 8192]
+  interlaced: true             # use one field of each frame (NTSC); false for progressive cameras
+  field: top                   # top (even rows, first in time) | bottom
+  focal_length_px: 800.0       # f / W_pixel of the paper's eq. 3, full-frame pixels, (0, 1e5]
+  # principal_point_px: [319.5, 239.5]   # frame pixels; default the image centre
+  block_size: 32               # feature block side, grid pixels (field rows vertically), [8, 64]
+  feature_rule: adaptive       # adaptive | paper. paper: edge point if |Gx|+|Gy| >= sobel_threshold.
+                               # adaptive (default): the threshold is the feature_quantile of the
+                               # frame's |Gx|+|Gy|, clamped to [min_sobel_threshold, sobel_threshold]
+                               # (the paper's 160 leaves soft ground with no features at all)
+  sobel_threshold: 160         # 8-bit grey, [1, 2040]; paper value, and the adaptive ceiling
+  min_sobel_threshold: 40      # adaptive floor, [1, 2040]
+  feature_quantile: 0.75       # adaptive quantile, [0, 1]
+  min_edge_points: 30          # a feature block has more edge points than this, [0, 4096]
+  search_x_px: 32              # horizontal search half-range, frame pixels, [1, 256]
+  search_y_px: 32              # vertical search half-range, frame pixels (16 field rows), [2, 256]
+  subpixel: true               # sub-pixel refinement of every trusted match
+  subpixel_fit: lucas_kanade   # lucas_kanade (default) | equiangular | parabola
+  lk_presmooth_sigma: 1.5      # Gaussian smoothing before Lucas-Kanade, grid pixels, [0, 5]
+  trust_rule: adaptive         # adaptive (default) | paper (SAD_min > 1024*epsilon, SAD_2 gap < 1024*alpha)
+  epsilon: 5                   # paper rule (a), grey levels per pixel, [0, 255]
+  alpha: 2                     # paper rule (b), grey levels per pixel, [0, 255]
+  trust_floor_ratio: 1.0       # adaptive (a): SAD floor / SAD slope, pixels, (0, 100]
+  trust_noise_ratio: 2.5       # adaptive (a): floor / the frame's lower-quartile floor, (0, 100]
+  trust_second_ratio: 0.5      # adaptive (b): (SAD_2 - SAD_min) / gentler slope, [0, 100]
+  direction_tolerance_deg: 2   # direction vectors lie within this of theta_max, degrees, (0, 45]
+  disparity_model: plane       # plane (robust fit of d = a + bx + cy, at the image centre) | paper
+  disparity_quantile: 0.2      # paper model: quantile of the along-track magnitudes, [0, 1]
+  filter: kalman               # none | median5 | kalman (altitude and climb rate); raw always logged
+  calibration_table: ""        # CSV baseline_m,detected_m,actual_m (SPEC section 6); "" = none
+                               # e.g. data/calibration/example_calibration.csv
+
+forward:                       # forward camera (skyline, issue 3); same camera keys as down
+  width: 640
+  height: 480
+  interlaced: true
+  field: top
+  focal_length_px: 500.0
+
+gps:
+  speed_source: fused          # fused (Kalman filter, default) | geodesic (the paper) | receiver
+  window_s: 0.5                # geodesic sliding window, s, (0, 10]
+  accel_noise_mps2: 0.01       # fused: white-acceleration process noise, (0, 100]
+  position_sigma_m: 2.0        # fused: starting position sigma (then learnt from the fixes), m
+  speed_sigma_mps: 0.05        # fused: receiver speed-over-ground sigma, m/s
+  max_age_s: 1.0               # an older GPS speed is stale: no altitude, s, (0, 60]
+  min_speed_mps: 3.0           # no altitude below this ground speed, m/s, [0, 100]
+  host: localhost              # gpsd (live daemon)
+  port: 2947                   # [1, 65535]
+
+control:
+  target_altitude_m: 30.0      # height above ground to hold, m, [1, 1000]
+  roll_gain_v_per_deg: 0.05    # roll P law, V per degree, [0, 1]
+  pitch_invert: false          # servo polarity (mirror about 2.5 V)
+  roll_invert: false
+
+failsafe:
+  altitude_timeout_s: 0.5      # pitch neutral without a valid altitude for this long, s
+  skyline_timeout_s: 0.5       # roll neutral without a valid skyline for this long, s
