@@ -87,7 +87,30 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   }
 
   capture::VideoFileSource down(bundle.path("down.mkv"), bundle.path("down.csv"));
-  DownwardPipeline pipeline(settings, gps::GroundSpeedEstimator(log.fixes, settings.speed), std::move(calibration));
+  CsvFile altitude_csv(options.out_dir + "/altitude.csv", kAltitudeHeader);
+  CsvFile control_csv(options.out_dir + "/control.csv", kControlHeader);
+
+  // The first frame tells the real image size; the camera keys may disagree (a bundle without
+  // flight.yaml, a config written for another camera).
+  core::Frame frame;
+  bool more = false;
+  try {
+    more = down.next(frame);
+  } catch (const capture::CaptureError& e) {
+    summary.error = e.what();
+  }
+  Settings effective = settings;
+  if (more && (frame.image.cols != settings.down.width || frame.image.rows != settings.down.height)) {
+    std::ostringstream w;
+    w << bundle.path("down.mkv") << ": video is " << frame.image.cols << "x" << frame.image.rows
+      << " but down.width/height say " << settings.down.width << "x" << settings.down.height
+      << ": using the video's size";
+    summary.warnings.push_back(w.str());
+    effective.down.width = frame.image.cols;
+    effective.down.height = frame.image.rows;
+    effective.finalise();  // an unset principal point follows the size
+  }
+  DownwardPipeline pipeline(effective, gps::GroundSpeedEstimator(log.fixes, settings.speed), std::move(calibration));
   control::Supervisor supervisor(settings.control);
   if (!options.manual_mode) supervisor.requestMode(control::Mode::automatic);
 
@@ -99,16 +122,12 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   }
   summary.has_truth = truth.has_value();
 
-  CsvFile altitude_csv(options.out_dir + "/altitude.csv", kAltitudeHeader);
-  CsvFile control_csv(options.out_dir + "/control.csv", kControlHeader);
-
   std::vector<double> frames, raw, filt, truth_alt, valid_alt, pitch_v, roll_v;
   std::vector<double> err_raw, err_filt, err_dir, err_speed, err_disp;
   control::ControlInput input;
-  core::Frame frame;
   double first_utc = core::kNaN, last_utc = core::kNaN;
   try {
-    while (down.next(frame)) {
+    for (; more; more = down.next(frame)) {
       const altitude::AltitudeSample s = pipeline.process(frame);
       altitude_csv.writeLine(altitudeRow(frame.index, s));
       ++summary.frames;

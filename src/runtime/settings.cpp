@@ -282,6 +282,14 @@ Settings SettingsLoader::load() const {
   for (const Entry& e : entries_) {
     auto it = specs.find(e.key);
     if (it == specs.end()) {
+      // A map under a known key ("interlaced: {a: 1}") is a wrong type, not an unknown key.
+      for (auto dot = e.key.rfind('.'); dot != std::string::npos; dot = e.key.rfind('.', dot - 1)) {
+        const std::string prefix = e.key.substr(0, dot);
+        if (specs.count(prefix) != 0) {
+          throw ConfigError(e.source + ": key '" + prefix + "': expected a value, got a mapping");
+        }
+        if (dot == 0) break;
+      }
       warnings_.push_back(e.source + ": unknown key '" + e.key + "' ignored");
       continue;
     }

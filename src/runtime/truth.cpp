@@ -10,8 +10,10 @@
 namespace monoalt::runtime {
 namespace {
 
-std::vector<std::string> splitCsv(const std::string& line) {
+std::vector<std::string> splitCsv(std::string line) {
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
   std::vector<std::string> out;
+  if (line.empty()) return out;
   std::stringstream ss(line);
   std::string cell;
   while (std::getline(ss, cell, ',')) {
@@ -66,7 +68,10 @@ std::optional<TruthTable> readTruthCsv(const std::string& path, std::string& war
     auto& row = t.rows[static_cast<int>(frame)];
     for (std::size_t i = 0; i < cells.size(); ++i) {
       if (i == frame_col) continue;
-      row[t.columns[i]] = std::strtod(cells[i].c_str(), nullptr);  // "nan" parses as NaN
+      // "nan" parses as NaN; an empty or non-numeric cell is unknown too, never 0.
+      char* cell_end = nullptr;
+      const double v = std::strtod(cells[i].c_str(), &cell_end);
+      row[t.columns[i]] = cell_end == cells[i].c_str() ? std::numeric_limits<double>::quiet_NaN() : v;
     }
   }
   return t;

@@ -1,5 +1,5 @@
 # Integration tests run the real monoalt executable (simulate, then replay).
-monoalt_test(test_end_to_end SOURCES test_end_to_end.cpp LIBS LABELS "integration;slow")
+monoalt_test(test_end_to_end SOURCES test_end_to_end.cpp LIBS monoalt::altitude monoalt::control LABELS "integration;slow")
 monoalt_test(test_bad_input SOURCES test_bad_input.cpp LIBS LABELS integration)
 add_dependencies(test_end_to_end monoalt)
 add_dependencies(test_bad_input monoalt)

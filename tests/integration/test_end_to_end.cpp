@@ -7,6 +7,8 @@
 #include <filesystem>
 
 #include "support/process.hpp"
+#include "monoalt/altitude/calibration_table.hpp"
+#include "monoalt/control/laws.hpp"
 #include "support/test_data.hpp"
 
 namespace monoalt::test {
@@ -20,6 +22,7 @@ struct Scenario {
   double crab_deg;
   double heading_deg;
   const char* terrain;
+  const char* camera = "";  ///< extra simulate options: another camera
 };
 
 std::ostream& operator<<(std::ostream& os, const Scenario& s) { return os << s.name; }
@@ -46,9 +49,9 @@ TEST_P(EndToEnd, ReplayMeetsTheAccuracyOfSpecSection10) {
   char args[1024];
   std::snprintf(args, sizeof args,
                 "simulate --quiet --texture '%s' --out '%s' --altitude %g --speed %g --crab %g --heading %g "
-                "--terrain %s --duration 2 --seed 7",
+                "--terrain %s --duration 2 --seed 7 %s",
                 dataPath(std::string("textures/") + s.texture).c_str(), bundle.c_str(), s.altitude_m, s.speed_mps,
-                s.crab_deg, s.heading_deg, s.terrain);
+                s.crab_deg, s.heading_deg, s.terrain, s.camera);
   const CommandResult sim = runMonoalt(args);
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
   const CommandResult rep = runMonoalt("replay --quiet '" + bundle + "' --out '" + dir + "/out'");
@@ -93,8 +96,37 @@ INSTANTIATE_TEST_SUITE_P(
                       Scenario{"flat60_town", "aerial_island_town_1.jpg", 60, 15, 0, 270, "flat"},
                       Scenario{"crab25_roads", "aerial_construction_roads_1.jpg", 30, 10, 25, 0, "flat"},
                       Scenario{"crab_m20_town", "aerial_island_town_1.jpg", 45, 8, -20, 270, "flat"},
-                      Scenario{"hills30_farm", "aerial_farm_road_nir_1.jpg", 30, 12, -15, 0, "hills"}),
+                      Scenario{"hills30_farm", "aerial_farm_road_nir_1.jpg", 30, 12, -15, 0, "hills"},
+                      // Another camera, known to replay only through the bundle's flight.yaml.
+                      Scenario{"progressive_f650", "aerial_island_town_1.jpg", 25, 9, 8, 270, "flat",
+                               "--progressive --focal 650"}),
     [](const ::testing::TestParamInfo<Scenario>& p) { return std::string(p.param.name); });
+
+TEST(Replay, UsesTheVideosSizeWhenTheCameraKeysDisagree) {
+  // An 800x600 progressive camera, its flight.yaml lost: the operator gives the focal length and
+  // the scan, and the principal point must follow the video's own size.
+  const std::string dir = scratchDir("replay_other_size");
+  const std::string bundle = dir + "/flight";
+  ASSERT_EQ(runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_farm_road_nir_1.jpg") + "' --out '" +
+                       bundle + "' --duration 1 --width 800 --height 600 --progressive --focal 700 --altitude 35")
+                .exit_code,
+            0);
+  std::filesystem::remove(bundle + "/flight.yaml");
+  const CommandResult r = runMonoalt("replay --quiet '" + bundle + "' --out '" + dir +
+                                     "/out' --set down.interlaced=false --set down.focal_length_px=700");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("video is 800x600"), std::string::npos) << r.output;
+  auto alt = readCsvColumns(dir + "/out/altitude.csv");
+  auto truth = readCsvColumns(bundle + "/truth.csv");
+  std::vector<double> err;
+  for (std::size_t i = 1; i < alt["valid"].size(); ++i) {
+    if (alt["valid"][i] == 1.0) {
+      err.push_back(100.0 * std::abs(alt["altitude_raw_m"][i] / truth["altitude_true_m"][i] - 1.0));
+    }
+  }
+  ASSERT_GE(err.size(), 27U);
+  EXPECT_LE(quantile(err, 0.5), 0.5);
+}
 
 TEST(Replay, IsByteIdenticalRunToRun) {
   const std::string dir = scratchDir("replay_determinism");
@@ -124,6 +156,37 @@ TEST(Replay, IsByteIdenticalRunToRun) {
     ++compared;
   }
   EXPECT_GT(compared, 10);
+
+  // control.csv follows Table 1 on the altitude that replay reports, row for row.
+  auto ctl = readCsvColumns(dir + "/a/control.csv");
+  ASSERT_EQ(ctl["pitch_v"].size(), base["valid"].size());
+  int checked = 0;
+  for (std::size_t i = 0; i < ctl["pitch_v"].size(); ++i) {
+    const double dh = ctl["delta_h_m"][i];
+    if (!std::isfinite(dh)) {
+      EXPECT_EQ(ctl["pitch_v"][i], 2.5);
+      continue;
+    }
+    // delta_h_m is printed to 1 mm: skip rows within that of a Table 1 step.
+    if (std::abs(dh / 2.0 - std::round(dh / 2.0)) < 0.001) continue;
+    EXPECT_NEAR(ctl["pitch_v"][i], control::pitchVoltage(30.0 - dh, {}), 5e-5) << "row " << i;
+    EXPECT_NEAR(dh, 30.0 - base["altitude_m"][i], 1.5e-3) << "row " << i;
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);
+
+  // A calibration table maps every raw altitude through its nearest-baseline row set.
+  const std::string table_path = dataPath("calibration/example_calibration.csv");
+  ASSERT_EQ(runMonoalt("replay --quiet '" + bundle + "' --out '" + dir + "/d' --set down.calibration_table='" +
+                       table_path + "'")
+                .exit_code,
+            0);
+  const auto table = altitude::CalibrationTable::parseCsv(readFile(table_path), table_path);
+  auto calibrated = readCsvColumns(dir + "/d/altitude.csv");
+  for (std::size_t i = 0; i < base["valid"].size(); ++i) {
+    if (base["valid"][i] != 1.0) continue;
+    EXPECT_NEAR(calibrated["altitude_raw_m"][i], table.apply(base["baseline_m"][i], base["altitude_raw_m"][i]), 2e-3);
+  }
 }
 
 }  // namespace

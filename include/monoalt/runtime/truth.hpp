@@ -14,7 +14,8 @@ struct TruthTable {
   [[nodiscard]] double get(int frame, const std::string& column) const;  ///< NaN if absent
 };
 
-/// Returns nullopt and a warning if the file is missing or unusable (never fatal).
+/// Returns nullopt if the file is missing (a real flight has none: no warning) or unusable
+/// (with a warning naming the file and line). Never fatal.
 std::optional<TruthTable> readTruthCsv(const std::string& path, std::string& warning);
 
 }  // namespace monoalt::runtime

@@ -1,1 +1,1 @@
-# (filled in as the module lands)
+monoalt_test(test_runtime SOURCES test_settings.cpp test_telemetry.cpp LIBS monoalt::runtime LABELS unit)

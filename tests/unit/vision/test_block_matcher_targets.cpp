@@ -1,0 +1,110 @@
+// The production block matcher dispatches at run time to one of several SIMD builds of its kernel
+// (Highway: SSSE3, SSE4, AVX2, AVX-512, and the portable fallback). The dispatcher only ever runs
+// the best one the machine has, so this test forces each target the machine supports in turn and
+// checks matchBlock == matchBlockReference on real pairs and on random images for every one.
+#include <gtest/gtest.h>
+
+#include <hwy/targets.h>
+
+#include <opencv2/core.hpp>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "monoalt/vision/block_matcher.hpp"
+#include "vision_fixtures.hpp"
+
+namespace monoalt::vision::detail {
+const char* dispatchedTargetName();  // src/vision/sad_kernels.cpp
+}  // namespace monoalt::vision::detail
+
+namespace monoalt::vision {
+namespace {
+
+using monoalt::test::aerialTextureNames;
+using monoalt::test::vision::greyTexture;
+using monoalt::test::vision::integerPair;
+
+/// Restores the normal dispatch when a test ends, even on failure.
+struct TargetMock {
+  explicit TargetMock(std::int64_t target) { hwy::SetSupportedTargetsForTest(target); }
+  ~TargetMock() { hwy::SetSupportedTargetsForTest(0); }
+  TargetMock(const TargetMock&) = delete;
+  TargetMock& operator=(const TargetMock&) = delete;
+};
+
+int compareAllTiles(const cv::Mat& current, const cv::Mat& previous, const SearchParams& sp) {
+  MatchWorkspace ws;
+  int differing = 0;
+  for (int by = 0; by + sp.block_size <= current.rows; by += sp.block_size) {
+    for (int bx = 0; bx + sp.block_size <= current.cols; bx += sp.block_size) {
+      if (!(matchBlock(current, previous, bx, by, sp, ws) == matchBlockReference(current, previous, bx, by, sp))) {
+        ++differing;
+      }
+    }
+  }
+  return differing;
+}
+
+int compareRandom(std::uint64_t seed) {
+  cv::RNG rng(seed);
+  MatchWorkspace ws;
+  const std::vector<SearchParams> shapes = {{32, 32, 16}, {16, 5, 3}, {8, 40, 40}, {32, 0, 0}, {32, 1, 0}, {24, 7, 9}};
+  int differing = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    // Full-range noise (SADs beyond 16 bits), two-level noise (ties everywhere), a shifted copy
+    // (a real minimum) and an inverted shifted copy (every SAD large).
+    const int levels = trial % 2 == 0 ? 256 : 2;
+    const cv::Size size(96 + rng.uniform(0, 80), 64 + rng.uniform(0, 50));
+    cv::Mat current(size, CV_8UC1), previous(size, CV_8UC1);
+    rng.fill(current, cv::RNG::UNIFORM, 0, levels);
+    if (trial < 4) {
+      rng.fill(previous, cv::RNG::UNIFORM, 0, levels);
+    } else {
+      cv::Mat shifted;
+      cv::copyMakeBorder(current, shifted, 0, 5, 0, 3, cv::BORDER_WRAP);
+      previous = shifted(cv::Rect(3, 5, size.width, size.height)).clone();
+      if (trial >= 6) previous = cv::Scalar(255) - previous;
+    }
+    for (const SearchParams& sp : shapes) {
+      for (int k = 0; k < 10; ++k) {
+        int bx = rng.uniform(0, size.width - sp.block_size + 1);
+        int by = rng.uniform(0, size.height - sp.block_size + 1);
+        if (k == 0) bx = by = 0;
+        if (k == 1) {
+          bx = size.width - sp.block_size;
+          by = size.height - sp.block_size;
+        }
+        if (!(matchBlock(current, previous, bx, by, sp, ws) == matchBlockReference(current, previous, bx, by, sp))) {
+          ++differing;
+        }
+      }
+    }
+  }
+  return differing;
+}
+
+TEST(BlockMatcherTargets, EverySupportedSimdTargetEqualsTheReference) {
+  const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
+  ASSERT_FALSE(targets.empty());
+  const SearchParams sp;
+  const cv::Mat& grey = greyTexture(aerialTextureNames().front(), 0.5);
+  std::string checked;
+  for (const std::int64_t target : targets) {
+    const TargetMock mock(target);
+    const std::string name = hwy::TargetName(target);
+    checked += " " + name;
+    SCOPED_TRACE("target " + name);
+    EXPECT_EQ(std::string(detail::dispatchedTargetName()), name);
+    EXPECT_EQ(compareRandom(20260 + static_cast<std::uint64_t>(target)), 0);
+    for (const cv::Point s : {cv::Point{5, -2}, cv::Point{-32, 16}}) {
+      const auto pair = integerPair(grey, 48, 960, 640, 240, s.x, s.y);
+      EXPECT_EQ(compareAllTiles(pair.current, pair.previous, sp), 0);
+    }
+  }
+  std::cout << "block matcher checked on targets:" << checked << " (default dispatch: "
+            << detail::dispatchedTargetName() << ")\n";
+}
+
+}  // namespace
+}  // namespace monoalt::vision
