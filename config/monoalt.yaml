@@ -31,7 +31,8 @@ down:                          # downward camera and the altitude pipeline (SPEC
   trust_noise_ratio: 2.5       # adaptive (a): floor / the frame's lower-quartile floor, (0, 100]
   trust_second_ratio: 0.5      # adaptive (b): (SAD_2 - SAD_min) / gentler slope, [0, 100]
   direction_tolerance_deg: 2   # direction vectors lie within this of theta_max, degrees, (0, 45]
-  disparity_model: plane       # plane (robust fit of d = a + bx + cy, at the image centre) | paper
+  disparity_model: quadratic   # quadratic (robust fit of d = a + bx + cy + dx^2 + exy + fy^2, at the
+                               # image centre) | plane (d = a + bx + cy: exact on flat ground only) | paper
   disparity_quantile: 0.2      # paper model: quantile of the along-track magnitudes, [0, 1]
   filter: kalman               # none | median5 | kalman (altitude and climb rate); raw always logged
   calibration_table: ""        # CSV baseline_m,detected_m,actual_m (SPEC section 6); "" = none

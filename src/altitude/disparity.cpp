@@ -52,14 +52,26 @@ DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d 
     r.inliers = n;
     return r;
   }
-  // Start from the constant plane through the median, then Tukey-biweight IRLS.
-  Eigen::Vector3d coef(median(mags), 0.0, 0.0);
-  Eigen::MatrixXd A(n, 3);
+  // Start from the constant surface through the median, then Tukey-biweight IRLS. Coordinates
+  // are scaled to hundreds of pixels so the quadratic terms stay well conditioned.
+  // The quadratic needs twice its 6 terms to stay robust; with fewer vectors it falls back to the plane.
+  const bool quadratic = params.model == DisparityModel::quadratic && n >= 12;
+  const int terms = quadratic ? 6 : 3;
+  Eigen::VectorXd coef = Eigen::VectorXd::Zero(terms);
+  coef(0) = median(mags);
+  Eigen::MatrixXd A(n, terms);
   Eigen::VectorXd y(n), w(n), res(n);
   for (int i = 0; i < n; ++i) {
+    const double x = xs[static_cast<std::size_t>(i)] / 100.0;
+    const double v = ys[static_cast<std::size_t>(i)] / 100.0;
     A(i, 0) = 1.0;
-    A(i, 1) = xs[static_cast<std::size_t>(i)];
-    A(i, 2) = ys[static_cast<std::size_t>(i)];
+    A(i, 1) = x;
+    A(i, 2) = v;
+    if (quadratic) {
+      A(i, 3) = x * x;
+      A(i, 4) = x * v;
+      A(i, 5) = v * v;
+    }
     y(i) = mags[static_cast<std::size_t>(i)];
   }
   double scale = params.min_scale_px;
@@ -73,23 +85,25 @@ DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d 
       const double u = res(i) / cut;
       w(i) = std::abs(u) < 1.0 ? (1.0 - u * u) * (1.0 - u * u) : 0.0;
     }
-    if ((w.array() > 0.0).count() < params.min_vectors) break;
+    if ((w.array() > 0.0).count() < std::max(params.min_vectors, 2 * terms)) break;
     const Eigen::MatrixXd Aw = A.array().colwise() * w.array();
-    const Eigen::Matrix3d normal = A.transpose() * Aw;
-    if (std::abs(normal.determinant()) < 1e-9) {
+    const Eigen::MatrixXd normal = A.transpose() * Aw;
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(normal);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-9 * normal.trace()).all()) {
       // Degenerate geometry (all vectors on a line): fall back to a weighted constant.
-      coef = Eigen::Vector3d((w.array() * y.array()).sum() / std::max(w.sum(), 1e-12), 0.0, 0.0);
+      coef.setZero();
+      coef(0) = (w.array() * y.array()).sum() / std::max(w.sum(), 1e-12);
       continue;
     }
-    coef = normal.ldlt().solve(Aw.transpose() * y);
+    coef = ldlt.solve(Aw.transpose() * y);
   }
   res = y - A * coef;
   r.inliers = 0;
   for (int i = 0; i < n; ++i) r.inliers += std::abs(res(i)) < params.tukey_c * scale ? 1 : 0;
   r.residual_scale_px = scale;
   r.a = coef(0);
-  r.b = coef(1);
-  r.c = coef(2);
+  r.b = coef(1) / 100.0;
+  r.c = coef(2) / 100.0;
   r.disparity_px = coef(0);
   r.valid = r.inliers >= params.min_vectors && r.disparity_px > 0.0 && std::isfinite(r.disparity_px);
   return r;

@@ -1,6 +1,8 @@
-// Full-search SAD: the reference (nested loops) and the production matcher (row SADs the
-// compiler turns into PSADBW), which must agree exactly.
+// Full-search SAD: the reference (nested loops) and the production matcher (exact successive
+// elimination with a run-time-dispatched SIMD kernel, sad_kernels.cpp), which must agree exactly.
 #include "monoalt/vision/block_matcher.hpp"
+
+#include "vision/sad_kernels.hpp"
 
 #include <algorithm>
 #include <cstdlib>
@@ -135,6 +137,13 @@ MatchResult matchBlock(const cv::Mat& current, const cv::Mat& previous, int bloc
   const int bs = params.block_size;
   const int w = r.dx1 - r.dx0 + 1;
   const int h = r.dy1 - r.dy0 + 1;
+  if (bs % 8 == 0 && bs >= 8 && bs <= 256) {
+    const detail::CandidateWindow win{current.ptr<std::uint8_t>(block_y) + block_x, current.step[0],
+                                      previous.ptr<std::uint8_t>(block_y + r.dy0) + block_x + r.dx0,
+                                      previous.step[0], bs, w, h, r.dx0, r.dy0};
+    return detail::matchWindow(win, workspace);
+  }
+  // Other block sizes: the full surface from row SADs.
   workspace.surface.resize(static_cast<std::size_t>(w * h));
   std::uint32_t* surface = workspace.surface.data();
   std::fill(surface, surface + w * h, 0U);

@@ -97,6 +97,8 @@ INSTANTIATE_TEST_SUITE_P(
                       Scenario{"crab25_roads", "aerial_construction_roads_1.jpg", 30, 10, 25, 0, "flat"},
                       Scenario{"crab_m20_town", "aerial_island_town_1.jpg", 45, 8, -20, 270, "flat"},
                       Scenario{"hills30_farm", "aerial_farm_road_nir_1.jpg", 30, 12, -15, 0, "hills"},
+                      Scenario{"steep_hills25_roads", "aerial_construction_roads_1.jpg", 25, 10, 0, 0, "hills",
+                               "--hill-amplitude 8 --hill-wavelength 60"},
                       // Another camera, known to replay only through the bundle's flight.yaml.
                       Scenario{"progressive_f650", "aerial_island_town_1.jpg", 25, 9, 8, 270, "flat",
                                "--progressive --focal 650"}),

@@ -10,10 +10,14 @@
 
 namespace monoalt::altitude {
 
-enum class DisparityModel { plane, paper };
+enum class DisparityModel {
+  plane,      ///< d = a + b x + c y: exact for flat ground
+  quadratic,  ///< plus x^2, xy, y^2: follows curved ground (hills, valleys) under the image
+  paper       ///< the paper's low quantile of the magnitudes
+};
 
 struct DisparityParams {
-  DisparityModel model = DisparityModel::plane;
+  DisparityModel model = DisparityModel::quadratic;  // plane fails on curved ground: docs/accuracy.md
   double quantile = 0.2;         ///< paper model: quantile of the along-track magnitudes
   int irls_iterations = 10;      ///< plane model: Tukey-biweight reweighting rounds
   double tukey_c = 4.685;        ///< biweight cut-off, in robust sigmas
@@ -26,7 +30,7 @@ struct DisparityResult {
   double disparity_px = 0.0;     ///< along-track shift at the principal point, frame pixels
   int inliers = 0;               ///< vectors with non-zero final weight
   double residual_scale_px = 0.0;
-  double a = 0.0, b = 0.0, c = 0.0;  ///< plane d = a + b (x - cx) + c (y - cy)
+  double a = 0.0, b = 0.0, c = 0.0;  ///< d = a + b (x - cx) + c (y - cy) (+ quadratic terms)
 };
 
 /// Along-track magnitude of a vector for flying direction theta (SPEC section 2 angles).

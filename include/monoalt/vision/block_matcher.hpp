@@ -42,6 +42,10 @@ MatchResult matchBlockReference(const cv::Mat& current, const cv::Mat& previous,
 /// Scratch space for the fast matcher, reused across blocks and frames (no allocation per call).
 struct MatchWorkspace {
   std::vector<std::uint32_t> surface;
+  std::vector<std::uint16_t> row_sums8;    ///< 8-pixel horizontal sums of the candidate window
+  std::vector<std::uint16_t> box_sums8;    ///< 8x8 box sums of the candidate window
+  std::vector<std::uint16_t> lower_bound;  ///< per-candidate lower bound of the SAD
+  std::vector<int> computed;               ///< candidates whose exact SAD is in `surface`
 };
 
 /// The production matcher: same result as matchBlockReference for every input.

@@ -3,3 +3,4 @@ monoalt_test(test_vision
   SOURCES test_field.cpp test_feature_blocks.cpp test_block_matcher.cpp test_subpixel.cpp test_trust.cpp
           test_direction.cpp test_motion_field.cpp test_disparity.cpp
   LIBS monoalt::vision monoalt::altitude LABELS unit)
+monoalt_test(test_block_matcher_targets SOURCES test_block_matcher_targets.cpp LIBS monoalt::vision hwy::hwy LABELS unit)

@@ -1,0 +1,34 @@
+// Internal: the SIMD kernel of the production block matcher (sad_kernels.cpp), compiled for every
+// x86 target Highway supports and chosen at run time. Not part of the public API.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "monoalt/vision/block_matcher.hpp"
+
+namespace monoalt::vision::detail {
+
+/// The candidate window of one block: the block at `cur` (stride `cur_stride`) against every
+/// candidate of the w x h window whose top-left candidate starts at `prev` (stride `prev_stride`);
+/// candidate (xi, yi) is the block_size x block_size area at prev + yi * prev_stride + xi.
+/// (dx0, dy0) is the displacement of candidate (0, 0). block_size must be a multiple of 8.
+struct CandidateWindow {
+  const std::uint8_t* cur;
+  std::size_t cur_stride;
+  const std::uint8_t* prev;
+  std::size_t prev_stride;
+  int block_size;
+  int w, h;
+  int dx0, dy0;
+};
+
+/// Exact result over the window (same as the plain reference), with successive elimination:
+/// 8x8 sub-block sums give a lower bound of every candidate's SAD, and only candidates whose
+/// bound does not exceed a proven upper bound of SAD_2 get their SAD computed.
+MatchResult matchWindow(const CandidateWindow& win, MatchWorkspace& ws);
+
+/// Name of the SIMD target the dispatcher picks on this machine (e.g. "AVX3", "AVX2").
+const char* dispatchedTargetName();
+
+}  // namespace monoalt::vision::detail
