@@ -2,6 +2,8 @@
 // the plain reference matcher, the production matcher, and the whole frame pair.
 #include <benchmark/benchmark.h>
 
+#include <vector>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -56,6 +58,49 @@ void BM_MatchFast(benchmark::State& state) {
   state.SetLabel("one 32x32 block, 65x33 candidates");
 }
 BENCHMARK(BM_MatchFast)->Unit(benchmark::kMicrosecond);
+
+/// Every feature block of the field pair, reference against production, on the same blocks;
+/// the integer results are checked equal once before timing.
+std::vector<vision::BlockTile> featureTiles() {
+  std::vector<vision::BlockTile> tiles;
+  vision::selectFeatureBlocks(pair().current_field, {}, tiles);
+  std::erase_if(tiles, [](const vision::BlockTile& t) { return !t.feature; });
+  return tiles;
+}
+
+void BM_MatchFrameReference(benchmark::State& state) {
+  const Pair& p = pair();
+  const auto tiles = featureTiles();
+  vision::SearchParams sp;
+  for (auto _ : state) {
+    for (const auto& t : tiles) {
+      benchmark::DoNotOptimize(vision::matchBlockReference(p.current_field, p.previous_field, t.x, t.y, sp));
+    }
+  }
+  state.counters["blocks"] = static_cast<double>(tiles.size());
+}
+BENCHMARK(BM_MatchFrameReference)->Unit(benchmark::kMillisecond);
+
+void BM_MatchFrameFast(benchmark::State& state) {
+  const Pair& p = pair();
+  const auto tiles = featureTiles();
+  vision::SearchParams sp;
+  vision::MatchWorkspace ws;
+  for (const auto& t : tiles) {
+    if (!(vision::matchBlock(p.current_field, p.previous_field, t.x, t.y, sp, ws) ==
+          vision::matchBlockReference(p.current_field, p.previous_field, t.x, t.y, sp))) {
+      state.SkipWithError("fast matcher differs from the reference");
+      return;
+    }
+  }
+  for (auto _ : state) {
+    for (const auto& t : tiles) {
+      benchmark::DoNotOptimize(vision::matchBlock(p.current_field, p.previous_field, t.x, t.y, sp, ws));
+    }
+  }
+  state.counters["blocks"] = static_cast<double>(tiles.size());
+}
+BENCHMARK(BM_MatchFrameFast)->Unit(benchmark::kMillisecond);
 
 void BM_DownwardFramePair(benchmark::State& state) {
   const Pair& p = pair();

@@ -151,6 +151,8 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
       if (s.valid) {
         ++summary.valid;
         valid_alt.push_back(s.altitude_raw_m);
+      } else if (frame.index > 0) {
+        ++summary.invalid_reasons[s.reason.substr(0, s.reason.find(" ("))];
       }
       if (truth) {
         const double h_true = truth->get(frame.index, "altitude_true_m");
@@ -225,6 +227,7 @@ std::string formatSummary(const ReplaySummary& s) {
     line("err speed (gps)   ", s.speed_err_pct, " %");
     line("err direction     ", s.direction_err_deg, " deg");
   }
+  for (const auto& [reason, count] : s.invalid_reasons) o << "no altitude       " << count << " pairs: " << reason << "\n";
   for (const auto& w : s.warnings) o << "warning: " << w << "\n";
   if (!s.error.empty()) o << "error: " << s.error << "\n";
   return o.str();

@@ -38,14 +38,18 @@ FeatureStats selectFeatureBlocks(const cv::Mat& grey, const FeatureParams& param
     const std::uint8_t* mid = grey.ptr<std::uint8_t>(y);
     const std::uint8_t* dn = grey.ptr<std::uint8_t>(std::min(y + 1, last_row));
     auto* mag = magnitude.ptr<std::uint16_t>(y);
-    for (int x = 0; x < width; ++x) {
-      const int xl = std::max(x - 1, 0);
-      const int xr = std::min(x + 1, last_col);
+    auto sobel = [&](int x, int xl, int xr) {
       const int gx = (up[xr] - up[xl]) + 2 * (mid[xr] - mid[xl]) + (dn[xr] - dn[xl]);
       const int gy = (dn[xl] - up[xl]) + 2 * (dn[x] - up[x]) + (dn[xr] - up[xr]);
-      const int m = std::abs(gx) + std::abs(gy);
-      mag[x] = static_cast<std::uint16_t>(m);
-      ++hist[static_cast<std::size_t>(m)];
+      return static_cast<std::uint16_t>(std::abs(gx) + std::abs(gy));
+    };
+    // Interior columns without border clamps, so the compiler vectorises the loop.
+    const int interior_end = std::min(width, last_col);
+    mag[0] = sobel(0, 0, std::min(1, last_col));
+    for (int x = 1; x < interior_end; ++x) mag[x] = sobel(x, x - 1, x + 1);
+    if (interior_end < width) mag[interior_end] = sobel(interior_end, interior_end - 1, last_col);
+    if (params.rule == FeatureRule::adaptive) {
+      for (int x = 0; x < width; ++x) ++hist[mag[x]];
     }
   }
   stats.threshold = params.sobel_threshold;

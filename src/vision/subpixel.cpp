@@ -66,17 +66,45 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
     const float fy = static_cast<float>(sy - iy);
     const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
     double bx = 0, by = 0;
+    const bool inside = ix >= 0 && iy >= 0 && ix + block_size < previous.cols && iy + block_size < previous.rows;
     for (int y = 0; y < block_size; ++y) {
-      for (int x = 0; x < block_size; ++x) {
-        const int ax = ix + x;
-        const int ay = iy + y;
-        const float v = w00 * pixel(previous, ax, ay) + w10 * pixel(previous, ax + 1, ay) +
-                        w01 * pixel(previous, ax, ay + 1) + w11 * pixel(previous, ax + 1, ay + 1);
-        const auto i = static_cast<std::size_t>(y * block_size + x);
-        const float r = v - tmpl[i];
-        bx += double{gx[i]} * r;
-        by += double{gy[i]} * r;
+      const auto* g_x = &gx[static_cast<std::size_t>(y * block_size)];
+      const auto* g_y = &gy[static_cast<std::size_t>(y * block_size)];
+      const auto* t = &tmpl[static_cast<std::size_t>(y * block_size)];
+      float sum_x = 0.0f, sum_y = 0.0f;
+      if (inside && block_size % 8 == 0) {
+        // The usual case: direct row pointers and 8 explicit lanes (a float sum is not
+        // reassociated by the compiler, so the lanes are what lets it vectorise; still
+        // deterministic: the order is fixed in the source).
+        const std::uint8_t* r0 = previous.ptr<std::uint8_t>(iy + y) + ix;
+        const std::uint8_t* r1 = previous.ptr<std::uint8_t>(iy + y + 1) + ix;
+        float lane_x[8] = {}, lane_y[8] = {};
+        for (int x0 = 0; x0 < block_size; x0 += 8) {
+          for (int k = 0; k < 8; ++k) {
+            const int x = x0 + k;
+            const float v = w00 * r0[x] + w10 * r0[x + 1] + w01 * r1[x] + w11 * r1[x + 1];
+            const float r = v - t[x];
+            lane_x[k] += g_x[x] * r;
+            lane_y[k] += g_y[x] * r;
+          }
+        }
+        for (int k = 0; k < 8; ++k) {
+          sum_x += lane_x[k];
+          sum_y += lane_y[k];
+        }
+      } else {
+        for (int x = 0; x < block_size; ++x) {
+          const int ax = ix + x;
+          const int ay = iy + y;
+          const float v = w00 * pixel(previous, ax, ay) + w10 * pixel(previous, ax + 1, ay) +
+                          w01 * pixel(previous, ax, ay + 1) + w11 * pixel(previous, ax + 1, ay + 1);
+          const float r = v - t[x];
+          sum_x += g_x[x] * r;
+          sum_y += g_y[x] * r;
+        }
       }
+      bx += sum_x;
+      by += sum_y;
     }
     const double step_x = (hyy * bx - hxy * by) / det;
     const double step_y = (hxx * by - hxy * bx) / det;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -49,6 +50,7 @@ struct ReplaySummary {
   ErrorStats direction_err_deg;
   ErrorStats speed_err_pct;          ///< |GPS speed used - true speed| / true, percent
   ErrorStats disparity_err_pct;
+  std::map<std::string, std::size_t> invalid_reasons;  ///< why pairs had no altitude, by kind
   std::vector<std::string> warnings;
   double seconds = 0.0;              ///< flight duration covered
   std::string error;                 ///< a fatal error met part-way (outputs hold what came before)
