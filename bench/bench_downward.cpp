@@ -122,6 +122,47 @@ void BM_DownwardFramePair(benchmark::State& state) {
 }
 BENCHMARK(BM_DownwardFramePair)->Arg(0)->Arg(2)->Unit(benchmark::kMillisecond);
 
+/// A stream of frames along a straight track (3, -12 px per frame), as replay and the daemon see
+/// it: each frame is paired with the one before. Default settings (Lucas-Kanade refinement).
+void BM_DownwardStream(benchmark::State& state) {
+  static const std::vector<cv::Mat> frames = [] {
+    cv::Mat tex = cv::imread(std::string(MONOALT_DATA_DIR) + "/textures/aerial_construction_roads_1.jpg");
+    cv::resize(tex, tex, {}, 0.5, 0.5, cv::INTER_AREA);
+    std::vector<cv::Mat> f;
+    for (int k = 0; k < 16; ++k) f.push_back(tex(cv::Rect(600 - 3 * k, 400 + 12 * k, 640, 480)).clone());
+    return f;
+  }();
+  vision::MotionParams mp;
+  vision::MotionAnalyser analyser(mp);
+  cv::Mat prev, cur;
+  int valid = 0, pairs = 0;
+  for (auto _ : state) {
+    vision::extractField(frames[0], mp.field, prev);
+    for (std::size_t k = 1; k < frames.size(); ++k) {
+      vision::extractField(frames[k], mp.field, cur);
+      const auto& field = analyser.analyse(prev, cur);
+      if (field.direction.valid) {
+        benchmark::DoNotOptimize(altitude::estimateDisparity(field, mp.principal_point_px, {}));
+        ++valid;
+      }
+      ++pairs;
+      std::swap(prev, cur);
+    }
+  }
+  state.SetItemsProcessed(pairs);
+  state.counters["valid_fraction"] = pairs ? double(valid) / pairs : 0.0;
+  state.counters["ms_per_pair"] = benchmark::Counter(double(pairs), benchmark::Counter::kIsRate |
+                                                                         benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_DownwardStream)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);  // one thread, as SPEC section 9 measures
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

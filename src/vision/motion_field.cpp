@@ -46,10 +46,19 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
   // biases a bilinear fit (worst on interlaced fields, sampled every other row).
   cv::Mat lk_previous = previous, lk_current = current;
   if (params_.subpixel && params_.subpixel_fit == SubpixelFit::lucas_kanade && params_.lk_presmooth_sigma > 0.0) {
-    cv::GaussianBlur(previous, smooth_previous_, {0, 0}, params_.lk_presmooth_sigma, params_.lk_presmooth_sigma,
-                     cv::BORDER_REPLICATE);
+    // In a stream this frame's previous image is the last call's current one: reuse its smoothed
+    // copy when the pixels are the same (checked, not assumed: a caller may reuse buffers).
+    const bool same_as_last = !last_current_.empty() && last_current_.size() == previous.size() &&
+                              cv::norm(last_current_, previous, cv::NORM_INF) == 0.0;
+    if (same_as_last) {
+      std::swap(smooth_previous_, smooth_current_);
+    } else {
+      cv::GaussianBlur(previous, smooth_previous_, {0, 0}, params_.lk_presmooth_sigma, params_.lk_presmooth_sigma,
+                       cv::BORDER_REPLICATE);
+    }
     cv::GaussianBlur(current, smooth_current_, {0, 0}, params_.lk_presmooth_sigma, params_.lk_presmooth_sigma,
                      cv::BORDER_REPLICATE);
+    current.copyTo(last_current_);
     lk_previous = smooth_previous_;
     lk_current = smooth_current_;
   }

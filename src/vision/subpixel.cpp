@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 namespace monoalt::vision {
@@ -39,18 +40,39 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
   gx.resize(static_cast<std::size_t>(n));
   gy.resize(static_cast<std::size_t>(n));
   double hxx = 0, hxy = 0, hyy = 0;
+  const bool block_inside = block_x >= 1 && block_y >= 1 && block_x + block_size < current.cols &&
+                            block_y + block_size < current.rows;
   for (int y = 0; y < block_size; ++y) {
-    for (int x = 0; x < block_size; ++x) {
-      const int cx = block_x + x;
-      const int cy = block_y + y;
-      const auto i = static_cast<std::size_t>(y * block_size + x);
-      tmpl[i] = pixel(current, cx, cy);
-      gx[i] = 0.5f * (pixel(current, cx + 1, cy) - pixel(current, cx - 1, cy));
-      gy[i] = 0.5f * (pixel(current, cx, cy + 1) - pixel(current, cx, cy - 1));
-      hxx += double{gx[i]} * gx[i];
-      hxy += double{gx[i]} * gy[i];
-      hyy += double{gy[i]} * gy[i];
+    const int cy = block_y + y;
+    float row_xx = 0, row_xy = 0, row_yy = 0;  // per row in float, then summed in double
+    auto* t = &tmpl[static_cast<std::size_t>(y * block_size)];
+    auto* g_x = &gx[static_cast<std::size_t>(y * block_size)];
+    auto* g_y = &gy[static_cast<std::size_t>(y * block_size)];
+    if (block_inside) {
+      const std::uint8_t* up = current.ptr<std::uint8_t>(cy - 1) + block_x;
+      const std::uint8_t* mid = current.ptr<std::uint8_t>(cy) + block_x;
+      const std::uint8_t* dn = current.ptr<std::uint8_t>(cy + 1) + block_x;
+      for (int x = 0; x < block_size; ++x) {
+        t[x] = mid[x];
+        g_x[x] = 0.5f * static_cast<float>(mid[x + 1] - mid[x - 1]);
+        g_y[x] = 0.5f * static_cast<float>(dn[x] - up[x]);
+      }
+    } else {
+      for (int x = 0; x < block_size; ++x) {
+        const int cx = block_x + x;
+        t[x] = pixel(current, cx, cy);
+        g_x[x] = 0.5f * (pixel(current, cx + 1, cy) - pixel(current, cx - 1, cy));
+        g_y[x] = 0.5f * (pixel(current, cx, cy + 1) - pixel(current, cx, cy - 1));
+      }
     }
+    for (int x = 0; x < block_size; ++x) {
+      row_xx += g_x[x] * g_x[x];
+      row_xy += g_x[x] * g_y[x];
+      row_yy += g_y[x] * g_y[x];
+    }
+    hxx += row_xx;
+    hxy += row_xy;
+    hyy += row_yy;
   }
   const double det = hxx * hyy - hxy * hxy;
   if (!(det > 1e-6 * (hxx + hyy) * (hxx + hyy)) || det <= 0.0) return false;
@@ -72,23 +94,33 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
       const auto* g_y = &gy[static_cast<std::size_t>(y * block_size)];
       const auto* t = &tmpl[static_cast<std::size_t>(y * block_size)];
       float sum_x = 0.0f, sum_y = 0.0f;
-      if (inside && block_size % 8 == 0) {
-        // The usual case: direct row pointers and 8 explicit lanes (a float sum is not
-        // reassociated by the compiler, so the lanes are what lets it vectorise; still
-        // deterministic: the order is fixed in the source).
+      if (inside && block_size % 4 == 0) {
+        // The usual case: direct row pointers and explicit vector lanes (the compiler does not
+        // reassociate a float sum by itself; the order stays fixed, so results are deterministic).
         const std::uint8_t* r0 = previous.ptr<std::uint8_t>(iy + y) + ix;
         const std::uint8_t* r1 = previous.ptr<std::uint8_t>(iy + y + 1) + ix;
-        float lane_x[8] = {}, lane_y[8] = {};
-        for (int x0 = 0; x0 < block_size; x0 += 8) {
-          for (int k = 0; k < 8; ++k) {
-            const int x = x0 + k;
-            const float v = w00 * r0[x] + w10 * r0[x + 1] + w01 * r1[x] + w11 * r1[x + 1];
-            const float r = v - t[x];
-            lane_x[k] += g_x[x] * r;
-            lane_y[k] += g_y[x] * r;
-          }
+        // GCC/Clang vector extensions: 4 float lanes, SSE2 on any x86-64 (wider vectors would
+        // need a run-time dispatch like the SAD kernels).
+        using V4f = float __attribute__((vector_size(16)));
+        using V4u8 = std::uint8_t __attribute__((vector_size(4)));
+        auto load4 = [](const std::uint8_t* p) {
+          V4u8 v;
+          std::memcpy(&v, p, sizeof v);
+          return __builtin_convertvector(v, V4f);
+        };
+        auto loadf = [](const float* p) {
+          V4f v;
+          std::memcpy(&v, p, sizeof v);
+          return v;
+        };
+        V4f lane_x = {}, lane_y = {};
+        for (int x = 0; x < block_size; x += 4) {
+          const V4f v = w00 * load4(r0 + x) + w10 * load4(r0 + x + 1) + w01 * load4(r1 + x) + w11 * load4(r1 + x + 1);
+          const V4f r = v - loadf(t + x);
+          lane_x += loadf(g_x + x) * r;
+          lane_y += loadf(g_y + x) * r;
         }
-        for (int k = 0; k < 8; ++k) {
+        for (int k = 0; k < 4; ++k) {
           sum_x += lane_x[k];
           sum_y += lane_y[k];
         }

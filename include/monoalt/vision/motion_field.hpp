@@ -67,7 +67,7 @@ private:
   std::vector<MotionVector> vectors_;
   std::vector<std::size_t> vector_block_;
   std::vector<double> floors_;
-  cv::Mat smooth_previous_, smooth_current_;
+  cv::Mat smooth_previous_, smooth_current_, last_current_;
   MotionField field_;
 };
 
