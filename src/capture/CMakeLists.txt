@@ -1,1 +1,1 @@
-monoalt_module(capture SOURCES file_source.cpp PUBLIC_DEPS monoalt::core PRIVATE_DEPS opencv_videoio)
+monoalt_module(capture SOURCES file_source.cpp prefetch_source.cpp PUBLIC_DEPS monoalt::core Threads::Threads PRIVATE_DEPS opencv_videoio)

@@ -9,6 +9,7 @@
 
 #include "monoalt/altitude/calibration_table.hpp"
 #include "monoalt/capture/frame_source.hpp"
+#include "monoalt/capture/prefetch_source.hpp"
 #include "monoalt/core/time.hpp"
 #include "monoalt/runtime/downward_pipeline.hpp"
 #include "monoalt/runtime/telemetry.hpp"
@@ -86,7 +87,10 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
         readWholeFile(settings.calibration_table_path, "calibration table"), settings.calibration_table_path);
   }
 
-  capture::VideoFileSource down(bundle.path("down.mkv"), bundle.path("down.csv"));
+  auto video = std::make_unique<capture::VideoFileSource>(bundle.path("down.mkv"), bundle.path("down.csv"));
+  const std::size_t frame_count = video->frameCount();
+  // Decoding runs on its own thread, the pipeline on this one; the frame order is unchanged.
+  capture::PrefetchSource down(std::move(video));
   CsvFile altitude_csv(options.out_dir + "/altitude.csv", kAltitudeHeader);
   CsvFile control_csv(options.out_dir + "/control.csv", kControlHeader);
 
@@ -168,7 +172,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
           if (std::isfinite(d_true)) err_disp.push_back(100.0 * std::abs(s.disparity_px - d_true) / d_true);
         }
       }
-      if (options.progress && summary.frames % 300 == 0) options.progress(summary.frames, down.frameCount());
+      if (options.progress && summary.frames % 300 == 0) options.progress(summary.frames, frame_count);
     }
   } catch (const capture::CaptureError& e) {
     summary.error = e.what();
