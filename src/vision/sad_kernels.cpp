@@ -42,10 +42,10 @@ HWY_INLINE hn::Vec256<uint64_t> SadU8(hn::Vec256<uint8_t> a, hn::Vec256<uint8_t>
 #endif
 #endif
 
-/// Exact SAD of an n x n block (n a multiple of 8); kN = n when known at compile time, else 0.
+/// Exact SAD of `rows` rows of n pixels (n a multiple of 8); kN = n when known at compile time, else 0.
 template <int kN>
-HWY_INLINE std::uint32_t BlockSad(const std::uint8_t* a, std::size_t as, const std::uint8_t* b, std::size_t bstr,
-                                  int n_runtime) {
+HWY_INLINE std::uint32_t BlockSadRows(const std::uint8_t* a, std::size_t as, const std::uint8_t* b, std::size_t bstr,
+                                      int n_runtime, int rows) {
   const int n = kN > 0 ? kN : n_runtime;
 #ifdef MONOALT_SAD_PSADBW
   const hn::CappedTag<std::uint8_t, 32> d;
@@ -56,46 +56,25 @@ HWY_INLINE std::uint32_t BlockSad(const std::uint8_t* a, std::size_t as, const s
   const int nv = n - n % lanes;
   auto acc = hn::Zero(d64);
   auto acc8 = hn::Zero(d8_64);
-  for (int y = 0; y < n; ++y, a += as, b += bstr) {
+  for (int y = 0; y < rows; ++y, a += as, b += bstr) {
     for (int x = 0; x < nv; x += lanes) acc = hn::Add(acc, SadU8(hn::LoadU(d, a + x), hn::LoadU(d, b + x)));
     for (int x = nv; x < n; x += 8) acc8 = hn::Add(acc8, SadU8(hn::LoadU(d8, a + x), hn::LoadU(d8, b + x)));
   }
   return static_cast<std::uint32_t>(hn::GetLane(hn::SumOfLanes(d64, acc)) + hn::GetLane(acc8));
 #else
   std::uint32_t s = 0;
-  for (int y = 0; y < n; ++y, a += as, b += bstr) {
+  for (int y = 0; y < rows; ++y, a += as, b += bstr) {
     for (int x = 0; x < n; ++x) s += static_cast<std::uint32_t>(std::abs(int{a[x]} - int{b[x]}));
   }
   return s;
 #endif
 }
 
-/// Exact SAD of 8 rows of n (a multiple of 8) pixels.
+/// Exact SAD of an n x n block.
 template <int kN>
-HWY_INLINE std::uint32_t BlockSadRows(const std::uint8_t* a, std::size_t as, const std::uint8_t* b, std::size_t bstr,
-                                      int n_runtime) {
-  const int n = kN > 0 ? kN : n_runtime;
-#ifdef MONOALT_SAD_PSADBW
-  const hn::CappedTag<std::uint8_t, 32> d;
-  const hn::Repartition<std::uint64_t, decltype(d)> d64;
-  const hn::CappedTag<std::uint8_t, 8> d8;
-  const hn::Repartition<std::uint64_t, decltype(d8)> d8_64;
-  const int lanes = static_cast<int>(hn::Lanes(d));
-  const int nv = n - n % lanes;
-  auto acc = hn::Zero(d64);
-  auto acc8 = hn::Zero(d8_64);
-  for (int y = 0; y < 8; ++y, a += as, b += bstr) {
-    for (int x = 0; x < nv; x += lanes) acc = hn::Add(acc, SadU8(hn::LoadU(d, a + x), hn::LoadU(d, b + x)));
-    for (int x = nv; x < n; x += 8) acc8 = hn::Add(acc8, SadU8(hn::LoadU(d8, a + x), hn::LoadU(d8, b + x)));
-  }
-  return static_cast<std::uint32_t>(hn::GetLane(hn::SumOfLanes(d64, acc)) + hn::GetLane(acc8));
-#else
-  std::uint32_t s = 0;
-  for (int y = 0; y < 8; ++y, a += as, b += bstr) {
-    for (int x = 0; x < n; ++x) s += static_cast<std::uint32_t>(std::abs(int{a[x]} - int{b[x]}));
-  }
-  return s;
-#endif
+HWY_INLINE std::uint32_t BlockSad(const std::uint8_t* a, std::size_t as, const std::uint8_t* b, std::size_t bstr,
+                                  int n_runtime) {
+  return BlockSadRows<kN>(a, as, b, bstr, n_runtime, kN > 0 ? kN : n_runtime);
 }
 
 HWY_INLINE int Chebyshev(int ax, int ay, int bx, int by) { return std::max(std::abs(ax - bx), std::abs(ay - by)); }
@@ -212,7 +191,7 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
     const std::size_t at = static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(xi);
     std::uint32_t acc = 0;
     for (int j = 0; j < nb; ++j) {
-      acc += BlockSadRows<kN>(a, win.cur_stride, b, ps, bs);
+      acc += BlockSadRows<kN>(a, win.cur_stride, b, ps, bs, 8);
       a += 8 * win.cur_stride;
       b += 8 * ps;
       const std::uint32_t bound = acc + (j + 1 < nb ? std::uint32_t{lb[static_cast<std::size_t>(j + 1) * plane + at]} : 0U);

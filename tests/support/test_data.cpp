@@ -58,6 +58,13 @@ std::string readFile(const std::string& path) {
 
 namespace monoalt::test {
 
+std::string writeFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  if (!out) ADD_FAILURE() << "cannot write " << path;
+  return path;
+}
+
 std::map<std::string, std::vector<double>> readCsvColumns(const std::string& path) {
   std::map<std::string, std::vector<double>> out;
   std::istringstream in(readFile(path));

@@ -30,6 +30,9 @@ std::string readFile(const std::string& path);
 
 namespace monoalt::test {
 
+/// Writes `text` to `path` (binary) and returns the path; fails the test if it cannot.
+std::string writeFile(const std::string& path, const std::string& text);
+
 /// A numeric CSV by column name (non-numeric cells such as "AUTO" read as NaN).
 std::map<std::string, std::vector<double>> readCsvColumns(const std::string& path);
 

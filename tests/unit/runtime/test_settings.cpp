@@ -2,6 +2,9 @@
 // (one-line errors naming the source and key; unknown keys are warnings).
 #include <gtest/gtest.h>
 
+#include "support/process.hpp"
+#include "support/test_data.hpp"
+
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -18,18 +21,10 @@ namespace fs = std::filesystem;
 // Scratch directory under the build tree, one per test.
 fs::path scratchDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  fs::path dir = fs::path(MONOALT_BINARY_DIR) / "test_scratch" / "runtime_settings" /
-                 (std::string(info->test_suite_name()) + "." + info->name());
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return test::scratchDir("runtime_settings/" + std::string(info->test_suite_name()) + "." + info->name());
 }
 
-std::string writeText(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  return path.string();
-}
+std::string writeText(const fs::path& path, const std::string& text) { return test::writeFile(path.string(), text); }
 
 // The ConfigError message of load() (or of addYaml / addOverride when `stage` throws).
 template <typename F>

@@ -1,6 +1,9 @@
 // Telemetry CSV formatting and writing (SPEC section 8) and the tolerant truth.csv reader.
 #include <gtest/gtest.h>
 
+#include "support/process.hpp"
+#include "support/test_data.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -20,20 +23,13 @@ namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// Scratch directory under the build tree, one per test.
 fs::path scratchDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  fs::path dir = fs::path(MONOALT_BINARY_DIR) / "test_scratch" / "runtime_telemetry" /
-                 (std::string(info->test_suite_name()) + "." + info->name());
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return test::scratchDir("runtime_telemetry/" + std::string(info->test_suite_name()) + "." + info->name());
 }
 
-std::string writeText(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  return path.string();
-}
+std::string writeText(const fs::path& path, const std::string& text) { return test::writeFile(path.string(), text); }
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
