@@ -8,6 +8,8 @@
 
 #include <Eigen/Dense>
 
+#include "monoalt/core/statistics.hpp"
+
 namespace monoalt::altitude {
 namespace {
 
@@ -16,14 +18,6 @@ double median(std::vector<double> v) {
   std::nth_element(v.begin(), mid, v.end());
   if (v.size() % 2 == 1) return *mid;
   return 0.5 * (*mid + *std::max_element(v.begin(), mid));
-}
-
-double quantile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const double pos = std::clamp(q, 0.0, 1.0) * double(v.size() - 1);
-  const auto i = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t j = std::min(i + 1, v.size() - 1);
-  return v[i] + (pos - double(i)) * (v[j] - v[i]);
 }
 
 }  // namespace
@@ -47,7 +41,9 @@ DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d 
   if (n < params.min_vectors) return r;
   if (params.model == DisparityModel::paper) {
     r.valid = true;
-    r.disparity_px = quantile(mags, params.quantile);
+    std::vector<double> sorted = mags;
+    std::sort(sorted.begin(), sorted.end());
+    r.disparity_px = core::sortedQuantile(sorted, params.quantile);
     r.a = r.disparity_px;
     r.inliers = n;
     return r;

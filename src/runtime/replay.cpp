@@ -10,11 +10,13 @@
 #include "monoalt/altitude/calibration_table.hpp"
 #include "monoalt/capture/frame_source.hpp"
 #include "monoalt/capture/prefetch_source.hpp"
+#include "monoalt/core/statistics.hpp"
 #include "monoalt/core/time.hpp"
 #include "monoalt/runtime/downward_pipeline.hpp"
 #include "monoalt/runtime/telemetry.hpp"
 #include "monoalt/runtime/truth.hpp"
 #include "monoalt/ui/plot.hpp"
+#include "monoalt/vision/direction.hpp"
 
 namespace monoalt::runtime {
 namespace fs = std::filesystem;
@@ -29,19 +31,6 @@ std::string readWholeFile(const std::string& path, const std::string& what) {
   return ss.str();
 }
 
-double percentile(std::vector<double>& v, double q) {
-  std::sort(v.begin(), v.end());
-  const double pos = q * double(v.size() - 1);
-  const auto i = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t j = std::min(i + 1, v.size() - 1);
-  return v[i] + (pos - double(i)) * (v[j] - v[i]);
-}
-
-double angleDiffDeg(double a, double b) {
-  double d = std::fmod(std::abs(a - b), 360.0);
-  return d > 180.0 ? 360.0 - d : d;
-}
-
 }  // namespace
 
 ErrorStats errorStats(std::vector<double> v) {
@@ -51,8 +40,9 @@ ErrorStats errorStats(std::vector<double> v) {
     s.median = s.p95 = s.max = core::kNaN;
     return s;
   }
-  s.median = percentile(v, 0.5);
-  s.p95 = percentile(v, 0.95);
+  std::sort(v.begin(), v.end());
+  s.median = core::sortedQuantile(v, 0.5);
+  s.p95 = core::sortedQuantile(v, 0.95);
   s.max = v.back();
   return s;
 }
@@ -165,7 +155,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
           err_raw.push_back(100.0 * std::abs(s.altitude_raw_m - h_true) / h_true);
           err_filt.push_back(100.0 * std::abs(s.altitude_m - h_true) / h_true);
           const double dir_true = truth->get(frame.index, "direction_true_deg");
-          if (std::isfinite(dir_true)) err_dir.push_back(angleDiffDeg(s.direction_deg, dir_true));
+          if (std::isfinite(dir_true)) err_dir.push_back(vision::angularDistanceDeg(s.direction_deg, dir_true));
           const double v_true = truth->get(frame.index, "speed_true_mps");
           if (std::isfinite(v_true)) err_speed.push_back(100.0 * std::abs(s.speed_mps - v_true) / v_true);
           const double d_true = truth->get(frame.index, "disparity_true_px");
@@ -179,10 +169,10 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   }
   summary.seconds = std::isfinite(first_utc) ? last_utc - first_utc : 0.0;
   if (!valid_alt.empty()) {
-    auto v = valid_alt;
-    summary.altitude_median_m = percentile(v, 0.5);
-    summary.altitude_min_m = v.front();
-    summary.altitude_max_m = v.back();
+    std::sort(valid_alt.begin(), valid_alt.end());
+    summary.altitude_median_m = core::sortedQuantile(valid_alt, 0.5);
+    summary.altitude_min_m = valid_alt.front();
+    summary.altitude_max_m = valid_alt.back();
   }
   summary.altitude_raw_err_pct = errorStats(err_raw);
   summary.altitude_filt_err_pct = errorStats(err_filt);

@@ -157,7 +157,7 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) { s.motion.trust.second_ratio = toDouble(n, 0, 100); }});
     k.push_back({"down.direction_tolerance_deg", "number (0, 45], 2: direction vectors within this of theta_max",
                  [](const YAML::Node& n, Settings& s) { s.motion.direction.tolerance_deg = toDouble(n, 1e-3, 45); }});
-    k.push_back({"down.disparity_model", "quadratic|plane|paper, quadratic: robust quadratic surface or plane or quadratic surface at the centre, or a low quantile",
+    k.push_back({"down.disparity_model", "quadratic|plane|paper, quadratic: robust quadratic surface or plane at the centre, or a low quantile",
                  [](const YAML::Node& n, Settings& s) {
                    s.altitude.disparity.model = toEnum<altitude::DisparityModel>(
                        n, {{"plane", altitude::DisparityModel::plane},

@@ -14,12 +14,12 @@ double wrap360(double a) {
   return a < 0.0 ? a + 360.0 : a;
 }
 
-double circularDistanceDeg(double a, double b) {
-  const double d = std::abs(wrap360(a - b));
+}  // namespace
+
+double angularDistanceDeg(double a_deg, double b_deg) {
+  const double d = wrap360(a_deg - b_deg);
   return d > 180.0 ? 360.0 - d : d;
 }
-
-}  // namespace
 
 double vectorAngleDeg(double u_px, double v_px) { return wrap360(std::atan2(-v_px, u_px) * kDeg); }
 
@@ -64,7 +64,7 @@ DirectionResult findDirection(const std::vector<MotionVector>& vectors, cv::Poin
   r.theta_max_deg = wrap360(best_bin + (run - 1) / 2.0 + 0.5);
   double sx = 0.0, sy = 0.0;
   for (std::size_t i = 0; i < vectors.size(); ++i) {
-    if (!binned[i] || circularDistanceDeg(angles[i], r.theta_max_deg) > params.tolerance_deg) continue;
+    if (!binned[i] || angularDistanceDeg(angles[i], r.theta_max_deg) > params.tolerance_deg) continue;
     r.is_direction_vector[i] = true;
     ++r.direction_blocks;
     sx += std::cos(angles[i] / kDeg);

@@ -50,14 +50,16 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
     // copy when the pixels are the same (checked, not assumed: a caller may reuse buffers).
     const bool same_as_last = !last_current_.empty() && last_current_.size() == previous.size() &&
                               cv::norm(last_current_, previous, cv::NORM_INF) == 0.0;
+    const double sigma = params_.lk_presmooth_sigma;
+    auto smooth = [sigma](const cv::Mat& src, cv::Mat& dst) {
+      cv::GaussianBlur(src, dst, {0, 0}, sigma, sigma, cv::BORDER_REPLICATE);
+    };
     if (same_as_last) {
       std::swap(smooth_previous_, smooth_current_);
     } else {
-      cv::GaussianBlur(previous, smooth_previous_, {0, 0}, params_.lk_presmooth_sigma, params_.lk_presmooth_sigma,
-                       cv::BORDER_REPLICATE);
+      smooth(previous, smooth_previous_);
     }
-    cv::GaussianBlur(current, smooth_current_, {0, 0}, params_.lk_presmooth_sigma, params_.lk_presmooth_sigma,
-                     cv::BORDER_REPLICATE);
+    smooth(current, smooth_current_);
     current.copyTo(last_current_);
     lk_previous = smooth_previous_;
     lk_current = smooth_current_;

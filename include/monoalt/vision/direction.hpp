@@ -26,6 +26,8 @@ struct MotionVector {
 
 /// theta = atan2(-v, u) in [0, 360) degrees (SPEC section 2).
 double vectorAngleDeg(double u_px, double v_px);
+/// The smaller angle between two directions, in [0, 180] degrees.
+double angularDistanceDeg(double a_deg, double b_deg);
 
 struct DirectionResult {
   bool valid = false;

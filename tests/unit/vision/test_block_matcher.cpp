@@ -104,29 +104,14 @@ TEST(BlockMatcher, FastEqualsReferenceOnSeededRandomImages) {
   const std::vector<SearchParams> shapes = {{32, 32, 16}, {16, 5, 3}, {8, 40, 40}, {32, 0, 0}, {32, 1, 0}};
   int compared = 0;
   for (int trial = 0; trial < 6; ++trial) {
-    // Full-range noise, and two-level noise (0/1) where ties between candidates are everywhere.
-    const int levels = trial % 2 == 0 ? 256 : 2;
-    const cv::Size size(96 + rng.uniform(0, 80), 64 + rng.uniform(0, 50));
-    cv::Mat current(size, CV_8UC1), previous(size, CV_8UC1);
-    rng.fill(current, cv::RNG::UNIFORM, 0, levels);
-    if (trial < 4) {
-      rng.fill(previous, cv::RNG::UNIFORM, 0, levels);
-    } else {
-      // A shifted copy with a little noise: a real minimum exists.
-      cv::Mat shifted;
-      cv::copyMakeBorder(current, shifted, 0, 5, 0, 3, cv::BORDER_WRAP);
-      previous = shifted(cv::Rect(3, 5, size.width, size.height)).clone();
-    }
+    const test::vision::RandomPair pair = test::vision::randomMatchPair(rng, trial);
+    const cv::Mat& current = pair.current;
+    const cv::Mat& previous = pair.previous;
     for (const SearchParams& sp : shapes) {
       for (int k = 0; k < 12; ++k) {
         // Any block position, border ones included.
-        int bx = rng.uniform(0, size.width - sp.block_size + 1);
-        int by = rng.uniform(0, size.height - sp.block_size + 1);
-        if (k == 0) bx = by = 0;
-        if (k == 1) {
-          bx = size.width - sp.block_size;
-          by = size.height - sp.block_size;
-        }
+        const cv::Point block = test::vision::randomBlockPosition(rng, current.size(), sp.block_size, k);
+        const int bx = block.x, by = block.y;
         const MatchResult fast = matchBlock(current, previous, bx, by, sp, ws);
         const MatchResult ref = matchBlockReference(current, previous, bx, by, sp);
         ASSERT_EQ(fast, ref) << "trial " << trial << " block (" << bx << "," << by << ") bs " << sp.block_size

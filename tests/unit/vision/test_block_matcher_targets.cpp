@@ -54,27 +54,13 @@ int compareRandom(std::uint64_t seed) {
   for (int trial = 0; trial < 8; ++trial) {
     // Full-range noise (SADs beyond 16 bits), two-level noise (ties everywhere), a shifted copy
     // (a real minimum) and an inverted shifted copy (every SAD large).
-    const int levels = trial % 2 == 0 ? 256 : 2;
-    const cv::Size size(96 + rng.uniform(0, 80), 64 + rng.uniform(0, 50));
-    cv::Mat current(size, CV_8UC1), previous(size, CV_8UC1);
-    rng.fill(current, cv::RNG::UNIFORM, 0, levels);
-    if (trial < 4) {
-      rng.fill(previous, cv::RNG::UNIFORM, 0, levels);
-    } else {
-      cv::Mat shifted;
-      cv::copyMakeBorder(current, shifted, 0, 5, 0, 3, cv::BORDER_WRAP);
-      previous = shifted(cv::Rect(3, 5, size.width, size.height)).clone();
-      if (trial >= 6) previous = cv::Scalar(255) - previous;
-    }
+    const test::vision::RandomPair pair = test::vision::randomMatchPair(rng, trial);
+    const cv::Mat& current = pair.current;
+    const cv::Mat& previous = pair.previous;
     for (const SearchParams& sp : shapes) {
       for (int k = 0; k < 10; ++k) {
-        int bx = rng.uniform(0, size.width - sp.block_size + 1);
-        int by = rng.uniform(0, size.height - sp.block_size + 1);
-        if (k == 0) bx = by = 0;
-        if (k == 1) {
-          bx = size.width - sp.block_size;
-          by = size.height - sp.block_size;
-        }
+        const cv::Point block = test::vision::randomBlockPosition(rng, current.size(), sp.block_size, k);
+        const int bx = block.x, by = block.y;
         if (!(matchBlock(current, previous, bx, by, sp, ws) == matchBlockReference(current, previous, bx, by, sp))) {
           ++differing;
         }

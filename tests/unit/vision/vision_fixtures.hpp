@@ -20,6 +20,37 @@
 
 namespace monoalt::test::vision {
 
+/// A random pair for the matcher-exactness checks. Even trials are full-range noise, odd ones
+/// two-level noise (ties between candidates everywhere); trials 0-3 are two independent images,
+/// 4 and up a wrapped shift of the current one (a real minimum), 6 and up that shift inverted
+/// (every SAD large).
+struct RandomPair {
+  cv::Mat current, previous;
+};
+inline RandomPair randomMatchPair(cv::RNG& rng, int trial) {
+  const int levels = trial % 2 == 0 ? 256 : 2;
+  const cv::Size size(96 + rng.uniform(0, 80), 64 + rng.uniform(0, 50));
+  RandomPair p{cv::Mat(size, CV_8UC1), cv::Mat(size, CV_8UC1)};
+  rng.fill(p.current, cv::RNG::UNIFORM, 0, levels);
+  if (trial < 4) {
+    rng.fill(p.previous, cv::RNG::UNIFORM, 0, levels);
+  } else {
+    cv::Mat shifted;
+    cv::copyMakeBorder(p.current, shifted, 0, 5, 0, 3, cv::BORDER_WRAP);
+    p.previous = shifted(cv::Rect(3, 5, size.width, size.height)).clone();
+    if (trial >= 6) p.previous = cv::Scalar(255) - p.previous;
+  }
+  return p;
+}
+
+/// Block k of a random-pair check: any position, and the two corners for k = 0 and k = 1.
+inline cv::Point randomBlockPosition(cv::RNG& rng, cv::Size size, int block_size, int k) {
+  cv::Point b(rng.uniform(0, size.width - block_size + 1), rng.uniform(0, size.height - block_size + 1));
+  if (k == 0) b = {0, 0};
+  if (k == 1) b = {size.width - block_size, size.height - block_size};
+  return b;
+}
+
 /// The grey version of a cached aerial texture (cached too: the full-size photos are large).
 inline const cv::Mat& greyTexture(const std::string& name, double scale) {
   static std::map<std::pair<std::string, double>, cv::Mat> cache;
