@@ -1,1 +1,2 @@
-monoalt_module(ui SOURCES plot.cpp PUBLIC_DEPS monoalt_opencv_core PRIVATE_DEPS opencv_imgcodecs)
+monoalt_module(ui SOURCES plot.cpp overlay.cpp PUBLIC_DEPS monoalt_opencv_core monoalt::vision
+  PRIVATE_DEPS opencv_imgcodecs opencv_imgproc)

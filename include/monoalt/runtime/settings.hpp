@@ -10,6 +10,7 @@
 #include "monoalt/control/supervisor.hpp"
 #include "monoalt/gps/ground_speed.hpp"
 #include "monoalt/vision/motion_field.hpp"
+#include "monoalt/vision/skyline.hpp"
 
 namespace monoalt::runtime {
 
@@ -33,6 +34,7 @@ struct Settings {
   CameraSettings down;
   CameraSettings forward{640, 480, true, vision::FieldParity::top, 500.0, false, {319.5, 239.5}};
   vision::MotionParams motion;
+  vision::SkylineParams skyline;  ///< row geometry follows `forward` (ForwardPipeline)
   altitude::AltitudeParams altitude;
   std::string calibration_table_path;  ///< empty: no calibration table
   gps::GroundSpeedParams speed;

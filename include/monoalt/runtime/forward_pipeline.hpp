@@ -1,0 +1,37 @@
+// The forward pipeline for one stream of frames: field extraction and skyline detection, with
+// each result stamped at the exposure time of the field it was found in. Used alike by replay
+// and the daemon. No I/O.
+#pragma once
+
+#include "monoalt/core/frame.hpp"
+#include "monoalt/runtime/settings.hpp"
+#include "monoalt/vision/skyline.hpp"
+
+namespace monoalt::runtime {
+
+/// One row of skyline.csv (SPEC section 8).
+struct SkylineSample {
+  int frame = -1;
+  double utc_s = core::kNaN;  ///< exposure time of the field used
+  vision::SkylineResult result;
+};
+
+class ForwardPipeline {
+public:
+  explicit ForwardPipeline(const Settings& settings);
+
+  /// One forward frame (8UC3 BGR, 8UC1 grey or 8UC2 YUYV). A frame of another size than the
+  /// forward camera keys say is still measured: the geometry follows the image.
+  SkylineSample process(const core::Frame& frame);
+
+  [[nodiscard]] double fieldTime(double frame_utc_s) const;
+  [[nodiscard]] const vision::SkylineParams& params() const { return params_; }
+
+private:
+  vision::FieldParams field_;
+  vision::SkylineParams params_;
+  vision::SkylineWorkspace workspace_;
+  cv::Mat grey_;
+};
+
+}  // namespace monoalt::runtime
