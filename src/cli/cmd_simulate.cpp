@@ -21,6 +21,12 @@ struct SimulateArgs {
   sim::GpsNoiseParams gps;
   bool progressive = false;
   bool quiet = false;
+  // Forward camera (present when --horizon is given).
+  std::string horizon, forward_scene = "photo";
+  sim::ForwardCameraParams forward;
+  double forward_delay_s = 0.0137;  ///< the cameras are not synchronised
+  double roll_amplitude_deg = 15.0, roll_period_s = 8.0;
+  double pitch_amplitude_deg = 1.5, pitch_period_s = 11.0;
 };
 
 int runSimulate(SimulateArgs& a) {
@@ -46,6 +52,21 @@ int runSimulate(SimulateArgs& a) {
       if (done % 30 == 0 || done == total) std::fprintf(stderr, "\rsimulate: frame %d/%d", done, total);
       if (done == total) std::fputc('\n', stderr);
     };
+  }
+  std::unique_ptr<sim::ForwardCameraSimulator> forward;
+  if (!a.horizon.empty()) {
+    const cv::Mat photo = cv::imread(a.horizon, cv::IMREAD_COLOR);
+    if (photo.empty()) throw std::runtime_error(a.horizon + ": cannot read horizon photograph");
+    a.forward.start_utc_s = a.flight.start_utc_s + a.forward_delay_s;
+    a.forward.duration_s = a.flight.duration_s;
+    a.forward.frame_rate_hz = a.flight.frame_rate_hz;
+    a.forward.interlaced = !a.progressive;
+    a.forward.seed = a.flight.seed;
+    forward = std::make_unique<sim::ForwardCameraSimulator>(
+        a.forward_scene == "line" ? sim::HorizonScene::line : sim::HorizonScene::photo, photo, texture, a.forward,
+        sim::makeAttitudeProfile(a.flight.start_utc_s, a.roll_amplitude_deg, a.roll_period_s, a.pitch_amplitude_deg,
+                                 a.pitch_period_s, a.flight.seed));
+    opt.forward = forward.get();
   }
   runtime::writeSimulatedBundle(simulator, a.camera, opt);
   if (!a.quiet) spdlog::info("wrote {} ({} frames)", a.out, simulator.frameCount());
@@ -90,6 +111,27 @@ void addSimulate(CLI::App& app, Commands& commands) {
   sub->add_option("--seed", args->flight.seed, "Random seed")->capture_default_str();
   sub->add_option("--codec", args->codec, "ffv1 (lossless), h264 or mjpeg")->capture_default_str()
       ->check(CLI::IsMember({"ffv1", "h264", "mjpeg"}));
+  sub->add_option("--horizon", args->horizon,
+                  "Landscape photograph for a forward camera (sky above, ground below); none: no forward camera");
+  sub->add_option("--forward-scene", args->forward_scene,
+                  "photo: the photograph rotated by the attitude (roll truth); line: its sky above the ground "
+                  "texture along an exactly known line (roll and offset truth)")
+      ->capture_default_str()->check(CLI::IsMember({"photo", "line"}));
+  sub->add_option("--horizon-row", args->forward.photo_centre_row,
+                  "photo scene: row of the photograph at the view centre when level, fraction of its height")
+      ->capture_default_str()->check(CLI::Range(0.05, 0.95));
+  sub->add_option("--forward-focal", args->forward.focal_length_px, "Forward camera focal length, frame pixels")
+      ->capture_default_str()->check(CLI::Range(10.0, 1e5));
+  sub->add_option("--forward-delay", args->forward_delay_s, "Forward frame times after the downward ones, s")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--roll-amplitude", args->roll_amplitude_deg, "Roll motion amplitude, degrees")
+      ->capture_default_str()->check(CLI::Range(0.0, 60.0));
+  sub->add_option("--roll-period", args->roll_period_s, "Roll motion period, s")->capture_default_str()
+      ->check(CLI::Range(0.1, 3600.0));
+  sub->add_option("--pitch-amplitude", args->pitch_amplitude_deg, "Pitch motion amplitude, degrees")
+      ->capture_default_str()->check(CLI::Range(0.0, 8.0));
+  sub->add_option("--pitch-period", args->pitch_period_s, "Pitch motion period, s")->capture_default_str()
+      ->check(CLI::Range(0.1, 3600.0));
   sub->add_flag("--quiet", args->quiet, "No progress output");
   sub->callback([args, &commands] { commands.run = [args] { return runSimulate(*args); }; });
 }

@@ -29,39 +29,73 @@ void writeText(const std::string& path, const std::string& text) {
   if (!out) throw std::runtime_error(path + ": cannot write");
 }
 
+cv::VideoWriter openVideo(const std::string& path, VideoCodec codec, double fps, cv::Size size) {
+  cv::VideoWriter video;
+  if (!video.open(path, cv::CAP_FFMPEG, fourcc(codec), fps, size, true)) {
+    throw std::runtime_error(path + ": cannot open a video writer for this codec");
+  }
+  return video;
+}
+
+double frameRate(double t0, double t1) { return t1 > t0 ? 1.0 / (t1 - t0) : 30000.0 / 1001.0; }
+
+std::string cameraYaml(const char* name, int width, int height, bool interlaced, double focal_length_px,
+                       double cx_px, double cy_px) {
+  char yaml[320];
+  std::snprintf(yaml, sizeof yaml,
+                "%s:\n  width: %d\n  height: %d\n  interlaced: %s\n  field: top\n  focal_length_px: %.6f\n"
+                "  principal_point_px: [%.3f, %.3f]\n",
+                name, width, height, interlaced ? "true" : "false", focal_length_px, cx_px, cy_px);
+  return yaml;
+}
+
 }  // namespace
 
 void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraParams& camera,
                           const BundleWriteOptions& options) {
   fs::create_directories(options.dir);
-  const std::string video_path = options.dir + "/down.mkv";
-  cv::VideoWriter video;
-  const double fps = sim.frameCount() > 1 ? 1.0 / (sim.frameUtc(1) - sim.frameUtc(0)) : 30000.0 / 1001.0;
-  if (!video.open(video_path, cv::CAP_FFMPEG, fourcc(options.codec), fps, cv::Size(camera.width, camera.height),
-                  true)) {
-    throw std::runtime_error(video_path + ": cannot open a video writer for this codec");
-  }
+  const sim::ForwardCameraSimulator* forward = options.forward;
+  const int down_frames = sim.frameCount();
+  const int total_frames = down_frames + (forward ? forward->frameCount() : 0);
+  cv::VideoWriter video = openVideo(options.dir + "/down.mkv", options.codec,
+                                    sim.frameCount() > 1 ? frameRate(sim.frameUtc(0), sim.frameUtc(1)) : 0.0,
+                                    {camera.width, camera.height});
   CsvFile frames(options.dir + "/down.csv", "frame,utc");
   CsvFile truth(options.dir + "/truth.csv",
                 "frame,utc,altitude_true_m,speed_true_mps,direction_true_deg,disparity_true_px");
-  for (int k = 0; k < sim.frameCount(); ++k) {
+  for (int k = 0; k < down_frames; ++k) {
     video.write(sim.renderFrame(k));
     frames.writeLine(std::to_string(k) + "," + formatValue(sim.frameUtc(k), 6));
     const sim::TruthRow t = sim.truth(k);
     truth.writeLine(std::to_string(k) + "," + formatValue(t.utc_s, 6) + "," + formatValue(t.altitude_true_m, 6) +
                     "," + formatValue(t.speed_true_mps, 6) + "," + formatValue(t.direction_true_deg, 6) + "," +
                     formatValue(t.disparity_true_px, 6));
-    if (options.progress) options.progress(k + 1, sim.frameCount());
+    if (options.progress) options.progress(k + 1, total_frames);
   }
   video.release();
+  std::string yaml = "# Cameras of this simulated session (a config fragment; SPEC section 8).\n" +
+                     cameraYaml("down", camera.width, camera.height, camera.interlaced, camera.focal_length_px,
+                                camera.cx_px, camera.cy_px);
+  if (forward) {
+    const sim::ForwardCameraParams& fc = forward->camera();
+    cv::VideoWriter fwd = openVideo(options.dir + "/forward.mkv", options.codec,
+                                    forward->frameCount() > 1 ? frameRate(forward->frameUtc(0), forward->frameUtc(1))
+                                                              : 0.0,
+                                    {fc.width, fc.height});
+    CsvFile fwd_frames(options.dir + "/forward.csv", "frame,utc");
+    CsvFile fwd_truth(options.dir + "/forward_truth.csv", "frame,utc,roll_true_deg,horizon_offset_true_px");
+    for (int k = 0; k < forward->frameCount(); ++k) {
+      fwd.write(forward->renderFrame(k));
+      fwd_frames.writeLine(std::to_string(k) + "," + formatValue(forward->frameUtc(k), 6));
+      const sim::ForwardTruthRow t = forward->truth(k);
+      fwd_truth.writeLine(std::to_string(k) + "," + formatValue(t.utc_s, 6) + "," + formatValue(t.roll_true_deg, 6) +
+                          "," + formatValue(t.horizon_offset_true_px, 6));
+      if (options.progress) options.progress(down_frames + k + 1, total_frames);
+    }
+    yaml += cameraYaml("forward", fc.width, fc.height, fc.interlaced, fc.focal_length_px, (fc.width - 1) / 2.0,
+                       (fc.height - 1) / 2.0);
+  }
   writeText(options.dir + "/gps.nmea", sim.nmeaLog());
-  char yaml[512];
-  std::snprintf(yaml, sizeof yaml,
-                "# Camera of this simulated session (a config fragment; SPEC section 8).\n"
-                "down:\n  width: %d\n  height: %d\n  interlaced: %s\n  field: top\n  focal_length_px: %.6f\n"
-                "  principal_point_px: [%.3f, %.3f]\n",
-                camera.width, camera.height, camera.interlaced ? "true" : "false", camera.focal_length_px,
-                camera.cx_px, camera.cy_px);
   writeText(options.dir + "/flight.yaml", yaml);
 }
 

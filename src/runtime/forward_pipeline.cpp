@@ -20,7 +20,8 @@ double ForwardPipeline::fieldTime(double frame_utc_s) const {
 SkylineSample ForwardPipeline::process(const core::Frame& frame) {
   SkylineSample s;
   s.frame = frame.index;
-  s.utc_s = fieldTime(frame.utc_s);
+  s.utc_s = frame.utc_s;
+  s.field_utc_s = fieldTime(frame.utc_s);
   const cv::Mat& image = frame.image;
   if (image.type() == CV_8UC2) {
     // YUYV: the skyline works on the luma alone, which extractField takes straight.

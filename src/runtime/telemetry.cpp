@@ -68,4 +68,15 @@ std::string controlRow(const control::ControlOutput& c) {
   return r;
 }
 
+std::string skylineRow(const SkylineSample& s) {
+  const bool valid = s.result.valid;
+  std::string r = std::to_string(s.frame);
+  cell(r, formatValue(s.utc_s, 6));
+  cell(r, valid ? "1" : "0");
+  cell(r, formatValue(valid ? s.result.roll_deg : core::kNaN, 4));
+  cell(r, formatValue(valid ? s.result.horizon_offset_px : core::kNaN, 3));
+  cell(r, formatValue(s.result.confidence, 3));
+  return r;
+}
+
 }  // namespace monoalt::runtime

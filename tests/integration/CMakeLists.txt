@@ -3,3 +3,5 @@ monoalt_test(test_end_to_end SOURCES test_end_to_end.cpp LIBS monoalt::altitude 
 monoalt_test(test_bad_input SOURCES test_bad_input.cpp LIBS LABELS integration)
 add_dependencies(test_end_to_end monoalt)
 add_dependencies(test_bad_input monoalt)
+monoalt_test(test_forward_stream SOURCES test_forward_stream.cpp LIBS monoalt::control opencv_videoio LABELS "integration;slow")
+add_dependencies(test_forward_stream monoalt)

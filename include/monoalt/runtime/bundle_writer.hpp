@@ -1,11 +1,12 @@
 // Writes a simulated flight as a flight bundle (SPEC section 8): video, frames CSV, NMEA log,
-// flight.yaml and truth.csv.
+// flight.yaml and truth.csv, and the forward camera's files when there is one.
 #pragma once
 
 #include <functional>
 #include <string>
 
 #include "monoalt/sim/flight.hpp"
+#include "monoalt/sim/forward_camera.hpp"
 
 namespace monoalt::runtime {
 
@@ -14,7 +15,9 @@ enum class VideoCodec { ffv1, h264, mjpeg };
 struct BundleWriteOptions {
   std::string dir;
   VideoCodec codec = VideoCodec::ffv1;
-  std::function<void(int, int)> progress;  ///< (frames written, total)
+  std::function<void(int, int)> progress;  ///< (frames written, total), over both cameras
+  /// The forward camera, when the session has one: forward.mkv, forward.csv, forward_truth.csv.
+  const sim::ForwardCameraSimulator* forward = nullptr;
 };
 
 /// Renders every frame and writes the bundle. Throws std::runtime_error naming the file on failure.

@@ -12,7 +12,8 @@ namespace monoalt::runtime {
 /// One row of skyline.csv (SPEC section 8).
 struct SkylineSample {
   int frame = -1;
-  double utc_s = core::kNaN;  ///< exposure time of the field used
+  double utc_s = core::kNaN;        ///< the frame's time (its first field), as in forward.csv
+  double field_utc_s = core::kNaN;  ///< exposure time of the field the skyline was found in
   vision::SkylineResult result;
 };
 

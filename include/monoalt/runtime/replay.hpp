@@ -24,6 +24,7 @@ struct ReplayOptions {
   std::string out_dir;
   bool manual_mode = false;  ///< run the control laws as in MANUAL (default: AUTO)
   bool plot = true;
+  bool overlay = false;      ///< write overlay.mkv: both cameras with their detections drawn
   /// Called every few hundred frames with (frames done, frames total).
   std::function<void(std::size_t, std::size_t)> progress;
 };
@@ -53,6 +54,16 @@ struct ReplaySummary {
   std::map<std::string, std::size_t> invalid_reasons;  ///< why pairs had no altitude, by kind
   std::vector<std::string> warnings;
   double seconds = 0.0;              ///< flight duration covered
+  // The forward camera (skyline), when the bundle has one.
+  bool has_forward = false;
+  std::size_t forward_frames = 0;
+  std::size_t skyline_valid = 0;
+  std::map<std::string, std::size_t> skyline_invalid;  ///< why frames had no skyline, by status
+  double roll_median_deg = 0.0, roll_min_deg = 0.0, roll_max_deg = 0.0;
+  bool has_forward_truth = false;
+  ErrorStats roll_err_deg;           ///< |roll - truth|
+  ErrorStats offset_err_px;          ///< |horizon offset - truth|, where the truth has one
+  std::size_t control_ticks = 0;     ///< rows of control.csv: one per frame of either camera
   std::string error;                 ///< a fatal error met part-way (outputs hold what came before)
 };
 

@@ -6,6 +6,7 @@
 
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/control/supervisor.hpp"
+#include "monoalt/runtime/forward_pipeline.hpp"
 
 namespace monoalt::runtime {
 
@@ -31,8 +32,11 @@ inline constexpr const char* kAltitudeHeader =
     "frame,utc,valid,direction_deg,feature_blocks,trusted_blocks,direction_blocks,disparity_px,speed_mps,"
     "baseline_m,altitude_raw_m,altitude_m";
 inline constexpr const char* kControlHeader = "utc,mode,delta_h_m,pitch_v,roll_v";
+inline constexpr const char* kSkylineHeader = "frame,utc,valid,roll_deg,horizon_offset_px,confidence";
 
 std::string altitudeRow(int frame, const altitude::AltitudeSample& s);
 std::string controlRow(const control::ControlOutput& c);
+/// roll and offset are `nan` when the skyline is invalid; the confidence is always written.
+std::string skylineRow(const SkylineSample& s);
 
 }  // namespace monoalt::runtime
