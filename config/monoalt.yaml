@@ -24,6 +24,15 @@ down:                          # downward camera and the altitude pipeline (SPEC
   subpixel: true               # sub-pixel refinement of every trusted match
   subpixel_fit: lucas_kanade   # lucas_kanade (default) | equiangular | parabola
   lk_presmooth_sigma: 1.5      # Gaussian smoothing before Lucas-Kanade, grid pixels, [0, 5]
+  attitude_compensation: skyline  # skyline (default): remove the aircraft's rotation between the two
+                               #   fields (roll, pitch from the forward skyline; yaw from the vectors) | off
+  estimate_yaw: true           # with compensation, yaw from the curl of the vectors (the horizon cannot see it)
+  attitude_window_s: 0.1       # skyline fixes within this of a field are smoothed, s, [0.02, 1]; the
+                               #   altitude waits this long for the later fixes
+  max_rate_without_skyline_deg_s: 1.0  # a pair without skyline attitude has no altitude while the skyline
+                               #   worked within 1 s or the last rotation was faster than this; else it is
+                               #   measured as level (flagged attitude 0): fog, night, lens covered
+  control_height: vertical     # vertical (default: depth x cos tilt) | depth (along the optical axis): for the pitch law
   trust_rule: adaptive         # adaptive (default) | paper (SAD_min > 1024*epsilon, SAD_2 gap < 1024*alpha)
   epsilon: 5                   # paper rule (a), grey levels per pixel, [0, 255]
   alpha: 2                     # paper rule (b), grey levels per pixel, [0, 255]

@@ -25,8 +25,10 @@ struct SimulateArgs {
   std::string horizon, forward_scene = "photo";
   sim::ForwardCameraParams forward;
   double forward_delay_s = 0.0137;  ///< the cameras are not synchronised
-  double roll_amplitude_deg = 15.0, roll_period_s = 8.0;
-  double pitch_amplitude_deg = 1.5, pitch_period_s = 11.0;
+  // Attitude motion of the aircraft, seen by both cameras; level by default.
+  double roll_amplitude_deg = 0.0, roll_period_s = 8.0;
+  double pitch_amplitude_deg = 0.0, pitch_period_s = 11.0;
+  double yaw_amplitude_deg = 0.0, yaw_period_s = 13.0;
 };
 
 int runSimulate(SimulateArgs& a) {
@@ -41,6 +43,9 @@ int runSimulate(SimulateArgs& a) {
     a.flight.ground_sample_m = 0.5 * a.flight.altitude_m / a.camera.focal_length_px;
   }
   a.terrain_params.seed = a.flight.seed;
+  a.flight.attitude = sim::makeAttitudeProfile(a.flight.start_utc_s, a.roll_amplitude_deg, a.roll_period_s,
+                                               a.pitch_amplitude_deg, a.pitch_period_s, a.flight.seed,
+                                               a.yaw_amplitude_deg, a.yaw_period_s);
   const sim::FlightSimulator simulator(texture, a.terrain_params, a.camera, a.flight, a.gps);
   runtime::BundleWriteOptions opt;
   opt.dir = a.out;
@@ -64,8 +69,7 @@ int runSimulate(SimulateArgs& a) {
     a.forward.seed = a.flight.seed;
     forward = std::make_unique<sim::ForwardCameraSimulator>(
         a.forward_scene == "line" ? sim::HorizonScene::line : sim::HorizonScene::photo, photo, texture, a.forward,
-        sim::makeAttitudeProfile(a.flight.start_utc_s, a.roll_amplitude_deg, a.roll_period_s, a.pitch_amplitude_deg,
-                                 a.pitch_period_s, a.flight.seed));
+        a.flight.attitude);
     opt.forward = forward.get();
   }
   runtime::writeSimulatedBundle(simulator, a.camera, opt);
@@ -124,13 +128,18 @@ void addSimulate(CLI::App& app, Commands& commands) {
       ->capture_default_str()->check(CLI::Range(10.0, 1e5));
   sub->add_option("--forward-delay", args->forward_delay_s, "Forward frame times after the downward ones, s")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
-  sub->add_option("--roll-amplitude", args->roll_amplitude_deg, "Roll motion amplitude, degrees")
+  sub->add_option("--roll-amplitude", args->roll_amplitude_deg,
+                  "Roll motion amplitude, degrees (both cameras; plus a gust term of a fifth of it)")
       ->capture_default_str()->check(CLI::Range(0.0, 60.0));
   sub->add_option("--roll-period", args->roll_period_s, "Roll motion period, s")->capture_default_str()
       ->check(CLI::Range(0.1, 3600.0));
   sub->add_option("--pitch-amplitude", args->pitch_amplitude_deg, "Pitch motion amplitude, degrees")
       ->capture_default_str()->check(CLI::Range(0.0, 8.0));
   sub->add_option("--pitch-period", args->pitch_period_s, "Pitch motion period, s")->capture_default_str()
+      ->check(CLI::Range(0.1, 3600.0));
+  sub->add_option("--yaw-amplitude", args->yaw_amplitude_deg, "Yaw motion amplitude, degrees (about the heading)")
+      ->capture_default_str()->check(CLI::Range(0.0, 30.0));
+  sub->add_option("--yaw-period", args->yaw_period_s, "Yaw motion period, s")->capture_default_str()
       ->check(CLI::Range(0.1, 3600.0));
   sub->add_flag("--quiet", args->quiet, "No progress output");
   sub->callback([args, &commands] { commands.run = [args] { return runSimulate(*args); }; });

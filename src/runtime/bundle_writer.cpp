@@ -62,14 +62,27 @@ void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraPara
                                     {camera.width, camera.height});
   CsvFile frames(options.dir + "/down.csv", "frame,utc");
   CsvFile truth(options.dir + "/truth.csv",
-                "frame,utc,altitude_true_m,speed_true_mps,direction_true_deg,disparity_true_px");
+                "frame,utc,altitude_true_m,speed_true_mps,direction_true_deg,disparity_true_px,height_true_m,"
+                "roll_true_deg,pitch_true_deg,yaw_true_deg,roll_rate_true_deg_s,pitch_rate_true_deg_s,"
+                "yaw_rate_true_deg_s,rotation_u_px,rotation_v_px");
   for (int k = 0; k < down_frames; ++k) {
     video.write(sim.renderFrame(k));
     frames.writeLine(std::to_string(k) + "," + formatValue(sim.frameUtc(k), 6));
     const sim::TruthRow t = sim.truth(k);
-    truth.writeLine(std::to_string(k) + "," + formatValue(t.utc_s, 6) + "," + formatValue(t.altitude_true_m, 6) +
-                    "," + formatValue(t.speed_true_mps, 6) + "," + formatValue(t.direction_true_deg, 6) + "," +
-                    formatValue(t.disparity_true_px, 6));
+    std::string row = std::to_string(k);
+    for (const double v : {t.utc_s, t.altitude_true_m, t.speed_true_mps, t.direction_true_deg, t.disparity_true_px,
+                           t.height_true_m}) {
+      row += ',';
+      row += formatValue(v, 6);
+    }
+    // Attitude and rotation are NaN for frame 0 like the rest: there is no pair.
+    const bool pair = k > 0;
+    for (const double v : {t.roll_true_deg, t.pitch_true_deg, t.yaw_true_deg, t.roll_rate_true_deg_s,
+                           t.pitch_rate_true_deg_s, t.yaw_rate_true_deg_s, t.rotation_u_px, t.rotation_v_px}) {
+      row += ',';
+      row += formatValue(pair ? v : core::kNaN, 6);
+    }
+    truth.writeLine(row);
     if (options.progress) options.progress(k + 1, total_frames);
   }
   video.release();

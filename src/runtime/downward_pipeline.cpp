@@ -2,25 +2,37 @@
 #include "monoalt/runtime/downward_pipeline.hpp"
 
 #include <cmath>
+#include <optional>
 
 #include "monoalt/core/time.hpp"
 #include "monoalt/vision/field.hpp"
 
 namespace monoalt::runtime {
 
+namespace {
+// How long a skyline fix or a measured rotation rate counts as recent knowledge of the attitude.
+constexpr double kBlindMemory_s = 1.0;
+}  // namespace
+
 DownwardPipeline::DownwardPipeline(const Settings& settings, gps::GroundSpeedEstimator speed,
                                    altitude::CalibrationTable calibration)
     : analyser_(settings.motion),
       estimator_(settings.altitude, std::move(calibration)),
       speed_(std::move(speed)),
-      field_(settings.motion.field) {}
+      field_(settings.motion.field),
+      attitude_(settings.attitude),
+      camera_{settings.down.focal_length_px, settings.down.principal_point_px} {}
+
+double DownwardPipeline::attitudeLag() const {
+  return attitude_.mode == AttitudeSettings::Mode::skyline ? attitude_.smoothing.half_window_s : 0.0;
+}
 
 double DownwardPipeline::fieldTime(double frame_utc_s) const {
   // Frame timestamps are the first (top) field's exposure; the bottom field comes one field later.
   return frame_utc_s + (vision::rowOffset(field_) == 1 ? core::kNtscFieldPeriod_s : 0.0);
 }
 
-altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame) {
+altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, const vision::AttitudeHistory* attitude) {
   vision::extractField(frame.image, field_, current_);
   const double t = fieldTime(frame.utc_s);
   altitude::AltitudeSample s;
@@ -31,10 +43,53 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame) {
   } else if (!(t > previous_utc_s_) || t - previous_utc_s_ > max_pair_gap_s) {
     s = estimator_.noPair(frame.utc_s, "gap between frames");
   } else {
-    const vision::MotionField& motion = analyser_.analyse(previous_, current_);
+    // A copy that keeps its capacity frame to frame: compensation edits the vectors.
+    motion_ = analyser_.analyse(previous_, current_);
+    vision::MotionField& motion = motion_;
     const gps::SpeedSample speed = speed_.speedAt(0.5 * (previous_utc_s_ + t));
-    s = estimator_.update(motion, previous_utc_s_, t, speed);
+    std::optional<vision::Attitude> a0, a1;
+    compensation_result_ = {};
+    if (attitude_.mode == AttitudeSettings::Mode::skyline) {
+      if (attitude) {
+        if (const auto both = attitude->between(previous_utc_s_, t)) {
+          a0 = both->first;
+          a1 = both->second;
+        }
+      }
+      const bool known = a0 && a1;
+      compensation_result_ = vision::compensateRotation(motion, known ? &*a0 : nullptr, known ? &*a1 : nullptr,
+                                                        camera_, analyser_.params().direction,
+                                                        attitude_.compensation);
+      if (!known) a1.reset();
+    }
+    // No skyline attitude for this pair although a forward camera is there. Around a pair the
+    // skyline did cover (the stream's first frames, a dropout) or after a fast rotation, a
+    // rotation taken for translation would be a wrong altitude, worse than none. With the
+    // skyline lost for longer (fog, night, lens covered) the pair is measured as level, flagged.
+    const bool blind = attitude != nullptr && attitude_.mode == AttitudeSettings::Mode::skyline && !a1;
+    const bool was_turning = t - last_rate_utc_s_ <= kBlindMemory_s &&
+                             !(last_rate_deg_s_ <= attitude_.max_rate_without_skyline_deg_s);
+    if (blind && (was_turning || attitude->hasFixNear(t, kBlindMemory_s))) {
+      s = estimator_.noPair(frame.utc_s, "no skyline attitude for the pair");
+      std::swap(previous_, current_);
+      previous_utc_s_ = t;
+      return s;
+    }
+    if (a1) {
+      const double dt = t - previous_utc_s_;
+      last_rate_deg_s_ = std::max(std::abs(compensation_result_.roll_change_deg),
+                                  std::abs(compensation_result_.pitch_change_deg)) / dt;
+      last_rate_utc_s_ = t;
+    }
+    s = estimator_.update(motion, previous_utc_s_, t, speed, a1 ? &*a1 : nullptr);
     s.utc_s = frame.utc_s;
+    if (attitude_.mode == AttitudeSettings::Mode::skyline) {
+      const double dt = t - previous_utc_s_;
+      const vision::CompensationResult& c = compensation_result_;
+      s.roll_rate_deg_s = c.roll_pitch ? c.roll_change_deg / dt : core::kNaN;
+      s.pitch_rate_deg_s = c.roll_pitch ? c.pitch_change_deg / dt : core::kNaN;
+      s.yaw_rate_deg_s = attitude_.compensation.estimate_yaw ? c.yaw_change_deg / dt : core::kNaN;
+    }
   }
   std::swap(previous_, current_);
   previous_utc_s_ = t;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -190,14 +191,22 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   std::vector<double> fwd_t, roll, roll_truth, all_roll;
   std::vector<double> err_raw, err_filt, err_dir, err_speed, err_disp, err_roll, err_offset;
   control::ControlInput input;
+  const bool vertical = settings.attitude.control_height == AttitudeSettings::ControlHeight::vertical;
+  const char* height_used = vertical ? "vertical" : "depth";
+  vision::AttitudeHistory attitude(settings.attitude.smoothing);
+  double last_tick_utc = -std::numeric_limits<double>::infinity();
   const std::size_t frame_total = down.count() + (forward ? forward->count() : 0);
   std::size_t frames_done = 0;
   double first_utc = core::kNaN, last_utc = core::kNaN;
 
+  // Control ticks stay in time order: an altitude held back for the skyline is applied when the
+  // fixes it waited for have come in.
   auto tick = [&](double utc_s) {
+    utc_s = std::max(utc_s, last_tick_utc);
+    last_tick_utc = utc_s;
     input.utc_s = utc_s;
     const control::ControlOutput out = supervisor.update(input);
-    control_csv.writeLine(controlRow(out));
+    control_csv.writeLine(controlRow(out, height_used));
     ++summary.control_ticks;
     tick_t.push_back(utc_s - t0);
     pitch_v.push_back(out.pitch_v);
@@ -206,14 +215,14 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   };
 
   auto processDown = [&](const core::Frame& frame) {
-    const altitude::AltitudeSample s = pipeline.process(frame);
+    const altitude::AltitudeSample s = pipeline.process(frame, forward ? &attitude : nullptr);
     altitude_csv.writeLine(altitudeRow(frame.index, s));
     ++summary.frames;
     if (frame.index > 0) ++summary.pairs;
     if (std::isnan(first_utc)) first_utc = frame.utc_s;
     last_utc = frame.utc_s;
     if (s.valid) {
-      input.altitude_m = s.altitude_m;
+      input.altitude_m = vertical ? s.height_m : s.altitude_m;
       input.altitude_utc_s = s.utc_s;
     }
     const control::ControlOutput out = tick(frame.utc_s);
@@ -273,6 +282,9 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
       ++summary.skyline_valid;
       input.roll_deg = r.roll_deg;
       input.roll_utc_s = k.field_utc_s;
+      // The forward camera looks along the nose: the horizon lies f tan(pitch) below its centre.
+      attitude.add({k.field_utc_s, r.roll_deg,
+                    std::atan(r.horizon_offset_px / effective.forward.focal_length_px) * 180.0 / 3.14159265358979323846});
       all_roll.push_back(r.roll_deg);
     } else {
       ++summary.skyline_invalid[vision::skylineStatusName(r.status)];
@@ -294,9 +306,13 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   };
 
   try {
-    // Merge the two streams by time; at equal times the downward frame goes first.
+    // Merge the two streams by time; at equal times the downward frame goes first. With attitude
+    // compensation a downward frame waits for the skyline fixes up to attitudeLag() after it.
+    const double lag = forward ? pipeline.attitudeLag() : 0.0;
     while (down.has() || (forward && forward->has())) {
-      const bool take_forward = forward && forward->has() && (!down.has() || forward->frame().utc_s < down.frame().utc_s);
+      const bool take_forward = forward && forward->has() &&
+                                (!down.has() || forward->frame().utc_s < down.frame().utc_s + lag ||
+                                 (lag > 0.0 && forward->frame().utc_s == down.frame().utc_s + lag));
       if (take_forward) {
         processForward(forward->frame());
         forward->advance();

@@ -1,6 +1,7 @@
 // YAML settings: layering, validation of type and range per key, warnings for unknown keys.
 #include "monoalt/runtime/settings.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -131,6 +132,38 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) { s.motion.search_y_px = toInt(n, 2, 256); }});
     k.push_back({"down.subpixel", "bool, true: sub-pixel refinement of each match",
                  [](const YAML::Node& n, Settings& s) { s.motion.subpixel = toBool(n); }});
+    k.push_back({"down.attitude_compensation",
+                 "skyline|off, skyline: remove the aircraft's rotation between the fields from the vectors "
+                 "(roll and pitch from the forward camera's skyline, yaw from the vectors); off: level-camera "
+                 "geometry as in the paper",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.attitude.mode = toEnum<AttitudeSettings::Mode>(
+                       n, {{"skyline", AttitudeSettings::Mode::skyline}, {"off", AttitudeSettings::Mode::off}});
+                 }});
+    k.push_back({"down.estimate_yaw", "bool, true: with attitude compensation, estimate yaw from the vectors' curl",
+                 [](const YAML::Node& n, Settings& s) { s.attitude.compensation.estimate_yaw = toBool(n); }});
+    k.push_back({"down.attitude_window_s",
+                 "number [0.02, 1], 0.1: skyline fixes within this of a downward field are smoothed (local "
+                 "quadratic); the altitude waits this long for the later fixes",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.attitude.smoothing.half_window_s = toDouble(n, 0.02, 1.0);
+                   s.attitude.smoothing.max_gap_s = std::max(0.12, s.attitude.smoothing.half_window_s);
+                 }});
+    k.push_back({"down.max_rate_without_skyline_deg_s",
+                 "number [0, 100], 1.0: a pair without skyline attitude has no altitude while the skyline worked "
+                 "within 1 s or the last rotation measured was faster than this; else it is measured as level "
+                 "(flagged attitude 0)",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.attitude.max_rate_without_skyline_deg_s = toDouble(n, 0.0, 100.0);
+                 }});
+    k.push_back({"down.control_height",
+                 "vertical|depth, vertical: height the pitch law uses, vertical (depth x cos tilt) or the depth "
+                 "along the optical axis",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.attitude.control_height = toEnum<AttitudeSettings::ControlHeight>(
+                       n, {{"vertical", AttitudeSettings::ControlHeight::vertical},
+                           {"depth", AttitudeSettings::ControlHeight::depth}});
+                 }});
     k.push_back({"down.subpixel_fit", "equiangular|parabola|lucas_kanade, lucas_kanade: refinement method",
                  [](const YAML::Node& n, Settings& s) {
                    s.motion.subpixel_fit = toEnum<vision::SubpixelFit>(

@@ -56,15 +56,21 @@ std::string altitudeRow(int frame, const altitude::AltitudeSample& s) {
   cell(r, formatValue(s.baseline_m, 5));
   cell(r, formatValue(s.altitude_raw_m, 3));
   cell(r, formatValue(s.altitude_m, 3));
+  cell(r, formatValue(s.roll_rate_deg_s, 4));
+  cell(r, formatValue(s.pitch_rate_deg_s, 4));
+  cell(r, formatValue(s.yaw_rate_deg_s, 4));
+  cell(r, formatValue(s.height_m, 3));
+  cell(r, s.attitude_known ? "1" : "0");
   return r;
 }
 
-std::string controlRow(const control::ControlOutput& c) {
+std::string controlRow(const control::ControlOutput& c, const char* height_used) {
   std::string r = formatValue(c.utc_s, 6);
   cell(r, control::modeName(c.mode));
   cell(r, formatValue(c.delta_h_m, 3));
   cell(r, formatValue(c.pitch_v, 4));
   cell(r, formatValue(c.roll_v, 4));
+  cell(r, height_used);
   return r;
 }
 

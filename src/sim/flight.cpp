@@ -28,6 +28,8 @@ constexpr double kMpsPerKnot = 1852.0 / 3600.0;
 // bilinearly: the terrain's curvature over 4 px moves a pixel by ~1e-3 px, and solving every
 // pixel would cost ~10x the whole rest of the frame.
 constexpr int kDepthGridStep_px = 4;
+// Smallest downward component of a camera ray (a ray this flat meets the ground ~1e6 depths away).
+constexpr double kMinRayDrop = 1e-6;
 // Salts that keep the random streams (terrain, GPS, frame noise) independent for one seed.
 constexpr std::uint64_t kGpsSalt = 0x6770735f6e6f6973ULL;
 constexpr std::uint64_t kFrameSalt = 0x6672616d655f6e7aULL;
@@ -210,7 +212,9 @@ struct FlightSimulator::Impl {
   GeographicLib::LocalCartesian local;
   cv::Mat texture;  ///< BGR 8-bit, pre-blurred by the optics and anti-aliasing kernel
   double tex_cx_px = 0, tex_cy_px = 0;
-  cv::Point2d track_dir, right_dir, fwd_dir;  ///< unit vectors, (east, north)
+  cv::Point2d track_dir;  ///< unit vector, (east, north)
+  bool level = true;      ///< no attitude motion: one orientation for the whole flight
+  BodyAxes level_axes;
   double wobble_mps = 0, wobble_period_s = 0;
   double along_mid_m = 0;  ///< along-track distance flown at mid-flight, from frame 0
   int frame_count = 0;
@@ -240,11 +244,28 @@ struct FlightSimulator::Impl {
   }
   [[nodiscard]] cv::Point2d position(double tau_s) const { return (alongTrack(tau_s) - along_mid_m) * track_dir; }
 
-  /// Ground offset (east, north) per unit depth of the ray through image pixel (x, y).
-  [[nodiscard]] cv::Point2d rayOffset(double x_px, double y_px) const {
+  /// The camera's axes at time tau: the body's, with the nose at the image top and the optical
+  /// axis along the belly (SPEC section 2), turned by the attitude profile.
+  [[nodiscard]] BodyAxes orientation(double tau_s) const {
+    if (level) return level_axes;
+    const double t = flight.start_utc_s + tau_s;
+    const AttitudeProfile& a = flight.attitude;
+    return bodyAxes(flight.heading_deg + a.yawAt(t), a.rollAt(t), a.pitchAt(t));
+  }
+
+  /// Direction (east, north, up) of the ray through image pixel (x, y): image right is the right
+  /// wing, image up the nose, the optical axis the belly.
+  [[nodiscard]] cv::Vec3d ray(const BodyAxes& o, double x_px, double y_px) const {
     const double right = (x_px - camera.cx_px) / camera.focal_length_px;
     const double forward = -(y_px - camera.cy_px) / camera.focal_length_px;
-    return right * right_dir + forward * fwd_dir;
+    return o.down + right * o.right + forward * o.forward;
+  }
+
+  /// Ground offset (east, north) per unit of vertical drop along the ray through pixel (x, y).
+  [[nodiscard]] cv::Point2d rayOffset(const BodyAxes& o, double x_px, double y_px) const {
+    const cv::Vec3d r = ray(o, x_px, y_px);
+    const double drop = std::max(-r[2], kMinRayDrop);  // the camera never sees the sky
+    return {r[0] / drop, r[1] / drop};
   }
 
   /// Solves D = altitude - h(p + D * offset), the depth at which the ray meets the ground, from
@@ -315,6 +336,7 @@ struct FlightSimulator::Impl {
   /// coarse grid covering the image (each solve started from its neighbour's depth).
   struct View {
     cv::Point2d p;
+    BodyAxes axes;
     std::vector<double> grid;
     int grid_w = 0;
   };
@@ -322,6 +344,7 @@ struct FlightSimulator::Impl {
   [[nodiscard]] View prepareView(double tau_s) const {
     View v;
     v.p = position(tau_s);
+    v.axes = orientation(tau_s);
     if (terrain.params().kind == TerrainKind::flat) return v;
     constexpr int step = kDepthGridStep_px;
     v.grid_w = (camera.width - 1) / step + 2;
@@ -331,7 +354,7 @@ struct FlightSimulator::Impl {
     for (int gy = 0; gy < grid_h; ++gy) {
       if (gy > 0) guess = v.grid[static_cast<std::size_t>((gy - 1) * v.grid_w)];
       for (int gx = 0; gx < v.grid_w; ++gx) {
-        guess = depth(v.p, rayOffset(static_cast<double>(gx * step), static_cast<double>(gy * step)), guess);
+        guess = depth(v.p, rayOffset(v.axes, static_cast<double>(gx * step), static_cast<double>(gy * step)), guess);
         v.grid[static_cast<std::size_t>(gy * v.grid_w + gx)] = guess;
       }
     }
@@ -343,13 +366,13 @@ struct FlightSimulator::Impl {
     constexpr int step = kDepthGridStep_px;
     constexpr double step_frac = 1.0 / step;
     const bool hills = !v.grid.empty();
-    // Texture coordinates are affine in the ray offset, and the offset is affine in x along a
-    // row: t = t_p + D * (o0 + x * do_dx), all in texture pixels (texture y points south).
+    // Texture coordinates are affine in the ray offset; the ray is affine in x along a row and the
+    // offset is the ray over its drop: t = t_p + D * (r0 + x * dr).xy / drop (texture y points south).
     const double inv_gsd = 1.0 / flight.ground_sample_m;
     const double tx_p = v.p.x * inv_gsd + tex_cx_px;
     const double ty_p = -v.p.y * inv_gsd + tex_cy_px;
-    const cv::Point2d do_dx = right_dir * (inv_gsd / camera.focal_length_px);
-    const cv::Point2d o0 = rayOffset(0.0, static_cast<double>(y)) * inv_gsd;
+    const cv::Vec3d r0 = ray(v.axes, 0.0, static_cast<double>(y));
+    const cv::Vec3d dr = v.axes.right * (1.0 / camera.focal_length_px);
     const double fy = static_cast<double>(y % step) * step_frac;
     const double* g0 = hills ? &v.grid[static_cast<std::size_t>((y / step) * v.grid_w)] : nullptr;
     const double* g1 = hills ? g0 + v.grid_w : nullptr;
@@ -361,7 +384,9 @@ struct FlightSimulator::Impl {
         d = (1.0 - fy) * ((1.0 - fx) * g0[cx] + fx * g0[cx + 1]) + fy * ((1.0 - fx) * g1[cx] + fx * g1[cx + 1]);
       }
       const double xd = static_cast<double>(x);
-      sample(tx_p + d * (o0.x + xd * do_dx.x), ty_p - d * (o0.y + xd * do_dx.y), dst + 3 * x);
+      const double drop = std::max(-(r0[2] + xd * dr[2]), kMinRayDrop);
+      const double k = d * inv_gsd / drop;
+      sample(tx_p + k * (r0[0] + xd * dr[0]), ty_p - k * (r0[1] + xd * dr[1]), dst + 3 * x);
     }
   }
 
@@ -402,11 +427,10 @@ FlightSimulator::FlightSimulator(const cv::Mat& texture_bgr, TerrainParams terra
   if (!(gps.rate_hz > 0.0)) throw std::invalid_argument("flight simulator: gps rate_hz must be > 0");
 
   auto impl = std::make_shared<Impl>(Terrain(terrain), camera, flight, gps);
-  const double psi = flight.heading_deg * kDegToRad;
   const double track = (flight.heading_deg + flight.crab_deg) * kDegToRad;
   impl->track_dir = {std::sin(track), std::cos(track)};
-  impl->right_dir = {std::cos(psi), -std::sin(psi)};
-  impl->fwd_dir = {std::sin(psi), std::cos(psi)};
+  impl->level = flight.attitude.level();
+  impl->level_axes = bodyAxes(flight.heading_deg, 0.0, 0.0);
   if (flight.speed_wobble_period_s > 0.0) {
     impl->wobble_mps = flight.speed_wobble_mps;
     impl->wobble_period_s = flight.speed_wobble_period_s;
@@ -452,7 +476,13 @@ cv::Mat FlightSimulator::renderAt(double top_field_utc_s, double bottom_field_ut
 }
 
 double FlightSimulator::depthAt(double utc_s, cv::Point2d pixel_px) const {
-  return impl_->depth(impl_->position(impl_->tauOf(utc_s)), impl_->rayOffset(pixel_px.x, pixel_px.y));
+  const double tau = impl_->tauOf(utc_s);
+  const Impl& s = *impl_;
+  const BodyAxes o = s.orientation(tau);
+  // Vertical drop to the ground point, then along the ray to the optical axis' depth.
+  const double drop = s.depth(s.position(tau), s.rayOffset(o, pixel_px.x, pixel_px.y));
+  const cv::Vec3d r = s.ray(o, pixel_px.x, pixel_px.y);
+  return drop / std::max(-r[2], kMinRayDrop) * r.dot(o.down);
 }
 
 TruthRow FlightSimulator::truth(int k) const {
@@ -465,11 +495,41 @@ TruthRow FlightSimulator::truth(int k) const {
   const double t0 = s.frameTau(k - 1);
   const double t1 = s.frameTau(k);
   const double tm = 0.5 * (t0 + t1);
-  row.altitude_true_m = s.depth(s.position(tm), s.rayOffset(s.camera.cx_px, s.camera.cy_px));
+  const BodyAxes om = s.orientation(tm);
+  const cv::Vec3d axis = s.ray(om, s.camera.cx_px, s.camera.cy_px);
+  auto cameraAt = [&](double tau) {
+    const cv::Point2d p = s.position(tau);
+    return cv::Vec3d(p.x, p.y, s.flight.altitude_m);
+  };
+  // The ground point at the image centre at mid-time.
+  const double drop = s.depth(s.position(tm), s.rayOffset(om, s.camera.cx_px, s.camera.cy_px));
+  const cv::Vec3d ground = cameraAt(tm) + (drop / std::max(-axis[2], kMinRayDrop)) * axis;
+  row.height_true_m = drop;
+  row.altitude_true_m = (ground - cameraAt(tm)).dot(om.down);
   row.speed_true_mps = s.speed(tm);
-  // The image frame turns with the nose, so the heading drops out: only the crab is seen.
-  row.direction_true_deg = wrapDeg360(90.0 - s.flight.crab_deg);
-  row.disparity_true_px = s.camera.focal_length_px * (s.alongTrack(t1) - s.alongTrack(t0)) / row.altitude_true_m;
+  // Its image in two cameras of the mid-time orientation at the two positions: the shift that
+  // translation alone makes (the image frame turns with the nose, so the heading drops out).
+  auto project = [&](const BodyAxes& o, const cv::Vec3d& x) {
+    const double z = x.dot(o.down);
+    return cv::Point2d(s.camera.cx_px + s.camera.focal_length_px * x.dot(o.right) / z,
+                       s.camera.cy_px - s.camera.focal_length_px * x.dot(o.forward) / z);
+  };
+  const cv::Point2d shift = project(om, ground - cameraAt(t0)) - project(om, ground - cameraAt(t1));
+  row.direction_true_deg = wrapDeg360(std::atan2(-shift.y, shift.x) / kDegToRad);
+  row.disparity_true_px = std::hypot(shift.x, shift.y);
+  const AttitudeProfile& a = s.flight.attitude;
+  const double u0 = s.flight.start_utc_s + t0, u1 = s.flight.start_utc_s + t1, um = s.flight.start_utc_s + tm;
+  row.roll_true_deg = a.rollAt(um);
+  row.pitch_true_deg = a.pitchAt(um);
+  row.yaw_true_deg = a.yawAt(um);
+  row.roll_rate_true_deg_s = (a.rollAt(u1) - a.rollAt(u0)) / (t1 - t0);
+  row.pitch_rate_true_deg_s = (a.pitchAt(u1) - a.pitchAt(u0)) / (t1 - t0);
+  row.yaw_rate_true_deg_s = (a.yawAt(u1) - a.yawAt(u0)) / (t1 - t0);
+  // Where the direction seen at the centre now was seen in the previous frame.
+  const BodyAxes o0 = s.orientation(t0), o1 = s.orientation(t1);
+  const cv::Point2d rotated = project(o0, s.ray(o1, s.camera.cx_px, s.camera.cy_px));
+  row.rotation_u_px = rotated.x - s.camera.cx_px;
+  row.rotation_v_px = rotated.y - s.camera.cy_px;
   return row;
 }
 

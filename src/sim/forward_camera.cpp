@@ -19,12 +19,6 @@ constexpr std::uint64_t kForwardSalt = 0x666f72776172645fULL;
 // Largest pitch the photo scene leaves room for (the view shifts by f * tan(pitch)).
 constexpr double kPhotoPitchMargin_deg = 8.0;
 
-double sumAt(double t, const std::vector<Sinusoid>& parts) {
-  double v = 0.0;
-  for (const Sinusoid& s : parts) v += s.amplitude_deg * std::sin(2.0 * kPi * t / s.period_s + s.phase_rad);
-  return v;
-}
-
 std::uint64_t mix(std::uint64_t x) {
   x += 0x9e3779b97f4a7c15ULL;
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
@@ -60,26 +54,6 @@ cv::Mat squareCrop(const cv::Mat& src, cv::Rect band, int out_side) {
 }
 
 }  // namespace
-
-double AttitudeProfile::rollAt(double utc_s) const { return roll_bias_deg + sumAt(utc_s - start_utc_s, roll); }
-double AttitudeProfile::pitchAt(double utc_s) const { return pitch_bias_deg + sumAt(utc_s - start_utc_s, pitch); }
-
-AttitudeProfile makeAttitudeProfile(double start_utc_s, double roll_amplitude_deg, double roll_period_s,
-                                    double pitch_amplitude_deg, double pitch_period_s, std::uint64_t seed) {
-  AttitudeProfile a;
-  a.start_utc_s = start_utc_s;
-  const std::uint64_t h = mix(seed ^ kForwardSalt);
-  const double phase1 = 2.0 * kPi * static_cast<double>(h & 0xffff) / 65536.0;
-  const double phase2 = 2.0 * kPi * static_cast<double>((h >> 16) & 0xffff) / 65536.0;
-  if (roll_amplitude_deg != 0.0) {
-    a.roll = {{roll_amplitude_deg, roll_period_s, 0.0}, {0.2 * roll_amplitude_deg, 0.31 * roll_period_s, phase1}};
-  }
-  if (pitch_amplitude_deg != 0.0) {
-    a.pitch = {{pitch_amplitude_deg, pitch_period_s, 0.5 * kPi},
-               {0.2 * pitch_amplitude_deg, 0.37 * pitch_period_s, phase2}};
-  }
-  return a;
-}
 
 ForwardCameraSimulator::ForwardCameraSimulator(HorizonScene scene, const cv::Mat& photo, const cv::Mat& ground,
                                                ForwardCameraParams camera, AttitudeProfile attitude)

@@ -7,6 +7,7 @@
 #include "monoalt/altitude/disparity.hpp"
 #include "monoalt/altitude/filter.hpp"
 #include "monoalt/gps/ground_speed.hpp"
+#include "monoalt/vision/attitude.hpp"
 #include "monoalt/vision/motion_field.hpp"
 
 namespace monoalt::altitude {
@@ -33,6 +34,12 @@ struct AltitudeSample {
   double altitude_raw_m = core::kNaN;  ///< eq. 3 then the calibration table, before the filter
   double altitude_m = core::kNaN;      ///< filtered
   std::string reason;                  ///< empty when valid
+  // Attitude (beyond SPEC section 8's columns; issue 6).
+  double height_m = core::kNaN;        ///< filtered, vertically: altitude_m * cos(tilt of the optical axis)
+  bool attitude_known = false;         ///< roll and pitch from the skyline entered the geometry
+  double roll_rate_deg_s = core::kNaN;  ///< rotation removed from the vectors (NaN: none)
+  double pitch_rate_deg_s = core::kNaN;
+  double yaw_rate_deg_s = core::kNaN;
 };
 
 class AltitudeEstimator {
@@ -41,8 +48,11 @@ public:
 
   /// `field` from MotionAnalyser on the pair (t_previous_s, t_current_s), which are the
   /// exposure times of the two fields used; `speed` sampled at their mid-time.
+  /// `attitude`: the aircraft's roll and pitch at the current field when known (the skyline);
+  /// then the altitude is the depth along the tilted optical axis (SPEC section 8) and height_m
+  /// the vertical height, else both are eq. 3 as for a level camera.
   AltitudeSample update(const vision::MotionField& field, double t_previous_s, double t_current_s,
-                        const gps::SpeedSample& speed);
+                        const gps::SpeedSample& speed, const vision::Attitude* attitude = nullptr);
   /// A frame that has no pair (the first frame, or after a gap).
   AltitudeSample noPair(double utc_s, const std::string& reason);
 

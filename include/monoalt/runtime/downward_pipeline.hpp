@@ -15,10 +15,18 @@ public:
   DownwardPipeline(const Settings& settings, gps::GroundSpeedEstimator speed, altitude::CalibrationTable calibration);
 
   /// One frame: pairs it with the previous one and returns the altitude sample (invalid for the
-  /// first frame, a frame of another size, or a gap longer than max_pair_gap_s).
-  altitude::AltitudeSample process(const core::Frame& frame);
+  /// first frame, a frame of another size, or a gap longer than max_pair_gap_s). With attitude
+  /// compensation on, `attitude` gives the skyline's roll and pitch at the two field times (null,
+  /// or no fix near them: roll and pitch are not removed, yaw still is, and the sample says so).
+  altitude::AltitudeSample process(const core::Frame& frame, const vision::AttitudeHistory* attitude = nullptr);
 
-  [[nodiscard]] const vision::MotionField& motion() const { return analyser_.result(); }
+  /// How long after a frame's time the skyline history must reach before process() is final
+  /// for it (0 without compensation): replay and the daemon hold the frame until then.
+  [[nodiscard]] double attitudeLag() const;
+  [[nodiscard]] const vision::CompensationResult& compensation() const { return compensation_result_; }
+
+  /// The last pair's motion field, after attitude compensation when it is on.
+  [[nodiscard]] const vision::MotionField& motion() const { return motion_; }
   [[nodiscard]] double fieldTime(double frame_utc_s) const;  ///< exposure time of the field used
 
   double max_pair_gap_s = 0.2;  ///< longer gaps (dropped frames) break the pair
@@ -28,6 +36,12 @@ private:
   altitude::AltitudeEstimator estimator_;
   gps::GroundSpeedEstimator speed_;
   vision::FieldParams field_;
+  AttitudeSettings attitude_;
+  vision::DownwardCamera camera_;
+  vision::CompensationResult compensation_result_;
+  vision::MotionField motion_;
+  double last_rate_deg_s_ = core::kNaN;  ///< largest roll/pitch rate of the last pair with skyline attitude
+  double last_rate_utc_s_ = core::kNaN;
   cv::Mat previous_, current_;
   double previous_utc_s_ = core::kNaN;
 };

@@ -9,6 +9,7 @@
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/control/supervisor.hpp"
 #include "monoalt/gps/ground_speed.hpp"
+#include "monoalt/vision/attitude.hpp"
 #include "monoalt/vision/motion_field.hpp"
 #include "monoalt/vision/skyline.hpp"
 
@@ -30,11 +31,26 @@ struct CameraSettings {
   cv::Point2d principal_point_px{319.5, 239.5};
 };
 
+/// Attitude compensation of the downward motion (issue 6; beyond the paper).
+struct AttitudeSettings {
+  enum class Mode { skyline, off };
+  enum class ControlHeight { vertical, depth };
+  Mode mode = Mode::skyline;  ///< off: the paper's level-camera geometry, nothing removed
+  ControlHeight control_height = ControlHeight::vertical;
+  vision::AttitudeSmoothingParams smoothing;
+  vision::CompensationParams compensation;
+  /// A pair the skyline cannot give the attitude for has no altitude while the skyline worked
+  /// within the last second or the last rotation measured was faster than this; otherwise (the
+  /// skyline lost for longer) it is measured as level and flagged.
+  double max_rate_without_skyline_deg_s = 1.0;
+};
+
 struct Settings {
   CameraSettings down;
   CameraSettings forward{640, 480, true, vision::FieldParity::top, 500.0, false, {319.5, 239.5}};
   vision::MotionParams motion;
   vision::SkylineParams skyline;  ///< row geometry follows `forward` (ForwardPipeline)
+  AttitudeSettings attitude;
   altitude::AltitudeParams altitude;
   std::string calibration_table_path;  ///< empty: no calibration table
   gps::GroundSpeedParams speed;

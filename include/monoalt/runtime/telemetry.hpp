@@ -28,14 +28,17 @@ private:
   std::FILE* file_ = nullptr;
 };
 
+/// SPEC section 8's columns, then the attitude compensation's (issue 6): the rotation removed,
+/// the vertical height and whether the skyline's roll and pitch entered the geometry.
 inline constexpr const char* kAltitudeHeader =
     "frame,utc,valid,direction_deg,feature_blocks,trusted_blocks,direction_blocks,disparity_px,speed_mps,"
-    "baseline_m,altitude_raw_m,altitude_m";
-inline constexpr const char* kControlHeader = "utc,mode,delta_h_m,pitch_v,roll_v";
+    "baseline_m,altitude_raw_m,altitude_m,roll_rate_deg_s,pitch_rate_deg_s,yaw_rate_deg_s,height_m,attitude";
+/// SPEC section 8's columns, then which height the pitch law used (vertical or depth).
+inline constexpr const char* kControlHeader = "utc,mode,delta_h_m,pitch_v,roll_v,height_used";
 inline constexpr const char* kSkylineHeader = "frame,utc,valid,roll_deg,horizon_offset_px,confidence";
 
 std::string altitudeRow(int frame, const altitude::AltitudeSample& s);
-std::string controlRow(const control::ControlOutput& c);
+std::string controlRow(const control::ControlOutput& c, const char* height_used);
 /// roll and offset are `nan` when the skyline is invalid; the confidence is always written.
 std::string skylineRow(const SkylineSample& s);
 

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "monoalt/core/gps_fix.hpp"
+#include "monoalt/sim/attitude.hpp"
 
 namespace monoalt::sim {
 
@@ -73,16 +74,29 @@ struct FlightParams {
   double origin_alt_m = 400.0;      ///< datum height above the ellipsoid, for GGA
   double ground_sample_m = 0.025;   ///< texture metres per texture pixel
   std::uint64_t seed = 1;
+  /// Roll, pitch and yaw of the aircraft (and so of the downward camera) over time; yaw adds to
+  /// heading_deg. Level by default.
+  AttitudeProfile attitude;
 };
 
 /// Truth per downward frame (SPEC section 8 truth.csv). NaN for frame 0.
 struct TruthRow {
   int frame = 0;
   double utc_s = core::kNaN;
-  double altitude_true_m = core::kNaN;    ///< depth of the ground point at the image centre, pair mid-time
+  double altitude_true_m = core::kNaN;    ///< depth along the optical axis of the ground point at the image centre, pair mid-time
   double speed_true_mps = core::kNaN;     ///< at the pair mid-time
-  double direction_true_deg = core::kNaN; ///< theta of SPEC section 2: 90 - crab
-  double disparity_true_px = core::kNaN;  ///< along-track image shift of the centre point, frame pixels
+  /// Direction and length (frame pixels) of the translation-only image shift of that ground
+  /// point between the two frames, seen with the mid-time orientation: what is left of its motion
+  /// vector once the rotation is removed. Level flight: 90 - crab, and f * baseline / depth.
+  double direction_true_deg = core::kNaN;
+  double disparity_true_px = core::kNaN;
+  double height_true_m = core::kNaN;      ///< vertical drop from the camera to that ground point
+  double roll_true_deg = 0.0, pitch_true_deg = 0.0, yaw_true_deg = 0.0;  ///< at the pair mid-time
+  /// Attitude change between the two frames over their time difference.
+  double roll_rate_true_deg_s = 0.0, pitch_rate_true_deg_s = 0.0, yaw_rate_true_deg_s = 0.0;
+  /// Image motion at the image centre caused by the rotation alone, in the (u, v) convention of
+  /// SPEC section 2 (position in the previous frame minus position in the current), frame pixels.
+  double rotation_u_px = 0.0, rotation_v_px = 0.0;
 };
 
 class FlightSimulator {

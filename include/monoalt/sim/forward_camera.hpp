@@ -9,32 +9,9 @@
 #include <opencv2/core.hpp>
 
 #include "monoalt/core/gps_fix.hpp"
+#include "monoalt/sim/attitude.hpp"
 
 namespace monoalt::sim {
-
-/// One sinusoidal component of an attitude angle.
-struct Sinusoid {
-  double amplitude_deg = 0.0;
-  double period_s = 1.0;
-  double phase_rad = 0.0;
-};
-
-/// Roll and pitch of the aircraft as functions of time: a bias plus sums of sinusoids, with time
-/// measured from `start_utc_s`. Roll positive = right wing down, pitch positive = nose up.
-struct AttitudeProfile {
-  double start_utc_s = 0.0;
-  double roll_bias_deg = 0.0;
-  double pitch_bias_deg = 0.0;
-  std::vector<Sinusoid> roll;
-  std::vector<Sinusoid> pitch;
-  [[nodiscard]] double rollAt(double utc_s) const;
-  [[nodiscard]] double pitchAt(double utc_s) const;
-};
-
-/// A gentle, seeded roll/pitch motion: the main sinusoid of each axis with the given amplitude
-/// and period, and a smaller, faster one with a seeded phase.
-AttitudeProfile makeAttitudeProfile(double start_utc_s, double roll_amplitude_deg, double roll_period_s,
-                                    double pitch_amplitude_deg, double pitch_period_s, std::uint64_t seed);
 
 enum class HorizonScene {
   photo,  ///< a landscape photograph, rotated and shifted by the attitude: roll truth only

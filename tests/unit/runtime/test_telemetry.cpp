@@ -79,16 +79,18 @@ TEST(FormatValue, LargeValuesDoNotTruncate) {
 // ---------------------------------------------------------------------------------------------
 // Headers and rows
 
-TEST(TelemetryHeaders, MatchSpecText) {
-  EXPECT_STREQ(kAltitudeHeader,
-               "frame,utc,valid,direction_deg,feature_blocks,trusted_blocks,direction_blocks,disparity_px,"
-               "speed_mps,baseline_m,altitude_raw_m,altitude_m");
-  EXPECT_STREQ(kControlHeader, "utc,mode,delta_h_m,pitch_v,roll_v");
-  EXPECT_EQ(columnCount(kAltitudeHeader), 12u);
-  EXPECT_EQ(columnCount(kControlHeader), 5u);
+TEST(TelemetryHeaders, StartWithTheSpecTextExtrasAfter) {
+  const std::string spec_altitude =
+      "frame,utc,valid,direction_deg,feature_blocks,trusted_blocks,direction_blocks,disparity_px,"
+      "speed_mps,baseline_m,altitude_raw_m,altitude_m";
+  EXPECT_EQ(std::string(kAltitudeHeader), spec_altitude + ",roll_rate_deg_s,pitch_rate_deg_s,yaw_rate_deg_s,height_m,attitude");
+  EXPECT_EQ(std::string(kControlHeader), "utc,mode,delta_h_m,pitch_v,roll_v,height_used");
+  EXPECT_STREQ(kSkylineHeader, "frame,utc,valid,roll_deg,horizon_offset_px,confidence");
+  EXPECT_EQ(columnCount(kAltitudeHeader), 17u);
+  EXPECT_EQ(columnCount(kControlHeader), 6u);
 }
 
-TEST(AltitudeRow, ValidSampleHasTwelveColumnsInHeaderOrder) {
+TEST(AltitudeRow, ValidSampleHasTheColumnsInHeaderOrder) {
   altitude::AltitudeSample s;
   s.utc_s = 45296.123456;
   s.valid = true;
@@ -103,8 +105,14 @@ TEST(AltitudeRow, ValidSampleHasTwelveColumnsInHeaderOrder) {
   s.altitude_m = 29.9876;
   s.reason = "not written";
   const std::string row = altitudeRow(7, s);
-  EXPECT_EQ(columnCount(row), 12u) << row;
-  EXPECT_EQ(row, "7,45296.123456,1,12.346,150,120,90,5.1235,14.5000,0.48333,30.123,29.988");
+  EXPECT_EQ(columnCount(row), 17u) << row;
+  EXPECT_EQ(row, "7,45296.123456,1,12.346,150,120,90,5.1235,14.5000,0.48333,30.123,29.988,nan,nan,nan,nan,0");
+  s.roll_rate_deg_s = 4.79486;
+  s.pitch_rate_deg_s = -0.9382;
+  s.yaw_rate_deg_s = 0.04;
+  s.height_m = 29.9012;
+  s.attitude_known = true;
+  EXPECT_EQ(altitudeRow(7, s), row.substr(0, row.size() - 18) + ",4.7949,-0.9382,0.0400,29.901,1");
 }
 
 TEST(AltitudeRow, InvalidSampleWritesZeroAndNan) {
@@ -112,8 +120,8 @@ TEST(AltitudeRow, InvalidSampleWritesZeroAndNan) {
   s.utc_s = 100.0;
   s.reason = "no pair, with, commas";  // reason is not a column
   const std::string row = altitudeRow(0, s);
-  EXPECT_EQ(columnCount(row), 12u) << row;
-  EXPECT_EQ(row, "0,100.000000,0,nan,0,0,0,nan,nan,nan,nan,nan");
+  EXPECT_EQ(columnCount(row), 17u) << row;
+  EXPECT_EQ(row, "0,100.000000,0,nan,0,0,0,nan,nan,nan,nan,nan,nan,nan,nan,nan,0");
 }
 
 TEST(AltitudeRow, NegativeZeroDirectionPrintsZero) {
@@ -124,7 +132,7 @@ TEST(AltitudeRow, NegativeZeroDirectionPrintsZero) {
   EXPECT_EQ(row.substr(0, std::string("1,0.000000,0,0.000,").size()), "1,0.000000,0,0.000,") << row;
 }
 
-TEST(ControlRow, FiveColumns) {
+TEST(ControlRow, SpecColumnsThenTheHeightUsed) {
   control::ControlOutput c;
   c.utc_s = 45296.5;
   c.mode = control::Mode::automatic;
@@ -132,25 +140,25 @@ TEST(ControlRow, FiveColumns) {
   c.pitch_v = 2.75;
   c.roll_v = 2.5;
   c.pitch_failsafe = true;  // not a column
-  const std::string row = controlRow(c);
-  EXPECT_EQ(columnCount(row), 5u) << row;
-  EXPECT_EQ(row, "45296.500000,AUTO,-1.235,2.7500,2.5000");
+  const std::string row = controlRow(c, "vertical");
+  EXPECT_EQ(columnCount(row), 6u) << row;
+  EXPECT_EQ(row, "45296.500000,AUTO,-1.235,2.7500,2.5000,vertical");
 }
 
 TEST(ControlRow, ManualWithoutAltitude) {
   control::ControlOutput c;  // delta_h NaN, neutral voltages
   c.utc_s = 1.0;
-  const std::string row = controlRow(c);
-  EXPECT_EQ(columnCount(row), 5u) << row;
+  const std::string row = controlRow(c, "depth");
+  EXPECT_EQ(columnCount(row), 6u) << row;
   EXPECT_EQ(row, "1.000000,MANUAL,nan," + formatValue(control::kNeutral_v, 4) + "," +
-                     formatValue(control::kNeutral_v, 4));
+                     formatValue(control::kNeutral_v, 4) + ",depth");
 }
 
 TEST(ControlRow, NegativeZeroDeltaPrintsZero) {
   control::ControlOutput c;
   c.utc_s = 2.0;
   c.delta_h_m = -0.0;
-  EXPECT_EQ(controlRow(c).substr(0, 22), "2.000000,MANUAL,0.000,");
+  EXPECT_EQ(controlRow(c, "vertical").substr(0, 22), "2.000000,MANUAL,0.000,");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -165,13 +173,13 @@ TEST(CsvFile, WritesHeaderAndLines) {
     EXPECT_EQ(slurp(path), std::string(kControlHeader) + "\n");
     control::ControlOutput c;
     c.utc_s = 1.0;
-    f.writeLine(controlRow(c));
+    f.writeLine(controlRow(c, "vertical"));
     f.writeLine("x,y");
-    EXPECT_EQ(slurp(path), std::string(kControlHeader) + "\n" + controlRow(c) + "\nx,y\n");
+    EXPECT_EQ(slurp(path), std::string(kControlHeader) + "\n" + controlRow(c, "vertical") + "\nx,y\n");
   }
   control::ControlOutput c;
   c.utc_s = 1.0;
-  EXPECT_EQ(slurp(path), std::string(kControlHeader) + "\n" + controlRow(c) + "\nx,y\n");
+  EXPECT_EQ(slurp(path), std::string(kControlHeader) + "\n" + controlRow(c, "vertical") + "\nx,y\n");
 }
 
 TEST(CsvFile, TruncatesAnExistingFile) {

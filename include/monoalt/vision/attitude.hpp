@@ -1,0 +1,98 @@
+// Attitude compensation of the downward motion field (beyond the paper): the aircraft's rotation
+// between the two fields of a pair, from the forward camera's skyline for roll and pitch and from
+// the vectors themselves for yaw, is removed from every trusted vector before direction and
+// disparity. Pure: no I/O, no clocks.
+#pragma once
+
+#include <deque>
+#include <optional>
+#include <utility>
+
+#include <opencv2/core.hpp>
+
+#include "monoalt/vision/direction.hpp"
+#include "monoalt/vision/motion_field.hpp"
+
+namespace monoalt::vision {
+
+/// Aircraft attitude, degrees (SPEC section 2): roll + = right wing down, pitch + = nose up,
+/// yaw + = nose to the right (relative: only its change between two instants is ever used).
+struct Attitude {
+  double roll_deg = 0.0;
+  double pitch_deg = 0.0;
+  double yaw_deg = 0.0;
+};
+
+/// The downward camera: mounted along the belly with the nose at the image top (SPEC section 2).
+struct DownwardCamera {
+  double focal_length_px = 800.0;
+  cv::Point2d principal_point_px{319.5, 239.5};
+};
+
+/// Camera-to-level-world rotation (north-east-down axes, heading 0) of the downward camera.
+cv::Matx33d downwardCameraToWorld(const Attitude& a);
+
+/// The pixel at which the camera at attitude `to` sees the world direction that the camera at
+/// attitude `from` sees at pixel `p` (a pure rotation: the homography K R_to^T R_from K^-1).
+cv::Point2d rotatePixel(const Attitude& from, const Attitude& to, cv::Point2d p, const DownwardCamera& camera);
+
+/// Roll and pitch of the aircraft from the forward camera's skyline: pitch = atan(offset / f).
+struct AttitudeFix {
+  double utc_s = 0.0;  ///< exposure time of the forward field
+  double roll_deg = 0.0;
+  double pitch_deg = 0.0;
+};
+
+struct AttitudeSmoothingParams {
+  /// Fixes within this of the query time enter a local quadratic fit: the skyline's frame-to-frame
+  /// noise is the error floor of the compensation (0.01 deg of pitch is 0.14 px downward).
+  double half_window_s = 0.1;
+  double max_gap_s = 0.12;  ///< no fix this close on either side of the query time: no attitude
+  double keep_s = 2.0;      ///< history kept
+};
+
+/// Skyline attitudes over time, queried at the downward fields' exposure times (the cameras are
+/// not synchronised). Fixes must arrive in time order.
+class AttitudeHistory {
+public:
+  explicit AttitudeHistory(AttitudeSmoothingParams params = {}) : params_(params) {}
+  void add(const AttitudeFix& fix);
+  /// Roll and pitch at `utc_s`, smoothed; nullopt without fixes close enough on both sides.
+  [[nodiscard]] std::optional<Attitude> at(double utc_s) const;
+  /// Roll and pitch at two field times from ONE local quadratic fit centred between them, so that
+  /// their difference is the fitted rate times the interval: the rotation between the fields is
+  /// what the compensation needs, and a single fit halves its noise. Needs a fix at or before
+  /// t0 and one at or after t1 (no extrapolation), two on each side of the middle.
+  [[nodiscard]] std::optional<std::pair<Attitude, Attitude>> between(double t0_s, double t1_s) const;
+  /// True once fixes later than utc_s + half_window_s have arrived: at(utc_s) is then final.
+  [[nodiscard]] bool settled(double utc_s) const;
+  /// True if a fix lies within `within_s` of utc_s: the skyline is working around then.
+  [[nodiscard]] bool hasFixNear(double utc_s, double within_s) const;
+  [[nodiscard]] const AttitudeSmoothingParams& params() const { return params_; }
+
+private:
+  AttitudeSmoothingParams params_;
+  std::deque<AttitudeFix> fixes_;
+};
+
+struct CompensationParams {
+  bool estimate_yaw = true;   ///< the horizon cannot see yaw: estimate it from the vectors' curl
+  double max_yaw_deg = 5.0;   ///< larger yaw estimates between two fields are not believed
+  int iterations = 3;
+  double tukey_c = 4.685;
+};
+
+struct CompensationResult {
+  bool roll_pitch = false;  ///< roll and pitch came from the skyline
+  double roll_change_deg = 0.0, pitch_change_deg = 0.0, yaw_change_deg = 0.0;  ///< current - previous
+  int vectors = 0;
+};
+
+/// Removes the rotation between the previous and the current field from every trusted vector of
+/// `field` and re-runs the direction stage on the result. `previous`/`current` are the skyline
+/// attitudes at the two field times, or null when unknown (then only yaw is removed).
+CompensationResult compensateRotation(MotionField& field, const Attitude* previous, const Attitude* current,
+                                      const DownwardCamera& camera, const DirectionParams& direction,
+                                      const CompensationParams& params);
+
+}  // namespace monoalt::vision

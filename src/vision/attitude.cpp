@@ -1,0 +1,227 @@
+// Attitude compensation: rotation homographies, skyline attitude smoothing, yaw from the vectors.
+#include "monoalt/vision/attitude.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace monoalt::vision {
+
+namespace {
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+/// Body (x nose, y right wing, z belly) to level world (north, east, down): yaw, pitch, roll.
+cv::Matx33d bodyToWorld(const Attitude& a) {
+  const double r = a.roll_deg * kDegToRad, p = a.pitch_deg * kDegToRad, y = a.yaw_deg * kDegToRad;
+  const cv::Matx33d rx(1, 0, 0, 0, std::cos(r), -std::sin(r), 0, std::sin(r), std::cos(r));
+  const cv::Matx33d ry(std::cos(p), 0, std::sin(p), 0, 1, 0, -std::sin(p), 0, std::cos(p));
+  const cv::Matx33d rz(std::cos(y), -std::sin(y), 0, std::sin(y), std::cos(y), 0, 0, 0, 1);
+  return rz * ry * rx;
+}
+
+// Camera (x image right, y image down, z optical axis) to body: image right is the right wing,
+// image down is towards the tail, the optical axis is the belly.
+const cv::Matx33d kCameraToBody(0, -1, 0, 1, 0, 0, 0, 0, 1);
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+/// Fits v(t) = c0 + c1 dt + c2 dt^2 (a line with fewer than 4 points; c2 = 0 then).
+cv::Vec3d localFit(const std::vector<double>& dt, const std::vector<double>& v) {
+  const std::size_t n = dt.size();
+  const int degree = n >= 4 ? 2 : 1;
+  cv::Matx33d a = cv::Matx33d::zeros();
+  cv::Vec3d b(0, 0, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double basis[3] = {1.0, dt[i], dt[i] * dt[i]};
+    for (int r = 0; r <= degree; ++r) {
+      b[r] += basis[r] * v[i];
+      for (int c = 0; c <= degree; ++c) a(r, c) += basis[r] * basis[c];
+    }
+  }
+  if (degree == 1) {
+    const double det = a(0, 0) * a(1, 1) - a(0, 1) * a(1, 0);
+    if (det == 0.0) return {b[0] / a(0, 0), 0.0, 0.0};
+    return {(b[0] * a(1, 1) - a(0, 1) * b[1]) / det, (a(0, 0) * b[1] - a(1, 0) * b[0]) / det, 0.0};
+  }
+  cv::Vec3d c;
+  if (!cv::solve(a, b, c, cv::DECOMP_CHOLESKY)) return {b[0] / a(0, 0), 0.0, 0.0};
+  return c;
+}
+
+double evaluate(const cv::Vec3d& c, double dt) { return c[0] + dt * (c[1] + dt * c[2]); }
+
+}  // namespace
+
+cv::Matx33d downwardCameraToWorld(const Attitude& a) { return bodyToWorld(a) * kCameraToBody; }
+
+cv::Point2d rotatePixel(const Attitude& from, const Attitude& to, cv::Point2d p, const DownwardCamera& camera) {
+  const double f = camera.focal_length_px;
+  const cv::Vec3d ray((p.x - camera.principal_point_px.x) / f, (p.y - camera.principal_point_px.y) / f, 1.0);
+  const cv::Vec3d seen = downwardCameraToWorld(to).t() * (downwardCameraToWorld(from) * ray);
+  return {camera.principal_point_px.x + f * seen[0] / seen[2], camera.principal_point_px.y + f * seen[1] / seen[2]};
+}
+
+void AttitudeHistory::add(const AttitudeFix& fix) {
+  if (!fixes_.empty() && !(fix.utc_s > fixes_.back().utc_s)) return;  // time must move on
+  fixes_.push_back(fix);
+  while (!fixes_.empty() && fixes_.front().utc_s < fix.utc_s - params_.keep_s) fixes_.pop_front();
+}
+
+bool AttitudeHistory::settled(double utc_s) const {
+  return !fixes_.empty() && fixes_.back().utc_s > utc_s + params_.half_window_s;
+}
+
+bool AttitudeHistory::hasFixNear(double utc_s, double within_s) const {
+  return std::any_of(fixes_.begin(), fixes_.end(),
+                     [&](const AttitudeFix& f) { return std::abs(f.utc_s - utc_s) <= within_s; });
+}
+
+std::optional<Attitude> AttitudeHistory::at(double utc_s) const {
+  std::vector<double> dt, roll, pitch;
+  bool before = false, after = false;
+  for (const AttitudeFix& f : fixes_) {
+    const double d = f.utc_s - utc_s;
+    if (std::abs(d) > params_.half_window_s) continue;
+    before = before || (d <= 0.0 && -d <= params_.max_gap_s);
+    after = after || (d >= 0.0 && d <= params_.max_gap_s);
+    dt.push_back(d);
+    roll.push_back(f.roll_deg);
+    pitch.push_back(f.pitch_deg);
+  }
+  if (!before || !after || dt.size() < 2) return std::nullopt;
+  Attitude a;
+  a.roll_deg = localFit(dt, roll)[0];
+  a.pitch_deg = localFit(dt, pitch)[0];
+  return a;
+}
+
+std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_s, double t1_s) const {
+  const double tm = 0.5 * (t0_s + t1_s), reach = params_.half_window_s + 0.5 * std::abs(t1_s - t0_s);
+  std::vector<double> dt, roll, pitch;
+  bool before = false, after = false;
+  int left = 0, right = 0;
+  for (const AttitudeFix& f : fixes_) {
+    const double d = f.utc_s - tm;
+    if (std::abs(d) > reach) continue;
+    before = before || (f.utc_s <= t0_s && t0_s - f.utc_s <= params_.max_gap_s);
+    after = after || (f.utc_s >= t1_s && f.utc_s - t1_s <= params_.max_gap_s);
+    (d < 0.0 ? left : right) += 1;
+    dt.push_back(d);
+    roll.push_back(f.roll_deg);
+    pitch.push_back(f.pitch_deg);
+  }
+  if (!before || !after || left < 2 || right < 2) return std::nullopt;
+  const cv::Vec3d r = localFit(dt, roll), p = localFit(dt, pitch);
+  Attitude a0, a1;
+  a0.roll_deg = evaluate(r, t0_s - tm);
+  a0.pitch_deg = evaluate(p, t0_s - tm);
+  a1.roll_deg = evaluate(r, t1_s - tm);
+  a1.pitch_deg = evaluate(p, t1_s - tm);
+  return std::make_pair(a0, a1);
+}
+
+CompensationResult compensateRotation(MotionField& field, const Attitude* previous, const Attitude* current,
+                                      const DownwardCamera& camera, const DirectionParams& direction,
+                                      const CompensationParams& params) {
+  CompensationResult result;
+  result.roll_pitch = previous != nullptr && current != nullptr;
+  if (!result.roll_pitch && !params.estimate_yaw) return result;
+  Attitude a0 = result.roll_pitch ? *previous : Attitude{};
+  Attitude a1 = result.roll_pitch ? *current : Attitude{};
+  a0.yaw_deg = 0.0;
+  a1.yaw_deg = 0.0;
+  result.roll_change_deg = a1.roll_deg - a0.roll_deg;
+  result.pitch_change_deg = a1.pitch_deg - a0.pitch_deg;
+
+  // The trusted vectors, in block order as the motion analyser lists them.
+  std::vector<std::size_t> index;
+  std::vector<cv::Point2d> p, q;
+  for (std::size_t i = 0; i < field.blocks.size(); ++i) {
+    const BlockMotion& b = field.blocks[i];
+    if (b.status != BlockStatus::trusted) continue;
+    index.push_back(i);
+    p.push_back(b.centre_px);
+    q.push_back(b.centre_px + cv::Point2d(b.u_px, b.v_px));  // where it was in the previous frame
+  }
+  const std::size_t n = index.size();
+  result.vectors = static_cast<int>(n);
+  if (n == 0) return result;
+
+  // A vector without the rotation: where the previous camera's view would have shown the match
+  // had it already had the current attitude.
+  std::vector<MotionVector> vectors(n);
+  auto compensate = [&](double yaw_deg) {
+    a1.yaw_deg = yaw_deg;
+    for (std::size_t k = 0; k < n; ++k) {
+      const cv::Point2d w = rotatePixel(a0, a1, q[k], camera) - p[k];
+      vectors[k] = {w.x, w.y, p[k]};
+    }
+  };
+  compensate(0.0);
+
+  if (params.estimate_yaw && n >= 6) {
+    // Translation moves every block along the track, however far its ground; yaw moves blocks
+    // ahead and behind the centre across it, in opposite senses. The across-track components
+    // therefore measure yaw: r_k + yaw * j_k = 0, solved robustly.
+    const std::vector<MotionVector> base = vectors;
+    constexpr double kProbe_deg = 0.01;
+    compensate(kProbe_deg);
+    std::vector<cv::Point2d> jacobian(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      jacobian[k] = cv::Point2d(vectors[k].u_px - base[k].u_px, vectors[k].v_px - base[k].v_px) / kProbe_deg;
+    }
+    vectors = base;
+    double yaw = 0.0;
+    for (int it = 0; it < params.iterations; ++it) {
+      const DirectionResult d = findDirection(vectors, camera.principal_point_px, direction);
+      std::vector<double> angles;
+      if (!d.valid) {
+        for (const MotionVector& v : vectors) angles.push_back(vectorAngleDeg(v.u_px, v.v_px));
+      }
+      const double theta = (d.valid ? d.direction_deg : median(angles)) * kDegToRad;
+      const cv::Point2d across(std::sin(theta), std::cos(theta));  // unit, perpendicular to (cos, -sin)
+      std::vector<double> r(n), j(n);
+      for (std::size_t k = 0; k < n; ++k) {
+        r[k] = across.dot(cv::Point2d(base[k].u_px, base[k].v_px));
+        j[k] = across.dot(jacobian[k]);
+      }
+      // Tukey-weighted least squares through the origin, from the plain fit.
+      double estimate = 0.0;
+      for (int irls = 0; irls < 6; ++irls) {
+        std::vector<double> residual(n);
+        for (std::size_t k = 0; k < n; ++k) residual[k] = std::abs(r[k] + estimate * j[k]);
+        const double scale = std::max(1.4826 * median(residual), 1e-3);
+        double num = 0.0, den = 0.0;
+        for (std::size_t k = 0; k < n; ++k) {
+          const double u = irls == 0 ? 0.0 : residual[k] / (params.tukey_c * scale);
+          if (u >= 1.0) continue;
+          const double w = (1.0 - u * u) * (1.0 - u * u);
+          num += w * j[k] * r[k];
+          den += w * j[k] * j[k];
+        }
+        if (!(den > 0.0)) break;
+        estimate = -num / den;
+      }
+      yaw = std::abs(estimate) <= params.max_yaw_deg ? estimate : 0.0;
+      compensate(yaw);
+    }
+    result.yaw_change_deg = yaw;
+  }
+
+  for (std::size_t k = 0; k < n; ++k) {
+    field.blocks[index[k]].u_px = vectors[k].u_px;
+    field.blocks[index[k]].v_px = vectors[k].v_px;
+  }
+  field.direction = findDirection(vectors, camera.principal_point_px, direction);
+  for (BlockMotion& b : field.blocks) b.direction_vector = false;
+  for (std::size_t k = 0; k < n; ++k) field.blocks[index[k]].direction_vector = field.direction.is_direction_vector[k];
+  return result;
+}
+
+}  // namespace monoalt::vision

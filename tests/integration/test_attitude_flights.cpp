@@ -1,0 +1,114 @@
+// Attitude compensation end to end (issue 6): simulated flights with a gentle attitude motion
+// (roll +-3, pitch +-1.7, yaw +-0.9 degrees) seen by both cameras, replayed with compensation on
+// and off in one run, against the simulator's truth.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "support/process.hpp"
+#include "support/test_data.hpp"
+
+namespace monoalt::test {
+namespace {
+
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? std::nan("") : v[static_cast<std::size_t>(q * double(v.size() - 1) + 0.5)];
+}
+
+double angleDiff(double a, double b) {
+  const double d = std::fmod(std::abs(a - b), 360.0);
+  return d > 180.0 ? 360.0 - d : d;
+}
+
+struct Figures {
+  double valid = 0, alt_med = 0, alt_p95 = 0, dir_med = 0;
+};
+
+Figures figures(const std::string& out, const std::string& bundle) {
+  auto alt = readCsvColumns(out + "/altitude.csv");
+  auto truth = readCsvColumns(bundle + "/truth.csv");
+  std::vector<double> alt_err, dir_err;
+  const std::size_t n = alt["frame"].size();
+  for (std::size_t i = 1; i < n; ++i) {
+    if (alt["valid"][i] != 1.0) continue;
+    alt_err.push_back(100.0 * std::abs(alt["altitude_raw_m"][i] / truth["altitude_true_m"][i] - 1.0));
+    dir_err.push_back(angleDiff(alt["direction_deg"][i], truth["direction_true_deg"][i]));
+  }
+  return {100.0 * double(alt_err.size()) / double(n - 1), quantile(alt_err, 0.5), quantile(alt_err, 0.95),
+          quantile(dir_err, 0.5)};
+}
+
+struct Flight {
+  const char* name;
+  const char* terrain;
+  const char* texture;
+  double altitude_m;
+};
+
+class AttitudeFlights : public ::testing::TestWithParam<Flight> {};
+
+TEST_P(AttitudeFlights, CompensationMeetsTheIssueBounds) {
+  const Flight& f = GetParam();
+  const std::string dir = scratchDir(std::string("attitude_") + f.name);
+  const std::string bundle = dir + "/flight";
+  char args[1024];
+  std::snprintf(args, sizeof args,
+                "simulate --quiet --texture '%s' --horizon '%s' --forward-scene line --out '%s' --duration 4 "
+                "--terrain %s --altitude %g --speed 10 --roll-amplitude 2.5 --roll-period 6 --pitch-amplitude 1.4 "
+                "--pitch-period 8 --yaw-amplitude 0.75 --yaw-period 10 --seed 11",
+                dataPath(std::string("textures/") + f.texture).c_str(),
+                dataPath("horizon/horizon_sea_island_1.jpg").c_str(), bundle.c_str(), f.terrain, f.altitude_m);
+  ASSERT_EQ(runMonoalt(args).exit_code, 0);
+  for (const char* mode : {"skyline", "off"}) {
+    const CommandResult r = runMonoalt("replay --quiet --no-plot '" + bundle + "' --out '" + dir + "/" + mode +
+                                       "' --set down.attitude_compensation=" + mode);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+  }
+  const Figures on = figures(dir + "/skyline", bundle), off = figures(dir + "/off", bundle);
+  // One line per flight and mode, quoted in the closing note's tables.
+  for (const auto& [mode, fig] : {std::pair{"skyline", on}, std::pair{"off", off}}) {
+    std::printf("[attitude] %-12s %-8s valid %5.1f %%  alt err median %.3f %% p95 %.3f %%  direction err median "
+                "%.3f deg\n",
+                f.name, mode, fig.valid, fig.alt_med, fig.alt_p95, fig.dir_med);
+  }
+  EXPECT_GE(on.valid, 95.0);
+  EXPECT_LE(on.alt_med, 1.0);
+  EXPECT_LE(on.alt_p95, 2.5);
+  EXPECT_LE(on.dir_med, 1.0);
+  // What the compensation replaces: the level-camera geometry is several times worse.
+  EXPECT_GT(off.alt_med, 3.0 * on.alt_med);
+  EXPECT_GT(off.dir_med, 3.0 * on.dir_med);
+
+  // The rotation removed is reported per pair and follows the truth's attitude rates.
+  auto alt = readCsvColumns(dir + "/skyline/altitude.csv");
+  auto truth = readCsvColumns(bundle + "/truth.csv");
+  std::vector<double> roll_err, pitch_err, yaw_err;
+  for (std::size_t i = 1; i < alt["frame"].size(); ++i) {
+    if (alt["attitude"][i] != 1.0) continue;
+    roll_err.push_back(std::abs(alt["roll_rate_deg_s"][i] - truth["roll_rate_true_deg_s"][i]));
+    pitch_err.push_back(std::abs(alt["pitch_rate_deg_s"][i] - truth["pitch_rate_true_deg_s"][i]));
+    yaw_err.push_back(std::abs(alt["yaw_rate_deg_s"][i] - truth["yaw_rate_true_deg_s"][i]));
+  }
+  std::printf("[attitude] %-12s rate err median roll %.3f pitch %.3f yaw %.3f deg/s\n", f.name,
+              quantile(roll_err, 0.5), quantile(pitch_err, 0.5), quantile(yaw_err, 0.5));
+  EXPECT_GE(roll_err.size(), alt["frame"].size() * 9 / 10);
+  EXPECT_LE(quantile(roll_err, 0.5), 0.3);
+  EXPECT_LE(quantile(pitch_err, 0.5), 0.3);
+  EXPECT_LE(quantile(yaw_err, 0.5), 0.3);
+
+  // The pitch law flies the vertical height: delta_h = target - height_m, said in control.csv.
+  auto ctl = readCsvColumns(dir + "/skyline/control.csv");
+  const std::string control_text = readFile(dir + "/skyline/control.csv");
+  EXPECT_NE(control_text.find(",vertical\n"), std::string::npos);
+  EXPECT_EQ(control_text.find(",depth\n"), std::string::npos);
+}
+
+INSTANTIATE_TEST_SUITE_P(Gentle, AttitudeFlights,
+                         ::testing::Values(Flight{"flat30_roads", "flat", "aerial_construction_roads_1.jpg", 30},
+                                           Flight{"hills30_farm", "hills", "aerial_farm_road_nir_1.jpg", 30}),
+                         [](const ::testing::TestParamInfo<Flight>& p) { return std::string(p.param.name); });
+
+}  // namespace
+}  // namespace monoalt::test
