@@ -13,5 +13,7 @@ struct Commands {
 
 void addSimulate(CLI::App& app, Commands& commands);
 void addReplay(CLI::App& app, Commands& commands);
+void addRun(CLI::App& app, Commands& commands);
+void addCtl(CLI::App& app, Commands& commands);
 
 }  // namespace monoalt::cli

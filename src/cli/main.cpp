@@ -1,4 +1,4 @@
-// monoalt: one executable, one subcommand per job (simulate, replay; run and ctl come with the daemon).
+// monoalt: one executable, one subcommand per job (simulate, replay, run, ctl).
 #include <CLI/CLI.hpp>
 #include <opencv2/core/utility.hpp>
 #include <spdlog/spdlog.h>
@@ -15,6 +15,8 @@ int main(int argc, char** argv) {
   monoalt::cli::Commands commands;
   monoalt::cli::addSimulate(app, commands);
   monoalt::cli::addReplay(app, commands);
+  monoalt::cli::addRun(app, commands);
+  monoalt::cli::addCtl(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -209,16 +209,47 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) { s.control.altitude_timeout_s = toDouble(n, 1e-3, 60); }});
     k.push_back({"failsafe.skyline_timeout_s", "number (0, 60], 0.5: roll neutral without valid skyline",
                  [](const YAML::Node& n, Settings& s) { s.control.skyline_timeout_s = toDouble(n, 1e-3, 60); }});
-    // Live daemon keys: accepted here so one config file serves run and replay.
-    for (const char* key : {"capture.down.source", "capture.down.device", "capture.down.pixel_format",
-                            "capture.down.video", "capture.down.frames_csv", "capture.forward.source",
-                            "capture.forward.device", "capture.forward.pixel_format", "capture.forward.video",
-                            "capture.forward.frames_csv", "dac.kind", "dac.device", "dac.csv_path", "control.socket"}) {
-      k.push_back({key, "string: live daemon (issue 4)", [](const YAML::Node& n, Settings&) { (void)toString(n); }});
+    // --- live daemon (issue 4): accepted by replay too, so one config file serves both ---
+    for (const auto& [prefix, member] : {std::pair{"capture.down", &Settings::LiveSettings::down},
+                                         std::pair{"capture.forward", &Settings::LiveSettings::forward}}) {
+      const std::string p = prefix;
+      const auto stream = member;
+      k.push_back({p + ".source", "v4l2|file|none, v4l2: capture card, recorded video played in real time, or no camera",
+                   [stream](const YAML::Node& n, Settings& s) {
+                     (s.live.*stream).source = toEnum<std::string>(n, {{"v4l2", "v4l2"}, {"file", "file"}, {"none", "none"}});
+                   }});
+      k.push_back({p + ".device", "path, /dev/video0 (down) / /dev/video1 (forward): V4L2 device",
+                   [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).device = toString(n); }});
+      k.push_back({p + ".input", "int [0, 255], 0: V4L2 input (composite, S-video...)",
+                   [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).input = toInt(n, 0, 255); }});
+      k.push_back({p + ".pixel_format", "YUYV|GREY, YUYV: V4L2 pixel format",
+                   [stream](const YAML::Node& n, Settings& s) {
+                     (s.live.*stream).pixel_format = toEnum<std::string>(n, {{"YUYV", "YUYV"}, {"GREY", "GREY"}});
+                   }});
+      k.push_back({p + ".video", "path: file source video (down.mkv)",
+                   [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).video = toString(n); }});
+      k.push_back({p + ".frames_csv", "path: file source frames CSV (down.csv)",
+                   [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).frames_csv = toString(n); }});
     }
-    for (const char* key : {"capture.down.input", "capture.forward.input", "dac.pitch_channel", "dac.roll_channel"}) {
-      k.push_back({key, "int: live daemon (issue 4)", [](const YAML::Node& n, Settings&) { (void)toInt(n, 0, 255); }});
-    }
+    k.push_back({"dac.kind", "comedi|csv, comedi: D/A card or a CSV file of every sample",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.live.dac_kind = toEnum<std::string>(n, {{"comedi", "comedi"}, {"csv", "csv"}});
+                 }});
+    k.push_back({"dac.device", "path, /dev/comedi0: comedi device",
+                 [](const YAML::Node& n, Settings& s) { s.live.dac_device = toString(n); }});
+    k.push_back({"dac.pitch_channel", "int [0, 255], 0: analog output channel for pitch",
+                 [](const YAML::Node& n, Settings& s) { s.live.pitch_channel = toInt(n, 0, 255); }});
+    k.push_back({"dac.roll_channel", "int [0, 255], 1: analog output channel for roll",
+                 [](const YAML::Node& n, Settings& s) { s.live.roll_channel = toInt(n, 0, 255); }});
+    k.push_back({"dac.csv_path", "path: csv D/A output file (header utc,mode,pitch_v,roll_v)",
+                 [](const YAML::Node& n, Settings& s) { s.live.dac_csv_path = toString(n); }});
+    k.push_back({"control.socket", "path, $XDG_RUNTIME_DIR/monoalt.sock: Unix socket of monoalt ctl",
+                 [](const YAML::Node& n, Settings& s) { s.live.socket = toString(n); }});
+    k.push_back({"control.mode_input_channel", "int [-1, 255], -1: comedi digital input line for AUTO (-1: none)",
+                 [](const YAML::Node& n, Settings& s) { s.live.mode_input_channel = toInt(n, -1, 255); }});
+    k.push_back({"log.file", "path, empty: rotating log file of the daemon (empty: console only)",
+                 [](const YAML::Node& n, Settings& s) { s.live.log_file = toString(n); }});
+    // --- end live daemon ---
     return k;
   }();
   return keys;

@@ -48,7 +48,7 @@ bool ChildProcess::running() {
 }
 
 void ChildProcess::signal(int sig) {
-  if (pid_ > 0 && !reaped_) kill(pid_, sig);
+  if (pid_ > 0 && !reaped_) kill(-pid_, sig);  // the whole group
 }
 
 int ChildProcess::wait(double timeout_s) {

@@ -17,7 +17,7 @@ public:
 
   [[nodiscard]] int pid() const { return pid_; }
   [[nodiscard]] bool running();
-  void signal(int sig);
+  void signal(int sig);  ///< to the child's process group (it and what it started)
   /// Waits up to timeout_s for the exit; the exit code, 128+signal, or -1 on timeout.
   int wait(double timeout_s);
 

@@ -18,6 +18,9 @@ public:
   /// first frame, a frame of another size, or a gap longer than max_pair_gap_s).
   altitude::AltitudeSample process(const core::Frame& frame);
 
+  /// Replaces the GPS speed source (the daemon's fixes grow as gpsd delivers them).
+  void setSpeed(gps::GroundSpeedEstimator speed) { speed_ = std::move(speed); }
+
   [[nodiscard]] const vision::MotionField& motion() const { return analyser_.result(); }
   [[nodiscard]] double fieldTime(double frame_utc_s) const;  ///< exposure time of the field used
 

@@ -42,6 +42,29 @@ struct Settings {
   // Live-only keys (validated and kept for the daemon).
   std::string gps_host = "localhost";
   int gps_port = 2947;
+  // --- live daemon (issue 4): capture.*, dac.*, control.socket, control.mode_input_channel, log.file ---
+  struct StreamCapture {
+    std::string source = "v4l2";   ///< v4l2 | file | none
+    std::string device;            ///< v4l2: /dev/videoN
+    int input = 0;                 ///< v4l2: VIDIOC_S_INPUT index
+    std::string pixel_format = "YUYV";  ///< v4l2: YUYV | GREY
+    std::string video;             ///< file: video path
+    std::string frames_csv;        ///< file: frames CSV path
+  };
+  struct LiveSettings {
+    StreamCapture down{"v4l2", "/dev/video0", 0, "YUYV", "", ""};
+    StreamCapture forward{"v4l2", "/dev/video1", 0, "YUYV", "", ""};
+    std::string dac_kind = "comedi";   ///< comedi | csv
+    std::string dac_device = "/dev/comedi0";
+    int pitch_channel = 0;
+    int roll_channel = 1;
+    std::string dac_csv_path;
+    std::string socket = "$XDG_RUNTIME_DIR/monoalt.sock";
+    int mode_input_channel = -1;       ///< comedi digital input line for AUTO (-1: none)
+    std::string log_file;              ///< rotating log file ("" = console only)
+  };
+  LiveSettings live;
+  // --- end live daemon ---
 
   /// Copies the camera keys into the pipeline parameter structs (principal point default: centre).
   void finalise();

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <thread>
 
 #include "monoalt/capture/realtime_source.hpp"
 #include "monoalt/capture/v4l2_source.hpp"

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <map>
 #include <thread>
@@ -24,25 +25,36 @@ struct Received {
   std::string error;
 };
 
-/// Serves `log` through gpsfake (one pass, `cycle_s` between sentences) and collects everything
-/// until gpsd goes away.
-Received serveAndCollect(const std::string& log, double cycle_s, const std::string& scratch) {
+/// Serves `log` through gpsfake (one pass, `cycle_s` between sentences), collects everything up
+/// to the log's last epoch (or 3 s of silence), then stops gpsfake and its gpsd and waits for the
+/// client to notice.
+Received serveAndCollect(const std::string& log, double cycle_s, double last_epoch_utc_s, const std::string& scratch) {
   Received r;
   const int port = test::freeLoopbackPort();
   test::ChildProcess fake({"gpsfake", "-1", "-q", "-c", std::to_string(cycle_s), "-P", std::to_string(port), log},
                           scratch + "/gpsfake.log");
   GpsdClient client({"127.0.0.1", port, 0.05});
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  auto last_news = std::chrono::steady_clock::now();
   bool was_connected = false;
+  bool stopped = false;
   while (std::chrono::steady_clock::now() < deadline) {
     GpsdPoll p = client.poll(0.05);
     for (const auto& f : p.fixes) mergeFix(r.epochs, f);
     r.nmea.insert(r.nmea.end(), p.nmea.begin(), p.nmea.end());
+    if (!p.fixes.empty()) last_news = std::chrono::steady_clock::now();
     if (p.connected) was_connected = true;
     if (was_connected && !p.connected) {
       r.lost = true;
       r.error = p.error;
       break;
+    }
+    const bool at_end = !r.epochs.empty() && r.epochs.back().utc_s >= last_epoch_utc_s;
+    if (!stopped && (at_end || std::chrono::steady_clock::now() - last_news > std::chrono::seconds(3))) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the epoch's last sentences
+      for (const auto& f : client.poll(0.05).fixes) mergeFix(r.epochs, f);
+      fake.signal(SIGTERM);  // gpsfake and its gpsd: "gpsd stopped"
+      stopped = true;
     }
   }
   return r;
@@ -57,7 +69,7 @@ TEST_P(GpsdClientTest, FixesEqualTheNmeaReadersForTheSameLog) {
   const std::string scratch = test::scratchDir(std::string("gpsd_") + std::to_string(std::hash<std::string>{}(name)));
   const gps::NmeaLog truth = gps::parseNmea(test::readFile(log));
   ASSERT_GT(truth.fixes.size(), 10U);
-  const Received got = serveAndCollect(log, cycle_s, scratch);
+  const Received got = serveAndCollect(log, cycle_s, truth.fixes.back().utc_s, scratch);
   EXPECT_TRUE(got.lost) << "gpsd's end not seen";
   EXPECT_NE(got.error.find("127.0.0.1:"), std::string::npos) << got.error;
 
@@ -79,10 +91,17 @@ TEST_P(GpsdClientTest, FixesEqualTheNmeaReadersForTheSameLog) {
       EXPECT_NEAR(g.lat_deg, t.lat_deg, 1e-8);
       EXPECT_NEAR(g.lon_deg, t.lon_deg, 1e-8);
     }
-    if (std::isfinite(t.alt_msl_m)) EXPECT_NEAR(g.alt_msl_m, t.alt_msl_m, 1e-3);
+    if (std::isfinite(t.alt_msl_m)) {
+      EXPECT_NEAR(g.alt_msl_m, t.alt_msl_m, 1e-3);
+    }
     EXPECT_EQ(std::isfinite(g.speed_mps), std::isfinite(t.speed_mps));
-    if (std::isfinite(t.speed_mps)) EXPECT_NEAR(g.speed_mps, t.speed_mps, 6e-4);
-    if (std::isfinite(t.course_deg) && std::isfinite(g.course_deg)) EXPECT_NEAR(g.course_deg, t.course_deg, 1e-4);
+    if (std::isfinite(t.speed_mps)) {
+      // The log holds knots (RMC) and km/h (VTG) to 3 decimals, gpsd uses one and prints m/s to 3.
+      EXPECT_NEAR(g.speed_mps, t.speed_mps, 1e-3);
+    }
+    if (std::isfinite(t.course_deg) && std::isfinite(g.course_deg)) {
+      EXPECT_NEAR(g.course_deg, t.course_deg, 1e-4);
+    }
     ++compared;
   }
   const auto last = by_time.find(got.epochs.back().utc_s);
@@ -101,7 +120,7 @@ TEST_P(GpsdClientTest, FixesEqualTheNmeaReadersForTheSameLog) {
 
 INSTANTIATE_TEST_SUITE_P(Logs, GpsdClientTest,
                          ::testing::Values(std::pair{"sample_flight/gps.nmea", 0.0333},
-                                           std::pair{"nmea/nmea_car_ublox8_navilock_nl8002u.log", 0.02}));
+                                           std::pair{"nmea/nmea_static_ublox_neo_m9n.log", 0.005}));
 
 TEST(GpsdClient, NoGpsdGivesAnErrorNamingHostAndPortAndNeverThrows) {
   const int port = test::freeLoopbackPort();

@@ -1,0 +1,37 @@
+// Records a live session as a flight bundle (SPEC section 8): each camera's video (FFV1, lossless,
+// so replay sees the very pixels the pipeline saw) with its frames CSV, the raw NMEA, flight.yaml.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "monoalt/core/frame.hpp"
+
+namespace monoalt::runtime {
+
+class Recorder {
+public:
+  /// Creates `dir` (std::runtime_error naming it on failure), writes flight.yaml and opens gps.nmea.
+  Recorder(const std::string& dir, const std::string& flight_yaml_text);
+  ~Recorder();  ///< close()
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
+  /// Queues a frame of stream "down" or "forward" for its writer thread (never blocks the caller;
+  /// a writer more than ~10 s behind drops frames and counts them). `luma_only`: keep grey
+  /// (the downward camera; the pipeline sees only luma).
+  void pushFrame(const std::string& stream, const core::Frame& frame, bool luma_only);
+  /// Appends one NMEA sentence (CRLF, flushed).
+  void pushNmea(const std::string& sentence);
+  /// Writes out every queued frame and closes the files: nothing queued is lost. Idempotent.
+  void close() noexcept;
+  [[nodiscard]] std::uint64_t dropped(const std::string& stream) const;
+  [[nodiscard]] std::string error() const;  ///< the first write error, "" if none
+  [[nodiscard]] const std::string& dir() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace monoalt::runtime

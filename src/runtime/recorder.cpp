@@ -1,0 +1,187 @@
+// Session recording: one writer thread per camera, frames CSV flushed per row.
+#include "monoalt/runtime/recorder.hpp"
+
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "monoalt/core/time.hpp"
+
+namespace monoalt::runtime {
+namespace {
+
+// About 10 s of video at 30 fps: a writer this far behind is not going to catch up.
+constexpr std::size_t kMaxQueued = 300;
+
+struct StreamWriter {
+  std::string name, dir;
+  bool luma_only = false;
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::deque<core::Frame> queue;
+  bool closing = false;
+  std::uint64_t dropped = 0;
+  std::string error;
+  std::thread worker;
+
+  void run() {
+    cv::VideoWriter video;
+    std::FILE* csv = nullptr;
+    int index = 0;
+    for (;;) {
+      core::Frame f;
+      {
+        std::unique_lock lock(mutex);
+        changed.wait(lock, [&] { return !queue.empty() || closing; });
+        if (queue.empty()) break;
+        f = std::move(queue.front());
+        queue.pop_front();
+      }
+      cv::Mat image = f.image;
+      if (image.type() == CV_8UC2) {
+        if (luma_only) {
+          cv::extractChannel(f.image, image, 0);  // YUYV's Y, exactly what the pipeline used
+        } else {
+          cv::cvtColor(f.image, image, cv::COLOR_YUV2BGR_YUYV);
+        }
+      }
+      if (!video.isOpened()) {
+        const std::string path = dir + "/" + name + ".mkv";
+        const bool colour = image.channels() == 3;
+        if (!video.open(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'), 1.0 / core::kNtscFramePeriod_s,
+                        image.size(), colour)) {
+          std::lock_guard lock(mutex);
+          error = path + ": cannot create the FFV1 video";
+          break;
+        }
+        csv = std::fopen((dir + "/" + name + ".csv").c_str(), "w");
+        if (csv == nullptr) {
+          std::lock_guard lock(mutex);
+          error = dir + "/" + name + ".csv: cannot create";
+          break;
+        }
+        std::fputs("frame,utc\n", csv);
+      }
+      video.write(image);
+      std::fprintf(csv, "%d,%.6f\n", index++, f.utc_s);
+      std::fflush(csv);
+    }
+    video.release();  // finishes the Matroska file
+    if (csv != nullptr) std::fclose(csv);
+  }
+};
+
+}  // namespace
+
+struct Recorder::Impl {
+  std::string dir;
+  mutable std::mutex mutex;
+  std::map<std::string, std::unique_ptr<StreamWriter>> streams;
+  std::FILE* nmea = nullptr;
+  bool closed = false;
+  std::string error;
+};
+
+Recorder::Recorder(const std::string& dir, const std::string& flight_yaml_text) : impl_(std::make_unique<Impl>()) {
+  impl_->dir = dir;
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw std::runtime_error(dir + ": cannot create the recording directory: " + ec.message());
+  if (std::filesystem::exists(dir + "/down.csv")) {
+    throw std::runtime_error(dir + ": already holds a recording (down.csv); choose a new --record directory");
+  }
+  std::ofstream yaml(dir + "/flight.yaml");
+  yaml << "# Camera parameters of this recorded session (a config fragment; SPEC section 8).\n" << flight_yaml_text;
+  if (!yaml) throw std::runtime_error(dir + "/flight.yaml: cannot write");
+  impl_->nmea = std::fopen((dir + "/gps.nmea").c_str(), "w");
+  if (impl_->nmea == nullptr) throw std::runtime_error(dir + "/gps.nmea: cannot create");
+}
+
+Recorder::~Recorder() { close(); }
+
+void Recorder::pushFrame(const std::string& stream, const core::Frame& frame, bool luma_only) {
+  StreamWriter* w = nullptr;
+  {
+    std::lock_guard lock(impl_->mutex);
+    if (impl_->closed) return;
+    auto& slot = impl_->streams[stream];
+    if (!slot) {
+      slot = std::make_unique<StreamWriter>();
+      slot->name = stream;
+      slot->dir = impl_->dir;
+      slot->luma_only = luma_only;
+      slot->worker = std::thread([s = slot.get()] { s->run(); });
+    }
+    w = slot.get();
+  }
+  {
+    std::lock_guard lock(w->mutex);
+    if (w->queue.size() >= kMaxQueued) {
+      ++w->dropped;
+      return;
+    }
+    w->queue.push_back(frame);
+  }
+  w->changed.notify_one();
+}
+
+void Recorder::pushNmea(const std::string& sentence) {
+  std::lock_guard lock(impl_->mutex);
+  if (impl_->closed || impl_->nmea == nullptr) return;
+  std::fputs(sentence.c_str(), impl_->nmea);
+  std::fputs("\r\n", impl_->nmea);
+  std::fflush(impl_->nmea);
+}
+
+void Recorder::close() noexcept {
+  std::map<std::string, std::unique_ptr<StreamWriter>> streams;
+  {
+    std::lock_guard lock(impl_->mutex);
+    if (impl_->closed) return;
+    impl_->closed = true;
+    streams.swap(impl_->streams);
+    if (impl_->nmea != nullptr) std::fclose(impl_->nmea);
+    impl_->nmea = nullptr;
+  }
+  for (auto& [name, w] : streams) {
+    {
+      std::lock_guard lock(w->mutex);
+      w->closing = true;
+    }
+    w->changed.notify_one();
+    if (w->worker.joinable()) w->worker.join();
+    std::lock_guard lock(impl_->mutex);
+    if (impl_->error.empty()) impl_->error = w->error;
+    impl_->streams[name] = std::move(w);  // keep the counters readable
+  }
+}
+
+std::uint64_t Recorder::dropped(const std::string& stream) const {
+  std::lock_guard lock(impl_->mutex);
+  auto it = impl_->streams.find(stream);
+  if (it == impl_->streams.end()) return 0;
+  std::lock_guard lock2(it->second->mutex);
+  return it->second->dropped;
+}
+
+std::string Recorder::error() const {
+  std::lock_guard lock(impl_->mutex);
+  if (!impl_->error.empty()) return impl_->error;
+  for (const auto& [name, w] : impl_->streams) {
+    std::lock_guard lock2(w->mutex);
+    if (!w->error.empty()) return w->error;
+  }
+  return {};
+}
+
+const std::string& Recorder::dir() const { return impl_->dir; }
+
+}  // namespace monoalt::runtime
