@@ -123,6 +123,8 @@ int runDaemon(const RunArgs& a) {
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  // A peer that went away (gpsd, a ctl client) is an error return, not the end of the daemon.
+  std::signal(SIGPIPE, SIG_IGN);
 
   runtime::DaemonOptions options;
   options.settings = settings;

@@ -65,9 +65,10 @@ struct GpsdClient::Impl {
   std::chrono::steady_clock::time_point next_attempt{};
   std::string where() const { return "gpsd " + p.host + ":" + std::to_string(p.port); }
 
-  void close() {
+  /// `polite`: tell gpsd we leave (not on a connection already lost: the write would fail).
+  void close(bool polite = true) {
     if (open) {
-      gps_stream(&data, WATCH_DISABLE, nullptr);
+      if (polite) gps_stream(&data, WATCH_DISABLE, nullptr);
       gps_close(&data);
     }
     open = false;
@@ -121,7 +122,7 @@ GpsdPoll GpsdClient::poll(double timeout_s) {
     const int r = gps_read(&m.data, message, sizeof message);
     if (r < 0) {
       out.error = m.where() + ": connection lost (gpsd stopped?)";
-      m.close();
+      m.close(false);
       break;
     }
     std::string text(message);

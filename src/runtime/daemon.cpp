@@ -34,9 +34,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Frames waiting between capture and pipeline: one in hand plus one, so the pipeline always
-// works on the newest frame and never on a stale backlog.
-constexpr std::size_t kFrameQueueDepth = 2;
+// Frames waiting between capture and pipeline: 4 frames (133 ms) ride out a scheduling hiccup
+// on a busy laptop; a pipeline further behind than that should skip to newer frames.
+constexpr std::size_t kFrameQueueDepth = 4;
 // A device that failed is tried again this often.
 constexpr double kReopen_s = 1.0;
 // The control loop writes at least this often (failsafes act between frames too).
@@ -279,7 +279,12 @@ struct Daemon::Impl {
           st.arrived(arrival);
           alarms.clear(key, frame.utc_s);
           if (recorder) recorder->pushFrame(st.name, frame, st.name == "down");
+          const std::uint64_t drops_before = st.queue.dropped();
           st.queue.push({frame, arrival});
+          if (st.queue.dropped() != drops_before) {
+            spdlog::warn("{}: pipeline behind, oldest queued frame dropped (at frame {}, utc {:.6f})", st.name,
+                         frame.index, frame.utc_s);
+          }
         }
         if (stop.stop_requested()) return;
         // A file source's regular end: the flight is over, the camera stays silent.
@@ -400,23 +405,13 @@ struct Daemon::Impl {
         for (const auto& s : p.nmea) recorder->pushNmea(s);
       }
       const double t = now();
-      if (!p.error.empty()) alarms.raise("gps", p.error + "; reconnecting", t);
+      bool fresh = false;
       if (!p.fixes.empty()) {
         for (const auto& f : p.fixes) gpsd::mergeFix(history, f);
         const double newest = history.back().utc_s;
         std::erase_if(history, [&](const core::GpsFix& f) { return f.utc_s < newest - kSpeedHistory_s; });
-        speed_slot.store(std::make_shared<const gps::GroundSpeedEstimator>(history, settings().speed));
-        usable = true;
         last_fix = Clock::now();
-        const core::GpsFix& f = history.back();
-        alarms.clear("gps", t);
-        if (f.has_position) {
-          alarms.clear("gps fix", t);
-        } else {
-          alarms.raise("gps fix", "receiver reports no position fix", t);
-        }
-        setGpsState(f.has_position ? "fix" : "no fix", f.has_position, f.speed_mps, history.size());
-        continue;
+        fresh = true;
       }
       // Silence or a lost gpsd: the speed is stale, so no altitude (SPEC section 3).
       const double silent_s = seconds(Clock::now() - last_fix);
@@ -426,8 +421,24 @@ struct Daemon::Impl {
           speed_slot.store(empty);
           usable = false;
         }
-        if (silent) alarms.raise("gps", "no report from " + client.describe() + " for " + fmt3(silent_s) + " s", t);
+        if (!p.error.empty()) alarms.raise("gps", p.error + "; reconnecting", t);
+        if (silent) {
+          alarms.raise("gps", "no report from " + client.describe() + " for more than " + fmt3(settings().speed.max_age_s) +
+                                  " s (gps.max_age_s): no altitude",
+                       t);
+        }
         setGpsState(p.connected ? "silent" : "lost", false, core::kNaN, history.size());
+      } else if (fresh) {
+        speed_slot.store(std::make_shared<const gps::GroundSpeedEstimator>(history, settings().speed));
+        usable = true;
+        const core::GpsFix& f = history.back();
+        alarms.clear("gps", t);
+        if (f.has_position) {
+          alarms.clear("gps fix", t);
+        } else {
+          alarms.raise("gps fix", "receiver reports no position fix", t);
+        }
+        setGpsState(f.has_position ? "fix" : "no fix", f.has_position, f.speed_mps, history.size());
       }
     }
   }

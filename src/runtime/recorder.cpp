@@ -46,7 +46,9 @@ struct StreamWriter {
         queue.pop_front();
       }
       cv::Mat image = f.image;
-      if (image.type() == CV_8UC2) {
+      if (luma_only && image.type() == CV_8UC3) {
+        cv::cvtColor(f.image, image, cv::COLOR_BGR2GRAY);  // the pipeline's own conversion (extractField)
+      } else if (image.type() == CV_8UC2) {
         if (luma_only) {
           cv::extractChannel(f.image, image, 0);  // YUYV's Y, exactly what the pipeline used
         } else {
