@@ -61,6 +61,34 @@ control:
   roll_gain_v_per_deg: 0.05    # roll P law, V per degree, [0, 1]
   pitch_invert: false          # servo polarity (mirror about 2.5 V)
   roll_invert: false
+  # --- live daemon (monoalt run, SPEC section 7; replay accepts and ignores these) ---
+  socket: "$XDG_RUNTIME_DIR/monoalt.sock"   # Unix socket of `monoalt ctl` (/tmp/monoalt-UID.sock without XDG_RUNTIME_DIR)
+  mode_input_channel: -1       # comedi digital input line: rising edge AUTO, falling MANUAL; -1 = none
+
+capture:                       # one V4L2 capture card per camera, or a recorded video played in real time
+  down:
+    source: v4l2               # v4l2 | file | none
+    device: /dev/video0        # see docs/99-monoalt-capture.rules for stable names
+    input: 0                   # VIDIOC_S_INPUT: 0 composite on most cards, [0, 255]
+    pixel_format: YUYV         # YUYV | GREY (640x480 from down.width/height)
+    # video: FLIGHT/down.mkv   # source: file (what --from-bundle sets)
+    # frames_csv: FLIGHT/down.csv
+  forward:
+    source: v4l2
+    device: /dev/video1
+    input: 0
+    pixel_format: YUYV
+
+dac:
+  kind: comedi                 # comedi | csv (every sample to csv_path: utc,mode,pitch_v,roll_v)
+  device: /dev/comedi0         # the first analog-output subdevice is used, 0-5 V range
+  pitch_channel: 0             # [0, 255]
+  roll_channel: 1
+  # csv_path: dac.csv
+
+log:
+  file: ""                     # rotating log file (10 MB x 5); "" = console only
+  # --- end live daemon ---
 
 failsafe:
   altitude_timeout_s: 0.5      # pitch neutral without a valid altitude for this long, s

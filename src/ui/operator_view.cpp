@@ -31,7 +31,7 @@ void panel(cv::Mat& canvas, const cv::Mat& image, int x, const std::string& capt
     return;
   }
   cv::resize(image, roi, roi.size(), 0, 0, cv::INTER_AREA);
-  drawLabel(roi, caption, {8, 20}, {255, 255, 255}, 0.55);
+  drawLabel(roi, caption, {8, kPanelH - 12}, {255, 255, 255}, 0.55);  // the top carries the overlays' banners
 }
 
 }  // namespace
@@ -67,12 +67,12 @@ cv::Mat renderOperatorView(const cv::Mat& down_bgr, const cv::Mat& forward_bgr, 
     text("ALARM " + a.substr(0, 70), ax, y + 68, {60, 60, 235});
     y += 22;
   }
-  text("keys: a = AUTO, m = MANUAL, q = quit", 2 * kPanelW - 330, kPanelH + kHudH - 12, {150, 150, 150});
+  text("keys: a = AUTO, m = MANUAL, q = quit", 2 * kPanelW - 380, kPanelH + kHudH - 12, {150, 150, 150});
   return canvas;
 }
 
 OperatorWindow::OperatorWindow(const std::string& title) : title_(title) {
-  cv::namedWindow(title_, cv::WINDOW_NORMAL | cv::WINDOW_KEEPRATIO);
+  cv::namedWindow(title_, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);  // full size, no toolbar
 }
 
 OperatorWindow::~OperatorWindow() { cv::destroyWindow(title_); }
