@@ -67,7 +67,7 @@ cv::Mat renderOperatorView(const cv::Mat& down_bgr, const cv::Mat& forward_bgr, 
     text("ALARM " + a.substr(0, 70), ax, y + 68, {60, 60, 235});
     y += 22;
   }
-  text("keys: a = AUTO, m = MANUAL, q = quit", 2 * kPanelW - 380, kPanelH + kHudH - 12, {150, 150, 150});
+  text("keys: a = AUTO, m = MANUAL, q = quit", 2 * kPanelW - 440, kPanelH + kHudH - 12, {150, 150, 150});
   return canvas;
 }
 
