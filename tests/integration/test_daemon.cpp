@@ -149,7 +149,13 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
     return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
   });
   ASSERT_NE(ready.find("mode: MANUAL"), std::string::npos) << ready << readFile(log);
-  const CommandResult go = ctl(socket, "auto");
+  // On a loaded machine gpsfake can stall for over a second (the daemon then rightly refuses:
+  // "gps silent"); ask again while the fix comes back, for at most 5 s.
+  CommandResult go = ctl(socket, "auto");
+  for (int i = 0; i < 25 && go.exit_code == 1 && go.output.find("REFUSED: no GPS fix") == 0; ++i) {
+    std::this_thread::sleep_for(200ms);
+    go = ctl(socket, "auto");
+  }
   ASSERT_EQ(go.exit_code, 0) << go.output << readFile(log);
   EXPECT_EQ(go.output, "OK AUTO\n");
   std::this_thread::sleep_for(3s);
