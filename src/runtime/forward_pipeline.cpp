@@ -1,10 +1,19 @@
 // Forward pipeline: one field of each forward frame, in colour where the camera gives colour.
 #include "monoalt/runtime/forward_pipeline.hpp"
 
+#include <cmath>
+
 #include "monoalt/core/time.hpp"
 #include "monoalt/vision/field.hpp"
 
 namespace monoalt::runtime {
+
+std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px) {
+  if (!s.result.valid) return std::nullopt;
+  constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+  return vision::AttitudeFix{s.field_utc_s, s.result.roll_deg,
+                             std::atan(s.result.horizon_offset_px / forward_focal_length_px) * kRadToDeg};
+}
 
 ForwardPipeline::ForwardPipeline(const Settings& settings) : params_(settings.skyline) {
   field_.interlaced = settings.forward.interlaced;

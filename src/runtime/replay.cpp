@@ -282,9 +282,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
       ++summary.skyline_valid;
       input.roll_deg = r.roll_deg;
       input.roll_utc_s = k.field_utc_s;
-      // The forward camera looks along the nose: the horizon lies f tan(pitch) below its centre.
-      attitude.add({k.field_utc_s, r.roll_deg,
-                    std::atan(r.horizon_offset_px / effective.forward.focal_length_px) * 180.0 / 3.14159265358979323846});
+      attitude.add(*skylineAttitude(k, effective.forward.focal_length_px));
       all_roll.push_back(r.roll_deg);
     } else {
       ++summary.skyline_invalid[vision::skylineStatusName(r.status)];

@@ -7,3 +7,9 @@ monoalt_test(test_forward_stream SOURCES test_forward_stream.cpp LIBS monoalt::c
 add_dependencies(test_forward_stream monoalt)
 monoalt_test(test_attitude_flights SOURCES test_attitude_flights.cpp LIBS LABELS "integration;slow")
 add_dependencies(test_attitude_flights monoalt)
+# The daemon against a real gpsd (gpsfake): each test bounded by a ctest timeout, never a hang.
+add_executable(test_daemon test_daemon.cpp)
+target_link_libraries(test_daemon PRIVATE monoalt_test_support GTest::gtest_main monoalt_warnings monoalt_sanitize)
+target_compile_definitions(test_daemon PRIVATE MONOALT_DATA_DIR="${MONOALT_DATA_DIR}" MONOALT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+gtest_discover_tests(test_daemon PROPERTIES LABELS "integration;slow" TIMEOUT 180 DISCOVERY_TIMEOUT 60)
+add_dependencies(test_daemon monoalt)

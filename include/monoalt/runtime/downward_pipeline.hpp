@@ -20,6 +20,9 @@ public:
   /// or no fix near them: roll and pitch are not removed, yaw still is, and the sample says so).
   altitude::AltitudeSample process(const core::Frame& frame, const vision::AttitudeHistory* attitude = nullptr);
 
+  /// Replaces the GPS speed source (the daemon's fixes grow as gpsd delivers them).
+  void setSpeed(gps::GroundSpeedEstimator speed) { speed_ = std::move(speed); }
+
   /// How long after a frame's time the skyline history must reach before process() is final
   /// for it (0 without compensation): replay and the daemon hold the frame until then.
   [[nodiscard]] double attitudeLag() const;

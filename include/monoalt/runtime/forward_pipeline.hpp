@@ -5,7 +5,10 @@
 
 #include "monoalt/core/frame.hpp"
 #include "monoalt/runtime/settings.hpp"
+#include "monoalt/vision/attitude.hpp"
 #include "monoalt/vision/skyline.hpp"
+
+#include <optional>
 
 namespace monoalt::runtime {
 
@@ -16,6 +19,10 @@ struct SkylineSample {
   double field_utc_s = core::kNaN;  ///< exposure time of the field the skyline was found in
   vision::SkylineResult result;
 };
+
+/// The aircraft's roll and pitch from a valid skyline (the forward camera looks along the nose:
+/// the horizon lies f tan(pitch) below its centre), for attitude compensation; nullopt if invalid.
+std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px);
 
 class ForwardPipeline {
 public:
