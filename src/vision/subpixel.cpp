@@ -2,8 +2,9 @@
 #include "monoalt/vision/subpixel.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <cstring>
+#include <cstdint>
 #include <vector>
 
 namespace monoalt::vision {
@@ -22,50 +23,94 @@ double parabolaOffset(double s_m, double s_0, double s_p) {
 
 namespace {
 
-inline float pixel(const cv::Mat& img, int x, int y) {
+inline int pixel(const cv::Mat& img, int x, int y) {
   x = std::clamp(x, 0, img.cols - 1);
   y = std::clamp(y, 0, img.rows - 1);
   return img.at<std::uint8_t>(y, x);
+}
+
+/// Sums over the block of G_x * P and G_y * P, with P the previous image's block-sized area whose
+/// top-left corner is (ox, oy) (pixels beyond the image replicated from its edge). Integers:
+/// exact, so the summation order (and the compiler's vectorisation of it) cannot change them.
+struct Correlation {
+  std::int64_t x = 0, y = 0;
+};
+
+Correlation correlate(const std::int16_t* gx, const std::int16_t* gy, int bs, const cv::Mat& previous, int ox,
+                      int oy) {
+  Correlation c;
+  if (ox >= 0 && oy >= 0 && ox + bs <= previous.cols && oy + bs <= previous.rows) {
+    for (int y = 0; y < bs; ++y) {
+      const std::uint8_t* row = previous.ptr<std::uint8_t>(oy + y) + ox;
+      const std::int16_t* g_x = gx + static_cast<std::ptrdiff_t>(y) * bs;
+      const std::int16_t* g_y = gy + static_cast<std::ptrdiff_t>(y) * bs;
+      std::int32_t sx = 0, sy = 0;  // |G| <= 255: a row of up to 256 pixels fits easily
+      for (int x = 0; x < bs; ++x) {
+        sx += std::int32_t{g_x[x]} * std::int32_t{row[x]};
+        sy += std::int32_t{g_y[x]} * std::int32_t{row[x]};
+      }
+      c.x += sx;
+      c.y += sy;
+    }
+    return c;
+  }
+  for (int y = 0; y < bs; ++y) {
+    for (int x = 0; x < bs; ++x) {
+      const std::int64_t v = pixel(previous, ox + x, oy + y);
+      c.x += gx[static_cast<std::ptrdiff_t>(y) * bs + x] * v;
+      c.y += gy[static_cast<std::ptrdiff_t>(y) * bs + x] * v;
+    }
+  }
+  return c;
 }
 
 }  // namespace
 
 bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int block_x, int block_y, int block_size,
                        double& dx, double& dy, const LucasKanadeParams& params) {
-  // Inverse compositional: the template (the current block) and its gradient are fixed, so the
-  // 2x2 Hessian is computed once; each iteration only resamples the previous image.
-  const int n = block_size * block_size;
-  thread_local std::vector<float> tmpl, gx, gy;
-  tmpl.resize(static_cast<std::size_t>(n));
-  gx.resize(static_cast<std::size_t>(n));
-  gy.resize(static_cast<std::size_t>(n));
-  double hxx = 0, hxy = 0, hyy = 0;
-  const bool block_inside = block_x >= 1 && block_y >= 1 && block_x + block_size < current.cols &&
-                            block_y + block_size < current.rows;
-  for (int y = 0; y < block_size; ++y) {
+  // Inverse compositional: the template (the current block) and its gradient g are fixed, so the
+  // 2x2 Hessian is computed once. The step needs b = sum g (I(x + p) - T(x)) with I the bilinear
+  // interpolation of the previous image: I(x + p) = sum_kl w_kl P(x + q + (k, l)) with q the
+  // integer part of p and w_kl its weights, so b = sum_kl w_kl C_kl - sum g T, where C_kl is the
+  // correlation of g with the previous image at the integer offset q + (k, l). The iterations stay
+  // within a pixel or two of the start, so a handful of integer correlations (cached) serve them
+  // all instead of one bilinear resampling of the block per iteration. Gradients are central
+  // differences G = 2 g of the 8-bit images: every sum but the final combination is exact.
+  const int bs = block_size;
+  const std::size_t n = static_cast<std::size_t>(bs) * static_cast<std::size_t>(bs);
+  thread_local std::vector<std::int16_t> gx, gy;
+  gx.resize(n);
+  gy.resize(n);
+  std::int64_t hxx = 0, hxy = 0, hyy = 0, tx = 0, ty = 0;
+  const bool block_inside =
+      block_x >= 1 && block_y >= 1 && block_x + bs < current.cols && block_y + bs < current.rows;
+  for (int y = 0; y < bs; ++y) {
     const int cy = block_y + y;
-    float row_xx = 0, row_xy = 0, row_yy = 0;  // per row in float, then summed in double
-    auto* t = &tmpl[static_cast<std::size_t>(y * block_size)];
-    auto* g_x = &gx[static_cast<std::size_t>(y * block_size)];
-    auto* g_y = &gy[static_cast<std::size_t>(y * block_size)];
+    std::int16_t* g_x = &gx[static_cast<std::size_t>(y * bs)];
+    std::int16_t* g_y = &gy[static_cast<std::size_t>(y * bs)];
+    std::int32_t row_xx = 0, row_xy = 0, row_yy = 0, row_tx = 0, row_ty = 0;
     if (block_inside) {
       const std::uint8_t* up = current.ptr<std::uint8_t>(cy - 1) + block_x;
       const std::uint8_t* mid = current.ptr<std::uint8_t>(cy) + block_x;
       const std::uint8_t* dn = current.ptr<std::uint8_t>(cy + 1) + block_x;
-      for (int x = 0; x < block_size; ++x) {
-        t[x] = mid[x];
-        g_x[x] = 0.5f * static_cast<float>(mid[x + 1] - mid[x - 1]);
-        g_y[x] = 0.5f * static_cast<float>(dn[x] - up[x]);
+      for (int x = 0; x < bs; ++x) {
+        g_x[x] = static_cast<std::int16_t>(mid[x + 1] - mid[x - 1]);
+        g_y[x] = static_cast<std::int16_t>(dn[x] - up[x]);
+      }
+      for (int x = 0; x < bs; ++x) {
+        row_tx += g_x[x] * std::int32_t{mid[x]};
+        row_ty += g_y[x] * std::int32_t{mid[x]};
       }
     } else {
-      for (int x = 0; x < block_size; ++x) {
+      for (int x = 0; x < bs; ++x) {
         const int cx = block_x + x;
-        t[x] = pixel(current, cx, cy);
-        g_x[x] = 0.5f * (pixel(current, cx + 1, cy) - pixel(current, cx - 1, cy));
-        g_y[x] = 0.5f * (pixel(current, cx, cy + 1) - pixel(current, cx, cy - 1));
+        g_x[x] = static_cast<std::int16_t>(pixel(current, cx + 1, cy) - pixel(current, cx - 1, cy));
+        g_y[x] = static_cast<std::int16_t>(pixel(current, cx, cy + 1) - pixel(current, cx, cy - 1));
+        row_tx += g_x[x] * pixel(current, cx, cy);
+        row_ty += g_y[x] * pixel(current, cx, cy);
       }
     }
-    for (int x = 0; x < block_size; ++x) {
+    for (int x = 0; x < bs; ++x) {
       row_xx += g_x[x] * g_x[x];
       row_xy += g_x[x] * g_y[x];
       row_yy += g_y[x] * g_y[x];
@@ -73,9 +118,34 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
     hxx += row_xx;
     hxy += row_xy;
     hyy += row_yy;
+    tx += row_tx;
+    ty += row_ty;
   }
-  const double det = hxx * hyy - hxy * hxy;
-  if (!(det > 1e-6 * (hxx + hyy) * (hxx + hyy)) || det <= 0.0) return false;
+  // g = G / 2: the Hessian of g is that of G over 4, b that of G over 2.
+  const double h_xx = 0.25 * static_cast<double>(hxx);
+  const double h_xy = 0.25 * static_cast<double>(hxy);
+  const double h_yy = 0.25 * static_cast<double>(hyy);
+  const double det = h_xx * h_yy - h_xy * h_xy;
+  if (!(det > 1e-6 * (h_xx + h_yy) * (h_xx + h_yy)) || det <= 0.0) return false;
+
+  // Correlations cached on a small grid of integer offsets around the start.
+  constexpr int kCache = 6;
+  const int cache_x0 = static_cast<int>(std::floor(block_x + dx)) - kCache / 2 + 1;
+  const int cache_y0 = static_cast<int>(std::floor(block_y + dy)) - kCache / 2 + 1;
+  std::array<Correlation, kCache * kCache> cache{};
+  std::array<bool, kCache * kCache> cached{};
+  auto correlationAt = [&](int ox, int oy) {
+    const int cx = ox - cache_x0;
+    const int cy = oy - cache_y0;
+    if (cx < 0 || cy < 0 || cx >= kCache || cy >= kCache) return correlate(gx.data(), gy.data(), bs, previous, ox, oy);
+    const auto i = static_cast<std::size_t>(cy * kCache + cx);
+    if (!cached[i]) {
+      cache[i] = correlate(gx.data(), gy.data(), bs, previous, ox, oy);
+      cached[i] = true;
+    }
+    return cache[i];
+  };
+
   const double start_x = dx;
   const double start_y = dy;
   double px = dx, py = dy;
@@ -84,62 +154,19 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
     const double sy = block_y + py;
     const int ix = static_cast<int>(std::floor(sx));
     const int iy = static_cast<int>(std::floor(sy));
-    const float fx = static_cast<float>(sx - ix);
-    const float fy = static_cast<float>(sy - iy);
-    const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
-    double bx = 0, by = 0;
-    const bool inside = ix >= 0 && iy >= 0 && ix + block_size < previous.cols && iy + block_size < previous.rows;
-    for (int y = 0; y < block_size; ++y) {
-      const auto* g_x = &gx[static_cast<std::size_t>(y * block_size)];
-      const auto* g_y = &gy[static_cast<std::size_t>(y * block_size)];
-      const auto* t = &tmpl[static_cast<std::size_t>(y * block_size)];
-      float sum_x = 0.0f, sum_y = 0.0f;
-      if (inside && block_size % 4 == 0) {
-        // The usual case: direct row pointers and explicit vector lanes (the compiler does not
-        // reassociate a float sum by itself; the order stays fixed, so results are deterministic).
-        const std::uint8_t* r0 = previous.ptr<std::uint8_t>(iy + y) + ix;
-        const std::uint8_t* r1 = previous.ptr<std::uint8_t>(iy + y + 1) + ix;
-        // GCC/Clang vector extensions: 4 float lanes, SSE2 on any x86-64 (wider vectors would
-        // need a run-time dispatch like the SAD kernels).
-        using V4f = float __attribute__((vector_size(16)));
-        using V4u8 = std::uint8_t __attribute__((vector_size(4)));
-        auto load4 = [](const std::uint8_t* p) {
-          V4u8 v;
-          std::memcpy(&v, p, sizeof v);
-          return __builtin_convertvector(v, V4f);
-        };
-        auto loadf = [](const float* p) {
-          V4f v;
-          std::memcpy(&v, p, sizeof v);
-          return v;
-        };
-        V4f lane_x = {}, lane_y = {};
-        for (int x = 0; x < block_size; x += 4) {
-          const V4f v = w00 * load4(r0 + x) + w10 * load4(r0 + x + 1) + w01 * load4(r1 + x) + w11 * load4(r1 + x + 1);
-          const V4f r = v - loadf(t + x);
-          lane_x += loadf(g_x + x) * r;
-          lane_y += loadf(g_y + x) * r;
-        }
-        for (int k = 0; k < 4; ++k) {
-          sum_x += lane_x[k];
-          sum_y += lane_y[k];
-        }
-      } else {
-        for (int x = 0; x < block_size; ++x) {
-          const int ax = ix + x;
-          const int ay = iy + y;
-          const float v = w00 * pixel(previous, ax, ay) + w10 * pixel(previous, ax + 1, ay) +
-                          w01 * pixel(previous, ax, ay + 1) + w11 * pixel(previous, ax + 1, ay + 1);
-          const float r = v - t[x];
-          sum_x += g_x[x] * r;
-          sum_y += g_y[x] * r;
-        }
-      }
-      bx += sum_x;
-      by += sum_y;
-    }
-    const double step_x = (hyy * bx - hxy * by) / det;
-    const double step_y = (hxx * by - hxy * bx) / det;
+    const double fx = sx - ix;
+    const double fy = sy - iy;
+    const Correlation c00 = correlationAt(ix, iy), c10 = correlationAt(ix + 1, iy);
+    const Correlation c01 = correlationAt(ix, iy + 1), c11 = correlationAt(ix + 1, iy + 1);
+    const double w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
+    const double bx = 0.5 * (w00 * static_cast<double>(c00.x) + w10 * static_cast<double>(c10.x) +
+                             w01 * static_cast<double>(c01.x) + w11 * static_cast<double>(c11.x) -
+                             static_cast<double>(tx));
+    const double by = 0.5 * (w00 * static_cast<double>(c00.y) + w10 * static_cast<double>(c10.y) +
+                             w01 * static_cast<double>(c01.y) + w11 * static_cast<double>(c11.y) -
+                             static_cast<double>(ty));
+    const double step_x = (h_yy * bx - h_xy * by) / det;
+    const double step_y = (h_xx * by - h_xy * bx) / det;
     px -= step_x;
     py -= step_y;
     if (std::abs(px - start_x) > params.max_step_px || std::abs(py - start_y) > params.max_step_px) return false;
