@@ -129,8 +129,31 @@ inline std::uint32_t rowSad(const std::uint8_t* a, const std::uint8_t* b, int n)
 
 }  // namespace
 
-MatchResult matchBlock(const cv::Mat& current, const cv::Mat& previous, int block_x, int block_y,
-                       const SearchParams& params, MatchWorkspace& workspace) {
+void BlockSums::build(const cv::Mat& image) {
+  if (image.type() != CV_8UC1) throw std::invalid_argument("BlockSums: expected an 8-bit grey image");
+  data_ = image.ptr<std::uint8_t>();
+  size_ = image.size();
+  step_ = image.step[0];
+  if (image.rows < 8 || image.cols < 8) {
+    stride_ = 0;
+    return;
+  }
+  // Room for a whole vector (up to 32 lanes) past the last sum of a row, rows 64-byte aligned.
+  stride_ = ((static_cast<std::size_t>(image.cols) + 64 + 31) / 32) * 32;
+  const std::size_t size = static_cast<std::size_t>(image.rows - 7) * stride_ + 64;
+  if (sums_.size() < size) sums_.resize(size, 0);
+  detail::boxSums8(data_, step_, image.rows, image.cols, sums_.data(), stride_, scratch_);
+}
+
+bool BlockSums::builtFrom(const cv::Mat& image) const {
+  return image.type() == CV_8UC1 && image.ptr<std::uint8_t>() == data_ && image.size() == size_ &&
+         image.step[0] == step_;
+}
+
+namespace {
+
+MatchResult matchWithWindow(const cv::Mat& current, const cv::Mat& previous, const BlockSums* sums, int block_x,
+                            int block_y, const SearchParams& params, MatchWorkspace& workspace, MatchHint hint) {
   checkInputs(current, previous, block_x, block_y, params);
   const CandidateRange r = candidateRange(previous, block_x, block_y, params);
   if (r.empty()) return MatchResult{};
@@ -138,9 +161,17 @@ MatchResult matchBlock(const cv::Mat& current, const cv::Mat& previous, int bloc
   const int w = r.dx1 - r.dx0 + 1;
   const int h = r.dy1 - r.dy0 + 1;
   if (bs % 8 == 0 && bs >= 8 && bs <= 256) {
-    const detail::CandidateWindow win{current.ptr<std::uint8_t>(block_y) + block_x, current.step[0],
-                                      previous.ptr<std::uint8_t>(block_y + r.dy0) + block_x + r.dx0,
-                                      previous.step[0], bs, w, h, r.dx0, r.dy0};
+    detail::CandidateWindow win{current.ptr<std::uint8_t>(block_y) + block_x, current.step[0],
+                                previous.ptr<std::uint8_t>(block_y + r.dy0) + block_x + r.dx0,
+                                previous.step[0], bs, w, h, r.dx0, r.dy0};
+    if (sums != nullptr) {
+      win.box = sums->at(block_x + r.dx0, block_y + r.dy0);
+      win.box_stride = sums->stride();
+    }
+    if (hint.valid) {
+      win.hint_xi = hint.dx - r.dx0;
+      win.hint_yi = hint.dy - r.dy0;
+    }
     return detail::matchWindow(win, workspace);
   }
   // Other block sizes: the full surface from row SADs.
@@ -157,6 +188,21 @@ MatchResult matchBlock(const cv::Mat& current, const cv::Mat& previous, int bloc
     }
   }
   return summarise(surface, r);
+}
+
+}  // namespace
+
+MatchResult matchBlock(const cv::Mat& current, const cv::Mat& previous, int block_x, int block_y,
+                       const SearchParams& params, MatchWorkspace& workspace) {
+  return matchWithWindow(current, previous, nullptr, block_x, block_y, params, workspace, {});
+}
+
+MatchResult matchBlock(const cv::Mat& current, const cv::Mat& previous, const BlockSums& previous_sums, int block_x,
+                       int block_y, const SearchParams& params, MatchWorkspace& workspace, MatchHint hint) {
+  if (!previous_sums.builtFrom(previous)) {
+    throw std::invalid_argument("block matcher: box sums were built from another image than `previous`");
+  }
+  return matchWithWindow(current, previous, &previous_sums, block_x, block_y, params, workspace, hint);
 }
 
 }  // namespace monoalt::vision

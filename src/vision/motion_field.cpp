@@ -17,6 +17,9 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
   const double row_scale = rowScale(params_.field);
   const double row_offset = rowOffset(params_.field);
   field_.sobel_threshold = selectFeatureBlocks(current, params_.features, tiles_).threshold;
+  // The last pair's matches start this pair's searches (the same tiling, so the same blocks).
+  const bool have_hints = field_.blocks.size() == tiles_.size();
+  previous_sums_.build(previous);
   field_.blocks.resize(tiles_.size());
   field_.feature_blocks = 0;
   field_.trusted_blocks = 0;
@@ -25,13 +28,15 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
   floors_.clear();
   for (std::size_t i = 0; i < tiles_.size(); ++i) {
     BlockMotion& b = field_.blocks[i];
+    MatchHint hint;
+    if (have_hints && b.match.valid) hint = {true, b.match.dx, b.match.dy};
     b = BlockMotion{};
     b.tile = tiles_[i];
     // Grid pixel (x, r) is frame pixel (x, r * scale + offset); centres use pixel-centre coordinates.
     b.centre_px = {b.tile.x + (bs - 1) / 2.0, (b.tile.y + (bs - 1) / 2.0) * row_scale + row_offset};
     if (!b.tile.feature) continue;
     ++field_.feature_blocks;
-    b.match = matchBlock(current, previous, b.tile.x, b.tile.y, search, workspace_);
+    b.match = matchBlock(current, previous, previous_sums_, b.tile.x, b.tile.y, search, workspace_, hint);
     if (b.match.valid) floors_.push_back(sadCone(b.match).floor);
   }
   // The frame's noise floor sets the scale of the adaptive rule (a); the lower quartile, so that

@@ -79,68 +79,79 @@ HWY_INLINE std::uint32_t BlockSad(const std::uint8_t* a, std::size_t as, const s
 
 HWY_INLINE int Chebyshev(int ax, int ay, int bx, int by) { return std::max(std::abs(ax - bx), std::abs(ay - by)); }
 
+/// 8x8 box sums: out(r, c) = sum of the 8x8 area of src whose top-left is (c, r), for the `rows`
+/// x `cols` top-left positions (src has rows + 7 rows and cols + 7 columns). `hsum` is scratch of
+/// (rows + 7) x out_stride; out_stride must leave a vector's room after `cols`.
+HWY_INLINE void BoxSums8(const std::uint8_t* src, std::size_t src_stride, int rows, int cols, std::uint16_t* hsum,
+                         std::uint16_t* out, std::size_t out_stride) {
+  const hn::ScalableTag<std::uint16_t> d16;
+  const hn::Rebind<std::uint8_t, decltype(d16)> d8h;
+  const int n16 = static_cast<int>(hn::Lanes(d16));
+  const int src_rows = rows + 7;
+  for (int r = 0; r < src_rows; ++r) {
+    const std::uint8_t* row = src + static_cast<std::size_t>(r) * src_stride;
+    std::uint16_t* dst = hsum + static_cast<std::size_t>(r) * out_stride;
+    auto sum8 = [&](int c) {
+      auto v = hn::PromoteTo(d16, hn::LoadU(d8h, row + c));
+      for (int k = 1; k < 8; ++k) v = hn::Add(v, hn::PromoteTo(d16, hn::LoadU(d8h, row + c + k)));
+      hn::StoreU(v, d16, dst + c);
+    };
+    int c = 0;
+    for (; c + n16 <= cols; c += n16) sum8(c);
+    if (c < cols) {
+      if (cols >= n16) {
+        sum8(cols - n16);  // overlapping last vector: never reads past the source
+      } else {
+        for (; c < cols; ++c) {
+          unsigned v = 0;
+          for (int k = 0; k < 8; ++k) v += row[c + k];
+          dst[c] = static_cast<std::uint16_t>(v);
+        }
+      }
+    }
+  }
+  for (int c = 0; c < cols; c += n16) {  // may run into the padding after `cols`: harmless
+    auto v = hn::LoadU(d16, hsum + c);
+    for (int k = 1; k < 8; ++k) v = hn::Add(v, hn::LoadU(d16, hsum + static_cast<std::size_t>(k) * out_stride + c));
+    hn::StoreU(v, d16, out + c);
+    for (int r = 1; r < rows; ++r) {
+      v = hn::Sub(hn::Add(v, hn::LoadU(d16, hsum + static_cast<std::size_t>(r + 7) * out_stride + c)),
+                  hn::LoadU(d16, hsum + static_cast<std::size_t>(r - 1) * out_stride + c));
+      hn::StoreU(v, d16, out + static_cast<std::size_t>(r) * out_stride + c);
+    }
+  }
+}
+
 template <int kN>
 MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   const hn::ScalableTag<std::uint16_t> d16;
-  const hn::Rebind<std::uint8_t, decltype(d16)> d8h;
   const int n16 = static_cast<int>(hn::Lanes(d16));
   const int bs = kN > 0 ? kN : win.block_size;
   const int w = win.w;
   const int h = win.h;
   const int nb = bs / 8;           // bands of 8 rows
-  constexpr int kSw = 8;           // sub-block width: sub-blocks are kSw x 8
+  constexpr int kSw = 8;           // sub-blocks are 8x8
   const int nbx = bs / kSw;
   const std::size_t ps = win.prev_stride;
 
-  // 1. Horizontal 8-sums of the window's rows, then 8x8 box sums (stride S, padded).
-  const int src_rows = h + bs - 1;
-  const int hw = w + bs - kSw;  // valid box-sum columns
-  const int stride = ((w + bs + 32 + 31) / 32) * 32;
-  const std::size_t su = static_cast<std::size_t>(stride);
-  if (ws.row_sums8.size() < static_cast<std::size_t>(src_rows) * su) {
-    ws.row_sums8.resize(static_cast<std::size_t>(src_rows) * su, 0);
-  }
-  const int box_rows = h + bs - 8;
-  if (ws.box_sums8.size() < static_cast<std::size_t>(box_rows) * su) {
-    ws.box_sums8.resize(static_cast<std::size_t>(box_rows) * su, 0);
-  }
-  std::uint16_t* hsum = ws.row_sums8.data();
-  std::uint16_t* box = ws.box_sums8.data();
-  for (int r = 0; r < src_rows; ++r) {
-    const std::uint8_t* src = win.prev + static_cast<std::size_t>(r) * ps;
-    std::uint16_t* dst = hsum + static_cast<std::size_t>(r) * su;
-    auto sum8 = [&](int c) {
-      auto v = hn::PromoteTo(d16, hn::LoadU(d8h, src + c));
-      for (int k = 1; k < kSw; ++k) v = hn::Add(v, hn::PromoteTo(d16, hn::LoadU(d8h, src + c + k)));
-      hn::StoreU(v, d16, dst + c);
-    };
-    int c = 0;
-    for (; c + n16 <= hw; c += n16) sum8(c);
-    if (c < hw) {
-      if (hw >= n16) {
-        sum8(hw - n16);  // overlapping last vector: never reads past the window
-      } else {
-        for (; c < hw; ++c) {
-          unsigned s = 0;
-          for (int k = 0; k < kSw; ++k) s += src[c + k];
-          dst[c] = static_cast<std::uint16_t>(s);
-        }
-      }
-    }
-  }
-  for (int c = 0; c < stride; c += n16) {
-    auto v = hn::LoadU(d16, hsum + c);
-    for (int k = 1; k < 8; ++k) v = hn::Add(v, hn::LoadU(d16, hsum + static_cast<std::size_t>(k) * su + c));
-    hn::StoreU(v, d16, box + c);
-    for (int r = 1; r < box_rows; ++r) {
-      v = hn::Sub(hn::Add(v, hn::LoadU(d16, hsum + static_cast<std::size_t>(r + 7) * su + c)),
-                  hn::LoadU(d16, hsum + static_cast<std::size_t>(r - 1) * su + c));
-      hn::StoreU(v, d16, box + static_cast<std::size_t>(r) * su + c);
-    }
+  // 1. 8x8 box sums of the candidate window: shared ones of the whole image when given, else
+  // computed here (stride padded so that vector loads past the window stay in the buffer).
+  const std::uint16_t* box = win.box;
+  std::size_t su = win.box_stride;
+  if (box == nullptr) {
+    const int box_rows = h + bs - 8;
+    const int box_cols = w + bs - 8;
+    const int stride = ((box_cols + 2 * n16 + 31) / 32) * 32;
+    su = static_cast<std::size_t>(stride);
+    const std::size_t hsum_size = static_cast<std::size_t>(box_rows + 7) * su;
+    if (ws.row_sums8.size() < hsum_size) ws.row_sums8.resize(hsum_size, 0);
+    if (ws.box_sums8.size() < hsum_size) ws.box_sums8.resize(hsum_size, 0);
+    BoxSums8(win.prev, ps, box_rows, box_cols, ws.row_sums8.data(), ws.box_sums8.data(), su);
+    box = ws.box_sums8.data();
   }
 
   // 2. Sub-block sums of the current block.
-  std::uint16_t csum[32 * 64];  // block_size <= 256 (checked by the caller)
+  std::uint16_t csum[32 * 32];  // block_size <= 256 (checked by the caller)
   for (int sy = 0; sy < nb; ++sy) {
     for (int sx = 0; sx < nbx; ++sx) {
       unsigned s = 0;
@@ -152,26 +163,32 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
     }
   }
 
-  // 3. Lower bound of every candidate, per band of 8 rows: suffix[j] = bound of bands j.. (saturating,
-  // so still a lower bound; suffix[0] is the whole bound).
+  // 3. Lower bound of every candidate, per band of 8 rows: plane j holds the bound of bands j..
+  // (saturating, so still a lower bound; plane 0 is the whole bound).
   const int lbw = ((w + n16 - 1) / n16) * n16;
   const std::size_t lbs = static_cast<std::size_t>(lbw);
   const std::size_t plane = static_cast<std::size_t>(h) * lbs;
   if (ws.lower_bound.size() < plane * static_cast<std::size_t>(nb)) ws.lower_bound.resize(plane * static_cast<std::size_t>(nb));
   std::uint16_t* lb = ws.lower_bound.data();
-  for (int yi = 0; yi < h; ++yi) {
-    for (int xi = 0; xi < lbw; xi += n16) {
-      auto acc = hn::Zero(d16);
-      for (int sy = nb - 1; sy >= 0; --sy) {
-        const std::uint16_t* row = box + static_cast<std::size_t>(yi + 8 * sy) * su + xi;
-        for (int sx = 0; sx < nbx; ++sx) {
-          const auto p = hn::LoadU(d16, row + kSw * sx);
-          const auto cs = hn::Set(d16, csum[sy * nbx + sx]);
-          acc = hn::SaturatedAdd(acc, hn::Sub(hn::Max(p, cs), hn::Min(p, cs)));
-        }
-        hn::StoreU(acc, d16, lb + static_cast<std::size_t>(sy) * plane + static_cast<std::size_t>(yi) * lbs + xi);
+  // One vector of candidates xi.. of row yi, in any vector width.
+  auto bounds = [&](auto tag, int xi, int yi) {
+    auto acc = hn::Zero(tag);
+    for (int sy = nb - 1; sy >= 0; --sy) {
+      const std::uint16_t* row = box + static_cast<std::size_t>(yi + 8 * sy) * su + xi;
+      for (int sx = 0; sx < nbx; ++sx) {
+        const auto p = hn::LoadU(tag, row + kSw * sx);
+        const auto cs = hn::Set(tag, csum[sy * nbx + sx]);
+        acc = hn::SaturatedAdd(acc, hn::Sub(hn::Max(p, cs), hn::Min(p, cs)));
       }
+      hn::StoreU(acc, tag, lb + static_cast<std::size_t>(sy) * plane + static_cast<std::size_t>(yi) * lbs + xi);
     }
+  };
+  const hn::CappedTag<std::uint16_t, 8> d16_tail;  // a short tail (the 65th column of +-32) in 8 lanes
+  const int tail = w % n16;
+  const int vec_end = n16 > 8 && tail != 0 && tail <= 8 ? w - tail : lbw;
+  for (int yi = 0; yi < h; ++yi) {
+    for (int xi = 0; xi < vec_end; xi += n16) bounds(d16, xi, yi);
+    if (vec_end < w) bounds(d16_tail, vec_end, yi);
   }
 
   // 4. Exact SADs where the bound allows. Partial distortion elimination: after each band the
@@ -248,8 +265,11 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   };
 
   // 4a. The best: every candidate whose bound does not exceed the least SAD so far, seeded with the
+  // hint (the block's motion in the last pair, usually within a pixel of the best) or else the
   // least bound. Ties are kept in raster order.
-  int best = argminBound();
+  int best = win.hint_xi >= 0 && win.hint_xi < w && win.hint_yi >= 0 && win.hint_yi < h
+                 ? win.hint_yi * w + win.hint_xi
+                 : argminBound();
   if (best < 0) best = 0;  // only if every bound saturated: no pruning below anyway
   std::uint32_t vbest = full(best % w, best / w);
   surface[best] = vbest;
@@ -269,28 +289,67 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   const int byi = best / w;
   auto outside = [&](int xi, int yi) { return Chebyshev(xi, yi, bxi, byi) > 1; };
 
-  // 4b. SAD_2 with the best fixed: every candidate outside its 3x3 whose bound is below the least so
-  // far, seeded with the least bound there. The 3x3 no longer matters: give it the largest bound.
+  // 4b. SAD_2 with the best fixed. On textured ground it lies on the ring of candidates two steps
+  // from the best, so that ring seeds it; then every other candidate outside the 3x3 whose bound
+  // is below it goes through the bands in batches (no data-dependent branch per candidate: the
+  // survivors of a band are compacted and go on to the next one).
   std::uint32_t second = kNoSad;
   for (const int i : computed) {
     if (outside(i % w, i / w)) second = std::min(second, surface[i]);
   }
-  for (int yi = std::max(0, byi - 1); yi <= std::min(h - 1, byi + 1); ++yi) {
-    for (int xi = std::max(0, bxi - 1); xi <= std::min(w - 1, bxi + 1); ++xi) {
-      lb[static_cast<std::size_t>(yi) * lbs + xi] = 0xFFFF;
+  for (int yi = std::max(0, byi - 2); yi <= std::min(h - 1, byi + 2); ++yi) {
+    for (int xi = std::max(0, bxi - 2); xi <= std::min(w - 1, bxi + 2); ++xi) {
+      if (Chebyshev(xi, yi, bxi, byi) == 2 && surface[yi * w + xi] == kNoSad) {
+        second = std::min(second, pruned(xi, yi, second, false));
+      }
     }
   }
-  const int seed = argminBound();
-  if (seed >= 0 && outside(seed % w, seed / w) && surface[seed] == kNoSad &&
-      lb[static_cast<std::size_t>(seed / w) * lbs + seed % w] < second) {
-    second = std::min(second, pruned(seed % w, seed / w, second, false));
-  }
   if (second > 0) {
-    scan([&] { return second - 1; },
-         [&](int xi, int yi) {
-           if (surface[yi * w + xi] != kNoSad || !outside(xi, yi)) return;
-           second = std::min(second, pruned(xi, yi, second, false));
-         });
+    std::vector<MatchWorkspace::Pending>& pending = ws.pending;
+    pending.resize(count);
+    std::size_t n = 0;
+    const std::uint32_t limit = second - 1;  // candidates that could still be strictly below
+    const auto lim = hn::Set(d16, static_cast<std::uint16_t>(std::min<std::uint32_t>(limit, 0xFFFF)));
+    for (int yi = 0; yi < h; ++yi) {
+      const std::uint16_t* lrow = lb + static_cast<std::size_t>(yi) * lbs;
+      for (int xi = 0; xi < lbw; xi += n16) {
+        const auto mask = hn::Eq(hn::Min(hn::LoadU(d16, lrow + xi), lim), hn::LoadU(d16, lrow + xi));
+        if (hn::AllFalse(d16, mask)) continue;
+        std::uint8_t bytes[8] = {};
+        hn::StoreMaskBits(d16, mask, bytes);
+        std::uint64_t bits = 0;
+        std::memcpy(&bits, bytes, sizeof bits);
+        while (bits != 0) {
+          const int x = xi + __builtin_ctzll(bits);
+          bits &= bits - 1;
+          const int i = yi * w + x;
+          pending[n] = {static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(static_cast<std::size_t>(yi) * lbs + x),
+                        static_cast<std::uint32_t>(static_cast<std::size_t>(yi) * ps + x), 0U};
+          n += (x < w && surface[i] == kNoSad && outside(x, yi)) ? 1 : 0;
+        }
+      }
+    }
+    const std::uint8_t* cur = win.cur;
+    const std::uint8_t* prev = win.prev;
+    for (int j = 0; j < nb && n > 0; ++j) {
+      const std::uint16_t* rest = j + 1 < nb ? lb + static_cast<std::size_t>(j + 1) * plane : nullptr;
+      std::size_t kept = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        MatchWorkspace::Pending c = pending[k];
+        c.partial += BlockSadRows<kN>(cur, win.cur_stride, prev + c.prev_offset, ps, bs, 8);
+        pending[kept] = c;
+        kept += c.partial + (rest != nullptr ? std::uint32_t{rest[c.bound_index]} : 0U) < second ? 1 : 0;
+      }
+      n = kept;
+      cur += 8 * win.cur_stride;
+      prev += 8 * ps;
+    }
+    for (std::size_t k = 0; k < n; ++k) {  // survivors: exact SADs below the seed
+      const MatchWorkspace::Pending& c = pending[k];
+      surface[c.surface_index] = c.partial;
+      computed.push_back(static_cast<int>(c.surface_index));
+      second = std::min(second, c.partial);
+    }
   }
 
   // 5. Result; neighbours computed where they were pruned.
@@ -316,6 +375,13 @@ MatchResult MatchWindowImpl(const CandidateWindow& win, MatchWorkspace& ws) {
   return win.block_size == 32 ? MatchWindowT<32>(win, ws) : MatchWindowT<0>(win, ws);
 }
 
+void BoxSums8Impl(const std::uint8_t* image, std::size_t step, int rows, int cols, std::uint16_t* out,
+                  std::size_t out_stride, std::vector<std::uint16_t>& scratch) {
+  const std::size_t need = static_cast<std::size_t>(rows) * out_stride;
+  if (scratch.size() < need) scratch.resize(need, 0);
+  BoxSums8(image, step, rows - 7, cols - 7, scratch.data(), out, out_stride);
+}
+
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 
 }  // namespace HWY_NAMESPACE
@@ -327,6 +393,12 @@ namespace monoalt::vision::detail {
 
 HWY_EXPORT(MatchWindowImpl);
 HWY_EXPORT(TargetNameImpl);
+HWY_EXPORT(BoxSums8Impl);
+
+void boxSums8(const std::uint8_t* image, std::size_t step, int rows, int cols, std::uint16_t* out,
+              std::size_t out_stride, std::vector<std::uint16_t>& scratch) {
+  HWY_DYNAMIC_DISPATCH(BoxSums8Impl)(image, step, rows, cols, out, out_stride, scratch);
+}
 
 MatchResult matchWindow(const CandidateWindow& win, MatchWorkspace& ws) {
   return HWY_DYNAMIC_DISPATCH(MatchWindowImpl)(win, ws);

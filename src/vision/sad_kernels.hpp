@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 #include "monoalt/vision/block_matcher.hpp"
 
@@ -21,12 +22,24 @@ struct CandidateWindow {
   int block_size;
   int w, h;
   int dx0, dy0;
+  /// 8x8 box sums of the previous image at candidate (0, 0)'s top-left, stride `box_stride`, with
+  /// a vector's room after the window's last column; nullptr: computed from `prev` here.
+  const std::uint16_t* box = nullptr;
+  std::size_t box_stride = 0;
+  /// Candidate where the search starts (e.g. the block's motion in the last pair); -1: none.
+  /// Only the order of work depends on it, never the result.
+  int hint_xi = -1, hint_yi = -1;
 };
 
 /// Exact result over the window (same as the plain reference), with successive elimination:
 /// 8x8 sub-block sums give a lower bound of every candidate's SAD, and only candidates whose
 /// bound does not exceed a proven upper bound of SAD_2 get their SAD computed.
 MatchResult matchWindow(const CandidateWindow& win, MatchWorkspace& ws);
+
+/// 8x8 box sums of a rows x cols grey image into `out` ((rows - 7) x (cols - 7) sums, stride
+/// `out_stride` >= cols + 64); `scratch` is resized as needed. rows and cols must be >= 8.
+void boxSums8(const std::uint8_t* image, std::size_t step, int rows, int cols, std::uint16_t* out,
+              std::size_t out_stride, std::vector<std::uint16_t>& scratch);
 
 /// Name of the SIMD target the dispatcher picks on this machine (e.g. "AVX3", "AVX2").
 const char* dispatchedTargetName();

@@ -46,10 +46,51 @@ struct MatchWorkspace {
   std::vector<std::uint16_t> box_sums8;    ///< 8x8 box sums of the candidate window
   std::vector<std::uint16_t> lower_bound;  ///< per-candidate lower bound of the SAD
   std::vector<int> computed;               ///< candidates whose exact SAD is in `surface`
+  /// A candidate going through the bands of the batched SAD_2 search.
+  struct Pending {
+    std::uint32_t surface_index, bound_index, prev_offset, partial;
+  };
+  std::vector<Pending> pending;
 };
 
 /// The production matcher: same result as matchBlockReference for every input.
 MatchResult matchBlock(const cv::Mat& current, const cv::Mat& previous, int block_x, int block_y,
                        const SearchParams& params, MatchWorkspace& workspace);
+
+/// 8x8 box sums of a whole image (the previous one of a pair), built once and read (never
+/// written) by every block matched against it: neighbouring blocks' candidate windows overlap
+/// about six-fold, so building them per block would repeat the work.
+class BlockSums {
+public:
+  /// Builds the sums of `image` (8-bit grey); its pixels must not change while the sums are used.
+  void build(const cv::Mat& image);
+  /// Built from an image of this size and address (a guard against mix-ups, not a pixel check).
+  [[nodiscard]] bool builtFrom(const cv::Mat& image) const;
+  /// Sum of the 8x8 area whose top-left pixel is (x, y); a vector's room of padding follows each row.
+  [[nodiscard]] const std::uint16_t* at(int x, int y) const {
+    return sums_.data() + static_cast<std::size_t>(y) * stride_ + static_cast<std::size_t>(x);
+  }
+  [[nodiscard]] std::size_t stride() const { return stride_; }
+
+private:
+  std::vector<std::uint16_t> sums_, scratch_;
+  std::size_t stride_ = 0;
+  const std::uint8_t* data_ = nullptr;
+  cv::Size size_;
+  std::size_t step_ = 0;
+};
+
+/// Where to start a block's search, e.g. its motion in the last pair (grid units). Only the order
+/// of the work depends on it: the result is the same with any hint or none.
+struct MatchHint {
+  bool valid = false;
+  int dx = 0;
+  int dy = 0;
+};
+
+/// The production matcher with the previous image's box sums built once for all its blocks
+/// (`previous_sums` built from `previous`): same result as matchBlockReference.
+MatchResult matchBlock(const cv::Mat& current, const cv::Mat& previous, const BlockSums& previous_sums, int block_x,
+                       int block_y, const SearchParams& params, MatchWorkspace& workspace, MatchHint hint = {});
 
 }  // namespace monoalt::vision

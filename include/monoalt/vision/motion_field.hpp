@@ -63,6 +63,7 @@ public:
 private:
   MotionParams params_;
   MatchWorkspace workspace_;
+  BlockSums previous_sums_;
   std::vector<BlockTile> tiles_;
   std::vector<MotionVector> vectors_;
   std::vector<std::size_t> vector_block_;

@@ -1,7 +1,8 @@
 // The production block matcher dispatches at run time to one of several SIMD builds of its kernel
 // (Highway: SSSE3, SSE4, AVX2, AVX-512, and the portable fallback). The dispatcher only ever runs
 // the best one the machine has, so this test forces each target the machine supports in turn and
-// checks matchBlock == matchBlockReference on real pairs and on random images for every one.
+// checks matchBlock == matchBlockReference on real pairs and on random images for every one, in
+// both of its forms (box sums per block, or shared for the image and searched from a hint).
 #include <gtest/gtest.h>
 
 #include <hwy/targets.h>
@@ -33,14 +34,24 @@ struct TargetMock {
   TargetMock& operator=(const TargetMock&) = delete;
 };
 
-int compareAllTiles(const cv::Mat& current, const cv::Mat& previous, const SearchParams& sp) {
+/// The matcher's two forms (box sums per block, or built once for the image and searched from a
+/// hint) against the reference; the hint is any displacement, right, wrong or outside the range.
+bool sameAsReference(const cv::Mat& current, const cv::Mat& previous, const BlockSums& sums, int bx, int by,
+                     const SearchParams& sp, MatchWorkspace& ws, MatchHint hint) {
+  const MatchResult ref = matchBlockReference(current, previous, bx, by, sp);
+  return matchBlock(current, previous, bx, by, sp, ws) == ref &&
+         matchBlock(current, previous, sums, bx, by, sp, ws, hint) == ref &&
+         matchBlock(current, previous, sums, bx, by, sp, ws, {}) == ref;
+}
+
+int compareAllTiles(const cv::Mat& current, const cv::Mat& previous, const SearchParams& sp, cv::Point hint) {
   MatchWorkspace ws;
+  BlockSums sums;
+  sums.build(previous);
   int differing = 0;
   for (int by = 0; by + sp.block_size <= current.rows; by += sp.block_size) {
     for (int bx = 0; bx + sp.block_size <= current.cols; bx += sp.block_size) {
-      if (!(matchBlock(current, previous, bx, by, sp, ws) == matchBlockReference(current, previous, bx, by, sp))) {
-        ++differing;
-      }
+      if (!sameAsReference(current, previous, sums, bx, by, sp, ws, {true, hint.x, hint.y})) ++differing;
     }
   }
   return differing;
@@ -57,13 +68,13 @@ int compareRandom(std::uint64_t seed) {
     const test::vision::RandomPair pair = test::vision::randomMatchPair(rng, trial);
     const cv::Mat& current = pair.current;
     const cv::Mat& previous = pair.previous;
+    BlockSums sums;
+    sums.build(previous);
     for (const SearchParams& sp : shapes) {
       for (int k = 0; k < 10; ++k) {
         const cv::Point block = test::vision::randomBlockPosition(rng, current.size(), sp.block_size, k);
-        const int bx = block.x, by = block.y;
-        if (!(matchBlock(current, previous, bx, by, sp, ws) == matchBlockReference(current, previous, bx, by, sp))) {
-          ++differing;
-        }
+        const MatchHint hint{true, rng.uniform(-sp.range_x - 3, sp.range_x + 4), rng.uniform(-sp.range_y - 3, sp.range_y + 4)};
+        if (!sameAsReference(current, previous, sums, block.x, block.y, sp, ws, hint)) ++differing;
       }
     }
   }
@@ -85,7 +96,9 @@ TEST(BlockMatcherTargets, EverySupportedSimdTargetEqualsTheReference) {
     EXPECT_EQ(compareRandom(20260 + static_cast<std::uint64_t>(target)), 0);
     for (const cv::Point s : {cv::Point{5, -2}, cv::Point{-32, 16}}) {
       const auto pair = integerPair(grey, 48, 960, 640, 240, s.x, s.y);
-      EXPECT_EQ(compareAllTiles(pair.current, pair.previous, sp), 0);
+      // Hinted with the true motion, and with one far from it.
+      EXPECT_EQ(compareAllTiles(pair.current, pair.previous, sp, s), 0);
+      EXPECT_EQ(compareAllTiles(pair.current, pair.previous, sp, {-s.x / 2 + 9, -s.y}), 0);
     }
   }
   std::cout << "block matcher checked on targets:" << checked << " (default dispatch: "
