@@ -30,7 +30,7 @@ FeatureStats selectFeatureBlocks(const cv::Mat& grey, const FeatureParams& param
   // |Gx| + |Gy| of the 3x3 Sobel is at most 8 * 255 = 2040.
   thread_local cv::Mat magnitude;
   magnitude.create(height, width, CV_16UC1);
-  std::array<std::uint32_t, 2041> hist{};
+  const int cap = std::max(params.min_sobel_threshold, params.sobel_threshold);
   const int last_row = grey.rows - 1;
   const int last_col = grey.cols - 1;
   for (int y = 0; y < height; ++y) {
@@ -48,17 +48,34 @@ FeatureStats selectFeatureBlocks(const cv::Mat& grey, const FeatureParams& param
     mag[0] = sobel(0, 0, std::min(1, last_col));
     for (int x = 1; x < interior_end; ++x) mag[x] = sobel(x, x - 1, x + 1);
     if (interior_end < width) mag[interior_end] = sobel(interior_end, interior_end - 1, last_col);
-    if (params.rule == FeatureRule::adaptive) {
-      for (int x = 0; x < width; ++x) ++hist[mag[x]];
-    }
   }
   stats.threshold = params.sobel_threshold;
   if (params.rule == FeatureRule::adaptive) {
+    // The threshold is the least q with more than `target` magnitudes <= q, clamped to
+    // [min_sobel_threshold, cap]: only q inside that range matters, so a bisection with one
+    // counting pass per step (vectorised, unlike a histogram's scattered increments) finds it.
     const auto target = static_cast<std::uint64_t>(params.adaptive_quantile * double(width) * double(height));
-    std::uint64_t seen = 0;
-    int q = 0;
-    while (q < 2040 && seen + hist[static_cast<std::size_t>(q)] <= target) seen += hist[static_cast<std::size_t>(q++)];
-    stats.threshold = std::clamp(q, params.min_sobel_threshold, std::max(params.min_sobel_threshold, params.sobel_threshold));
+    const auto* all = magnitude.ptr<std::uint16_t>(0);
+    const std::size_t total = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+    auto atMost = [&](int q) {  // number of magnitudes <= q
+      const auto t = static_cast<std::uint16_t>(std::clamp(q, 0, 0xFFFF));
+      std::uint64_t n = 0;
+      for (std::size_t i = 0; i < total; ++i) n += all[i] <= t ? 1U : 0U;
+      return n;
+    };
+    const int lo = params.min_sobel_threshold;
+    if (lo >= cap || atMost(lo) > target) {
+      stats.threshold = lo;
+    } else if (atMost(cap - 1) <= target) {
+      stats.threshold = cap;
+    } else {
+      int below = lo, above = cap - 1;  // atMost(below) <= target < atMost(above)
+      while (above - below > 1) {
+        const int mid = below + (above - below) / 2;
+        (atMost(mid) > target ? above : below) = mid;
+      }
+      stats.threshold = above;
+    }
   }
   const auto threshold = static_cast<std::uint16_t>(stats.threshold);
   for (int y = 0; y < height; ++y) {

@@ -2,11 +2,26 @@
 #include "monoalt/vision/motion_field.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <stdexcept>
 
 #include <opencv2/imgproc.hpp>
 
 namespace monoalt::vision {
+
+namespace {
+
+/// Same size, type and pixels (row by row: either image may be a strided view).
+bool samePixels(const cv::Mat& a, const cv::Mat& b) {
+  if (a.empty() || a.size() != b.size() || a.type() != b.type()) return false;
+  const std::size_t row_bytes = static_cast<std::size_t>(a.cols) * a.elemSize();
+  for (int r = 0; r < a.rows; ++r) {
+    if (std::memcmp(a.ptr(r), b.ptr(r), row_bytes) != 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
 
 MotionAnalyser::MotionAnalyser(MotionParams params) : params_(params) {}
 
@@ -53,8 +68,7 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
   if (params_.subpixel && params_.subpixel_fit == SubpixelFit::lucas_kanade && params_.lk_presmooth_sigma > 0.0) {
     // In a stream this frame's previous image is the last call's current one: reuse its smoothed
     // copy when the pixels are the same (checked, not assumed: a caller may reuse buffers).
-    const bool same_as_last = !last_current_.empty() && last_current_.size() == previous.size() &&
-                              cv::norm(last_current_, previous, cv::NORM_INF) == 0.0;
+    const bool same_as_last = samePixels(last_current_, previous);
     const double sigma = params_.lk_presmooth_sigma;
     auto smooth = [sigma](const cv::Mat& src, cv::Mat& dst) {
       cv::GaussianBlur(src, dst, {0, 0}, sigma, sigma, cv::BORDER_REPLICATE);

@@ -44,10 +44,13 @@ Correlation correlate(const std::int16_t* gx, const std::int16_t* gy, int bs, co
       const std::uint8_t* row = previous.ptr<std::uint8_t>(oy + y) + ox;
       const std::int16_t* g_x = gx + static_cast<std::ptrdiff_t>(y) * bs;
       const std::int16_t* g_y = gy + static_cast<std::ptrdiff_t>(y) * bs;
+      // 16-bit products summed in pairs into 32 bits: the form compilers turn into PMADDWD.
+      std::array<std::int16_t, 256> r;  // block_size <= 256 (checked by the caller)
+      for (int x = 0; x < bs; ++x) r[static_cast<std::size_t>(x)] = static_cast<std::int16_t>(row[x]);
       std::int32_t sx = 0, sy = 0;  // |G| <= 255: a row of up to 256 pixels fits easily
       for (int x = 0; x < bs; ++x) {
-        sx += std::int32_t{g_x[x]} * std::int32_t{row[x]};
-        sy += std::int32_t{g_y[x]} * std::int32_t{row[x]};
+        sx += g_x[x] * r[static_cast<std::size_t>(x)];
+        sy += g_y[x] * r[static_cast<std::size_t>(x)];
       }
       c.x += sx;
       c.y += sy;
@@ -77,6 +80,7 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
   // all instead of one bilinear resampling of the block per iteration. Gradients are central
   // differences G = 2 g of the 8-bit images: every sum but the final combination is exact.
   const int bs = block_size;
+  if (bs < 1 || bs > 256) return false;
   const std::size_t n = static_cast<std::size_t>(bs) * static_cast<std::size_t>(bs);
   thread_local std::vector<std::int16_t> gx, gy;
   gx.resize(n);
@@ -88,32 +92,33 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
     const int cy = block_y + y;
     std::int16_t* g_x = &gx[static_cast<std::size_t>(y * bs)];
     std::int16_t* g_y = &gy[static_cast<std::size_t>(y * bs)];
-    std::int32_t row_xx = 0, row_xy = 0, row_yy = 0, row_tx = 0, row_ty = 0;
+    std::array<std::int16_t, 256> t;  // the template row
     if (block_inside) {
       const std::uint8_t* up = current.ptr<std::uint8_t>(cy - 1) + block_x;
       const std::uint8_t* mid = current.ptr<std::uint8_t>(cy) + block_x;
       const std::uint8_t* dn = current.ptr<std::uint8_t>(cy + 1) + block_x;
       for (int x = 0; x < bs; ++x) {
+        t[static_cast<std::size_t>(x)] = static_cast<std::int16_t>(mid[x]);
         g_x[x] = static_cast<std::int16_t>(mid[x + 1] - mid[x - 1]);
         g_y[x] = static_cast<std::int16_t>(dn[x] - up[x]);
-      }
-      for (int x = 0; x < bs; ++x) {
-        row_tx += g_x[x] * std::int32_t{mid[x]};
-        row_ty += g_y[x] * std::int32_t{mid[x]};
       }
     } else {
       for (int x = 0; x < bs; ++x) {
         const int cx = block_x + x;
+        t[static_cast<std::size_t>(x)] = static_cast<std::int16_t>(pixel(current, cx, cy));
         g_x[x] = static_cast<std::int16_t>(pixel(current, cx + 1, cy) - pixel(current, cx - 1, cy));
         g_y[x] = static_cast<std::int16_t>(pixel(current, cx, cy + 1) - pixel(current, cx, cy - 1));
-        row_tx += g_x[x] * pixel(current, cx, cy);
-        row_ty += g_y[x] * pixel(current, cx, cy);
       }
     }
+    // 16-bit products summed into 32 bits per row (PMADDWD), exact.
+    std::int32_t row_xx = 0, row_xy = 0, row_yy = 0, row_tx = 0, row_ty = 0;
     for (int x = 0; x < bs; ++x) {
+      const auto tx_ = static_cast<std::size_t>(x);
       row_xx += g_x[x] * g_x[x];
       row_xy += g_x[x] * g_y[x];
       row_yy += g_y[x] * g_y[x];
+      row_tx += g_x[x] * t[tx_];
+      row_ty += g_y[x] * t[tx_];
     }
     hxx += row_xx;
     hxy += row_xy;

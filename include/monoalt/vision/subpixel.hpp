@@ -26,8 +26,8 @@ struct LucasKanadeParams {
 
 /// Refines the translation (dx, dy) of the block at (block_x, block_y) of `current` against
 /// `previous`, starting from an integer match, minimising the sum of squared differences with
-/// bilinear interpolation. Returns false (leaving dx, dy untouched) if it diverges or the
-/// gradient matrix is singular.
+/// bilinear interpolation. Returns false (leaving dx, dy untouched) if it diverges, the
+/// gradient matrix is singular or block_size is outside 1-256.
 bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int block_x, int block_y, int block_size,
                        double& dx, double& dy, const LucasKanadeParams& params = {});
 
