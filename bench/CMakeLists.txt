@@ -1,7 +1,7 @@
-# Google Benchmark programs. Run: build/bench/bench_downward --benchmark_repetitions=5
+# Google Benchmark programs; scripts/bench.sh builds and runs them all and prints one table.
 add_executable(bench_downward bench_downward.cpp)
-target_link_libraries(bench_downward PRIVATE monoalt::vision monoalt::altitude benchmark::benchmark
-  opencv_imgcodecs monoalt_warnings)
+target_link_libraries(bench_downward PRIVATE monoalt::vision monoalt::altitude benchmark::benchmark hwy::hwy
+  opencv_imgcodecs opencv_video monoalt_warnings)
 target_compile_definitions(bench_downward PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 
 add_executable(bench_skyline bench_skyline.cpp)
