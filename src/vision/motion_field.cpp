@@ -2,11 +2,26 @@
 #include "monoalt/vision/motion_field.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <stdexcept>
 
 #include <opencv2/imgproc.hpp>
 
 namespace monoalt::vision {
+
+namespace {
+
+/// Same size, type and pixels (row by row: either image may be a strided view).
+bool samePixels(const cv::Mat& a, const cv::Mat& b) {
+  if (a.empty() || a.size() != b.size() || a.type() != b.type()) return false;
+  const std::size_t row_bytes = static_cast<std::size_t>(a.cols) * a.elemSize();
+  for (int r = 0; r < a.rows; ++r) {
+    if (std::memcmp(a.ptr(r), b.ptr(r), row_bytes) != 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
 
 MotionAnalyser::MotionAnalyser(MotionParams params) : params_(params) {}
 
@@ -17,6 +32,9 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
   const double row_scale = rowScale(params_.field);
   const double row_offset = rowOffset(params_.field);
   field_.sobel_threshold = selectFeatureBlocks(current, params_.features, tiles_).threshold;
+  // The last pair's matches start this pair's searches (the same tiling, so the same blocks).
+  const bool have_hints = field_.blocks.size() == tiles_.size();
+  previous_sums_.build(previous);
   field_.blocks.resize(tiles_.size());
   field_.feature_blocks = 0;
   field_.trusted_blocks = 0;
@@ -25,13 +43,15 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
   floors_.clear();
   for (std::size_t i = 0; i < tiles_.size(); ++i) {
     BlockMotion& b = field_.blocks[i];
+    MatchHint hint;
+    if (have_hints && b.match.valid) hint = {true, b.match.dx, b.match.dy};
     b = BlockMotion{};
     b.tile = tiles_[i];
     // Grid pixel (x, r) is frame pixel (x, r * scale + offset); centres use pixel-centre coordinates.
     b.centre_px = {b.tile.x + (bs - 1) / 2.0, (b.tile.y + (bs - 1) / 2.0) * row_scale + row_offset};
     if (!b.tile.feature) continue;
     ++field_.feature_blocks;
-    b.match = matchBlock(current, previous, b.tile.x, b.tile.y, search, workspace_);
+    b.match = matchBlock(current, previous, previous_sums_, b.tile.x, b.tile.y, search, workspace_, hint);
     if (b.match.valid) floors_.push_back(sadCone(b.match).floor);
   }
   // The frame's noise floor sets the scale of the adaptive rule (a); the lower quartile, so that
@@ -48,8 +68,7 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
   if (params_.subpixel && params_.subpixel_fit == SubpixelFit::lucas_kanade && params_.lk_presmooth_sigma > 0.0) {
     // In a stream this frame's previous image is the last call's current one: reuse its smoothed
     // copy when the pixels are the same (checked, not assumed: a caller may reuse buffers).
-    const bool same_as_last = !last_current_.empty() && last_current_.size() == previous.size() &&
-                              cv::norm(last_current_, previous, cv::NORM_INF) == 0.0;
+    const bool same_as_last = samePixels(last_current_, previous);
     const double sigma = params_.lk_presmooth_sigma;
     auto smooth = [sigma](const cv::Mat& src, cv::Mat& dst) {
       cv::GaussianBlur(src, dst, {0, 0}, sigma, sigma, cv::BORDER_REPLICATE);
