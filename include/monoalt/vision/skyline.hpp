@@ -7,26 +7,36 @@
 
 namespace monoalt::vision {
 
+/// Tuning of detectSkyline. Lengths are in full-frame pixels, levels in 8-bit grey levels.
+///
+/// Design: straight sky/ground edges are found by a Hough vote of gradient cells, each candidate
+/// line is refined on a 4-px grid and judged by the regions either side (sky above: brighter or
+/// bluer, smoother, one colour), and the winner is refitted to sub-pixel edge positions taken
+/// from the full-resolution image. Evidence is weighted by a function of the distance from the
+/// image centre only (`support_radius_px`), so the part of the scene that decides the line turns
+/// rigidly with the camera: a rolling aircraft sees the same line turn, not a different one.
 struct SkylineParams {
   /// Full-frame pixel rows per input row: 2 for one field of an interlaced frame, 1 for a frame.
   int row_scale = 1;
   /// Full-frame row of input row 0 (1 for the bottom field), so offsets stay exact per field.
   double row_offset_px = 0.0;
-  /// Cell of the refinement grid, full-frame pixels (640x480 -> 160x120).
-  int fine_cell_px = 4;
-  /// Fine cells per coarse cell of the region search (160x120 -> 32x24).
-  int coarse_factor = 5;
-  double max_roll_deg = 60.0;          ///< region search range; the flight envelope is +-45
-  double coarse_step_deg = 5.0;        ///< region search angle step; the edge fit does the rest
-  double min_side_fraction = 0.04;     ///< either side of a candidate line holds at least this
-  int search_band_cells = 10;          ///< first edge search, +- fine cells across the coarse line
-  int refine_band_cells = 3;           ///< second edge search, +- fine cells across the first fit
-  double inlier_tolerance_px = 6.0;    ///< edge point within this of the line (full-frame px)
-  double min_step = 8.0;               ///< weakest sky/ground edge, grey levels of the projection
-  double dark_level = 24.0;            ///< both sides darker than this (grey levels): night, covered
-  double min_coverage = 0.45;          ///< inlier edge points / positions sampled along the line
-  double min_separation = 1.5;         ///< Fisher separation (sigmas) of sky and ground colours
-  double max_sky_texture_ratio = 0.8;  ///< sky side must be smoother than ground side by this
+  double max_roll_deg = 60.0;  ///< search range; the flight envelope is +-45
+  /// Evidence weight 1 within support_radius_px - support_taper_px of the centre, 0 beyond
+  /// support_radius_px; 0 = half the smaller image side (the circle every roll keeps in view).
+  double support_radius_px = 0.0;
+  double support_taper_px = 60.0;
+  int max_candidates = 6;           ///< Hough peaks refined and judged
+  double min_gradient = 4.0;        ///< weakest grid gradient that votes (grey levels per 8 px)
+  double inlier_tolerance_px = 3.0; ///< Tukey scale of the final fit
+  double min_step = 6.0;            ///< weakest sky/ground step along the line (grey levels)
+  double dark_level = 24.0;         ///< both sides darker than this: night, lens covered
+  double min_coverage = 0.5;        ///< edge points on the line / positions searched
+  double min_separation = 1.5;      ///< sky/ground step over the sides' spread (sigmas)
+  /// A cell is smooth (sky-like) if its texture (mean |gradient| of 4-px cells, grey levels) is
+  /// under this and under half the mean texture below the line.
+  double max_sky_texture = 4.0;
+  double min_sky_smooth_fraction = 0.5;   ///< smooth cells above the line, at least
+  double min_smooth_margin = 0.15;        ///< ... and this much more often than below it
   double min_confidence = 0.3;
 };
 
@@ -34,13 +44,26 @@ enum class SkylineStatus {
   ok,
   bad_input,       ///< empty, not 8-bit grey/BGR, or too small for the grids
   dark,            ///< night or lens covered
-  no_split,        ///< no line leaves enough image on both sides
-  weak_edge,       ///< too few edge points along the best split: fog, featureless, all sky/ground
+  no_split,        ///< no straight edge in the support circle
+  weak_edge,       ///< too few edge points along the best line: fog, featureless, all sky/ground
   low_contrast,    ///< the two sides' colours overlap
-  sky_textured,    ///< the "sky" side is as textured as the ground: ground-only view
+  sky_textured,    ///< the side above holds no smooth sky, or no more than below: ground or sky only
   low_confidence
 };
 const char* skylineStatusName(SkylineStatus s);
+
+/// One judged candidate line (diagnostics).
+struct SkylineCandidate {
+  double roll_deg = 0.0, offset_px = 0.0;
+  double votes = 0.0;        ///< Hough support
+  double coverage = 0.0;     ///< edge points / positions along the line
+  double step = 0.0;         ///< median sky-minus-ground step of the projection along the line
+  double separation = 0.0;   ///< step over the sides' spread
+  double sky_texture = 0.0, ground_texture = 0.0;
+  double sky_grey = 0.0, ground_grey = 0.0, sky_blue = 0.0, ground_blue = 0.0;
+  double rms_px = 0.0;
+  double score = 0.0;
+};
 
 struct SkylineResult {
   bool valid = false;
@@ -49,26 +72,31 @@ struct SkylineResult {
   double confidence = 0.0;         ///< 0..1
   SkylineStatus status = SkylineStatus::bad_input;
   // Diagnostics.
-  double coarse_roll_deg = 0.0;    ///< region search result
-  double coarse_offset_px = 0.0;
-  int edge_points = 0;             ///< accepted edge points in the final search
-  int inliers = 0;                 ///< of those, within inlier_tolerance_px of the line
+  int candidates = 0;              ///< candidate lines judged
+  int edge_points = 0;             ///< sub-pixel edge points of the final fit
+  int inliers = 0;                 ///< of those, within the Tukey scale of the line
   int samples = 0;                 ///< positions searched along the line
   double coverage = 0.0;           ///< inliers / samples
   double rms_px = 0.0;             ///< inlier residual RMS, full-frame px
-  double separation = 0.0;         ///< Fisher separation of the two sides, sigmas
-  double sky_fraction = 0.0;       ///< image area above the line
+  double separation = 0.0;         ///< sky/ground step over the sides' spread, sigmas
   double sky_mean_grey = 0.0, ground_mean_grey = 0.0;
-  double sky_texture = 0.0, ground_texture = 0.0;  ///< mean |gradient| on the fine grid
+  double sky_texture = 0.0, ground_texture = 0.0;  ///< mean |gradient| on the 4-px grid
+  double sky_smooth_fraction = 0.0;     ///< smooth cells above the line (support circle)
+  double ground_smooth_fraction = 0.0;  ///< smooth cells below it
 };
 
 /// Buffers reused from frame to frame so a steady stream allocates nothing.
 struct SkylineWorkspace {
-  cv::Mat fine_;                        ///< input averaged onto the fine grid
-  cv::Mat grey_, blue_, texture_, projection_;  ///< float, fine grid
-  std::vector<float> cell_x_, cell_y_, cell_features_, cell_moments_, bins_;
+  cv::Mat sums_;                           ///< one row of column sums
+  cv::Mat grey_, blue_, texture_;          ///< float, 4-px grid
+  cv::Mat coarse_grey_, coarse_blue_, coarse_texture_;  ///< float, 8-px grid
+  std::vector<float> hough_, radial_;
+  std::vector<float> sin_, cos_;
+  std::vector<SkylineCandidate> candidates_;
+  std::vector<float> profiles_;
+  std::vector<cv::Point3d> foot_;          ///< positions along a line and their radial weight
   std::vector<cv::Point2d> points_;
-  std::vector<double> weights_, fit_weights_;
+  std::vector<double> weights_, strengths_, residuals_;
 };
 
 /// Finds the sky/ground boundary and fits a line to it. `image` is 8-bit grey or BGR: a whole
