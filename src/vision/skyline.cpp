@@ -31,10 +31,13 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegPerRad = 180.0 / kPi;
 constexpr int kCellPx = 4;           // fine grid cell, full-frame px
 constexpr double kHoughRhoPx = 4.0;  // accumulator offset bin
-constexpr int kHoughSpread = 3;      // a cell votes for its gradient angle +-3 degrees
+constexpr int kHoughSpread = 2;      // a cell votes for its gradient angle +-2 degrees
 constexpr double kBandPx = 64.0;     // side statistics within this distance of the line
 constexpr double kGapPx = 8.0;
-constexpr double kFarStripPx = 96.0;  // sky test: the strip of the support circle farthest above       // ... and beyond this one (the boundary itself left out)
+constexpr int kMaxCandidates = 16;
+constexpr double kStridePx = 8.0;  // candidate edge search, positions along the line
+constexpr double kFarStripPx = 96.0;
+constexpr double kNearPx = 32.0;  // ground test: the band just below a line  // sky test: the strip of the support circle farthest above       // ... and beyond this one (the boundary itself left out)
 
 /// Line in full-frame pixels: downward normal n = (sin phi, cos phi), points p with
 /// (p - centre) . n = rho. phi > 0 raises the right end (SPEC section 2).
@@ -71,16 +74,19 @@ struct Radial {
   double halfChord(double rho) const { return std::sqrt(std::max(0.0, r_zero * r_zero - rho * rho)); }
 };
 
-float sampleBilinear(const cv::Mat& m, double x, double y) {
+/// Bilinear sample of a 3-channel float grid.
+void sampleBilinear3(const cv::Mat& m, double x, double y, std::array<float, 3>& out) {
   x = std::clamp(x, 0.0, m.cols - 1.001);
   y = std::clamp(y, 0.0, m.rows - 1.001);
   const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
   const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-  const float* r0 = m.ptr<float>(y0) + x0;
-  const float* r1 = m.ptr<float>(y0 + 1) + x0;
-  const float top = r0[0] + fx * (r0[1] - r0[0]);
-  const float bottom = r1[0] + fx * (r1[1] - r1[0]);
-  return top + fy * (bottom - top);
+  const float* r0 = m.ptr<float>(y0) + 3 * x0;
+  const float* r1 = m.ptr<float>(y0 + 1) + 3 * x0;
+  for (int c = 0; c < 3; ++c) {
+    const float top = r0[c] + fx * (r0[3 + c] - r0[c]);
+    const float bottom = r1[c] + fx * (r1[3 + c] - r1[c]);
+    out[c] = top + fy * (bottom - top);
+  }
 }
 
 /// sum[k] += src[k]; OpenCV's portable SIMD, since -O2 does not vectorise an unknown trip count.
@@ -165,6 +171,37 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
       ct[i] = 0.25f * (t0[2 * i] + t0[2 * i + 1] + t1[2 * i] + t1[2 * i + 1]);
     }
   }
+  // Interleaved (grey, blueness, texture) for sampling along lines.
+  ws.features_.create(geo.ny, geo.nx, CV_32FC3);
+  for (int j = 0; j < geo.ny; ++j) {
+    const float* g = ws.grey_.ptr<float>(j);
+    const float* b = ws.blue_.ptr<float>(j);
+    const float* t = ws.texture_.ptr<float>(j);
+    float* f = ws.features_.ptr<float>(j);
+    for (int i = 0; i < geo.nx; ++i) {
+      f[3 * i] = g[i];
+      f[3 * i + 1] = b[i];
+      f[3 * i + 2] = t[i];
+    }
+  }
+}
+
+/// Coarse cells with their position relative to the centre and radial weight (zero-weight cells
+/// left out), for the side statistics of many lines.
+void buildCellTable(const Geometry& geo, const Radial& radial, SkylineWorkspace& ws) {
+  ws.cells_.clear();
+  for (int j = 0; j < ws.coarse_grey_.rows; ++j) {
+    const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
+    const float* g = ws.coarse_grey_.ptr<float>(j);
+    const float* b = ws.coarse_blue_.ptr<float>(j);
+    const float* t = ws.coarse_texture_.ptr<float>(j);
+    for (int i = 0; i < ws.coarse_grey_.cols; ++i) {
+      const float x = static_cast<float>(0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x);
+      const float w = static_cast<float>(radial(x, y));
+      if (w <= 0.0f) continue;
+      ws.cells_.push_back({x, y, w, g[i], b[i], t[i]});
+    }
+  }
 }
 
 struct Hough {
@@ -179,29 +216,36 @@ void houghVote(const Geometry& geo, const Radial& radial, const SkylineParams& p
                SkylineWorkspace& ws) {
   ws.hough_.assign(static_cast<std::size_t>(h.n_phi) * h.n_rho, 0.0f);
   const int cnx = ws.coarse_grey_.cols, cny = ws.coarse_grey_.rows;
-  const double thr = params.min_gradient;
-  for (const cv::Mat* chan : {&ws.coarse_grey_, &ws.coarse_blue_, &ws.coarse_texture_}) {
-    for (int j = 1; j + 1 < cny; ++j) {
-      const float* up = chan->ptr<float>(j - 1);
-      const float* mid = chan->ptr<float>(j);
-      const float* down = chan->ptr<float>(j + 1);
-      const double y = 0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y;
-      for (int i = 1; i + 1 < cnx; ++i) {
+  const float thr2 = static_cast<float>(params.min_gradient * params.min_gradient);
+  const float sat = static_cast<float>(params.vote_saturation);
+  const float inv_rho = static_cast<float>(1.0 / kHoughRhoPx), rho_off = static_cast<float>(h.rho_max / kHoughRhoPx + 0.5);
+  const cv::Mat* chans[3] = {&ws.coarse_grey_, &ws.coarse_blue_, &ws.coarse_texture_};
+  for (int j = 1; j + 1 < cny; ++j) {
+    const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
+    for (int i = 1; i + 1 < cnx; ++i) {
+      const float x = static_cast<float>(0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x);
+      float w = -1.0f;  // radial weight, computed once a channel votes
+      for (const cv::Mat* chan : chans) {
+        const float* up = chan->ptr<float>(j - 1);
+        const float* mid = chan->ptr<float>(j);
+        const float* down = chan->ptr<float>(j + 1);
         // Sobel / 8: a step of d grey levels between neighbouring cells gives |g| = d.
-        const double gx = 0.125 * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
-        const double gy = 0.125 * ((down[i - 1] + 2 * down[i] + down[i + 1]) - (up[i - 1] + 2 * up[i] + up[i + 1]));
-        const double m = std::hypot(gx, gy);
-        if (m < thr) continue;
-        const double x = 0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x;
-        const double w = radial(x, y);
-        if (w <= 0.0) continue;
-        // Line normal along the gradient, oriented downward.
-        const double phi_deg = std::atan2(gy >= 0 ? gx : -gx, std::abs(gy)) * kDegPerRad;
-        const int centre_bin = static_cast<int>(std::lround(phi_deg - h.phi0_deg));
-        const float vote = static_cast<float>(m * w);
-        for (int k = std::max(0, centre_bin - kHoughSpread); k <= std::min(h.n_phi - 1, centre_bin + kHoughSpread); ++k) {
-          const double rho = x * ws.sin_[k] + y * ws.cos_[k];
-          const int rb = static_cast<int>(std::lround((rho + h.rho_max) / kHoughRhoPx));
+        const float gx = 0.125f * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
+        const float gy = 0.125f * ((down[i - 1] + 2 * down[i] + down[i + 1]) - (up[i - 1] + 2 * up[i] + up[i + 1]));
+        const float m2 = gx * gx + gy * gy;
+        if (m2 < thr2) continue;
+        if (w < 0.0f) w = static_cast<float>(radial(x, y));
+        if (w <= 0.0f) break;
+        // Line normal along the gradient, oriented downward; fastAtan2 gives [0, 360).
+        float phi_deg = cv::fastAtan2(gy >= 0 ? gx : -gx, std::abs(gy));
+        if (phi_deg > 180.0f) phi_deg -= 360.0f;
+        const int centre_bin = static_cast<int>(std::floor(phi_deg - static_cast<float>(h.phi0_deg) + 0.5f));
+        // Saturated: a line's votes count its length more than its contrast (a faint horizon
+        // against a bright guard rail).
+        const float vote = std::min(std::sqrt(m2), sat) * w;
+        const int k0 = std::max(0, centre_bin - kHoughSpread), k1 = std::min(h.n_phi - 1, centre_bin + kHoughSpread);
+        for (int k = k0; k <= k1; ++k) {
+          const int rb = static_cast<int>((x * ws.sin_[k] + y * ws.cos_[k]) * inv_rho + rho_off);
           if (rb >= 0 && rb < h.n_rho) ws.hough_[static_cast<std::size_t>(k) * h.n_rho + rb] += vote;
         }
       }
@@ -214,44 +258,47 @@ struct Sides {
   double n_a = 0, n_b = 0;
   double g_a = 0, g_b = 0, b_a = 0, b_b = 0, t_a = 0, t_b = 0;
   double var_ga = 0, var_gb = 0, var_ba = 0, var_bb = 0;
+  double t_near_b = 0;  // mean texture just below the line (kGapPx..kNearPx)
+  double t_far = 0;     // mean texture of the strip of the support circle farthest above
 };
 
-Sides sideStats(const Geometry& geo, const Radial& radial, const Line& line, const SkylineWorkspace& ws) {
+Sides sideStats(const Radial& radial, const Line& line, const SkylineWorkspace& ws) {
   Sides s;
-  const double sp = std::sin(line.phi), cp = std::cos(line.phi);
-  const int cnx = ws.coarse_grey_.cols, cny = ws.coarse_grey_.rows;
+  const float sp = static_cast<float>(std::sin(line.phi)), cp = static_cast<float>(std::cos(line.phi));
+  const float rho = static_cast<float>(line.rho);
+  const float far_limit = static_cast<float>(-(radial.r_zero + line.rho) + kFarStripPx);
   double sg_a = 0, sg_b = 0, sb_a = 0, sb_b = 0, qg_a = 0, qg_b = 0, qb_a = 0, qb_b = 0, st_a = 0, st_b = 0;
-  for (int j = 0; j < cny; ++j) {
-    const double y = 0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y;
-    const float* g = ws.coarse_grey_.ptr<float>(j);
-    const float* b = ws.coarse_blue_.ptr<float>(j);
-    const float* t0 = ws.texture_.ptr<float>(2 * j);
-    const float* t1 = ws.texture_.ptr<float>(2 * j + 1);
-    for (int i = 0; i < cnx; ++i) {
-      const double x = 0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x;
-      const double d = x * sp + y * cp - line.rho;
-      const double ad = std::abs(d);
-      if (ad < kGapPx || ad > kBandPx) continue;
-      const double w = radial(x, y);
-      if (w <= 0.0) continue;
-      const double t = 0.25 * (t0[2 * i] + t0[2 * i + 1] + t1[2 * i] + t1[2 * i + 1]);
-      if (d < 0) {
-        s.n_a += w;
-        sg_a += w * g[i];
-        qg_a += w * g[i] * g[i];
-        sb_a += w * b[i];
-        qb_a += w * b[i] * b[i];
-        st_a += w * t;
-      } else {
-        s.n_b += w;
-        sg_b += w * g[i];
-        qg_b += w * g[i] * g[i];
-        sb_b += w * b[i];
-        qb_b += w * b[i] * b[i];
-        st_b += w * t;
-      }
+  double n_near = 0, st_near = 0, n_far = 0, st_far = 0;
+  for (const SkylineCell& c : ws.cells_) {
+    const float d = c.x * sp + c.y * cp - rho;
+    if (d < -static_cast<float>(kGapPx) && d <= far_limit) {
+      n_far += c.w;
+      st_far += c.w * c.t;
+    } else if (d > static_cast<float>(kGapPx) && d < static_cast<float>(kNearPx)) {
+      n_near += c.w;
+      st_near += c.w * c.t;
+    }
+    const float ad = std::abs(d);
+    if (ad < static_cast<float>(kGapPx) || ad > static_cast<float>(kBandPx)) continue;
+    const double w = c.w;
+    if (d < 0) {
+      s.n_a += w;
+      sg_a += w * c.g;
+      qg_a += w * c.g * c.g;
+      sb_a += w * c.b;
+      qb_a += w * c.b * c.b;
+      st_a += w * c.t;
+    } else {
+      s.n_b += w;
+      sg_b += w * c.g;
+      qg_b += w * c.g * c.g;
+      sb_b += w * c.b;
+      qb_b += w * c.b * c.b;
+      st_b += w * c.t;
     }
   }
+  s.t_near_b = n_near > 0 ? st_near / n_near : 0.0;
+  s.t_far = n_far > 0 ? st_far / n_far : 0.0;
   if (s.n_a > 0) {
     s.g_a = sg_a / s.n_a;
     s.b_a = sb_a / s.n_a;
@@ -273,45 +320,33 @@ Sides sideStats(const Geometry& geo, const Radial& radial, const Line& line, con
 /// `max_sky_texture`): in the part of the support circle farthest above the line (within
 /// kFarStripPx of its top: the sky, even when an island or a treeline stands on the horizon),
 /// and in the whole part below it.
-void smoothFractions(const Geometry& geo, const Radial& radial, const Line& line, const SkylineWorkspace& ws,
-                     double max_sky_texture, double& above, double& below, double& mean_below) {
-  const double sp = std::sin(line.phi), cp = std::cos(line.phi);
-  const cv::Mat& tex = ws.coarse_texture_;
+void smoothFractions(const Radial& radial, const Line& line, const SkylineWorkspace& ws, double max_sky_texture,
+                     double& above, double& below, double& mean_below) {
+  const float sp = static_cast<float>(std::sin(line.phi)), cp = static_cast<float>(std::cos(line.phi));
+  const float rho = static_cast<float>(line.rho), gap = static_cast<float>(kGapPx);
+  const float far_limit = static_cast<float>(-(radial.r_zero + line.rho) + kFarStripPx);
   double n_b = 0.0, s_b = 0.0;
-  const double far_limit = -(radial.r_zero + line.rho) + kFarStripPx;
-  for (int pass = 0; pass < 2; ++pass) {
-    const double thr = std::min(max_sky_texture, 0.5 * mean_below);
-    double n_a = 0.0, sm_a = 0.0, sm_b = 0.0;
-    for (int j = 0; j < tex.rows; ++j) {
-      const double y = 0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y;
-      const float* t = tex.ptr<float>(j);
-      for (int i = 0; i < tex.cols; ++i) {
-        const double x = 0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x;
-        const double d = x * sp + y * cp - line.rho;
-        if (std::abs(d) < kGapPx) continue;
-        const double w = radial(x, y);
-        if (w <= 0.0) continue;
-        if (pass == 0) {
-          if (d > 0) {
-            n_b += w;
-            s_b += w * t[i];
-          }
-        } else if (d < 0) {
-          if (d > far_limit) continue;
-          n_a += w;
-          if (t[i] < thr) sm_a += w;
-        } else if (t[i] < thr) {
-          sm_b += w;
-        }
-      }
-    }
-    if (pass == 0) {
-      mean_below = n_b > 0 ? s_b / n_b : 0.0;
-    } else {
-      above = n_a > 0 ? sm_a / n_a : 0.0;
-      below = n_b > 0 ? sm_b / n_b : 0.0;
+  for (const SkylineCell& c : ws.cells_) {
+    const float d = c.x * sp + c.y * cp - rho;
+    if (d > gap) {
+      n_b += c.w;
+      s_b += c.w * c.t;
     }
   }
+  mean_below = n_b > 0 ? s_b / n_b : 0.0;
+  const float thr = static_cast<float>(std::min(max_sky_texture, 0.5 * mean_below));
+  double n_a = 0.0, sm_a = 0.0, sm_b = 0.0;
+  for (const SkylineCell& c : ws.cells_) {
+    const float d = c.x * sp + c.y * cp - rho;
+    if (d < -gap && d <= far_limit) {
+      n_a += c.w;
+      if (c.t < thr) sm_a += c.w;
+    } else if (d > gap && c.t < thr) {
+      sm_b += c.w;
+    }
+  }
+  above = n_a > 0 ? sm_a / n_a : 0.0;
+  below = n_b > 0 ? sm_b / n_b : 0.0;
 }
 
 /// Weighted orthogonal (total least squares) fit, so the result turns with the image exactly.
@@ -368,9 +403,20 @@ Line tukeyFit(const std::vector<cv::Point2d>& pts, const std::vector<double>& st
 /// local contrast (means 4-20 px either side), oriented so that the side above is positive: the
 /// polarity of an edge is its own (a treeline is darker than the sky above and the water below).
 /// Returns the number of positions searched; `contrast` gets the local step of the projection.
+struct LocalEdge {
+  double wg = 1.0, wb = 0.0, wt = 0.0;  // projection on (grey, blueness, texture), side above positive
+  double contrast = 0.0;                // step of the local side means, grey levels
+  double separation = 0.0;              // ... over the spread of the projection within the sides
+  double g_a = 0, g_b = 0, b_a = 0, b_b = 0, t_a = 0, t_b = 0;  // local side means
+};
+
 int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, double band_px, double min_step,
-                   bool colour, SkylineWorkspace& ws, double& wg, double& wb, double& wt, double& contrast,
-                   double& separation) {
+                   bool colour, SkylineWorkspace& ws, LocalEdge& le) {
+  double& wg = le.wg;
+  double& wb = le.wb;
+  double& wt = le.wt;
+  double& contrast = le.contrast;
+  double& separation = le.separation;
   ws.points_.clear();
   ws.strengths_.clear();
   const double sp = std::sin(line.phi), cp = std::cos(line.phi);
@@ -379,10 +425,12 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
   const int side = std::max(band + 2, 5);  // profile s = -side .. side cells
   const int n_profile = 2 * side + 1;
   const double foot_x = geo.centre.x + line.rho * sp, foot_y = geo.centre.y + line.rho * cp;
-  ws.profiles_.clear();
   ws.foot_.clear();
+  const std::size_t max_positions = static_cast<std::size_t>(2.0 * half / kStridePx) + 2;
+  ws.profiles_.resize(max_positions * n_profile * 3);
+  float* prof_out = ws.profiles_.data();
   double sum_ga = 0, sum_gb = 0, sum_ba = 0, sum_bb = 0, sum_ta = 0, sum_tb = 0, n = 0;
-  for (double t = -std::floor(half / kCellPx) * kCellPx; t <= half; t += kCellPx) {
+  for (double t = -std::floor(half / kStridePx) * kStridePx; t <= half; t += kStridePx) {
     const double px = foot_x + t * cp, py = foot_y - t * sp;
     const double wr = radial(px - geo.centre.x, py - geo.centre.y);
     if (wr <= 0.0) continue;
@@ -394,15 +442,17 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
         std::max(j0, j1) > geo.ny - 1.0) {
       continue;
     }
+    if (ws.foot_.size() >= max_positions) break;
     ws.foot_.push_back({px, py, wr});
     for (int k = 0; k < n_profile; ++k) {
       const double s = (k - side) * kCellPx;
       const double fi = geo.toFineI(px + s * sp), fj = geo.toFineJ(py + s * cp);
-      const float g = sampleBilinear(ws.grey_, fi, fj), b = colour ? sampleBilinear(ws.blue_, fi, fj) : 0.0f;
-      const float tx = sampleBilinear(ws.texture_, fi, fj);
-      ws.profiles_.push_back(g);
-      ws.profiles_.push_back(b);
-      ws.profiles_.push_back(tx);
+      std::array<float, 3> f3;
+      sampleBilinear3(ws.features_, fi, fj, f3);
+      const float g = f3[0], b = colour ? f3[1] : 0.0f, tx = f3[2];
+      *prof_out++ = g;
+      *prof_out++ = b;
+      *prof_out++ = tx;
       if (k - side >= 1 && k - side <= 5) {
         sum_gb += wr * g;
         sum_bb += wr * b;
@@ -420,6 +470,12 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
   separation = 0.0;
   if (n <= 0.0) return samples;
   const double dg = (sum_ga - sum_gb) / n, db = (sum_ba - sum_bb) / n, dt = (sum_ta - sum_tb) / n;
+  le.g_a = sum_ga / n;
+  le.g_b = sum_gb / n;
+  le.b_a = sum_ba / n;
+  le.b_b = sum_bb / n;
+  le.t_a = sum_ta / n;
+  le.t_b = sum_tb / n;
   contrast = std::sqrt(dg * dg + db * db + dt * dt);
   if (contrast < 1e-6) return samples;
   wg = dg / contrast;
@@ -575,6 +631,7 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   radial.r_full = std::max(0.0, radial.r_zero - params.support_taper_px);
 
   buildFineGrid(image, geo, ws);
+  buildCellTable(geo, radial, ws);
 
   // Hough accumulator over (phi, rho).
   Hough h;
@@ -593,29 +650,40 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   }
   houghVote(geo, radial, params, h, ws);
 
-  // Peaks: greedy maxima, suppressing +-4 degrees and +-16 px around each.
+  // Peaks: local maxima (3x3) in one pass, then the strongest with +-4 degrees / +-16 px apart.
+  ws.peaks_.clear();
+  const float peak_floor = 0.05f * *std::max_element(ws.hough_.begin(), ws.hough_.end());
+  for (int k = 1; k + 1 < h.n_phi; ++k) {
+    const float* a = ws.hough_.data() + static_cast<std::size_t>(k - 1) * h.n_rho;
+    const float* m = a + h.n_rho;
+    const float* b = m + h.n_rho;
+    for (int r = 1; r + 1 < h.n_rho; ++r) {
+      const float v = m[r];
+      if (v <= peak_floor || v < m[r - 1] || v <= m[r + 1] || v < a[r - 1] || v < a[r] || v < a[r + 1] || v <= b[r - 1] ||
+          v <= b[r] || v <= b[r + 1]) {
+        continue;
+      }
+      ws.peaks_.push_back({v, k, r});
+    }
+  }
+  std::sort(ws.peaks_.begin(), ws.peaks_.end(), [](const HoughPeak& x, const HoughPeak& y) {
+    return x.votes > y.votes || (x.votes == y.votes && (x.phi_bin < y.phi_bin || (x.phi_bin == y.phi_bin && x.rho_bin < y.rho_bin)));
+  });
   ws.candidates_.clear();
-  for (int c = 0; c < params.max_candidates; ++c) {
-    std::size_t best = 0;
-    float best_v = 0.0f;
-    for (std::size_t q = 0; q < ws.hough_.size(); ++q) {
-      if (ws.hough_[q] > best_v) {
-        best_v = ws.hough_[q];
-        best = q;
-      }
-    }
-    if (best_v <= 0.0f) break;
-    const int k = static_cast<int>(best / h.n_rho), rb = static_cast<int>(best % h.n_rho);
+  const int max_candidates = std::min(params.max_candidates, kMaxCandidates);
+  std::array<HoughPeak, kMaxCandidates> kept{};
+  int n_kept = 0;
+  for (const HoughPeak& pk : ws.peaks_) {
+    if (n_kept >= max_candidates) break;
+    bool near = false;
+    for (int q = 0; q < n_kept; ++q) near = near || (std::abs(kept[q].phi_bin - pk.phi_bin) <= 4 && std::abs(kept[q].rho_bin - pk.rho_bin) <= 4);
+    if (near) continue;
+    kept[n_kept++] = pk;
     SkylineCandidate cand;
-    cand.roll_deg = h.phi0_deg + k;
-    cand.offset_px = rb * kHoughRhoPx - h.rho_max;
-    cand.votes = best_v;
+    cand.roll_deg = h.phi0_deg + pk.phi_bin;
+    cand.offset_px = pk.rho_bin * kHoughRhoPx - h.rho_max;
+    cand.votes = pk.votes;
     ws.candidates_.push_back(cand);
-    for (int kk = std::max(0, k - 4); kk <= std::min(h.n_phi - 1, k + 4); ++kk) {
-      for (int r = std::max(0, rb - 4); r <= std::min(h.n_rho - 1, rb + 4); ++r) {
-        ws.hough_[static_cast<std::size_t>(kk) * h.n_rho + r] = 0.0f;
-      }
-    }
   }
   res.candidates = static_cast<int>(ws.candidates_.size());
   if (ws.candidates_.empty()) {
@@ -626,20 +694,17 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   // Judge each candidate: refine it on the fine grid, then score its straightness over the whole
   // support chord and how much its upper side looks like sky.
   int best_c = -1;
-  Line best_line;
-  double best_wg = 1.0, best_wb = 0.0, best_wt = 0.0;
-  Sides best_sides;
+  std::array<Sides, kMaxCandidates> cand_sides{};
+  std::array<LocalEdge, kMaxCandidates> cand_edges{};
   for (std::size_t c = 0; c < ws.candidates_.size(); ++c) {
     SkylineCandidate& cand = ws.candidates_[c];
     Line line{cand.roll_deg / kDegPerRad, cand.offset_px};
-    double wg = 1.0, wb = 0.0, wt = 0.0, contrast = 0.0, separation = 0.0;
+    LocalEdge le;
     int samples = 0;
-    for (double band : {12.0, 6.0}) {
-      samples = fineEdgePoints(geo, radial, line, band, params.min_step, colour, ws, wg, wb, wt, contrast, separation);
-      if (ws.points_.size() < 4) break;
-      line = tukeyFit(ws.points_, ws.strengths_, geo.centre, 2.0 * band, line, ws.weights_, 4);
-    }
-    samples = fineEdgePoints(geo, radial, line, 6.0, params.min_step, colour, ws, wg, wb, wt, contrast, separation);
+    samples = fineEdgePoints(geo, radial, line, 12.0, params.min_step, colour, ws, le);
+    if (ws.points_.size() >= 4) line = tukeyFit(ws.points_, ws.strengths_, geo.centre, 12.0, line, ws.weights_, 4);
+    samples = fineEdgePoints(geo, radial, line, 6.0, params.min_step, colour, ws, le);
+    if (ws.points_.size() >= 4) line = tukeyFit(ws.points_, ws.strengths_, geo.centre, 6.0, line, ws.weights_, 2);
     int inl = 0;
     double sq = 0.0;
     std::vector<double>& st = ws.weights_;
@@ -652,42 +717,72 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
         st.push_back(ws.strengths_[q]);
       }
     }
-    const Sides sides = sideStats(geo, radial, line, ws);
+    const Sides sides = sideStats(radial, line, ws);
     cand.roll_deg = line.phi * kDegPerRad;
     cand.offset_px = line.rho;
     cand.coverage = samples > 0 ? static_cast<double>(inl) / samples : 0.0;
     cand.rms_px = inl > 0 ? std::sqrt(sq / inl) : 0.0;
-    cand.step = contrast;
-    cand.separation = separation;
-    cand.sky_texture = sides.t_a;
-    cand.ground_texture = sides.t_b;
-    cand.sky_grey = sides.g_a;
-    cand.ground_grey = sides.g_b;
-    cand.sky_blue = sides.b_a;
-    cand.ground_blue = sides.b_b;
-    // Sky cues: brighter, bluer, smoother above. Each counts, none is required (dusk skies are
-    // orange, night skies darker than sand, an island's shore has the island above it).
+    cand.step = le.contrast;
+    cand.separation = le.separation;
+    cand.sky_spread = std::sqrt(sides.var_ga + sides.var_ba);
+    cand.ground_spread = std::sqrt(sides.var_gb + sides.var_bb);
+    cand.sky_texture = le.t_a;
+    cand.ground_texture = le.t_b;
+    cand.sky_grey = le.g_a;
+    cand.ground_grey = le.g_b;
+    cand.sky_blue = le.b_a;
+    cand.ground_blue = le.b_b;
+    // Sky cues: brighter and bluer just above the line, smoother over the band above it. Each
+    // counts, none is required (dusk skies are orange, night skies darker than sand, an
+    // island's shore has the island above it).
     double cues = 0.0, n_cues = 0.0;
-    cues += std::clamp((sides.g_a - sides.g_b) / 20.0, 0.0, 1.0);
+    cues += std::clamp((le.g_a - le.g_b) / 20.0, 0.0, 1.0);
     n_cues += 1.0;
     if (colour) {
-      cues += std::clamp((sides.b_a - sides.b_b) / 20.0, 0.0, 1.0);
+      cues += std::clamp((le.b_a - le.b_b) / 20.0, 0.0, 1.0);
       n_cues += 1.0;
     }
     cues += sides.t_b > 0.0 ? std::clamp((sides.t_b - sides.t_a) / sides.t_b * 2.0, 0.0, 1.0) : 0.0;
     n_cues += 1.0;
     const double sky = cues / n_cues;
-    cand.score = cand.coverage * cand.coverage * cand.coverage * (0.25 + sky) * std::min(cand.separation, 4.0);
-    if (best_c < 0 || cand.score > ws.candidates_[best_c].score) {
-      best_c = static_cast<int>(c);
-      best_line = line;
-      best_wg = wg;
-      best_wb = wb;
-      best_wt = wt;
-      best_sides = sides;
+    // Ground cue: just below the line it is rougher than the sky far above (a line between two
+    // bands of dusk sky has sky below it too).
+    const double ground = std::clamp((sides.t_near_b / std::max(sides.t_far, 0.5) - 1.25) / 1.25, 0.0, 1.0);
+    cand.ground_cue = ground;
+    cand.score = cand.coverage * cand.coverage * cand.coverage * (0.5 + 0.5 * sky) * (0.1 + 0.9 * ground) *
+                 std::min(cand.separation, params.max_score_separation);
+    cand_sides[c] = sides;
+    cand_edges[c] = le;
+    // Two peaks that refined to the same line count once.
+    for (std::size_t o = 0; o < c; ++o) {
+      if (std::abs(ws.candidates_[o].roll_deg - cand.roll_deg) < 1.0 &&
+          std::abs(ws.candidates_[o].offset_px - cand.offset_px) < 4.0) {
+        cand.score = 0.0;
+      }
+    }
+    if (best_c < 0 || cand.score > ws.candidates_[best_c].score) best_c = static_cast<int>(c);
+  }
+  // Fields, roads and shores below the horizon make straight edges parallel to it; the sky above
+  // makes none. Of nearly as good, nearly parallel candidates the uppermost is the horizon, if
+  // its step is not much fainter (the glow bands of a dusk sky are).
+  for (bool moved = true; moved;) {
+    moved = false;
+    const SkylineCandidate& b = ws.candidates_[best_c];
+    for (std::size_t c = 0; c < ws.candidates_.size(); ++c) {
+      const SkylineCandidate& o = ws.candidates_[c];
+      if (o.score >= params.upper_candidate_score * b.score && o.step >= params.upper_candidate_step * b.step &&
+          std::abs(o.roll_deg - b.roll_deg) <= 10.0 &&
+          o.offset_px < b.offset_px - 2.0 * kGapPx) {
+        best_c = static_cast<int>(c);
+        moved = true;
+        break;
+      }
     }
   }
   const SkylineCandidate& win = ws.candidates_[best_c];
+  const Line best_line{win.roll_deg / kDegPerRad, win.offset_px};
+  const double best_wg = cand_edges[best_c].wg, best_wb = cand_edges[best_c].wb, best_wt = cand_edges[best_c].wt;
+  const Sides& best_sides = cand_sides[best_c];
 
   // Final fit on the full-resolution image, in the winner's own projection.
   Line line = best_line;
@@ -703,14 +798,15 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   // the full-resolution image: its fine-grid fit stands.
   const double colour_part = std::hypot(best_wg, best_wb);
   const Line fine_line = line;
-  for (int pass = 0; pass < 2 && colour_part > 0.7; ++pass) {
-    res.samples = fullEdgePoints(image, geo, radial, line, coef, pass == 0 ? 6.0 : 4.0, 0.5 * params.min_step, ws);
+  constexpr std::array<double, 3> kBands{12.0, 6.0, 4.0};
+  for (std::size_t pass = 0; pass < kBands.size() && colour_part > 0.7; ++pass) {
+    res.samples = fullEdgePoints(image, geo, radial, line, coef, kBands[pass], 0.5 * params.min_step, ws);
     if (ws.points_.size() < 4) break;
     line = adaptiveTukeyFit(ws.points_, ws.strengths_, geo.centre, params.inlier_tolerance_px, line, ws.weights_,
                             ws.residuals_, scale_px);
   }
   // The sub-pixel fit refines the line; if it wandered off to another edge, the fine fit stands.
-  if (std::abs(line.phi - fine_line.phi) * kDegPerRad > 2.0 || std::abs(line.rho - fine_line.rho) > 6.0) {
+  if (std::abs(line.phi - fine_line.phi) * kDegPerRad > 3.0 || std::abs(line.rho - fine_line.rho) > 10.0) {
     line = fine_line;
   }
   res.edge_points = static_cast<int>(ws.points_.size());
@@ -736,7 +832,7 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   res.sky_texture = best_sides.t_a;
   res.ground_texture = best_sides.t_b;
   double mean_below = 0.0;
-  smoothFractions(geo, radial, line, ws, params.max_sky_texture, res.sky_smooth_fraction, res.ground_smooth_fraction,
+  smoothFractions(radial, line, ws, params.max_sky_texture, res.sky_smooth_fraction, res.ground_smooth_fraction,
                   mean_below);
 
   const double coverage_score = std::clamp((res.coverage - 0.3) / 0.5, 0.0, 1.0);

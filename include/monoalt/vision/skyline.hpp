@@ -25,8 +25,13 @@ struct SkylineParams {
   /// support_radius_px; 0 = half the smaller image side (the circle every roll keeps in view).
   double support_radius_px = 0.0;
   double support_taper_px = 60.0;
-  int max_candidates = 6;           ///< Hough peaks refined and judged
+  int max_candidates = 8;           ///< Hough peaks refined and judged (at most 16)
+  double max_score_separation = 8.0;  ///< separation counts in a candidate's score up to this
+  /// A nearly parallel candidate above the best one wins if its score is at least this fraction.
+  double upper_candidate_score = 0.6;
+  double upper_candidate_step = 0.4;  ///< ... and its local step at least this fraction
   double min_gradient = 4.0;        ///< weakest grid gradient that votes (grey levels per 8 px)
+  double vote_saturation = 16.0;    ///< a gradient's vote is capped at this
   double inlier_tolerance_px = 3.0; ///< Tukey scale of the final fit
   double min_step = 6.0;            ///< weakest sky/ground step along the line (grey levels)
   double dark_level = 24.0;         ///< both sides darker than this: night, lens covered
@@ -59,8 +64,10 @@ struct SkylineCandidate {
   double coverage = 0.0;     ///< edge points / positions along the line
   double step = 0.0;         ///< median sky-minus-ground step of the projection along the line
   double separation = 0.0;   ///< step over the sides' spread
-  double sky_texture = 0.0, ground_texture = 0.0;
-  double sky_grey = 0.0, ground_grey = 0.0, sky_blue = 0.0, ground_blue = 0.0;
+  double sky_texture = 0.0, ground_texture = 0.0;  ///< over the bands either side
+  double sky_grey = 0.0, ground_grey = 0.0, sky_blue = 0.0, ground_blue = 0.0;  ///< just either side
+  double sky_spread = 0.0, ground_spread = 0.0;  ///< colour spread over the bands either side
+  double ground_cue = 0.0;   ///< 0..1: just below rougher than the sky far above
   double rms_px = 0.0;
   double score = 0.0;
 };
@@ -85,12 +92,25 @@ struct SkylineResult {
   double ground_smooth_fraction = 0.0;  ///< smooth cells below it
 };
 
+/// A coarse (8-px) grid cell: centre relative to the image centre, radial weight, mean features.
+struct SkylineCell {
+  float x, y, w, g, b, t;
+};
+
+struct HoughPeak {
+  float votes;
+  int phi_bin, rho_bin;
+};
+
 /// Buffers reused from frame to frame so a steady stream allocates nothing.
 struct SkylineWorkspace {
+  cv::Mat features_;                       ///< float x3 (grey, blueness, texture), 4-px grid
+  std::vector<SkylineCell> cells_;
   cv::Mat sums_;                           ///< one row of column sums
   cv::Mat grey_, blue_, texture_;          ///< float, 4-px grid
   cv::Mat coarse_grey_, coarse_blue_, coarse_texture_;  ///< float, 8-px grid
-  std::vector<float> hough_, radial_;
+  std::vector<float> hough_;
+  std::vector<HoughPeak> peaks_;
   std::vector<float> sin_, cos_;
   std::vector<SkylineCandidate> candidates_;
   std::vector<float> profiles_;
