@@ -35,7 +35,10 @@ constexpr int kHoughSpread = 2;      // a cell votes for its gradient angle +-2 
 constexpr double kBandPx = 64.0;     // side statistics within this distance of the line
 constexpr double kGapPx = 8.0;
 constexpr int kMaxCandidates = 16;
-constexpr double kStridePx = 8.0;  // candidate edge search, positions along the line
+constexpr double kStridePx = 8.0;
+// Texture enters edge search and votes as kTextureGain * log(1 + texture): a smooth sky over a
+// field as bright as it differs by a factor in texture, not by a difference.
+constexpr float kTextureGain = 20.0f;  // candidate edge search, positions along the line
 constexpr double kFarStripPx = 96.0;
 constexpr double kNearPx = 32.0;  // ground test: the band just below a line  // sky test: the strip of the support circle farthest above       // ... and beyond this one (the boundary itself left out)
 
@@ -147,7 +150,10 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
     float* t = ws.texture_.ptr<float>(j);
     for (int i = 0; i < geo.nx; ++i) {
       const int il = std::max(i - 1, 0), ir = std::min(i + 1, geo.nx - 1);
-      t[i] = 0.5f * (std::abs(mid[ir] - mid[il]) + std::abs(down[i] - up[i]));
+      // The smaller difference on each axis: texture has both neighbours differ, a single step
+      // edge only one, so edges neither look textured nor shift texture boundaries.
+      const float c = mid[i];
+      t[i] = std::min(std::abs(mid[ir] - c), std::abs(c - mid[il])) + std::min(std::abs(down[i] - c), std::abs(c - up[i]));
     }
   }
   // Coarse grid: 2x2 fine cells.
@@ -155,10 +161,12 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
   ws.coarse_grey_.create(cny, cnx, CV_32F);
   ws.coarse_blue_.create(cny, cnx, CV_32F);
   ws.coarse_texture_.create(cny, cnx, CV_32F);
+  ws.coarse_log_texture_.create(cny, cnx, CV_32F);
   for (int j = 0; j < cny; ++j) {
     const float* t0 = ws.texture_.ptr<float>(2 * j);
     const float* t1 = ws.texture_.ptr<float>(2 * j + 1);
     float* ct = ws.coarse_texture_.ptr<float>(j);
+    float* clt = ws.coarse_log_texture_.ptr<float>(j);
     const float* g0 = ws.grey_.ptr<float>(2 * j);
     const float* g1 = ws.grey_.ptr<float>(2 * j + 1);
     const float* b0 = ws.blue_.ptr<float>(2 * j);
@@ -169,6 +177,7 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
       cg[i] = 0.25f * (g0[2 * i] + g0[2 * i + 1] + g1[2 * i] + g1[2 * i + 1]);
       cb[i] = 0.25f * (b0[2 * i] + b0[2 * i + 1] + b1[2 * i] + b1[2 * i + 1]);
       ct[i] = 0.25f * (t0[2 * i] + t0[2 * i + 1] + t1[2 * i] + t1[2 * i + 1]);
+      clt[i] = kTextureGain * std::log1p(ct[i]);
     }
   }
   // Interleaved (grey, blueness, texture) for sampling along lines.
@@ -181,7 +190,7 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
     for (int i = 0; i < geo.nx; ++i) {
       f[3 * i] = g[i];
       f[3 * i + 1] = b[i];
-      f[3 * i + 2] = t[i];
+      f[3 * i + 2] = kTextureGain * std::log1p(t[i]);
     }
   }
 }
@@ -219,7 +228,7 @@ void houghVote(const Geometry& geo, const Radial& radial, const SkylineParams& p
   const float thr2 = static_cast<float>(params.min_gradient * params.min_gradient);
   const float sat = static_cast<float>(params.vote_saturation);
   const float inv_rho = static_cast<float>(1.0 / kHoughRhoPx), rho_off = static_cast<float>(h.rho_max / kHoughRhoPx + 0.5);
-  const cv::Mat* chans[3] = {&ws.coarse_grey_, &ws.coarse_blue_, &ws.coarse_texture_};
+  const cv::Mat* chans[3] = {&ws.coarse_grey_, &ws.coarse_blue_, &ws.coarse_log_texture_};
   for (int j = 1; j + 1 < cny; ++j) {
     const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
     for (int i = 1; i + 1 < cnx; ++i) {
@@ -764,20 +773,20 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   }
   // Fields, roads and shores below the horizon make straight edges parallel to it; the sky above
   // makes none. Of nearly as good, nearly parallel candidates the uppermost is the horizon, if
-  // its step is not much fainter (the glow bands of a dusk sky are).
-  for (bool moved = true; moved;) {
-    moved = false;
+  // its edge (step times separation) is not much fainter (the glow bands of a dusk sky are).
+  {
     const SkylineCandidate& b = ws.candidates_[best_c];
+    int upper = best_c;
     for (std::size_t c = 0; c < ws.candidates_.size(); ++c) {
       const SkylineCandidate& o = ws.candidates_[c];
-      if (o.score >= params.upper_candidate_score * b.score && o.step >= params.upper_candidate_step * b.step &&
-          std::abs(o.roll_deg - b.roll_deg) <= 10.0 &&
-          o.offset_px < b.offset_px - 2.0 * kGapPx) {
-        best_c = static_cast<int>(c);
-        moved = true;
-        break;
+      if (o.score >= params.upper_candidate_score * b.score &&
+          o.step * o.separation >= params.upper_candidate_strength * b.step * b.separation &&
+          std::abs(o.roll_deg - b.roll_deg) <= 10.0 && o.offset_px < b.offset_px - 2.0 * kGapPx &&
+          o.offset_px < ws.candidates_[upper].offset_px) {
+        upper = static_cast<int>(c);
       }
     }
+    best_c = upper;
   }
   const SkylineCandidate& win = ws.candidates_[best_c];
   const Line best_line{win.roll_deg / kDegPerRad, win.offset_px};

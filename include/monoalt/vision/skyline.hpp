@@ -28,8 +28,8 @@ struct SkylineParams {
   int max_candidates = 8;           ///< Hough peaks refined and judged (at most 16)
   double max_score_separation = 8.0;  ///< separation counts in a candidate's score up to this
   /// A nearly parallel candidate above the best one wins if its score is at least this fraction.
-  double upper_candidate_score = 0.6;
-  double upper_candidate_step = 0.4;  ///< ... and its local step at least this fraction
+  double upper_candidate_score = 0.33;
+  double upper_candidate_strength = 0.13;  ///< ... and its step x separation at least this fraction
   double min_gradient = 4.0;        ///< weakest grid gradient that votes (grey levels per 8 px)
   double vote_saturation = 16.0;    ///< a gradient's vote is capped at this
   double inlier_tolerance_px = 3.0; ///< Tukey scale of the final fit
@@ -108,7 +108,7 @@ struct SkylineWorkspace {
   std::vector<SkylineCell> cells_;
   cv::Mat sums_;                           ///< one row of column sums
   cv::Mat grey_, blue_, texture_;          ///< float, 4-px grid
-  cv::Mat coarse_grey_, coarse_blue_, coarse_texture_;  ///< float, 8-px grid
+  cv::Mat coarse_grey_, coarse_blue_, coarse_texture_, coarse_log_texture_;  ///< float, 8-px grid
   std::vector<float> hough_;
   std::vector<HoughPeak> peaks_;
   std::vector<float> sin_, cos_;

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -76,16 +78,14 @@ TEST_P(RotatedPhoto, RollFollowsTheAppliedRotation) {
   EXPECT_LE(med, 0.5) << GetParam().file;
 }
 
+// The mountain photo's sky is its top sixth: a view that stays inside the photo at every roll
+// must be centred near the ridge (0.2) to hold sky at all; at 0.42 only the corners showed it.
 INSTANTIATE_TEST_SUITE_P(Photos, RotatedPhoto,
-                         ::testing::Values(PhotoCase{"horizon_lake_pier_dusk_1.jpg", 0.45},
-                                           PhotoCase{"horizon_desert_dunes_1.jpg", 0.58}));
-// TODO(issue 3): the detector does not meet 0.5 degree on these yet (measured median errors
-// 7.4, 8.5 and 1.5 degrees: competing boundaries such as the island outline, the forest edge
-// below the ridge and the guard rail). Disabled, not loosened; enable when the stage meets them.
-INSTANTIATE_TEST_SUITE_P(DISABLED_PhotosNotYetMet, RotatedPhoto,
                          ::testing::Values(PhotoCase{"horizon_sea_island_1.jpg", 0.5},
-                                           PhotoCase{"horizon_mountains_meadow_1.jpg", 0.42},
-                                           PhotoCase{"horizon_plain_storm_1.jpg", 0.6}));
+                                           PhotoCase{"horizon_lake_pier_dusk_1.jpg", 0.45},
+                                           PhotoCase{"horizon_mountains_meadow_1.jpg", 0.2},
+                                           PhotoCase{"horizon_plain_storm_1.jpg", 0.6},
+                                           PhotoCase{"horizon_desert_dunes_1.jpg", 0.58}));
 
 TEST(Skyline, InterlacedFieldGivesTheSameRoll) {
   const RotatableScene scene = loadScene("horizon_lake_pier_dusk_1.jpg", 0.45);
@@ -125,11 +125,10 @@ cv::Mat knownScene(double roll_deg, double offset_px) {
   return out;
 }
 
-// TODO(issue 3): two grey-only cases (-45 deg / 0 px, +30 deg / -90 px) still pick a wrong
-// boundary; disabled until the stage meets them.
-TEST(Skyline, DISABLED_KnownLineIsRecovered) {
+TEST(Skyline, KnownLineIsRecovered) {
   struct Row { double roll_deg, offset_px; };
-  const Row rows[] = {{0, 0}, {10, 40}, {-25, -60}, {40, 30}, {-45, 0}, {30, -90}};
+  const Row rows[] = {{0, 0},    {10, 40},  {-25, -60}, {40, 30},  {-45, 0},
+                      {30, -90}, {45, 90},  {-45, -90}, {-30, 90}, {20, -30}};
   SkylineParams params;
   SkylineWorkspace ws;
   for (const Row& row : rows) {
@@ -142,6 +141,7 @@ TEST(Skyline, DISABLED_KnownLineIsRecovered) {
     cv::Mat grey;
     cv::cvtColor(scene, grey, cv::COLOR_BGR2GRAY);
     const SkylineResult g = detectSkyline(grey, params, ws);
+    EXPECT_TRUE(g.valid) << row.roll_deg << " grey " << skylineStatusName(g.status);
     EXPECT_NEAR(g.roll_deg, row.roll_deg, 0.5) << "grey";
     EXPECT_NEAR(g.horizon_offset_px, row.offset_px, 2.0) << "grey";
   }
@@ -168,6 +168,85 @@ TEST(Skyline, NoHorizonIsNeverConfident) {
   cv::Mat ground;
   cv::resize(farm(cv::Rect(0, 0, 2400, 1800)), ground, {640, 480}, 0, 0, cv::INTER_AREA);
   expectNoHorizon(ground, "ground only");
+}
+
+/// `image` blended towards uniform grey, keeping `keep` of its contrast, plus sensor noise.
+cv::Mat foggy(const cv::Mat& image, double keep, std::uint64_t seed) {
+  cv::Mat f, noise(image.size(), CV_32FC3);
+  image.convertTo(f, CV_32FC3, keep, (1.0 - keep) * 128.0);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
+  f += noise;
+  f.convertTo(f, CV_8UC3);
+  return f;
+}
+
+TEST(Skyline, HeavyFogAndCoveredLensAreNotConfident) {
+  const RotatableScene scene = loadScene("horizon_lake_pier_dusk_1.jpg", 0.45);
+  ASSERT_FALSE(scene.scaled.empty());
+  const cv::Mat view = rotatedView(scene, 10.0);
+  expectNoHorizon(foggy(view, 0.05, 1), "heavy fog (5% contrast left)");
+  cv::Mat covered(480, 640, CV_8UC3);
+  cv::RNG(2).fill(covered, cv::RNG::NORMAL, 10.0, 4.0);
+  expectNoHorizon(covered, "lens covered");
+  // Thinner fog still shows the horizon where it is.
+  SkylineWorkspace ws;
+  const SkylineResult clear = detectSkyline(view, SkylineParams{}, ws);
+  const SkylineResult thin = detectSkyline(foggy(view, 0.2, 3), SkylineParams{}, ws);
+  EXPECT_TRUE(thin.valid) << skylineStatusName(thin.status);
+  EXPECT_NEAR(thin.roll_deg, clear.roll_deg, 0.5);
+}
+
+TEST(Skyline, SunAndSaturatedCloudsDoNotMoveTheLine) {
+  SkylineWorkspace ws;
+  for (const char* file : {"horizon_sea_island_1.jpg", "horizon_desert_dunes_1.jpg"}) {
+    const RotatableScene scene = loadScene(file, std::string(file).find("desert") != std::string::npos ? 0.58 : 0.5);
+    ASSERT_FALSE(scene.scaled.empty());
+    for (double applied : {-20.0, 0.0, 30.0}) {
+      cv::Mat view = rotatedView(scene, applied);
+      const SkylineResult clear = detectSkyline(view, SkylineParams{}, ws);
+      ASSERT_TRUE(clear.valid) << file;
+      // A point 150 px up the line's normal from the centre is sky in both scenes.
+      const double t = clear.roll_deg * kPi / 180.0;
+      const cv::Point up(static_cast<int>(319.5 - 150.0 * std::sin(t)), static_cast<int>(239.5 - 150.0 * std::cos(t)));
+      cv::circle(view, up, 70, cv::Scalar::all(235), cv::FILLED, cv::LINE_AA);  // glare
+      cv::circle(view, up, 28, cv::Scalar::all(255), cv::FILLED, cv::LINE_AA);  // sun disc
+      cv::ellipse(view, up + cv::Point(170, 40), {90, 30}, 0, 0, 360, cv::Scalar::all(255), cv::FILLED);  // cloud
+      cv::ellipse(view, up + cv::Point(-180, 30), {70, 25}, 20, 0, 360, cv::Scalar::all(250), cv::FILLED);
+      const SkylineResult sunny = detectSkyline(view, SkylineParams{}, ws);
+      EXPECT_TRUE(sunny.valid) << file << " " << applied << " " << skylineStatusName(sunny.status);
+      EXPECT_NEAR(sunny.roll_deg, clear.roll_deg, 0.5) << file << " " << applied;
+      EXPECT_NEAR(sunny.horizon_offset_px, clear.horizon_offset_px, 2.0) << file << " " << applied;
+    }
+  }
+}
+
+TEST(Skyline, FrameToFramePrecisionUnderSensorNoise) {
+  // The same scene with fresh sensor noise (sigma 2 grey levels) on each frame.
+  for (const char* file : {"horizon_sea_island_1.jpg", "horizon_lake_pier_dusk_1.jpg"}) {
+    const RotatableScene scene = loadScene(file, std::string(file).find("pier") != std::string::npos ? 0.45 : 0.5);
+    ASSERT_FALSE(scene.scaled.empty());
+    const cv::Mat view = rotatedView(scene, 12.0);
+    SkylineWorkspace ws;
+    std::vector<double> roll, offset;
+    for (int k = 0; k < 30; ++k) {
+      const SkylineResult r = detectSkyline(foggy(view, 1.0, 100 + k), SkylineParams{}, ws);
+      ASSERT_TRUE(r.valid) << file << " frame " << k;
+      roll.push_back(r.roll_deg);
+      offset.push_back(r.horizon_offset_px);
+    }
+    auto stddev = [](const std::vector<double>& v) {
+      double m = 0.0, q = 0.0;
+      for (double x : v) m += x;
+      m /= static_cast<double>(v.size());
+      for (double x : v) q += (x - m) * (x - m);
+      return std::sqrt(q / static_cast<double>(v.size() - 1));
+    };
+    const double sr = stddev(roll), so = stddev(offset);
+    std::printf("%s: frame-to-frame std roll %.4f deg, offset %.4f px\n", file, sr, so);
+    EXPECT_LE(sr, 0.02) << file;
+    EXPECT_LE(so, 0.1) << file;
+  }
 }
 
 TEST(Skyline, BadInputIsInvalid) {
