@@ -35,10 +35,10 @@ constexpr int kHoughSpread = 2;      // a cell votes for its gradient angle +-2 
 constexpr double kBandPx = 64.0;     // side statistics within this distance of the line
 constexpr double kGapPx = 8.0;
 constexpr int kMaxCandidates = 16;
-constexpr double kStridePx = 8.0;
+constexpr double kStridePx = 8.0;  // candidate edge search, positions along the line
 // Texture enters edge search and votes as kTextureGain * log(1 + texture): a smooth sky over a
 // field as bright as it differs by a factor in texture, not by a difference.
-constexpr float kTextureGain = 20.0f;  // candidate edge search, positions along the line
+constexpr float kTextureGain = 20.0f;
 constexpr double kFarStripPx = 96.0;
 constexpr double kNearPx = 32.0;  // ground test: the band just below a line  // sky test: the strip of the support circle farthest above       // ... and beyond this one (the boundary itself left out)
 
@@ -177,20 +177,26 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
       cg[i] = 0.25f * (g0[2 * i] + g0[2 * i + 1] + g1[2 * i] + g1[2 * i + 1]);
       cb[i] = 0.25f * (b0[2 * i] + b0[2 * i + 1] + b1[2 * i] + b1[2 * i + 1]);
       ct[i] = 0.25f * (t0[2 * i] + t0[2 * i + 1] + t1[2 * i] + t1[2 * i + 1]);
-      clt[i] = kTextureGain * std::log1p(ct[i]);
+      clt[i] = 1.0f + ct[i];
     }
   }
-  // Interleaved (grey, blueness, texture) for sampling along lines.
+  // Log texture (OpenCV's vectorised log) for votes and edge search.
+  cv::log(ws.coarse_log_texture_, ws.coarse_log_texture_);
+  ws.coarse_log_texture_ *= kTextureGain;
+  cv::add(ws.texture_, 1.0, ws.log_texture_);
+  cv::log(ws.log_texture_, ws.log_texture_);
+  ws.log_texture_ *= kTextureGain;
+  // Interleaved (grey, blueness, log texture) for sampling along lines.
   ws.features_.create(geo.ny, geo.nx, CV_32FC3);
   for (int j = 0; j < geo.ny; ++j) {
+    const float* lt = ws.log_texture_.ptr<float>(j);
     const float* g = ws.grey_.ptr<float>(j);
     const float* b = ws.blue_.ptr<float>(j);
-    const float* t = ws.texture_.ptr<float>(j);
     float* f = ws.features_.ptr<float>(j);
     for (int i = 0; i < geo.nx; ++i) {
       f[3 * i] = g[i];
       f[3 * i + 1] = b[i];
-      f[3 * i + 2] = kTextureGain * std::log1p(t[i]);
+      f[3 * i + 2] = lt[i];
     }
   }
 }

@@ -107,7 +107,7 @@ struct SkylineWorkspace {
   cv::Mat features_;                       ///< float x3 (grey, blueness, texture), 4-px grid
   std::vector<SkylineCell> cells_;
   cv::Mat sums_;                           ///< one row of column sums
-  cv::Mat grey_, blue_, texture_;          ///< float, 4-px grid
+  cv::Mat grey_, blue_, texture_, log_texture_;  ///< float, 4-px grid
   cv::Mat coarse_grey_, coarse_blue_, coarse_texture_, coarse_log_texture_;  ///< float, 8-px grid
   std::vector<float> hough_;
   std::vector<HoughPeak> peaks_;
