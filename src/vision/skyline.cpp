@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <span>
 
 #include <opencv2/core/hal/intrin.hpp>
 
@@ -227,14 +228,15 @@ struct Hough {
 
 /// Every coarse cell with a gradient votes for the lines through it within +-kHoughSpread degrees
 /// of the edge orientation, weighted by gradient and radial weight; grey and blueness both vote.
-void houghVote(const Geometry& geo, const Radial& radial, const SkylineParams& params, const Hough& h,
+void houghVote(const Geometry& geo, const Radial& radial, const SkylineParams& params, const Hough& h, bool colour,
                SkylineWorkspace& ws) {
   ws.hough_.assign(static_cast<std::size_t>(h.n_phi) * h.n_rho, 0.0f);
   const int cnx = ws.coarse_grey_.cols, cny = ws.coarse_grey_.rows;
   const float thr2 = static_cast<float>(params.min_gradient * params.min_gradient);
   const float sat = static_cast<float>(params.vote_saturation);
   const float inv_rho = static_cast<float>(1.0 / kHoughRhoPx), rho_off = static_cast<float>(h.rho_max / kHoughRhoPx + 0.5);
-  const cv::Mat* chans[3] = {&ws.coarse_grey_, &ws.coarse_blue_, &ws.coarse_log_texture_};
+  const cv::Mat* all_chans[3] = {&ws.coarse_grey_, &ws.coarse_log_texture_, &ws.coarse_blue_};
+  const std::span<const cv::Mat* const> chans(all_chans, colour ? 3 : 2);
   for (int j = 1; j + 1 < cny; ++j) {
     const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
     for (int i = 1; i + 1 < cnx; ++i) {
@@ -402,8 +404,9 @@ Line tukeyFit(const std::vector<cv::Point2d>& pts, const std::vector<double>& st
               double scale_px, Line line, std::vector<double>& w, int iterations) {
   w.resize(pts.size());
   for (int it = 0; it < iterations; ++it) {
+    const double sp = std::sin(line.phi), cp = std::cos(line.phi), inv = 1.0 / scale_px;
     for (std::size_t k = 0; k < pts.size(); ++k) {
-      const double u = residual(pts[k], line, centre) / scale_px;
+      const double u = ((pts[k].x - centre.x) * sp + (pts[k].y - centre.y) * cp - line.rho) * inv;
       w[k] = std::abs(u) < 1.0 ? strength[k] * (1.0 - u * u) * (1.0 - u * u) : 0.0;
     }
     Line next;
@@ -614,7 +617,8 @@ Line adaptiveTukeyFit(const std::vector<cv::Point2d>& pts, const std::vector<dou
   scale_px = min_scale_px;
   for (int it = 0; it < 6; ++it) {
     tmp.clear();
-    for (const cv::Point2d& p : pts) tmp.push_back(std::abs(residual(p, line, centre)));
+    const double sp = std::sin(line.phi), cp = std::cos(line.phi);
+    for (const cv::Point2d& p : pts) tmp.push_back(std::abs((p.x - centre.x) * sp + (p.y - centre.y) * cp - line.rho));
     if (tmp.empty()) break;
     std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
     scale_px = std::max(min_scale_px, 4.685 * 1.4826 * tmp[tmp.size() / 2]);
@@ -663,7 +667,7 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
     ws.sin_[k] = static_cast<float>(std::sin((h.phi0_deg + k) / kDegPerRad));
     ws.cos_[k] = static_cast<float>(std::cos((h.phi0_deg + k) / kDegPerRad));
   }
-  houghVote(geo, radial, params, h, ws);
+  houghVote(geo, radial, params, h, colour, ws);
 
   // Peaks: local maxima (3x3) in one pass, then the strongest with +-4 degrees / +-16 px apart.
   ws.peaks_.clear();
@@ -681,9 +685,14 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
       ws.peaks_.push_back({v, k, r});
     }
   }
-  std::sort(ws.peaks_.begin(), ws.peaks_.end(), [](const HoughPeak& x, const HoughPeak& y) {
+  // The strongest few are all that can be kept (NMS keeps at most max_candidates of them, and
+  // each suppresses at most a few of its neighbours).
+  const auto stronger = [](const HoughPeak& x, const HoughPeak& y) {
     return x.votes > y.votes || (x.votes == y.votes && (x.phi_bin < y.phi_bin || (x.phi_bin == y.phi_bin && x.rho_bin < y.rho_bin)));
-  });
+  };
+  const std::size_t n_sorted = std::min<std::size_t>(ws.peaks_.size(), 64);
+  std::partial_sort(ws.peaks_.begin(), ws.peaks_.begin() + static_cast<std::ptrdiff_t>(n_sorted), ws.peaks_.end(), stronger);
+  ws.peaks_.resize(n_sorted);
   ws.candidates_.clear();
   const int max_candidates = std::min(params.max_candidates, kMaxCandidates);
   std::array<HoughPeak, kMaxCandidates> kept{};
