@@ -183,10 +183,10 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
   }
   // Log texture (OpenCV's vectorised log) for votes and edge search.
   cv::log(ws.coarse_log_texture_, ws.coarse_log_texture_);
-  ws.coarse_log_texture_ *= kTextureGain;
+  ws.coarse_log_texture_.convertTo(ws.coarse_log_texture_, CV_32F, kTextureGain);
   cv::add(ws.texture_, 1.0, ws.log_texture_);
   cv::log(ws.log_texture_, ws.log_texture_);
-  ws.log_texture_ *= kTextureGain;
+  ws.log_texture_.convertTo(ws.log_texture_, CV_32F, kTextureGain);
   // Interleaved (grey, blueness, log texture) for sampling along lines.
   ws.features_.create(geo.ny, geo.nx, CV_32FC3);
   for (int j = 0; j < geo.ny; ++j) {
@@ -559,7 +559,7 @@ double sampleInput(const cv::Mat& img, double x, double y, const std::array<doub
 
 /// Sub-pixel edge points along `line` on the full-resolution input: every 4 px along the chord,
 /// the maximum of the projection's derivative across the line within +-band_px (1-px samples,
-/// each the mean of two taps along the line, parabola through the peak). Returns positions searched.
+/// parabola through the peak). Returns positions searched.
 int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial, const Line& line,
                    const std::array<double, 3>& coef, double band_px, double min_step, SkylineWorkspace& ws) {
   ws.points_.clear();
@@ -587,8 +587,7 @@ int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial
     for (int k = 0; k < n_profile; ++k) {
       const double s = k - side;
       const double x = px + s * sp, y = py + s * cp;
-      prof[k] = 0.5 * (sampleInput(img, x - 0.5 * cp, geo.toInputY(y + 0.5 * sp), coef) +
-                       sampleInput(img, x + 0.5 * cp, geo.toInputY(y - 0.5 * sp), coef));
+      prof[k] = sampleInput(img, x, geo.toInputY(y), coef);
     }
     int best_k = -1;
     double best = 0.0;
@@ -722,6 +721,8 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   std::array<LocalEdge, kMaxCandidates> cand_edges{};
   for (std::size_t c = 0; c < ws.candidates_.size(); ++c) {
     SkylineCandidate& cand = ws.candidates_[c];
+    // Far weaker peaks are not worth refining (votes are saturated, so this is about length).
+    if (cand.votes < params.min_candidate_votes * ws.candidates_[0].votes) continue;
     Line line{cand.roll_deg / kDegPerRad, cand.offset_px};
     LocalEdge le;
     int samples = 0;

@@ -26,6 +26,7 @@ struct SkylineParams {
   double support_radius_px = 0.0;
   double support_taper_px = 60.0;
   int max_candidates = 8;           ///< Hough peaks refined and judged (at most 16)
+  double min_candidate_votes = 0.15;  ///< ... of at least this fraction of the strongest peak's votes
   double max_score_separation = 8.0;  ///< separation counts in a candidate's score up to this
   /// A nearly parallel candidate above the best one wins if its score is at least this fraction.
   double upper_candidate_score = 0.33;
