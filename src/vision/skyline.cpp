@@ -462,11 +462,12 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
     }
     if (ws.foot_.size() >= max_positions) break;
     ws.foot_.push_back({px, py, wr});
+    // Grid coordinates are affine in s: start and step instead of a division per sample.
+    const double fi0 = geo.toFineI(px - side * kCellPx * sp), fj0 = geo.toFineJ(py - side * kCellPx * cp);
+    const double dfi = geo.toFineI(px + kCellPx * sp) - geo.toFineI(px), dfj = geo.toFineJ(py + kCellPx * cp) - geo.toFineJ(py);
     for (int k = 0; k < n_profile; ++k) {
-      const double s = (k - side) * kCellPx;
-      const double fi = geo.toFineI(px + s * sp), fj = geo.toFineJ(py + s * cp);
       std::array<float, 3> f3;
-      sampleBilinear3(ws.features_, fi, fj, f3);
+      sampleBilinear3(ws.features_, fi0 + k * dfi, fj0 + k * dfj, f3);
       const float g = f3[0], b = colour ? f3[1] : 0.0f, tx = f3[2];
       *prof_out++ = g;
       *prof_out++ = b;
@@ -541,18 +542,23 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
 }
 
 /// Bilinear sample of the projection coef . (B, G, R) (or of grey) of the input at input (x, y).
-double sampleInput(const cv::Mat& img, double x, double y, const std::array<double, 3>& coef) {
+inline float sampleInput(const cv::Mat& img, double x, double y, const std::array<float, 3>& coef) {
   x = std::clamp(x, 0.0, img.cols - 1.001);
   y = std::clamp(y, 0.0, img.rows - 1.001);
   const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const double fx = x - x0, fy = y - y0;
-  const double w00 = (1 - fx) * (1 - fy), w01 = fx * (1 - fy), w10 = (1 - fx) * fy, w11 = fx * fy;
+  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
   const std::uint8_t* r0 = img.ptr<std::uint8_t>(y0);
-  const std::uint8_t* r1 = img.ptr<std::uint8_t>(y0 + 1);
-  if (img.channels() == 1) return coef[0] * (w00 * r0[x0] + w01 * r0[x0 + 1] + w10 * r1[x0] + w11 * r1[x0 + 1]);
-  double v = 0.0;
+  const std::uint8_t* r1 = r0 + img.step[0];
+  if (img.channels() == 1) {
+    const float top = r0[x0] + fx * (r0[x0 + 1] - r0[x0]), bottom = r1[x0] + fx * (r1[x0 + 1] - r1[x0]);
+    return coef[0] * (top + fy * (bottom - top));
+  }
+  float v = 0.0f;
+  const int i = 3 * x0;
   for (int c = 0; c < 3; ++c) {
-    v += coef[c] * (w00 * r0[3 * x0 + c] + w01 * r0[3 * x0 + 3 + c] + w10 * r1[3 * x0 + c] + w11 * r1[3 * x0 + 3 + c]);
+    const float top = r0[i + c] + fx * (r0[i + 3 + c] - r0[i + c]);
+    const float bottom = r1[i + c] + fx * (r1[i + 3 + c] - r1[i + c]);
+    v += coef[c] * (top + fy * (bottom - top));
   }
   return v;
 }
@@ -561,7 +567,7 @@ double sampleInput(const cv::Mat& img, double x, double y, const std::array<doub
 /// the maximum of the projection's derivative across the line within +-band_px (1-px samples,
 /// parabola through the peak). Returns positions searched.
 int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial, const Line& line,
-                   const std::array<double, 3>& coef, double band_px, double min_step, SkylineWorkspace& ws) {
+                   const std::array<float, 3>& coef, double band_px, double min_step, SkylineWorkspace& ws) {
   ws.points_.clear();
   ws.strengths_.clear();
   const double sp = std::sin(line.phi), cp = std::cos(line.phi);
@@ -811,12 +817,13 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
 
   // Final fit on the full-resolution image, in the winner's own projection.
   Line line = best_line;
-  std::array<double, 3> coef{};
+  std::array<float, 3> coef{};
   (void)best_wt;
   if (colour) {
-    coef = {0.114 * best_wg + best_wb, 0.587 * best_wg, 0.299 * best_wg - best_wb};
+    coef = {static_cast<float>(0.114 * best_wg + best_wb), static_cast<float>(0.587 * best_wg),
+            static_cast<float>(0.299 * best_wg - best_wb)};
   } else {
-    coef = {best_wg >= 0.0 ? 1.0 : -1.0, 0.0, 0.0};
+    coef = {best_wg >= 0.0 ? 1.0f : -1.0f, 0.0f, 0.0f};
   }
   double scale_px = params.inlier_tolerance_px;
   // A boundary seen in texture only (grey sky over a field as bright) has no step to locate on
