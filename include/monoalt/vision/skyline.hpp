@@ -9,12 +9,25 @@ namespace monoalt::vision {
 
 /// Tuning of detectSkyline. Lengths are in full-frame pixels, levels in 8-bit grey levels.
 ///
-/// Design: straight sky/ground edges are found by a Hough vote of gradient cells, each candidate
-/// line is refined on a 4-px grid and judged by the regions either side (sky above: brighter or
-/// bluer, smoother, one colour), and the winner is refitted to sub-pixel edge positions taken
-/// from the full-resolution image. Evidence is weighted by a function of the distance from the
-/// image centre only (`support_radius_px`), so the part of the scene that decides the line turns
-/// rigidly with the camera: a rolling aircraft sees the same line turn, not a different one.
+/// Design: the horizon is taken to be the straight boundary that spans the view (an island,
+/// a treeline or a ridge stands on it; fields, roads and rails lie parallel below it).
+/// 1. Grey, blueness (B - R) and texture (log of the smaller neighbour difference) are averaged
+///    on a 4-px grid; on an 8-px grid every gradient votes for lines within +-2 degrees of its
+///    orientation (Hough, saturated votes so length counts more than contrast).
+/// 2. Each of the strongest peaks is refined on the 4-px grid in the projection of its own local
+///    contrast (so a treeline darker than the sky above and the water below is located), and
+///    scored: coverage of the support chord cubed x local separation x sky cues above
+///    (brighter, bluer, smoother) x a ground cue below (rougher than the sky far above). Of
+///    nearly as good, nearly parallel candidates the uppermost wins if its edge is not much
+///    fainter: the horizon over a guard rail.
+/// 3. The winner is refitted to sub-pixel edge points of the full-resolution image (derivative
+///    peak along the normal, parabola) by Tukey IRLS with a MAD scale.
+/// 4. Valid only with enough coverage and separation, not dark, and a smooth strip (sky) at the
+///    top of the support circle, smooth more often than the part below the line.
+/// Evidence is weighted by distance from the image centre only (`support_radius_px`), so the
+/// part of the scene that decides the line turns rigidly with the camera: a rolling aircraft
+/// sees the same line turn, not a different one. A horizon farther than support_radius_px from
+/// the centre is not looked for.
 struct SkylineParams {
   /// Full-frame pixel rows per input row: 2 for one field of an interlaced frame, 1 for a frame.
   int row_scale = 1;
