@@ -101,6 +101,13 @@ TEST(Skyline, InterlacedFieldGivesTheSameRoll) {
     const SkylineResult b = detectSkyline(field, field_params, ws);
     EXPECT_NEAR(b.roll_deg, a.roll_deg, 0.5) << applied;
     EXPECT_NEAR(b.horizon_offset_px, a.horizon_offset_px, 3.0) << applied;
+    // The bottom field (odd rows, one frame row lower) reports the same line in frame pixels.
+    cv::Mat bottom(240, 640, CV_8UC3);
+    for (int r = 0; r < 240; ++r) frame.row(2 * r + 1).copyTo(bottom.row(r));
+    field_params.row_offset_px = 1.0;
+    const SkylineResult c = detectSkyline(bottom, field_params, ws);
+    EXPECT_NEAR(c.roll_deg, a.roll_deg, 0.5) << applied;
+    EXPECT_NEAR(c.horizon_offset_px, a.horizon_offset_px, 3.0) << applied;
   }
 }
 
