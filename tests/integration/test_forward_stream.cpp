@@ -108,8 +108,7 @@ TEST(ForwardStream, KnownHorizonLineIsRecoveredAndDrivesTheRollLaw) {
   }
 }
 
-// TODO(issue 3): enabled when the skyline detector meets its photograph targets (branch skyline).
-TEST(ForwardStream, DISABLED_RolledLandscapePhotographFollowsTheSchedule) {
+TEST(ForwardStream, RolledLandscapePhotographFollowsTheSchedule) {
   const std::string dir = scratchDir("forward_photo");
   const std::string bundle = simulateWithForward(
       dir, "--horizon '" + dataPath("horizon/horizon_lake_pier_dusk_1.jpg") +
