@@ -6,6 +6,8 @@
 #include "monoalt/core/time.hpp"
 #include "monoalt/vision/field.hpp"
 
+#include <opencv2/imgproc.hpp>
+
 namespace monoalt::runtime {
 
 std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px) {
@@ -32,18 +34,19 @@ SkylineSample ForwardPipeline::process(const core::Frame& frame) {
   s.utc_s = frame.utc_s;
   s.field_utc_s = fieldTime(frame.utc_s);
   const cv::Mat& image = frame.image;
+  const bool field = params_.row_scale == 2 && image.rows >= 2;
+  const int offset = static_cast<int>(params_.row_offset_px);
+  // One field as a strided view (every other row), no copy.
+  const cv::Mat view = field ? cv::Mat(image.rows / 2, image.cols, image.type(), const_cast<uchar*>(image.ptr(offset)),
+                                       2 * image.step[0])
+                             : image;
   if (image.type() == CV_8UC2) {
-    // YUYV: the skyline works on the luma alone, which extractField takes straight.
-    vision::extractField(image, field_, grey_);
-    s.result = vision::detectSkyline(grey_, params_, workspace_);
-  } else if (params_.row_scale == 2 && image.rows >= 2) {
-    // One field as a strided view (every other row): no copy, colour kept for the sky test.
-    const int offset = static_cast<int>(params_.row_offset_px);
-    const cv::Mat field(image.rows / 2, image.cols, image.type(), const_cast<uchar*>(image.ptr(offset)),
-                        2 * image.step[0]);
-    s.result = vision::detectSkyline(field, params_, workspace_);
+    // YUYV from a capture card: colour is there, and the sky test needs it (blueness), so the
+    // field is converted to BGR rather than reduced to its luma.
+    cv::cvtColor(view, colour_, cv::COLOR_YUV2BGR_YUYV);
+    s.result = vision::detectSkyline(colour_, params_, workspace_);
   } else {
-    s.result = vision::detectSkyline(image, params_, workspace_);
+    s.result = vision::detectSkyline(view, params_, workspace_);
   }
   return s;
 }

@@ -39,7 +39,7 @@ private:
   vision::FieldParams field_;
   vision::SkylineParams params_;
   vision::SkylineWorkspace workspace_;
-  cv::Mat grey_;
+  cv::Mat colour_;  ///< YUYV input converted, reused
 };
 
 }  // namespace monoalt::runtime

@@ -1,1 +1,2 @@
-monoalt_test(test_runtime SOURCES test_settings.cpp test_telemetry.cpp LIBS monoalt::runtime LABELS unit)
+monoalt_test(test_runtime SOURCES test_settings.cpp test_telemetry.cpp test_forward_pipeline.cpp
+  LIBS monoalt::runtime monoalt::sim opencv_imgcodecs LABELS unit)

@@ -1,0 +1,90 @@
+// ForwardPipeline: a field of each forward frame, in colour whatever the camera's pixel format,
+// stamped at that field's exposure time.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "monoalt/core/time.hpp"
+#include "monoalt/runtime/forward_pipeline.hpp"
+#include "monoalt/sim/forward_camera.hpp"
+
+namespace monoalt::runtime {
+namespace {
+
+/// BGR to YUYV 4:2:2 as a capture card delivers it (BT.601, studio swing), for the test's input.
+cv::Mat toYuyv(const cv::Mat& bgr) {
+  cv::Mat out(bgr.rows, bgr.cols, CV_8UC2);
+  for (int y = 0; y < bgr.rows; ++y) {
+    for (int x = 0; x + 1 < bgr.cols; x += 2) {
+      double u = 0, v = 0;
+      for (int k = 0; k < 2; ++k) {
+        const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x + k);
+        const double r = p[2], g = p[1], b = p[0];
+        const double luma = 16 + 0.257 * r + 0.504 * g + 0.098 * b;
+        u += 128 - 0.148 * r - 0.291 * g + 0.439 * b;
+        v += 128 + 0.439 * r - 0.368 * g - 0.071 * b;
+        out.at<cv::Vec2b>(y, x + k)[0] = cv::saturate_cast<uchar>(luma);
+      }
+      out.at<cv::Vec2b>(y, x)[1] = cv::saturate_cast<uchar>(u / 2);
+      out.at<cv::Vec2b>(y, x + 1)[1] = cv::saturate_cast<uchar>(v / 2);
+    }
+  }
+  return out;
+}
+
+TEST(ForwardPipeline, YuyvFramesAreMeasuredInColourLikeBgr) {
+  const cv::Mat photo = cv::imread(std::string(MONOALT_DATA_DIR) + "/horizon/horizon_sea_island_1.jpg");
+  ASSERT_FALSE(photo.empty());
+  sim::ForwardCameraParams cam;
+  cam.interlaced = false;
+  cam.noise_sigma = 0.0;
+  Settings settings;
+  settings.finalise();
+  ForwardPipeline pipeline(settings);
+  for (const double roll : {-25.0, 0.0, 12.0, 35.0}) {
+    sim::AttitudeProfile a;
+    a.roll_bias_deg = roll;
+    const sim::ForwardCameraSimulator sim(sim::HorizonScene::photo, photo, {}, cam, a);
+    const cv::Mat bgr = sim.renderAt(0.0);
+    const SkylineSample from_bgr = pipeline.process({100.0, 0, bgr});
+    const SkylineSample from_yuyv = pipeline.process({100.0, 0, toYuyv(bgr)});
+    ASSERT_TRUE(from_bgr.result.valid) << roll;
+    EXPECT_TRUE(from_yuyv.result.valid) << roll << " " << vision::skylineStatusName(from_yuyv.result.status);
+    EXPECT_NEAR(from_yuyv.result.roll_deg, from_bgr.result.roll_deg, 0.5) << roll;
+    EXPECT_NEAR(from_yuyv.result.horizon_offset_px, from_bgr.result.horizon_offset_px, 3.0) << roll;
+  }
+}
+
+TEST(ForwardPipeline, StampsTheFieldItMeasured) {
+  Settings settings;
+  settings.finalise();
+  EXPECT_EQ(ForwardPipeline(settings).fieldTime(10.0), 10.0);
+  settings.forward.field = vision::FieldParity::bottom;
+  EXPECT_NEAR(ForwardPipeline(settings).fieldTime(10.0), 10.0 + core::kNtscFieldPeriod_s, 1e-12);
+  EXPECT_EQ(ForwardPipeline(settings).params().row_offset_px, 1.0);
+  settings.forward.interlaced = false;
+  EXPECT_EQ(ForwardPipeline(settings).fieldTime(10.0), 10.0);
+  EXPECT_EQ(ForwardPipeline(settings).params().row_scale, 1);
+}
+
+TEST(ForwardPipeline, SkylineAttitudeIsRollAndPitchFromTheOffset) {
+  SkylineSample s;
+  s.field_utc_s = 5.0;
+  s.result.valid = true;
+  s.result.roll_deg = 3.0;
+  s.result.horizon_offset_px = 500.0 * std::tan(2.0 * 3.14159265358979323846 / 180.0);  // nose up 2 deg
+  const auto fix = skylineAttitude(s, 500.0);
+  ASSERT_TRUE(fix.has_value());
+  EXPECT_EQ(fix->utc_s, 5.0);
+  EXPECT_EQ(fix->roll_deg, 3.0);
+  EXPECT_NEAR(fix->pitch_deg, 2.0, 1e-12);
+  s.result.valid = false;
+  EXPECT_FALSE(skylineAttitude(s, 500.0).has_value());
+}
+
+}  // namespace
+}  // namespace monoalt::runtime
