@@ -47,12 +47,14 @@ down:                          # downward camera and the altitude pipeline (SPEC
   calibration_table: ""        # CSV baseline_m,detected_m,actual_m (SPEC section 6); "" = none
                                # e.g. data/calibration/example_calibration.csv
 
-forward:                       # forward camera (skyline, issue 3); same camera keys as down
+forward:                       # forward camera (skyline -> roll law, attitude compensation); same camera keys as down
   width: 640
   height: 480
   interlaced: true
   field: top
   focal_length_px: 500.0
+  mount_pitch_deg: 0.0         # nose-up angle of the camera on the airframe, [-45, 45]: the level horizon is
+                               #   f tan(this) below the image centre; calibrate on the ground
 
 gps:
   speed_source: fused          # fused (Kalman filter, default) | geodesic (the paper) | receiver

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Takes docs/operator_view.png: the daemon with its operator view under Xvfb, playing a simulated
-# flight (downward) and a forward video made from a horizon photograph, with gpsd from gpsfake.
+# flight with both cameras (the forward one a horizon photograph rolled by the aircraft's
+# attitude), with gpsd from gpsfake.
 # Needs: xvfb, gpsd-clients, ffmpeg (scripts/install-deps.sh). Usage: scripts/screenshot-operator-view.sh [BUILD_DIR]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -9,12 +10,9 @@ monoalt=$build/monoalt
 work=$(mktemp -d)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
 "$monoalt" simulate --quiet --texture "$root/data/textures/aerial_construction_roads_1.jpg" --out "$work/flight" \
-  --altitude 27 --speed 12 --duration 12 --seed 11 --codec h264
-# Forward camera: a horizon photo rolled slowly (+-8 degrees), one frame per downward frame.
-ffmpeg -loglevel error -loop 1 -i "$root/data/horizon/horizon_sea_island_1.jpg" -t 12 -r 30000/1001 \
-  -vf "scale=800:600,rotate='8*PI/180*sin(2*PI*t/6)':ow=640:oh=480,format=yuv420p" -c:v libx264 -crf 18 \
-  "$work/flight/forward.mkv"
-cp "$work/flight/down.csv" "$work/flight/forward.csv"
+  --altitude 27 --speed 12 --duration 12 --seed 11 --codec h264 \
+  --horizon "$root/data/horizon/horizon_lake_pier_dusk_1.jpg" --horizon-row 0.45 --roll-amplitude 6 --roll-period 6 \
+  --pitch-amplitude 1 --pitch-period 9
 port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
 gpsfake -1 -q -c 0.0333 -P "$port" "$work/flight/gps.nmea" > "$work/gpsfake.log" 2>&1 &
 sleep 2.5

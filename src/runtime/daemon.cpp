@@ -394,7 +394,7 @@ struct Daemon::Impl {
           input.roll_utc_s = s.field_utc_s;
         }
       }
-      if (const auto fix = skylineAttitude(s, settings().forward.focal_length_px)) {
+      if (const auto fix = skylineAttitude(s, settings().forward.focal_length_px, settings().attitude.forward_mount_pitch_deg)) {
         std::lock_guard lock(attitude_mutex);
         attitude.add(*fix);
       }

@@ -10,11 +10,13 @@
 
 namespace monoalt::runtime {
 
-std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px) {
+std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px,
+                                                   double mount_pitch_deg) {
   if (!s.result.valid) return std::nullopt;
   constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
   return vision::AttitudeFix{s.field_utc_s, s.result.roll_deg,
-                             std::atan(s.result.horizon_offset_px / forward_focal_length_px) * kRadToDeg};
+                             std::atan(s.result.horizon_offset_px / forward_focal_length_px) * kRadToDeg -
+                                 mount_pitch_deg};
 }
 
 ForwardPipeline::ForwardPipeline(const Settings& settings) : params_(settings.skyline) {

@@ -282,7 +282,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
       ++summary.skyline_valid;
       input.roll_deg = r.roll_deg;
       input.roll_utc_s = k.field_utc_s;
-      attitude.add(*skylineAttitude(k, effective.forward.focal_length_px));
+      attitude.add(*skylineAttitude(k, effective.forward.focal_length_px, settings.attitude.forward_mount_pitch_deg));
       all_roll.push_back(r.roll_deg);
     } else {
       ++summary.skyline_invalid[vision::skylineStatusName(r.status)];

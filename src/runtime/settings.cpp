@@ -156,6 +156,11 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) {
                    s.attitude.max_rate_without_skyline_deg_s = toDouble(n, 0.0, 100.0);
                  }});
+    k.push_back({"forward.mount_pitch_deg",
+                 "number [-45, 45], 0: nose-up angle of the forward camera on the airframe (the level horizon "
+                 "is f tan(this) below the image centre); the skyline's pitch for attitude compensation is "
+                 "measured from it",
+                 [](const YAML::Node& n, Settings& s) { s.attitude.forward_mount_pitch_deg = toDouble(n, -45.0, 45.0); }});
     k.push_back({"down.control_height",
                  "vertical|depth, vertical: height the pitch law uses, vertical (depth x cos tilt) or the depth "
                  "along the optical axis",

@@ -21,8 +21,10 @@ struct SkylineSample {
 };
 
 /// The aircraft's roll and pitch from a valid skyline (the forward camera looks along the nose:
-/// the horizon lies f tan(pitch) below its centre), for attitude compensation; nullopt if invalid.
-std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px);
+/// the horizon lies f tan(pitch + mount) below its centre, `mount_pitch_deg` being the camera's
+/// nose-up angle on the airframe), for attitude compensation; nullopt if invalid.
+std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px,
+                                                   double mount_pitch_deg = 0.0);
 
 class ForwardPipeline {
 public:

@@ -43,6 +43,9 @@ struct AttitudeSettings {
   /// within the last second or the last rotation measured was faster than this; otherwise (the
   /// skyline lost for longer) it is measured as level and flagged.
   double max_rate_without_skyline_deg_s = 1.0;
+  /// Nose-up angle of the forward camera on the airframe: the horizon sits f tan(this) below the
+  /// image centre in level flight. Calibrate it on the ground (or in level flight).
+  double forward_mount_pitch_deg = 0.0;
 };
 
 struct Settings {
