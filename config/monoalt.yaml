@@ -53,6 +53,10 @@ forward:                       # forward camera (skyline -> roll law, attitude c
   interlaced: true
   field: top
   focal_length_px: 500.0
+  confirm_frames: 3            # skyline detections in a row before one counts, [1, 30]: a road edge on a view
+                               #   of the ground moves with the ground, a horizon does not
+  max_roll_step_deg: 5.0       # largest roll change between consecutive confirmed detections, (0, 90]
+  max_offset_step_px: 6.0      # largest horizon offset change between consecutive frames, px, (0, 500]
   mount_pitch_deg: 0.0         # nose-up angle of the camera on the airframe, [-45, 45]: the level horizon is
                                #   f tan(this) below the image centre; calibrate on the ground
 

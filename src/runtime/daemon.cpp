@@ -356,7 +356,7 @@ struct Daemon::Impl {
         attitude_arrived.wait_for(lock, stop, std::chrono::duration<double>(wait_s),
                                   [&] {
                                     // No wait while the skyline is not working (no fix lately).
-                                    return attitude.settled(field_utc) || !attitude.hasFixNear(field_utc, 0.5);
+                                    return attitude.settled(field_utc) || attitude.fixesNear(field_utc, 0.5) == 0;
                                   });
         snapshot = attitude;
         history = &snapshot;

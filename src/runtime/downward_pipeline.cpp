@@ -12,6 +12,8 @@ namespace monoalt::runtime {
 namespace {
 // How long a skyline fix or a measured rotation rate counts as recent knowledge of the attitude.
 constexpr double kBlindMemory_s = 1.0;
+// Skyline fixes within that time (of ~60 frames) that make the skyline "working" there.
+constexpr int kWorkingFixes = 10;
 }  // namespace
 
 DownwardPipeline::DownwardPipeline(const Settings& settings, gps::GroundSpeedEstimator speed,
@@ -69,7 +71,7 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
     const bool blind = attitude != nullptr && attitude_.mode == AttitudeSettings::Mode::skyline && !a1;
     const bool was_turning = t - last_rate_utc_s_ <= kBlindMemory_s &&
                              !(last_rate_deg_s_ <= attitude_.max_rate_without_skyline_deg_s);
-    if (blind && (was_turning || attitude->hasFixNear(t, kBlindMemory_s))) {
+    if (blind && (was_turning || attitude->fixesNear(t, kBlindMemory_s) >= kWorkingFixes)) {
       s = estimator_.noPair(frame.utc_s, "no skyline attitude for the pair");
       std::swap(previous_, current_);
       previous_utc_s_ = t;

@@ -1,6 +1,7 @@
 // Forward pipeline: one field of each forward frame, in colour where the camera gives colour.
 #include "monoalt/runtime/forward_pipeline.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "monoalt/core/time.hpp"
@@ -19,7 +20,7 @@ std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, doubl
                                  mount_pitch_deg};
 }
 
-ForwardPipeline::ForwardPipeline(const Settings& settings) : params_(settings.skyline) {
+ForwardPipeline::ForwardPipeline(const Settings& settings) : gate_(settings.skyline_gate), params_(settings.skyline) {
   field_.interlaced = settings.forward.interlaced;
   field_.field = settings.forward.field;
   params_.row_scale = vision::rowScale(field_);
@@ -49,6 +50,27 @@ SkylineSample ForwardPipeline::process(const core::Frame& frame) {
     s.result = vision::detectSkyline(colour_, params_, workspace_);
   } else {
     s.result = vision::detectSkyline(view, params_, workspace_);
+  }
+  // Persistence: consecutive plausible detections that move like a horizon, not like the ground.
+  const vision::SkylineResult& r = s.result;
+  const bool plausible = r.valid && std::abs(r.roll_deg) <= gate_.max_abs_roll_deg;
+  if (plausible && !recent_.empty()) {
+    const Recent& last = recent_.back();
+    const double frames = std::max(1.0, (s.field_utc_s - last.utc_s) / core::kNtscFramePeriod_s);
+    const bool steady = s.field_utc_s > last.utc_s && frames < 1.5 &&
+                        std::abs(r.roll_deg - last.roll_deg) <= gate_.max_roll_step_deg * frames &&
+                        std::abs(r.horizon_offset_px - last.offset_px) <= gate_.max_offset_step_px * frames;
+    if (!steady) recent_.clear();
+  }
+  if (plausible) {
+    recent_.push_back({s.field_utc_s, r.roll_deg, r.horizon_offset_px});
+    if (static_cast<int>(recent_.size()) > gate_.confirm_frames) recent_.erase(recent_.begin());
+  } else {
+    recent_.clear();
+  }
+  if (r.valid && static_cast<int>(recent_.size()) < gate_.confirm_frames) {
+    s.result.valid = false;
+    s.unconfirmed = true;
   }
   return s;
 }

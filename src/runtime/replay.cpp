@@ -285,7 +285,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
       attitude.add(*skylineAttitude(k, effective.forward.focal_length_px, settings.attitude.forward_mount_pitch_deg));
       all_roll.push_back(r.roll_deg);
     } else {
-      ++summary.skyline_invalid[vision::skylineStatusName(r.status)];
+      ++summary.skyline_invalid[k.unconfirmed ? "not confirmed by the frames before" : vision::skylineStatusName(r.status)];
     }
     tick(frame.utc_s);
     fwd_t.push_back(frame.utc_s - t0);

@@ -156,6 +156,16 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) {
                    s.attitude.max_rate_without_skyline_deg_s = toDouble(n, 0.0, 100.0);
                  }});
+    k.push_back({"forward.confirm_frames",
+                 "int [1, 30], 3: skyline detections in a row (moving like a horizon) before one counts",
+                 [](const YAML::Node& n, Settings& s) { s.skyline_gate.confirm_frames = toInt(n, 1, 30); }});
+    k.push_back({"forward.max_roll_step_deg",
+                 "number (0, 90], 5: largest roll change between consecutive frames of a confirmed skyline",
+                 [](const YAML::Node& n, Settings& s) { s.skyline_gate.max_roll_step_deg = toDouble(n, 1e-3, 90.0); }});
+    k.push_back({"forward.max_offset_step_px",
+                 "number (0, 500], 6: largest horizon offset change between consecutive frames (the ground "
+                 "moves, the horizon does not)",
+                 [](const YAML::Node& n, Settings& s) { s.skyline_gate.max_offset_step_px = toDouble(n, 1e-3, 500.0); }});
     k.push_back({"forward.mount_pitch_deg",
                  "number [-45, 45], 0: nose-up angle of the forward camera on the airframe (the level horizon "
                  "is f tan(this) below the image centre); the skyline's pitch for attitude compensation is "

@@ -77,9 +77,9 @@ bool AttitudeHistory::settled(double utc_s) const {
   return !fixes_.empty() && fixes_.back().utc_s > utc_s + params_.half_window_s;
 }
 
-bool AttitudeHistory::hasFixNear(double utc_s, double within_s) const {
-  return std::any_of(fixes_.begin(), fixes_.end(),
-                     [&](const AttitudeFix& f) { return std::abs(f.utc_s - utc_s) <= within_s; });
+int AttitudeHistory::fixesNear(double utc_s, double within_s) const {
+  return static_cast<int>(std::count_if(fixes_.begin(), fixes_.end(),
+                                        [&](const AttitudeFix& f) { return std::abs(f.utc_s - utc_s) <= within_s; }));
 }
 
 std::optional<Attitude> AttitudeHistory::at(double utc_s) const {

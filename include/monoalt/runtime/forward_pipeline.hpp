@@ -9,6 +9,7 @@
 #include "monoalt/vision/skyline.hpp"
 
 #include <optional>
+#include <vector>
 
 namespace monoalt::runtime {
 
@@ -18,6 +19,8 @@ struct SkylineSample {
   double utc_s = core::kNaN;        ///< the frame's time (its first field), as in forward.csv
   double field_utc_s = core::kNaN;  ///< exposure time of the field the skyline was found in
   vision::SkylineResult result;
+  /// The detector found a line but the previous frames do not confirm it (result.valid is false).
+  bool unconfirmed = false;
 };
 
 /// The aircraft's roll and pitch from a valid skyline (the forward camera looks along the nose:
@@ -38,7 +41,12 @@ public:
   [[nodiscard]] const vision::SkylineParams& params() const { return params_; }
 
 private:
+  struct Recent {
+    double utc_s, roll_deg, offset_px;
+  };
   vision::FieldParams field_;
+  SkylineGate gate_;
+  std::vector<Recent> recent_;  ///< the last plausible detections in a row, oldest first
   vision::SkylineParams params_;
   vision::SkylineWorkspace workspace_;
   cv::Mat colour_;  ///< YUYV input converted, reused

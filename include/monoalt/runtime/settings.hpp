@@ -31,6 +31,15 @@ struct CameraSettings {
   cv::Point2d principal_point_px{319.5, 239.5};
 };
 
+/// A horizon is real only if it persists: a straight road edge or roof line on a view of the
+/// ground can look like one for a frame or two, but it moves with the ground, not like a horizon.
+struct SkylineGate {
+  int confirm_frames = 3;            ///< detections in a row before the skyline counts (1: every one)
+  double max_roll_step_deg = 5.0;    ///< per 1/29.97 s between consecutive detections (150 deg/s)
+  double max_offset_step_px = 6.0;   ///< per 1/29.97 s (0.7 degree of pitch at f = 500 px)
+  double max_abs_roll_deg = 60.0;    ///< beyond the flight envelope (+-45) is not a horizon
+};
+
 /// Attitude compensation of the downward motion (issue 6; beyond the paper).
 struct AttitudeSettings {
   enum class Mode { skyline, off };
@@ -54,6 +63,7 @@ struct Settings {
   vision::MotionParams motion;
   vision::SkylineParams skyline;  ///< row geometry follows `forward` (ForwardPipeline)
   AttitudeSettings attitude;
+  SkylineGate skyline_gate;
   altitude::AltitudeParams altitude;
   std::string calibration_table_path;  ///< empty: no calibration table
   gps::GroundSpeedParams speed;

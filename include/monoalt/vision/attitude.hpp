@@ -66,8 +66,8 @@ public:
   [[nodiscard]] std::optional<std::pair<Attitude, Attitude>> between(double t0_s, double t1_s) const;
   /// True once fixes later than utc_s + half_window_s have arrived: at(utc_s) is then final.
   [[nodiscard]] bool settled(double utc_s) const;
-  /// True if a fix lies within `within_s` of utc_s: the skyline is working around then.
-  [[nodiscard]] bool hasFixNear(double utc_s, double within_s) const;
+  /// Fixes within `within_s` of utc_s: how well the skyline is working around then.
+  [[nodiscard]] int fixesNear(double utc_s, double within_s) const;
   [[nodiscard]] const AttitudeSmoothingParams& params() const { return params_; }
 
 private:

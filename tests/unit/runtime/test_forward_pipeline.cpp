@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -43,6 +44,7 @@ TEST(ForwardPipeline, YuyvFramesAreMeasuredInColourLikeBgr) {
   cam.interlaced = false;
   cam.noise_sigma = 0.0;
   Settings settings;
+  settings.skyline_gate.confirm_frames = 1;  // single frames here; persistence is tested below
   settings.finalise();
   ForwardPipeline pipeline(settings);
   for (const double roll : {-25.0, 0.0, 12.0, 35.0}) {
@@ -57,6 +59,40 @@ TEST(ForwardPipeline, YuyvFramesAreMeasuredInColourLikeBgr) {
     EXPECT_NEAR(from_yuyv.result.roll_deg, from_bgr.result.roll_deg, 0.5) << roll;
     EXPECT_NEAR(from_yuyv.result.horizon_offset_px, from_bgr.result.horizon_offset_px, 3.0) << roll;
   }
+}
+
+/// Frames of a line scene whose horizon follows `offset_px(k)` at a fixed roll.
+std::vector<SkylineSample> runLine(double roll_deg, double pitch_rate_deg_s, int frames) {
+  const cv::Mat sky = cv::imread(std::string(MONOALT_DATA_DIR) + "/horizon/horizon_sea_island_1.jpg");
+  const cv::Mat ground = cv::imread(std::string(MONOALT_DATA_DIR) + "/textures/aerial_farm_road_nir_1.jpg");
+  sim::ForwardCameraParams cam;
+  cam.start_utc_s = 0.0;
+  sim::AttitudeProfile a;
+  a.roll_bias_deg = roll_deg;
+  // A slow sinusoid whose slope at t = 0 is the pitch rate.
+  if (pitch_rate_deg_s != 0.0) a.pitch = {{pitch_rate_deg_s * 1000.0 / (2.0 * 3.14159265358979323846), 1000.0, 0.0}};
+  const sim::ForwardCameraSimulator sim(sim::HorizonScene::line, sky, ground, cam, a);
+  Settings settings;
+  settings.finalise();
+  ForwardPipeline pipeline(settings);
+  std::vector<SkylineSample> out;
+  for (int k = 0; k < frames; ++k) out.push_back(pipeline.process({sim.frameUtc(k), k, sim.renderFrame(k)}));
+  return out;
+}
+
+TEST(ForwardPipeline, AHorizonCountsOnceItHasPersistedThreeFrames) {
+  const std::vector<SkylineSample> steady = runLine(10.0, 0.0, 6);
+  EXPECT_FALSE(steady[0].result.valid);
+  EXPECT_TRUE(steady[0].unconfirmed);
+  EXPECT_FALSE(steady[1].result.valid);
+  for (std::size_t k = 2; k < steady.size(); ++k) {
+    EXPECT_TRUE(steady[k].result.valid) << k;
+    EXPECT_NEAR(steady[k].result.roll_deg, 10.0, 0.1);
+  }
+  // A line beyond the flight envelope, or one that sweeps 10 px a frame (35 deg/s of pitch at
+  // f = 500 px, the speed of ground texture, not of a horizon), never counts.
+  for (const SkylineSample& s : runLine(66.0, 0.0, 5)) EXPECT_FALSE(s.result.valid);
+  for (const SkylineSample& s : runLine(5.0, 34.0, 6)) EXPECT_FALSE(s.result.valid) << s.result.horizon_offset_px;
 }
 
 TEST(ForwardPipeline, StampsTheFieldItMeasured) {
