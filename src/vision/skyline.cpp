@@ -107,39 +107,82 @@ void addRow(const std::uint8_t* src, std::uint16_t* sum, int n) {
   for (; k < n; ++k) sum[k] = static_cast<std::uint16_t>(sum[k] + src[k]);
 }
 
+/// sum[k] = src[k] (the first row of a cell, so the sums need no clearing).
+void setRow(const std::uint8_t* src, std::uint16_t* sum, int n) {
+  int k = 0;
+#if CV_SIMD128
+  for (; k + 16 <= n; k += 16) {
+    cv::v_uint16x8 lo, hi;
+    cv::v_expand(cv::v_load(src + k), lo, hi);
+    cv::v_store(sum + k, lo);
+    cv::v_store(sum + k + 8, hi);
+  }
+#endif
+  for (; k < n; ++k) sum[k] = src[k];
+}
+
+#if CV_SIMD128
+/// Sums of 4 consecutive lanes of a and of b: (a0+..+a3, a4+..+a7, b0+..+b3, b4+..+b7), exact
+/// for lanes up to 4095 (at most 4 rows of 8-bit pixels here).
+inline cv::v_float32x4 quadSums(const cv::v_uint16x8& a, const cv::v_uint16x8& b) {
+  const cv::v_int16x8 ones = cv::v_setall_s16(1);
+  const cv::v_int32x4 pa = cv::v_dotprod(cv::v_reinterpret_as_s16(a), ones);
+  const cv::v_int32x4 pb = cv::v_dotprod(cv::v_reinterpret_as_s16(b), ones);
+  return cv::v_cvt_f32(cv::v_dotprod(cv::v_pack(pa, pb), ones));
+}
+#endif
+
 /// Grey and blueness (B - R) averaged over fine cells, and their texture (mean |gradient|).
 void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& ws) {
+  static_assert(kCellPx == 4, "the cell sums below add 4 pixels");
   const int ch = image.channels();
   const bool colour = ch == 3;
   ws.grey_.create(geo.ny, geo.nx, CV_32F);
   ws.blue_.create(geo.ny, geo.nx, CV_32F);
   ws.texture_.create(geo.ny, geo.nx, CV_32F);
-  const int row_len = geo.nx * geo.fxi * ch;
+  const int row_len = geo.nx * kCellPx * ch;
   ws.sums_.create(1, row_len, CV_16U);
-  const float inv_area = 1.0f / static_cast<float>(geo.fxi * geo.fyi);
+  const float inv_area = 1.0f / static_cast<float>(kCellPx * geo.fyi);
   for (int j = 0; j < geo.ny; ++j) {
     std::uint16_t* sum = ws.sums_.ptr<std::uint16_t>(0);
-    std::fill(sum, sum + row_len, std::uint16_t{0});
-    for (int r = 0; r < geo.fyi; ++r) addRow(image.ptr<std::uint8_t>(j * geo.fyi + r), sum, row_len);
+    setRow(image.ptr<std::uint8_t>(j * geo.fyi), sum, row_len);
+    for (int r = 1; r < geo.fyi; ++r) addRow(image.ptr<std::uint8_t>(j * geo.fyi + r), sum, row_len);
     float* g = ws.grey_.ptr<float>(j);
     float* b = ws.blue_.ptr<float>(j);
-    for (int i = 0; i < geo.nx; ++i) {
-      const std::uint16_t* p = sum + i * geo.fxi * ch;
+    int i = 0;
+#if CV_SIMD128
+    const cv::v_float32x4 va = cv::v_setall_f32(inv_area);
+    if (colour) {
+      const cv::v_float32x4 kb = cv::v_setall_f32(0.114f), kg = cv::v_setall_f32(0.587f), kr = cv::v_setall_f32(0.299f);
+      for (; i + 4 <= geo.nx; i += 4) {
+        const std::uint16_t* p = sum + i * kCellPx * 3;
+        cv::v_uint16x8 b0, g0, r0, b1, g1, r1;
+        cv::v_load_deinterleave(p, b0, g0, r0);
+        cv::v_load_deinterleave(p + 24, b1, g1, r1);
+        const cv::v_float32x4 fb = quadSums(b0, b1) * va, fg = quadSums(g0, g1) * va, fr = quadSums(r0, r1) * va;
+        cv::v_store(g + i, kb * fb + kg * fg + kr * fr);
+        cv::v_store(b + i, fb - fr);
+      }
+    } else {
+      const cv::v_float32x4 zero = cv::v_setzero_f32();
+      for (; i + 4 <= geo.nx; i += 4) {
+        const std::uint16_t* p = sum + i * kCellPx;
+        cv::v_store(g + i, quadSums(cv::v_load(p), cv::v_load(p + 8)) * va);
+        cv::v_store(b + i, zero);
+      }
+    }
+#endif
+    for (; i < geo.nx; ++i) {
       if (colour) {
-        int bb = 0, gg = 0, rr = 0;
-        for (int q = 0; q < geo.fxi; ++q) {
-          bb += p[3 * q];
-          gg += p[3 * q + 1];
-          rr += p[3 * q + 2];
-        }
+        const std::uint16_t* p = sum + i * kCellPx * 3;
+        const int bb = p[0] + p[3] + p[6] + p[9], gg = p[1] + p[4] + p[7] + p[10], rr = p[2] + p[5] + p[8] + p[11];
         const float fb = static_cast<float>(bb) * inv_area, fg = static_cast<float>(gg) * inv_area;
         const float fr = static_cast<float>(rr) * inv_area;
         g[i] = 0.114f * fb + 0.587f * fg + 0.299f * fr;
         b[i] = fb - fr;
       } else {
-        int v = 0;
-        for (int q = 0; q < geo.fxi; ++q) v += p[q];
-        g[i] = static_cast<float>(v) * inv_area;
+        const std::uint16_t* p = sum + i * kCellPx;
+        g[i] = static_cast<float>(p[0] + p[1] + p[2] + p[3]) * inv_area;
         b[i] = 0.0f;
       }
     }
@@ -149,13 +192,24 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
     const float* mid = ws.grey_.ptr<float>(j);
     const float* down = ws.grey_.ptr<float>(std::min(j + 1, geo.ny - 1));
     float* t = ws.texture_.ptr<float>(j);
-    for (int i = 0; i < geo.nx; ++i) {
+    // The smaller difference on each axis: texture has both neighbours differ, a single step
+    // edge only one, so edges neither look textured nor shift texture boundaries.
+    const auto cellTexture = [&](int i) {
       const int il = std::max(i - 1, 0), ir = std::min(i + 1, geo.nx - 1);
-      // The smaller difference on each axis: texture has both neighbours differ, a single step
-      // edge only one, so edges neither look textured nor shift texture boundaries.
       const float c = mid[i];
-      t[i] = std::min(std::abs(mid[ir] - c), std::abs(c - mid[il])) + std::min(std::abs(down[i] - c), std::abs(c - up[i]));
+      return std::min(std::abs(mid[ir] - c), std::abs(c - mid[il])) + std::min(std::abs(down[i] - c), std::abs(c - up[i]));
+    };
+    t[0] = cellTexture(0);
+    int i = 1;
+#if CV_SIMD128
+    for (; i + 4 < geo.nx; i += 4) {
+      const cv::v_float32x4 c = cv::v_load(mid + i);
+      const cv::v_float32x4 h = cv::v_min(cv::v_abs(cv::v_load(mid + i + 1) - c), cv::v_abs(c - cv::v_load(mid + i - 1)));
+      const cv::v_float32x4 v = cv::v_min(cv::v_abs(cv::v_load(down + i) - c), cv::v_abs(c - cv::v_load(up + i)));
+      cv::v_store(t + i, h + v);
     }
+#endif
+    for (; i < geo.nx; ++i) t[i] = cellTexture(i);
   }
   // Coarse grid: 2x2 fine cells.
   const int cnx = geo.nx / 2, cny = geo.ny / 2;
@@ -188,18 +242,8 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
   cv::log(ws.log_texture_, ws.log_texture_);
   ws.log_texture_.convertTo(ws.log_texture_, CV_32F, kTextureGain);
   // Interleaved (grey, blueness, log texture) for sampling along lines.
-  ws.features_.create(geo.ny, geo.nx, CV_32FC3);
-  for (int j = 0; j < geo.ny; ++j) {
-    const float* lt = ws.log_texture_.ptr<float>(j);
-    const float* g = ws.grey_.ptr<float>(j);
-    const float* b = ws.blue_.ptr<float>(j);
-    float* f = ws.features_.ptr<float>(j);
-    for (int i = 0; i < geo.nx; ++i) {
-      f[3 * i] = g[i];
-      f[3 * i + 1] = b[i];
-      f[3 * i + 2] = lt[i];
-    }
-  }
+  const cv::Mat planes[3] = {ws.grey_, ws.blue_, ws.log_texture_};
+  cv::merge(planes, 3, ws.features_);
 }
 
 /// Coarse cells with their position relative to the centre and radial weight (zero-weight cells
