@@ -250,7 +250,9 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
 /// left out), for the side statistics of many lines.
 void buildCellTable(const Geometry& geo, const Radial& radial, SkylineWorkspace& ws) {
   ws.cells_.clear();
+  ws.cell_rows_.clear();
   for (int j = 0; j < ws.coarse_grey_.rows; ++j) {
+    ws.cell_rows_.push_back(static_cast<int>(ws.cells_.size()));
     const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
     const float* g = ws.coarse_grey_.ptr<float>(j);
     const float* b = ws.coarse_blue_.ptr<float>(j);
@@ -262,6 +264,52 @@ void buildCellTable(const Geometry& geo, const Radial& radial, SkylineWorkspace&
       ws.cells_.push_back({x, y, w, g[i], b[i], t[i]});
     }
   }
+  ws.cell_rows_.push_back(static_cast<int>(ws.cells_.size()));
+}
+
+/// Index ranges [first, last) into cells_ that hold every cell of `row` whose signed distance
+/// c.x * sp + c.y * cp - rho may lie in one of `intervals` (widened by a cell, so rounding never
+/// drops one), sorted and merged: visiting them visits the cells that can count in the order of
+/// the whole table, so sums over them equal the sums over the whole table exactly.
+struct IndexRange {
+  int first, last;
+};
+int rowRanges(const SkylineWorkspace& ws, int row, float sp, float cp, float rho,
+              std::span<const std::array<float, 2>> intervals, std::array<IndexRange, 4>& out) {
+  const int first = ws.cell_rows_[row], last = ws.cell_rows_[row + 1];
+  if (first >= last) return 0;
+  const SkylineCell& c0 = ws.cells_[first];
+  const float d0 = c0.x * sp + c0.y * cp - rho;
+  const float dk = static_cast<float>(2 * kCellPx) * sp;  // change of d per cell along the row
+  const int n = last - first;
+  int m = 0;
+  for (const std::array<float, 2>& iv : intervals) {
+    const float lo = iv[0] - 1.0f, hi = iv[1] + 1.0f;
+    int k0 = 0, k1 = n;
+    if (std::abs(dk) < 1e-3f) {
+      if (d0 < lo - 1.0f || d0 > hi + 1.0f) continue;
+    } else {
+      float a = (lo - d0) / dk, b = (hi - d0) / dk;
+      if (a > b) std::swap(a, b);
+      if (b < -1.0f || a > static_cast<float>(n) + 1.0f) continue;
+      k0 = std::max(0, static_cast<int>(std::floor(std::max(a, -2.0f))) - 1);
+      k1 = std::min(n, static_cast<int>(std::ceil(std::min(b, static_cast<float>(n) + 2.0f))) + 2);
+    }
+    if (k0 >= k1) continue;
+    out[m++] = {first + k0, first + k1};
+  }
+  for (int q = 1; q < m; ++q) {  // insertion sort of at most 3
+    for (int r = q; r > 0 && out[r].first < out[r - 1].first; --r) std::swap(out[r], out[r - 1]);
+  }
+  int merged = 0;
+  for (int q = 0; q < m; ++q) {
+    if (merged > 0 && out[q].first <= out[merged - 1].last) {
+      out[merged - 1].last = std::max(out[merged - 1].last, out[q].last);
+    } else {
+      out[merged++] = out[q];
+    }
+  }
+  return merged;
 }
 
 struct Hough {
@@ -330,7 +378,12 @@ Sides sideStats(const Radial& radial, const Line& line, const SkylineWorkspace& 
   const float far_limit = static_cast<float>(-(radial.r_zero + line.rho) + kFarStripPx);
   double sg_a = 0, sg_b = 0, sb_a = 0, sb_b = 0, qg_a = 0, qg_b = 0, qb_a = 0, qb_b = 0, st_a = 0, st_b = 0;
   double n_near = 0, st_near = 0, n_far = 0, st_far = 0;
-  for (const SkylineCell& c : ws.cells_) {
+  // Only cells in the far strip or within the bands either side count.
+  constexpr float kInf = 1e30f;
+  const std::array<std::array<float, 2>, 3> intervals{{{-kInf, std::min(far_limit, -static_cast<float>(kGapPx))},
+                                                       {-static_cast<float>(kBandPx), -static_cast<float>(kGapPx)},
+                                                       {static_cast<float>(kGapPx), static_cast<float>(kBandPx)}}};
+  const auto add = [&](const SkylineCell& c) {
     const float d = c.x * sp + c.y * cp - rho;
     if (d < -static_cast<float>(kGapPx) && d <= far_limit) {
       n_far += c.w;
@@ -340,7 +393,7 @@ Sides sideStats(const Radial& radial, const Line& line, const SkylineWorkspace& 
       st_near += c.w * c.t;
     }
     const float ad = std::abs(d);
-    if (ad < static_cast<float>(kGapPx) || ad > static_cast<float>(kBandPx)) continue;
+    if (ad < static_cast<float>(kGapPx) || ad > static_cast<float>(kBandPx)) return;
     const double w = c.w;
     if (d < 0) {
       s.n_a += w;
@@ -356,6 +409,13 @@ Sides sideStats(const Radial& radial, const Line& line, const SkylineWorkspace& 
       sb_b += w * c.b;
       qb_b += w * c.b * c.b;
       st_b += w * c.t;
+    }
+  };
+  std::array<IndexRange, 4> ranges{};
+  for (int row = 0; row + 1 < static_cast<int>(ws.cell_rows_.size()); ++row) {
+    const int n_ranges = rowRanges(ws, row, sp, cp, rho, intervals, ranges);
+    for (int q = 0; q < n_ranges; ++q) {
+      for (int ci = ranges[q].first; ci < ranges[q].last; ++ci) add(ws.cells_[ci]);
     }
   }
   s.t_near_b = n_near > 0 ? st_near / n_near : 0.0;
