@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cfloat>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -312,6 +313,23 @@ int rowRanges(const SkylineWorkspace& ws, int row, float sp, float cp, float rho
   return merged;
 }
 
+/// Angle of (x, y) in degrees, [0, 360): the polynomial of cv::fastAtan2 (error under 0.01
+/// degree) inlined, so the votes land in the same bins without a library call per gradient.
+inline float atanDeg(float y, float x) {
+  constexpr float kDeg = static_cast<float>(kDegPerRad);
+  constexpr float p1 = 0.9997878412794807f * kDeg, p3 = -0.3258083974640975f * kDeg;
+  constexpr float p5 = 0.1555786518463281f * kDeg, p7 = -0.04432655554792128f * kDeg;
+  const float ax = std::abs(x), ay = std::abs(y);
+  const bool flat = ax >= ay;
+  const float c = flat ? ay / (ax + static_cast<float>(DBL_EPSILON)) : ax / (ay + static_cast<float>(DBL_EPSILON));
+  const float c2 = c * c;
+  const float poly = (((p7 * c2 + p5) * c2 + p3) * c2 + p1) * c;
+  float a = flat ? poly : 90.0f - poly;
+  if (x < 0) a = 180.0f - a;
+  if (y < 0) a = 360.0f - a;
+  return a;
+}
+
 struct Hough {
   int n_phi = 0, n_rho = 0;
   double phi0_deg = 0.0;   // angle of bin 0
@@ -328,25 +346,58 @@ void houghVote(const Geometry& geo, const Radial& radial, const SkylineParams& p
   const float sat = static_cast<float>(params.vote_saturation);
   const float inv_rho = static_cast<float>(1.0 / kHoughRhoPx), rho_off = static_cast<float>(h.rho_max / kHoughRhoPx + 0.5);
   const cv::Mat* all_chans[3] = {&ws.coarse_grey_, &ws.coarse_log_texture_, &ws.coarse_blue_};
-  const std::span<const cv::Mat* const> chans(all_chans, colour ? 3 : 2);
+  const int n_chans = colour ? 3 : 2;
+  // Per row: each channel's gradient (gx, gy, squared magnitude) for every cell, vectorised.
+  ws.gradients_.resize(static_cast<std::size_t>(9) * cnx);
+  float* grad[3][3];
+  for (int c = 0; c < 3; ++c) {
+    for (int q = 0; q < 3; ++q) grad[c][q] = ws.gradients_.data() + static_cast<std::size_t>(3 * c + q) * cnx;
+  }
   for (int j = 1; j + 1 < cny; ++j) {
+    for (int c = 0; c < n_chans; ++c) {
+      const float* up = all_chans[c]->ptr<float>(j - 1);
+      const float* mid = all_chans[c]->ptr<float>(j);
+      const float* down = all_chans[c]->ptr<float>(j + 1);
+      float* gxr = grad[c][0];
+      float* gyr = grad[c][1];
+      float* m2r = grad[c][2];
+      // Sobel / 8: a step of d grey levels between neighbouring cells gives |g| = d.
+      const auto sobel = [&](int i) {
+        gxr[i] = 0.125f * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
+        gyr[i] = 0.125f * ((down[i - 1] + 2 * down[i] + down[i + 1]) - (up[i - 1] + 2 * up[i] + up[i + 1]));
+        m2r[i] = gxr[i] * gxr[i] + gyr[i] * gyr[i];
+      };
+      int i = 1;
+#if CV_SIMD128
+      const cv::v_float32x4 eighth = cv::v_setall_f32(0.125f), two = cv::v_setall_f32(2.0f);
+      for (; i + 5 <= cnx; i += 4) {
+        const cv::v_float32x4 ul = cv::v_load(up + i - 1), uc = cv::v_load(up + i), ur = cv::v_load(up + i + 1);
+        const cv::v_float32x4 ml = cv::v_load(mid + i - 1), mr = cv::v_load(mid + i + 1);
+        const cv::v_float32x4 dl = cv::v_load(down + i - 1), dc = cv::v_load(down + i), dr = cv::v_load(down + i + 1);
+        const cv::v_float32x4 gx = eighth * ((ur + two * mr + dr) - (ul + two * ml + dl));
+        const cv::v_float32x4 gy = eighth * ((dl + two * dc + dr) - (ul + two * uc + ur));
+        cv::v_store(gxr + i, gx);
+        cv::v_store(gyr + i, gy);
+        cv::v_store(m2r + i, gx * gx + gy * gy);
+      }
+#endif
+      for (; i + 1 < cnx; ++i) sobel(i);
+    }
     const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
     for (int i = 1; i + 1 < cnx; ++i) {
-      const float x = static_cast<float>(0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x);
       float w = -1.0f;  // radial weight, computed once a channel votes
-      for (const cv::Mat* chan : chans) {
-        const float* up = chan->ptr<float>(j - 1);
-        const float* mid = chan->ptr<float>(j);
-        const float* down = chan->ptr<float>(j + 1);
-        // Sobel / 8: a step of d grey levels between neighbouring cells gives |g| = d.
-        const float gx = 0.125f * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
-        const float gy = 0.125f * ((down[i - 1] + 2 * down[i] + down[i + 1]) - (up[i - 1] + 2 * up[i] + up[i + 1]));
-        const float m2 = gx * gx + gy * gy;
+      float x = 0.0f;
+      for (int c = 0; c < n_chans; ++c) {
+        const float m2 = grad[c][2][i];
         if (m2 < thr2) continue;
-        if (w < 0.0f) w = static_cast<float>(radial(x, y));
+        const float gx = grad[c][0][i], gy = grad[c][1][i];
+        if (w < 0.0f) {
+          x = static_cast<float>(0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x);
+          w = static_cast<float>(radial(x, y));
+        }
         if (w <= 0.0f) break;
-        // Line normal along the gradient, oriented downward; fastAtan2 gives [0, 360).
-        float phi_deg = cv::fastAtan2(gy >= 0 ? gx : -gx, std::abs(gy));
+        // Line normal along the gradient, oriented downward, in (-180, 180].
+        float phi_deg = atanDeg(gy >= 0 ? gx : -gx, std::abs(gy));
         if (phi_deg > 180.0f) phi_deg -= 360.0f;
         const int centre_bin = static_cast<int>(std::floor(phi_deg - static_cast<float>(h.phi0_deg) + 0.5f));
         // Saturated: a line's votes count its length more than its contrast (a faint horizon

@@ -125,6 +125,7 @@ struct SkylineWorkspace {
   cv::Mat grey_, blue_, texture_, log_texture_;  ///< float, 4-px grid
   cv::Mat coarse_grey_, coarse_blue_, coarse_texture_, coarse_log_texture_;  ///< float, 8-px grid
   std::vector<float> hough_;
+  std::vector<float> gradients_;           ///< one coarse row's (gx, gy, |g|^2) per channel
   std::vector<HoughPeak> peaks_;
   std::vector<float> sin_, cos_;
   std::vector<SkylineCandidate> candidates_;
