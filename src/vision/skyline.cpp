@@ -620,23 +620,25 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
     // Grid coordinates are affine in s: start and step instead of a division per sample.
     const double fi0 = geo.toFineI(px - side * kCellPx * sp), fj0 = geo.toFineJ(py - side * kCellPx * cp);
     const double dfi = geo.toFineI(px + kCellPx * sp) - geo.toFineI(px), dfj = geo.toFineJ(py + kCellPx * cp) - geo.toFineJ(py);
+    float* const pr = prof_out;
     for (int k = 0; k < n_profile; ++k) {
       std::array<float, 3> f3;
       sampleBilinear3(ws.features_, fi0 + k * dfi, fj0 + k * dfj, f3);
-      const float g = f3[0], b = colour ? f3[1] : 0.0f, tx = f3[2];
-      *prof_out++ = g;
-      *prof_out++ = b;
-      *prof_out++ = tx;
-      if (k - side >= 1 && k - side <= 5) {
-        sum_gb += wr * g;
-        sum_bb += wr * b;
-        sum_tb += wr * tx;
-        n += wr;
-      } else if (side - k >= 1 && side - k <= 5) {
-        sum_ga += wr * g;
-        sum_ba += wr * b;
-        sum_ta += wr * tx;
-      }
+      *prof_out++ = f3[0];
+      *prof_out++ = colour ? f3[1] : 0.0f;
+      *prof_out++ = f3[2];
+    }
+    // Local side means over 1-5 cells either side.
+    for (int k = side + 1; k <= side + 5; ++k) {
+      sum_gb += wr * pr[3 * k];
+      sum_bb += wr * pr[3 * k + 1];
+      sum_tb += wr * pr[3 * k + 2];
+      n += wr;
+    }
+    for (int k = side - 5; k <= side - 1; ++k) {
+      sum_ga += wr * pr[3 * k];
+      sum_ba += wr * pr[3 * k + 1];
+      sum_ta += wr * pr[3 * k + 2];
     }
   }
   const int samples = static_cast<int>(ws.foot_.size());
@@ -664,21 +666,22 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
     const float* pr = ws.profiles_.data() + static_cast<std::size_t>(q) * n_profile * 3;
     for (int k = 0; k < n_profile; ++k) {
       prof[k] = static_cast<float>(wg * pr[3 * k] + wb * pr[3 * k + 1] + wt * pr[3 * k + 2]);
-      const int d = k - side;
-      if (d >= 1 && d <= 5) {
-        var_sum += ws.foot_[q].z * (prof[k] - mean_b) * (prof[k] - mean_b);
-        var_n += ws.foot_[q].z;
-      } else if (d <= -1 && d >= -5) {
-        var_sum += ws.foot_[q].z * (prof[k] - mean_a) * (prof[k] - mean_a);
-        var_n += ws.foot_[q].z;
-      }
+    }
+    const double z = ws.foot_[q].z;
+    for (int k = side - 5; k <= side - 1; ++k) {
+      var_sum += z * (prof[k] - mean_a) * (prof[k] - mean_a);
+      var_n += z;
+    }
+    for (int k = side + 1; k <= side + 5; ++k) {
+      var_sum += z * (prof[k] - mean_b) * (prof[k] - mean_b);
+      var_n += z;
     }
     // Step between samples k-1 and k, two either side; the side above positive.
+    for (int k = 2; k + 1 < n_profile; ++k) step[k] = 0.5f * ((prof[k - 1] + prof[k - 2]) - (prof[k] + prof[k + 1]));
     int best_k = -1;
     float best = 0.0f;
-    for (int k = 2; k + 1 < n_profile; ++k) {
-      step[k] = 0.5f * ((prof[k - 1] + prof[k - 2]) - (prof[k] + prof[k + 1]));
-      if (k >= 3 && k + 2 < n_profile && std::abs(k - side) <= band && step[k] > best) {
+    for (int k = std::max(3, side - band); k <= std::min(n_profile - 3, side + band); ++k) {
+      if (step[k] > best) {
         best = step[k];
         best_k = k;
       }
@@ -750,11 +753,11 @@ int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial
       const double x = px + s * sp, y = py + s * cp;
       prof[k] = sampleInput(img, x, geo.toInputY(y), coef);
     }
+    for (int k = 1; k + 1 < n_profile; ++k) der[k] = prof[k - 1] - prof[k + 1];  // above minus below, over 2 px
     int best_k = -1;
     double best = 0.0;
-    for (int k = 1; k + 1 < n_profile; ++k) {
-      der[k] = prof[k - 1] - prof[k + 1];  // above minus below, over 2 px
-      if (k >= 2 && k + 2 < n_profile && std::abs(k - side) <= band && der[k] > best) {
+    for (int k = std::max(2, side - band); k <= std::min(n_profile - 3, side + band); ++k) {
+      if (der[k] > best) {
         best = der[k];
         best_k = k;
       }
