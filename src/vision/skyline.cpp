@@ -399,7 +399,9 @@ void houghVote(const Geometry& geo, const Radial& radial, const SkylineParams& p
         // Line normal along the gradient, oriented downward, in (-180, 180].
         float phi_deg = atanDeg(gy >= 0 ? gx : -gx, std::abs(gy));
         if (phi_deg > 180.0f) phi_deg -= 360.0f;
-        const int centre_bin = static_cast<int>(std::floor(phi_deg - static_cast<float>(h.phi0_deg) + 0.5f));
+        const float bin_pos = phi_deg - static_cast<float>(h.phi0_deg) + 0.5f;
+        int centre_bin = static_cast<int>(bin_pos);  // floor, without a libm call
+        if (static_cast<float>(centre_bin) > bin_pos) --centre_bin;
         // Saturated: a line's votes count its length more than its contrast (a faint horizon
         // against a bright guard rail).
         const float vote = std::min(std::sqrt(m2), sat) * w;
