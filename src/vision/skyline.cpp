@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cfloat>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -107,39 +108,82 @@ void addRow(const std::uint8_t* src, std::uint16_t* sum, int n) {
   for (; k < n; ++k) sum[k] = static_cast<std::uint16_t>(sum[k] + src[k]);
 }
 
+/// sum[k] = src[k] (the first row of a cell, so the sums need no clearing).
+void setRow(const std::uint8_t* src, std::uint16_t* sum, int n) {
+  int k = 0;
+#if CV_SIMD128
+  for (; k + 16 <= n; k += 16) {
+    cv::v_uint16x8 lo, hi;
+    cv::v_expand(cv::v_load(src + k), lo, hi);
+    cv::v_store(sum + k, lo);
+    cv::v_store(sum + k + 8, hi);
+  }
+#endif
+  for (; k < n; ++k) sum[k] = src[k];
+}
+
+#if CV_SIMD128
+/// Sums of 4 consecutive lanes of a and of b: (a0+..+a3, a4+..+a7, b0+..+b3, b4+..+b7), exact
+/// for lanes up to 4095 (at most 4 rows of 8-bit pixels here).
+inline cv::v_float32x4 quadSums(const cv::v_uint16x8& a, const cv::v_uint16x8& b) {
+  const cv::v_int16x8 ones = cv::v_setall_s16(1);
+  const cv::v_int32x4 pa = cv::v_dotprod(cv::v_reinterpret_as_s16(a), ones);
+  const cv::v_int32x4 pb = cv::v_dotprod(cv::v_reinterpret_as_s16(b), ones);
+  return cv::v_cvt_f32(cv::v_dotprod(cv::v_pack(pa, pb), ones));
+}
+#endif
+
 /// Grey and blueness (B - R) averaged over fine cells, and their texture (mean |gradient|).
 void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& ws) {
+  static_assert(kCellPx == 4, "the cell sums below add 4 pixels");
   const int ch = image.channels();
   const bool colour = ch == 3;
   ws.grey_.create(geo.ny, geo.nx, CV_32F);
   ws.blue_.create(geo.ny, geo.nx, CV_32F);
   ws.texture_.create(geo.ny, geo.nx, CV_32F);
-  const int row_len = geo.nx * geo.fxi * ch;
+  const int row_len = geo.nx * kCellPx * ch;
   ws.sums_.create(1, row_len, CV_16U);
-  const float inv_area = 1.0f / static_cast<float>(geo.fxi * geo.fyi);
+  const float inv_area = 1.0f / static_cast<float>(kCellPx * geo.fyi);
   for (int j = 0; j < geo.ny; ++j) {
     std::uint16_t* sum = ws.sums_.ptr<std::uint16_t>(0);
-    std::fill(sum, sum + row_len, std::uint16_t{0});
-    for (int r = 0; r < geo.fyi; ++r) addRow(image.ptr<std::uint8_t>(j * geo.fyi + r), sum, row_len);
+    setRow(image.ptr<std::uint8_t>(j * geo.fyi), sum, row_len);
+    for (int r = 1; r < geo.fyi; ++r) addRow(image.ptr<std::uint8_t>(j * geo.fyi + r), sum, row_len);
     float* g = ws.grey_.ptr<float>(j);
     float* b = ws.blue_.ptr<float>(j);
-    for (int i = 0; i < geo.nx; ++i) {
-      const std::uint16_t* p = sum + i * geo.fxi * ch;
+    int i = 0;
+#if CV_SIMD128
+    const cv::v_float32x4 va = cv::v_setall_f32(inv_area);
+    if (colour) {
+      const cv::v_float32x4 kb = cv::v_setall_f32(0.114f), kg = cv::v_setall_f32(0.587f), kr = cv::v_setall_f32(0.299f);
+      for (; i + 4 <= geo.nx; i += 4) {
+        const std::uint16_t* p = sum + i * kCellPx * 3;
+        cv::v_uint16x8 b0, g0, r0, b1, g1, r1;
+        cv::v_load_deinterleave(p, b0, g0, r0);
+        cv::v_load_deinterleave(p + 24, b1, g1, r1);
+        const cv::v_float32x4 fb = quadSums(b0, b1) * va, fg = quadSums(g0, g1) * va, fr = quadSums(r0, r1) * va;
+        cv::v_store(g + i, kb * fb + kg * fg + kr * fr);
+        cv::v_store(b + i, fb - fr);
+      }
+    } else {
+      const cv::v_float32x4 zero = cv::v_setzero_f32();
+      for (; i + 4 <= geo.nx; i += 4) {
+        const std::uint16_t* p = sum + i * kCellPx;
+        cv::v_store(g + i, quadSums(cv::v_load(p), cv::v_load(p + 8)) * va);
+        cv::v_store(b + i, zero);
+      }
+    }
+#endif
+    for (; i < geo.nx; ++i) {
       if (colour) {
-        int bb = 0, gg = 0, rr = 0;
-        for (int q = 0; q < geo.fxi; ++q) {
-          bb += p[3 * q];
-          gg += p[3 * q + 1];
-          rr += p[3 * q + 2];
-        }
+        const std::uint16_t* p = sum + i * kCellPx * 3;
+        const int bb = p[0] + p[3] + p[6] + p[9], gg = p[1] + p[4] + p[7] + p[10], rr = p[2] + p[5] + p[8] + p[11];
         const float fb = static_cast<float>(bb) * inv_area, fg = static_cast<float>(gg) * inv_area;
         const float fr = static_cast<float>(rr) * inv_area;
         g[i] = 0.114f * fb + 0.587f * fg + 0.299f * fr;
         b[i] = fb - fr;
       } else {
-        int v = 0;
-        for (int q = 0; q < geo.fxi; ++q) v += p[q];
-        g[i] = static_cast<float>(v) * inv_area;
+        const std::uint16_t* p = sum + i * kCellPx;
+        g[i] = static_cast<float>(p[0] + p[1] + p[2] + p[3]) * inv_area;
         b[i] = 0.0f;
       }
     }
@@ -149,13 +193,24 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
     const float* mid = ws.grey_.ptr<float>(j);
     const float* down = ws.grey_.ptr<float>(std::min(j + 1, geo.ny - 1));
     float* t = ws.texture_.ptr<float>(j);
-    for (int i = 0; i < geo.nx; ++i) {
+    // The smaller difference on each axis: texture has both neighbours differ, a single step
+    // edge only one, so edges neither look textured nor shift texture boundaries.
+    const auto cellTexture = [&](int i) {
       const int il = std::max(i - 1, 0), ir = std::min(i + 1, geo.nx - 1);
-      // The smaller difference on each axis: texture has both neighbours differ, a single step
-      // edge only one, so edges neither look textured nor shift texture boundaries.
       const float c = mid[i];
-      t[i] = std::min(std::abs(mid[ir] - c), std::abs(c - mid[il])) + std::min(std::abs(down[i] - c), std::abs(c - up[i]));
+      return std::min(std::abs(mid[ir] - c), std::abs(c - mid[il])) + std::min(std::abs(down[i] - c), std::abs(c - up[i]));
+    };
+    t[0] = cellTexture(0);
+    int i = 1;
+#if CV_SIMD128
+    for (; i + 4 < geo.nx; i += 4) {
+      const cv::v_float32x4 c = cv::v_load(mid + i);
+      const cv::v_float32x4 h = cv::v_min(cv::v_abs(cv::v_load(mid + i + 1) - c), cv::v_abs(c - cv::v_load(mid + i - 1)));
+      const cv::v_float32x4 v = cv::v_min(cv::v_abs(cv::v_load(down + i) - c), cv::v_abs(c - cv::v_load(up + i)));
+      cv::v_store(t + i, h + v);
     }
+#endif
+    for (; i < geo.nx; ++i) t[i] = cellTexture(i);
   }
   // Coarse grid: 2x2 fine cells.
   const int cnx = geo.nx / 2, cny = geo.ny / 2;
@@ -188,25 +243,17 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
   cv::log(ws.log_texture_, ws.log_texture_);
   ws.log_texture_.convertTo(ws.log_texture_, CV_32F, kTextureGain);
   // Interleaved (grey, blueness, log texture) for sampling along lines.
-  ws.features_.create(geo.ny, geo.nx, CV_32FC3);
-  for (int j = 0; j < geo.ny; ++j) {
-    const float* lt = ws.log_texture_.ptr<float>(j);
-    const float* g = ws.grey_.ptr<float>(j);
-    const float* b = ws.blue_.ptr<float>(j);
-    float* f = ws.features_.ptr<float>(j);
-    for (int i = 0; i < geo.nx; ++i) {
-      f[3 * i] = g[i];
-      f[3 * i + 1] = b[i];
-      f[3 * i + 2] = lt[i];
-    }
-  }
+  const cv::Mat planes[3] = {ws.grey_, ws.blue_, ws.log_texture_};
+  cv::merge(planes, 3, ws.features_);
 }
 
 /// Coarse cells with their position relative to the centre and radial weight (zero-weight cells
 /// left out), for the side statistics of many lines.
 void buildCellTable(const Geometry& geo, const Radial& radial, SkylineWorkspace& ws) {
   ws.cells_.clear();
+  ws.cell_rows_.clear();
   for (int j = 0; j < ws.coarse_grey_.rows; ++j) {
+    ws.cell_rows_.push_back(static_cast<int>(ws.cells_.size()));
     const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
     const float* g = ws.coarse_grey_.ptr<float>(j);
     const float* b = ws.coarse_blue_.ptr<float>(j);
@@ -218,6 +265,69 @@ void buildCellTable(const Geometry& geo, const Radial& radial, SkylineWorkspace&
       ws.cells_.push_back({x, y, w, g[i], b[i], t[i]});
     }
   }
+  ws.cell_rows_.push_back(static_cast<int>(ws.cells_.size()));
+}
+
+/// Index ranges [first, last) into cells_ that hold every cell of `row` whose signed distance
+/// c.x * sp + c.y * cp - rho may lie in one of `intervals` (widened by a cell, so rounding never
+/// drops one), sorted and merged: visiting them visits the cells that can count in the order of
+/// the whole table, so sums over them equal the sums over the whole table exactly.
+struct IndexRange {
+  int first, last;
+};
+int rowRanges(const SkylineWorkspace& ws, int row, float sp, float cp, float rho,
+              std::span<const std::array<float, 2>> intervals, std::array<IndexRange, 4>& out) {
+  const int first = ws.cell_rows_[row], last = ws.cell_rows_[row + 1];
+  if (first >= last) return 0;
+  const SkylineCell& c0 = ws.cells_[first];
+  const float d0 = c0.x * sp + c0.y * cp - rho;
+  const float dk = static_cast<float>(2 * kCellPx) * sp;  // change of d per cell along the row
+  const int n = last - first;
+  int m = 0;
+  for (const std::array<float, 2>& iv : intervals) {
+    const float lo = iv[0] - 1.0f, hi = iv[1] + 1.0f;
+    int k0 = 0, k1 = n;
+    if (std::abs(dk) < 1e-3f) {
+      if (d0 < lo - 1.0f || d0 > hi + 1.0f) continue;
+    } else {
+      float a = (lo - d0) / dk, b = (hi - d0) / dk;
+      if (a > b) std::swap(a, b);
+      if (b < -1.0f || a > static_cast<float>(n) + 1.0f) continue;
+      k0 = std::max(0, static_cast<int>(std::floor(std::max(a, -2.0f))) - 1);
+      k1 = std::min(n, static_cast<int>(std::ceil(std::min(b, static_cast<float>(n) + 2.0f))) + 2);
+    }
+    if (k0 >= k1) continue;
+    out[m++] = {first + k0, first + k1};
+  }
+  for (int q = 1; q < m; ++q) {  // insertion sort of at most 3
+    for (int r = q; r > 0 && out[r].first < out[r - 1].first; --r) std::swap(out[r], out[r - 1]);
+  }
+  int merged = 0;
+  for (int q = 0; q < m; ++q) {
+    if (merged > 0 && out[q].first <= out[merged - 1].last) {
+      out[merged - 1].last = std::max(out[merged - 1].last, out[q].last);
+    } else {
+      out[merged++] = out[q];
+    }
+  }
+  return merged;
+}
+
+/// Angle of (x, y) in degrees, [0, 360): the polynomial of cv::fastAtan2 (error under 0.01
+/// degree) inlined, so the votes land in the same bins without a library call per gradient.
+inline float atanDeg(float y, float x) {
+  constexpr float kDeg = static_cast<float>(kDegPerRad);
+  constexpr float p1 = 0.9997878412794807f * kDeg, p3 = -0.3258083974640975f * kDeg;
+  constexpr float p5 = 0.1555786518463281f * kDeg, p7 = -0.04432655554792128f * kDeg;
+  const float ax = std::abs(x), ay = std::abs(y);
+  const bool flat = ax >= ay;
+  const float c = flat ? ay / (ax + static_cast<float>(DBL_EPSILON)) : ax / (ay + static_cast<float>(DBL_EPSILON));
+  const float c2 = c * c;
+  const float poly = (((p7 * c2 + p5) * c2 + p3) * c2 + p1) * c;
+  float a = flat ? poly : 90.0f - poly;
+  if (x < 0) a = 180.0f - a;
+  if (y < 0) a = 360.0f - a;
+  return a;
 }
 
 struct Hough {
@@ -236,27 +346,62 @@ void houghVote(const Geometry& geo, const Radial& radial, const SkylineParams& p
   const float sat = static_cast<float>(params.vote_saturation);
   const float inv_rho = static_cast<float>(1.0 / kHoughRhoPx), rho_off = static_cast<float>(h.rho_max / kHoughRhoPx + 0.5);
   const cv::Mat* all_chans[3] = {&ws.coarse_grey_, &ws.coarse_log_texture_, &ws.coarse_blue_};
-  const std::span<const cv::Mat* const> chans(all_chans, colour ? 3 : 2);
+  const int n_chans = colour ? 3 : 2;
+  // Per row: each channel's gradient (gx, gy, squared magnitude) for every cell, vectorised.
+  ws.gradients_.resize(static_cast<std::size_t>(9) * cnx);
+  float* grad[3][3];
+  for (int c = 0; c < 3; ++c) {
+    for (int q = 0; q < 3; ++q) grad[c][q] = ws.gradients_.data() + static_cast<std::size_t>(3 * c + q) * cnx;
+  }
   for (int j = 1; j + 1 < cny; ++j) {
+    for (int c = 0; c < n_chans; ++c) {
+      const float* up = all_chans[c]->ptr<float>(j - 1);
+      const float* mid = all_chans[c]->ptr<float>(j);
+      const float* down = all_chans[c]->ptr<float>(j + 1);
+      float* gxr = grad[c][0];
+      float* gyr = grad[c][1];
+      float* m2r = grad[c][2];
+      // Sobel / 8: a step of d grey levels between neighbouring cells gives |g| = d.
+      const auto sobel = [&](int i) {
+        gxr[i] = 0.125f * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
+        gyr[i] = 0.125f * ((down[i - 1] + 2 * down[i] + down[i + 1]) - (up[i - 1] + 2 * up[i] + up[i + 1]));
+        m2r[i] = gxr[i] * gxr[i] + gyr[i] * gyr[i];
+      };
+      int i = 1;
+#if CV_SIMD128
+      const cv::v_float32x4 eighth = cv::v_setall_f32(0.125f), two = cv::v_setall_f32(2.0f);
+      for (; i + 5 <= cnx; i += 4) {
+        const cv::v_float32x4 ul = cv::v_load(up + i - 1), uc = cv::v_load(up + i), ur = cv::v_load(up + i + 1);
+        const cv::v_float32x4 ml = cv::v_load(mid + i - 1), mr = cv::v_load(mid + i + 1);
+        const cv::v_float32x4 dl = cv::v_load(down + i - 1), dc = cv::v_load(down + i), dr = cv::v_load(down + i + 1);
+        const cv::v_float32x4 gx = eighth * ((ur + two * mr + dr) - (ul + two * ml + dl));
+        const cv::v_float32x4 gy = eighth * ((dl + two * dc + dr) - (ul + two * uc + ur));
+        cv::v_store(gxr + i, gx);
+        cv::v_store(gyr + i, gy);
+        cv::v_store(m2r + i, gx * gx + gy * gy);
+      }
+#endif
+      for (; i + 1 < cnx; ++i) sobel(i);
+    }
     const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
     for (int i = 1; i + 1 < cnx; ++i) {
-      const float x = static_cast<float>(0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x);
       float w = -1.0f;  // radial weight, computed once a channel votes
-      for (const cv::Mat* chan : chans) {
-        const float* up = chan->ptr<float>(j - 1);
-        const float* mid = chan->ptr<float>(j);
-        const float* down = chan->ptr<float>(j + 1);
-        // Sobel / 8: a step of d grey levels between neighbouring cells gives |g| = d.
-        const float gx = 0.125f * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
-        const float gy = 0.125f * ((down[i - 1] + 2 * down[i] + down[i + 1]) - (up[i - 1] + 2 * up[i] + up[i + 1]));
-        const float m2 = gx * gx + gy * gy;
+      float x = 0.0f;
+      for (int c = 0; c < n_chans; ++c) {
+        const float m2 = grad[c][2][i];
         if (m2 < thr2) continue;
-        if (w < 0.0f) w = static_cast<float>(radial(x, y));
+        const float gx = grad[c][0][i], gy = grad[c][1][i];
+        if (w < 0.0f) {
+          x = static_cast<float>(0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x);
+          w = static_cast<float>(radial(x, y));
+        }
         if (w <= 0.0f) break;
-        // Line normal along the gradient, oriented downward; fastAtan2 gives [0, 360).
-        float phi_deg = cv::fastAtan2(gy >= 0 ? gx : -gx, std::abs(gy));
+        // Line normal along the gradient, oriented downward, in (-180, 180].
+        float phi_deg = atanDeg(gy >= 0 ? gx : -gx, std::abs(gy));
         if (phi_deg > 180.0f) phi_deg -= 360.0f;
-        const int centre_bin = static_cast<int>(std::floor(phi_deg - static_cast<float>(h.phi0_deg) + 0.5f));
+        const float bin_pos = phi_deg - static_cast<float>(h.phi0_deg) + 0.5f;
+        int centre_bin = static_cast<int>(bin_pos);  // floor, without a libm call
+        if (static_cast<float>(centre_bin) > bin_pos) --centre_bin;
         // Saturated: a line's votes count its length more than its contrast (a faint horizon
         // against a bright guard rail).
         const float vote = std::min(std::sqrt(m2), sat) * w;
@@ -286,7 +431,12 @@ Sides sideStats(const Radial& radial, const Line& line, const SkylineWorkspace& 
   const float far_limit = static_cast<float>(-(radial.r_zero + line.rho) + kFarStripPx);
   double sg_a = 0, sg_b = 0, sb_a = 0, sb_b = 0, qg_a = 0, qg_b = 0, qb_a = 0, qb_b = 0, st_a = 0, st_b = 0;
   double n_near = 0, st_near = 0, n_far = 0, st_far = 0;
-  for (const SkylineCell& c : ws.cells_) {
+  // Only cells in the far strip or within the bands either side count.
+  constexpr float kInf = 1e30f;
+  const std::array<std::array<float, 2>, 3> intervals{{{-kInf, std::min(far_limit, -static_cast<float>(kGapPx))},
+                                                       {-static_cast<float>(kBandPx), -static_cast<float>(kGapPx)},
+                                                       {static_cast<float>(kGapPx), static_cast<float>(kBandPx)}}};
+  const auto add = [&](const SkylineCell& c) {
     const float d = c.x * sp + c.y * cp - rho;
     if (d < -static_cast<float>(kGapPx) && d <= far_limit) {
       n_far += c.w;
@@ -296,7 +446,7 @@ Sides sideStats(const Radial& radial, const Line& line, const SkylineWorkspace& 
       st_near += c.w * c.t;
     }
     const float ad = std::abs(d);
-    if (ad < static_cast<float>(kGapPx) || ad > static_cast<float>(kBandPx)) continue;
+    if (ad < static_cast<float>(kGapPx) || ad > static_cast<float>(kBandPx)) return;
     const double w = c.w;
     if (d < 0) {
       s.n_a += w;
@@ -312,6 +462,13 @@ Sides sideStats(const Radial& radial, const Line& line, const SkylineWorkspace& 
       sb_b += w * c.b;
       qb_b += w * c.b * c.b;
       st_b += w * c.t;
+    }
+  };
+  std::array<IndexRange, 4> ranges{};
+  for (int row = 0; row + 1 < static_cast<int>(ws.cell_rows_.size()); ++row) {
+    const int n_ranges = rowRanges(ws, row, sp, cp, rho, intervals, ranges);
+    for (int q = 0; q < n_ranges; ++q) {
+      for (int ci = ranges[q].first; ci < ranges[q].last; ++ci) add(ws.cells_[ci]);
     }
   }
   s.t_near_b = n_near > 0 ? st_near / n_near : 0.0;
@@ -465,23 +622,25 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
     // Grid coordinates are affine in s: start and step instead of a division per sample.
     const double fi0 = geo.toFineI(px - side * kCellPx * sp), fj0 = geo.toFineJ(py - side * kCellPx * cp);
     const double dfi = geo.toFineI(px + kCellPx * sp) - geo.toFineI(px), dfj = geo.toFineJ(py + kCellPx * cp) - geo.toFineJ(py);
+    float* const pr = prof_out;
     for (int k = 0; k < n_profile; ++k) {
       std::array<float, 3> f3;
       sampleBilinear3(ws.features_, fi0 + k * dfi, fj0 + k * dfj, f3);
-      const float g = f3[0], b = colour ? f3[1] : 0.0f, tx = f3[2];
-      *prof_out++ = g;
-      *prof_out++ = b;
-      *prof_out++ = tx;
-      if (k - side >= 1 && k - side <= 5) {
-        sum_gb += wr * g;
-        sum_bb += wr * b;
-        sum_tb += wr * tx;
-        n += wr;
-      } else if (side - k >= 1 && side - k <= 5) {
-        sum_ga += wr * g;
-        sum_ba += wr * b;
-        sum_ta += wr * tx;
-      }
+      *prof_out++ = f3[0];
+      *prof_out++ = colour ? f3[1] : 0.0f;
+      *prof_out++ = f3[2];
+    }
+    // Local side means over 1-5 cells either side.
+    for (int k = side + 1; k <= side + 5; ++k) {
+      sum_gb += wr * pr[3 * k];
+      sum_bb += wr * pr[3 * k + 1];
+      sum_tb += wr * pr[3 * k + 2];
+      n += wr;
+    }
+    for (int k = side - 5; k <= side - 1; ++k) {
+      sum_ga += wr * pr[3 * k];
+      sum_ba += wr * pr[3 * k + 1];
+      sum_ta += wr * pr[3 * k + 2];
     }
   }
   const int samples = static_cast<int>(ws.foot_.size());
@@ -509,21 +668,22 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
     const float* pr = ws.profiles_.data() + static_cast<std::size_t>(q) * n_profile * 3;
     for (int k = 0; k < n_profile; ++k) {
       prof[k] = static_cast<float>(wg * pr[3 * k] + wb * pr[3 * k + 1] + wt * pr[3 * k + 2]);
-      const int d = k - side;
-      if (d >= 1 && d <= 5) {
-        var_sum += ws.foot_[q].z * (prof[k] - mean_b) * (prof[k] - mean_b);
-        var_n += ws.foot_[q].z;
-      } else if (d <= -1 && d >= -5) {
-        var_sum += ws.foot_[q].z * (prof[k] - mean_a) * (prof[k] - mean_a);
-        var_n += ws.foot_[q].z;
-      }
+    }
+    const double z = ws.foot_[q].z;
+    for (int k = side - 5; k <= side - 1; ++k) {
+      var_sum += z * (prof[k] - mean_a) * (prof[k] - mean_a);
+      var_n += z;
+    }
+    for (int k = side + 1; k <= side + 5; ++k) {
+      var_sum += z * (prof[k] - mean_b) * (prof[k] - mean_b);
+      var_n += z;
     }
     // Step between samples k-1 and k, two either side; the side above positive.
+    for (int k = 2; k + 1 < n_profile; ++k) step[k] = 0.5f * ((prof[k - 1] + prof[k - 2]) - (prof[k] + prof[k + 1]));
     int best_k = -1;
     float best = 0.0f;
-    for (int k = 2; k + 1 < n_profile; ++k) {
-      step[k] = 0.5f * ((prof[k - 1] + prof[k - 2]) - (prof[k] + prof[k + 1]));
-      if (k >= 3 && k + 2 < n_profile && std::abs(k - side) <= band && step[k] > best) {
+    for (int k = std::max(3, side - band); k <= std::min(n_profile - 3, side + band); ++k) {
+      if (step[k] > best) {
         best = step[k];
         best_k = k;
       }
@@ -595,11 +755,11 @@ int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial
       const double x = px + s * sp, y = py + s * cp;
       prof[k] = sampleInput(img, x, geo.toInputY(y), coef);
     }
+    for (int k = 1; k + 1 < n_profile; ++k) der[k] = prof[k - 1] - prof[k + 1];  // above minus below, over 2 px
     int best_k = -1;
     double best = 0.0;
-    for (int k = 1; k + 1 < n_profile; ++k) {
-      der[k] = prof[k - 1] - prof[k + 1];  // above minus below, over 2 px
-      if (k >= 2 && k + 2 < n_profile && std::abs(k - side) <= band && der[k] > best) {
+    for (int k = std::max(2, side - band); k <= std::min(n_profile - 3, side + band); ++k) {
+      if (der[k] > best) {
         best = der[k];
         best_k = k;
       }
