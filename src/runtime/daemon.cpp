@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <deque>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <set>
@@ -269,6 +270,10 @@ struct Daemon::Impl {
 
   void captureLoop(StreamState& st, const std::stop_token& stop) {
     const std::string key = st.name + " camera";
+    // Across reopens: a stream's times only move on (a file source reopened after a fault starts
+    // again from its first frame; those frames were seen, and a bundle must not go back in time).
+    double last_utc = -std::numeric_limits<double>::infinity();
+    std::size_t stale = 0;
     while (!stop.stop_requested()) {
       std::unique_ptr<capture::FrameSource> source;
       try {
@@ -280,6 +285,14 @@ struct Daemon::Impl {
         for (;;) {
           core::Frame frame;  // a fresh image per frame: queue, recorder and view share it
           if (!source->next(frame)) break;
+          if (!(frame.utc_s > last_utc)) {
+            if (stale++ == 0) {
+              spdlog::warn("{}: frame {} at utc {:.6f} is not after the last one ({:.6f}): skipped", st.name,
+                           frame.index, frame.utc_s, last_utc);
+            }
+            continue;
+          }
+          last_utc = frame.utc_s;
           const auto arrival = Clock::now();
           st.arrived(arrival);
           alarms.clear(key, frame.utc_s);

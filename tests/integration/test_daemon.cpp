@@ -31,10 +31,14 @@ using namespace std::chrono_literals;
 constexpr double kAltitudeTimeout_s = 0.5;  // failsafe.altitude_timeout_s default
 constexpr double kTick_s = 0.05;            // control loop period (20 ms) with scheduling margin
 
-/// The simulated flight, made once: 12 s at 30 m over a textured town, H.264 (cheap to decode).
+/// The simulated flight, made once per test process: 12 s at 30 m over a textured town, H.264
+/// (cheap to decode). Each test has its own copy: ctest runs each test in its own process, and
+/// a shared one could be rewritten under a running daemon.
 const std::string& flightBundle() {
   static const std::string dir = [] {
-    const std::string d = scratchDir("daemon_flight") + "/flight";
+    const std::string d =
+        scratchDir(std::string("daemon_flight_") + ::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+        "/flight";
     const CommandResult r = runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_construction_roads_1.jpg") +
                                        "' --out '" + d + "' --altitude 30 --speed 12 --duration 12 --seed 11 --codec h264");
     EXPECT_EQ(r.exit_code, 0) << r.output;
