@@ -151,6 +151,29 @@ void BM_MatchFast(benchmark::State& state, std::int64_t target) {
   state.counters["blocks"] = static_cast<double>(c.tiles.size());
 }
 
+/// The production matcher (dispatched target, image-wide sums, no hint) on the first field pair of
+/// each track, all its feature blocks: the roads pair prunes well, the soft farm (near-infrared)
+/// and fine repetitive town pairs are the hard ones.
+void BM_MatchScene(benchmark::State& state, std::size_t scene) {
+  const auto& t = tracks(kFormats[0])[scene];
+  const vision::MotionParams mp = paramsFor(kFormats[0]);
+  cv::Mat previous, current;
+  vision::extractField(t.frames[0], mp.field, previous);
+  vision::extractField(t.frames[1], mp.field, current);
+  std::vector<vision::BlockTile> tiles;
+  vision::selectFeatureBlocks(current, mp.features, tiles);
+  std::erase_if(tiles, [](const vision::BlockTile& b) { return !b.feature; });
+  vision::MatchWorkspace ws;
+  vision::BlockSums sums;
+  for (auto _ : state) {
+    sums.build(previous);
+    for (const auto& b : tiles) {
+      benchmark::DoNotOptimize(vision::matchBlock(current, previous, sums, b.x, b.y, mp.search(), ws));
+    }
+  }
+  state.counters["blocks"] = static_cast<double>(tiles.size());
+}
+
 /// The whole downward pipeline as replay and the daemon run it: each frame's field is extracted
 /// once and paired with the last one (field extraction, feature blocks, matching, sub-pixel,
 /// trust, direction, disparity). Counters: time per pair, feature blocks per pair, valid
@@ -276,6 +299,11 @@ void registerAll() {
   benchmark::RegisterBenchmark("BM_MatchReference", BM_MatchReference)->Unit(benchmark::kMillisecond)->MinTime(0.3);
   for (const std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
     benchmark::RegisterBenchmark((std::string("BM_MatchFast/") + hwy::TargetName(target)).c_str(), BM_MatchFast, target)
+        ->Unit(benchmark::kMillisecond);
+  }
+  const char* scene_names[] = {"roads", "farm", "town"};
+  for (std::size_t i = 0; i < std::size(kScenes); ++i) {
+    benchmark::RegisterBenchmark((std::string("BM_MatchScene/") + scene_names[i]).c_str(), BM_MatchScene, i)
         ->Unit(benchmark::kMillisecond);
   }
   using vision::SubpixelFit;

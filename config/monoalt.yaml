@@ -21,6 +21,7 @@ down:                          # downward camera and the altitude pipeline (SPEC
   min_edge_points: 30          # a feature block has more edge points than this, [0, 4096]
   search_x_px: 32              # horizontal search half-range, frame pixels, [1, 256]
   search_y_px: 32              # vertical search half-range, frame pixels (16 field rows), [2, 256]
+  threads: 1                   # threads the blocks of a pair are split between, [1, 2]; same result
   subpixel: true               # sub-pixel refinement of every trusted match
   subpixel_fit: lucas_kanade   # lucas_kanade (default) | equiangular | parabola
   lk_presmooth_sigma: 1.5      # Gaussian smoothing before Lucas-Kanade, grid pixels, [0, 5]

@@ -130,6 +130,8 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) { s.motion.search_x_px = toInt(n, 1, 256); }});
     k.push_back({"down.search_y_px", "int [2, 256], 32: vertical search half-range, frame pixels (16 field rows)",
                  [](const YAML::Node& n, Settings& s) { s.motion.search_y_px = toInt(n, 2, 256); }});
+    k.push_back({"down.threads", "int [1, 2], 1: threads the blocks of a pair are split between (same result)",
+                 [](const YAML::Node& n, Settings& s) { s.motion.threads = toInt(n, 1, 2); }});
     k.push_back({"down.subpixel", "bool, true: sub-pixel refinement of each match",
                  [](const YAML::Node& n, Settings& s) { s.motion.subpixel = toBool(n); }});
     k.push_back({"down.attitude_compensation",

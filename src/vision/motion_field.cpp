@@ -25,9 +25,70 @@ bool samePixels(const cv::Mat& a, const cv::Mat& b) {
 
 MotionAnalyser::MotionAnalyser(MotionParams params) : params_(params) {}
 
+void MotionAnalyser::setExecutor(int parts, PartsExecutor executor) {
+  parts_ = executor && parts > 1 ? parts : 1;
+  executor_ = parts_ > 1 ? std::move(executor) : PartsExecutor{};
+  workspaces_.resize(static_cast<std::size_t>(parts_));
+}
+
+void MotionAnalyser::forEachPart(const std::function<void(int part, int parts)>& work) {
+  if (parts_ <= 1) {
+    work(0, 1);
+    return;
+  }
+  executor_(parts_, [&](int part) { work(part, parts_); });
+}
+
+void MotionAnalyser::matchPart(const cv::Mat& previous, const cv::Mat& current, int part, int parts) {
+  const SearchParams search = params_.search();
+  MatchWorkspace& workspace = workspaces_[static_cast<std::size_t>(part)];
+  for (std::size_t i = static_cast<std::size_t>(part); i < field_.blocks.size(); i += static_cast<std::size_t>(parts)) {
+    BlockMotion& b = field_.blocks[i];
+    if (!b.tile.feature) continue;
+    // The hint (the last pair's match) was left in b.match by analyse().
+    const MatchHint hint{b.match.valid, b.match.dx, b.match.dy};
+    b.match = matchBlock(current, previous, previous_sums_, b.tile.x, b.tile.y, search, workspace, hint);
+  }
+}
+
+void MotionAnalyser::refinePart(const cv::Mat& lk_previous, const cv::Mat& lk_current, double frame_floor, int part,
+                                int parts) {
+  const int bs = params_.features.block_size;
+  const double row_scale = rowScale(params_.field);
+  for (std::size_t i = static_cast<std::size_t>(part); i < field_.blocks.size(); i += static_cast<std::size_t>(parts)) {
+    BlockMotion& b = field_.blocks[i];
+    if (!b.tile.feature) continue;
+    b.status = judgeMatch(b.match, bs, params_.trust, frame_floor);
+    if (b.status != BlockStatus::trusted) continue;
+    double dx = b.match.dx;
+    double dy = b.match.dy;
+    if (params_.subpixel) {
+      const auto& n = b.match.neighbour_sad;
+      const double s0 = b.match.sad_min;
+      switch (params_.subpixel_fit) {
+        case SubpixelFit::equiangular:
+          dx += equiangularOffset(n[0], s0, n[1]);
+          dy += equiangularOffset(n[2], s0, n[3]);
+          break;
+        case SubpixelFit::parabola:
+          dx += parabolaOffset(n[0], s0, n[1]);
+          dy += parabolaOffset(n[2], s0, n[3]);
+          break;
+        case SubpixelFit::lucas_kanade:
+          // Start from the equiangular estimate; it is kept if the gradient refinement fails.
+          dx += equiangularOffset(n[0], s0, n[1]);
+          dy += equiangularOffset(n[2], s0, n[3]);
+          refineLucasKanade(lk_current, lk_previous, b.tile.x, b.tile.y, bs, dx, dy);
+          break;
+      }
+    }
+    b.u_px = dx;
+    b.v_px = dy * row_scale;
+  }
+}
+
 const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Mat& current) {
   if (previous.size() != current.size()) throw std::invalid_argument("MotionAnalyser: image sizes differ");
-  const SearchParams search = params_.search();
   const int bs = params_.features.block_size;
   const double row_scale = rowScale(params_.field);
   const double row_offset = rowOffset(params_.field);
@@ -43,16 +104,22 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
   floors_.clear();
   for (std::size_t i = 0; i < tiles_.size(); ++i) {
     BlockMotion& b = field_.blocks[i];
-    MatchHint hint;
-    if (have_hints && b.match.valid) hint = {true, b.match.dx, b.match.dy};
+    MatchResult hint;  // matchPart starts this block's search from the last pair's match
+    if (have_hints && b.match.valid) hint = b.match;
     b = BlockMotion{};
     b.tile = tiles_[i];
+    if (b.tile.feature) {
+      b.match.valid = hint.valid;
+      b.match.dx = hint.dx;
+      b.match.dy = hint.dy;
+    }
     // Grid pixel (x, r) is frame pixel (x, r * scale + offset); centres use pixel-centre coordinates.
     b.centre_px = {b.tile.x + (bs - 1) / 2.0, (b.tile.y + (bs - 1) / 2.0) * row_scale + row_offset};
-    if (!b.tile.feature) continue;
-    ++field_.feature_blocks;
-    b.match = matchBlock(current, previous, previous_sums_, b.tile.x, b.tile.y, search, workspace_, hint);
-    if (b.match.valid) floors_.push_back(sadCone(b.match).floor);
+    if (b.tile.feature) ++field_.feature_blocks;
+  }
+  forEachPart([&](int part, int parts) { matchPart(previous, current, part, parts); });
+  for (const BlockMotion& b : field_.blocks) {
+    if (b.tile.feature && b.match.valid) floors_.push_back(sadCone(b.match).floor);
   }
   // The frame's noise floor sets the scale of the adaptive rule (a); the lower quartile, so that
   // occlusions covering most of the image cannot raise it.
@@ -83,35 +150,10 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
     lk_previous = smooth_previous_;
     lk_current = smooth_current_;
   }
-  for (std::size_t i = 0; i < tiles_.size(); ++i) {
-    BlockMotion& b = field_.blocks[i];
-    if (!b.tile.feature) continue;
-    b.status = judgeMatch(b.match, bs, params_.trust, frame_floor);
+  forEachPart([&](int part, int parts) { refinePart(lk_previous, lk_current, frame_floor, part, parts); });
+  for (std::size_t i = 0; i < field_.blocks.size(); ++i) {
+    const BlockMotion& b = field_.blocks[i];
     if (b.status != BlockStatus::trusted) continue;
-    double dx = b.match.dx;
-    double dy = b.match.dy;
-    if (params_.subpixel) {
-      const auto& n = b.match.neighbour_sad;
-      const double s0 = b.match.sad_min;
-      switch (params_.subpixel_fit) {
-        case SubpixelFit::equiangular:
-          dx += equiangularOffset(n[0], s0, n[1]);
-          dy += equiangularOffset(n[2], s0, n[3]);
-          break;
-        case SubpixelFit::parabola:
-          dx += parabolaOffset(n[0], s0, n[1]);
-          dy += parabolaOffset(n[2], s0, n[3]);
-          break;
-        case SubpixelFit::lucas_kanade:
-          // Start from the equiangular estimate; it is kept if the gradient refinement fails.
-          dx += equiangularOffset(n[0], s0, n[1]);
-          dy += equiangularOffset(n[2], s0, n[3]);
-          refineLucasKanade(lk_current, lk_previous, b.tile.x, b.tile.y, bs, dx, dy);
-          break;
-      }
-    }
-    b.u_px = dx;
-    b.v_px = dy * row_scale;
     ++field_.trusted_blocks;
     vectors_.push_back({b.u_px, b.v_px, b.centre_px});
     vector_block_.push_back(i);

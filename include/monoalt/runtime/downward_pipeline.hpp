@@ -2,6 +2,8 @@
 // GPS speed at the pair's mid-time, altitude. Used alike by replay and the daemon. No I/O.
 #pragma once
 
+#include <memory>
+
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/core/frame.hpp"
 #include "monoalt/gps/ground_speed.hpp"
@@ -12,7 +14,10 @@ namespace monoalt::runtime {
 
 class DownwardPipeline {
 public:
+  /// With settings.motion.threads > 1 the blocks of a pair are split between that many threads
+  /// (the caller's and threads - 1 workers); the result is bit for bit that of one thread.
   DownwardPipeline(const Settings& settings, gps::GroundSpeedEstimator speed, altitude::CalibrationTable calibration);
+  ~DownwardPipeline();
 
   /// One frame: pairs it with the previous one and returns the altitude sample (invalid for the
   /// first frame, a frame of another size, or a gap longer than max_pair_gap_s). With attitude
@@ -35,6 +40,8 @@ public:
   double max_pair_gap_s = 0.2;  ///< longer gaps (dropped frames) break the pair
 
 private:
+  class Workers;
+  std::unique_ptr<Workers> workers_;  ///< null with one thread
   vision::MotionAnalyser analyser_;
   altitude::AltitudeEstimator estimator_;
   gps::GroundSpeedEstimator speed_;

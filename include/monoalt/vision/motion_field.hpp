@@ -2,6 +2,7 @@
 // direction. Input: two grid images (fields); output: per-block vectors in frame pixels.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -26,6 +27,8 @@ struct MotionParams {
   TrustParams trust;
   DirectionParams direction;
   cv::Point2d principal_point_px{319.5, 239.5};  ///< frame pixels
+  /// Threads the runtime (DownwardPipeline) splits the blocks between; the analyser starts none.
+  int threads = 1;
 
   [[nodiscard]] SearchParams search() const {
     return {features.block_size, search_x_px, search_y_px / rowScale(field)};
@@ -50,19 +53,34 @@ struct MotionField {
   DirectionResult direction;
 };
 
+/// Runs work(0), ..., work(parts - 1), possibly at the same time on other threads, and returns
+/// when all of them are done. The parts write disjoint data, so any order gives the same result.
+using PartsExecutor = std::function<void(int parts, const std::function<void(int part)>& work)>;
+
 /// Reusable analyser: holds scratch buffers so a frame pair allocates nothing once warm.
-/// Deterministic; no I/O.
+/// Deterministic; no I/O, no threads of its own.
 class MotionAnalyser {
 public:
   explicit MotionAnalyser(MotionParams params);
+  /// Splits the blocks' matching and sub-pixel refinement into `parts` parts (every parts-th
+  /// block) run by `executor` (e.g. on two threads); the result is bit for bit that of one part.
+  /// parts <= 1 or no executor: everything in order on the caller's thread.
+  void setExecutor(int parts, PartsExecutor executor);
   /// `previous` and `current` are grid images from extractField (same size).
   const MotionField& analyse(const cv::Mat& previous, const cv::Mat& current);
   [[nodiscard]] const MotionParams& params() const { return params_; }
   [[nodiscard]] const MotionField& result() const { return field_; }
 
 private:
+  /// Matching and sub-pixel refinement of every parts-th block from `part` (frame_floor: rule (a)).
+  void matchPart(const cv::Mat& previous, const cv::Mat& current, int part, int parts);
+  void refinePart(const cv::Mat& lk_previous, const cv::Mat& lk_current, double frame_floor, int part, int parts);
+  void forEachPart(const std::function<void(int part, int parts)>& work);
+
   MotionParams params_;
-  MatchWorkspace workspace_;
+  int parts_ = 1;
+  PartsExecutor executor_;
+  std::vector<MatchWorkspace> workspaces_{1};
   BlockSums previous_sums_;
   std::vector<BlockTile> tiles_;
   std::vector<MotionVector> vectors_;

@@ -5,7 +5,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <map>
+#include <thread>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -227,6 +230,57 @@ TEST(MotionField, NoisyTexturelessGroundGivesNoDirection) {
     EXPECT_FALSE(a.field.direction.valid) << "sigma " << sigma;
     EXPECT_LE(a.field.trusted_blocks, 14) << "sigma " << sigma;  // at most 10% of the 140 blocks
   }
+}
+
+/// Every field of every block, compared exactly (doubles bit for bit).
+void expectSameField(const MotionField& a, const MotionField& b) {
+  ASSERT_EQ(a.blocks.size(), b.blocks.size());
+  EXPECT_EQ(a.feature_blocks, b.feature_blocks);
+  EXPECT_EQ(a.trusted_blocks, b.trusted_blocks);
+  EXPECT_EQ(a.sobel_threshold, b.sobel_threshold);
+  EXPECT_EQ(a.direction.valid, b.direction.valid);
+  EXPECT_EQ(std::memcmp(&a.direction.direction_deg, &b.direction.direction_deg, sizeof(double)), 0);
+  for (std::size_t i = 0; i < a.blocks.size(); ++i) {
+    const BlockMotion& x = a.blocks[i];
+    const BlockMotion& y = b.blocks[i];
+    EXPECT_EQ(x.match, y.match) << "block " << i;
+    EXPECT_EQ(x.status, y.status) << "block " << i;
+    EXPECT_EQ(std::memcmp(&x.u_px, &y.u_px, sizeof(double)), 0) << "block " << i;
+    EXPECT_EQ(std::memcmp(&x.v_px, &y.v_px, sizeof(double)), 0) << "block " << i;
+    EXPECT_EQ(x.direction_vector, y.direction_vector) << "block " << i;
+  }
+}
+
+// The blocks split between two threads (every other block on a second thread) give the same
+// motion field, bit for bit, as one thread, pair after pair (the last pair's matches are hints).
+TEST(MotionField, TwoThreadsGiveExactlyTheResultOfOne) {
+  MotionParams params;
+  params.field.interlaced = true;
+  MotionAnalyser one(params), two(params);
+  int parts_run = 0;
+  two.setExecutor(2, [&](int parts, const std::function<void(int)>& work) {
+    std::vector<std::thread> threads;
+    for (int k = 1; k < parts; ++k) threads.emplace_back([&work, k] { work(k); });
+    work(0);
+    for (std::thread& t : threads) t.join();
+    parts_run += parts;
+  });
+  const cv::Mat& bgr = aerialTexture("aerial_island_town_1.jpg", 0.5);
+  cv::Mat previous, current;
+  int trusted = 0;
+  for (int k = 0; k < 4; ++k) {
+    const cv::Mat frame = bgr(cv::Rect(400 + 8 * k, 200 + 7 * k, 640, 480)).clone();
+    extractField(frame, params.field, current);
+    if (k > 0) {
+      const MotionField& a = one.analyse(previous, current);
+      const MotionField& b = two.analyse(previous, current);
+      expectSameField(a, b);
+      trusted += a.trusted_blocks;
+    }
+    std::swap(previous, current);
+  }
+  EXPECT_GT(parts_run, 0);     // the executor did run the parts
+  EXPECT_GT(trusted, 3 * 50);  // on textured ground: a real comparison, not of empty fields
 }
 
 TEST(MotionField, RejectsImagesOfDifferentSizes) {
