@@ -11,6 +11,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -181,6 +182,14 @@ void BM_MatchScene(benchmark::State& state, std::size_t scene) {
 void runStream(benchmark::State& state, const Format& f, vision::MotionParams mp) {
   const auto& all = tracks(f);
   vision::MotionAnalyser analyser(mp);
+  if (mp.threads > 1) {  // a thread per part and step (the daemon keeps a worker instead)
+    analyser.setExecutor(mp.threads, [](int parts, const std::function<void(int)>& work) {
+      std::vector<std::thread> threads;
+      for (int k = 1; k < parts; ++k) threads.emplace_back([&work, k] { work(k); });
+      work(0);
+      for (std::thread& t : threads) t.join();
+    });
+  }
   cv::Mat prev, cur;
   std::vector<double> errors;
   int valid = 0, pairs = 0;
@@ -314,6 +323,11 @@ void registerAll() {
   }
   benchmark::RegisterBenchmark("BM_Pipeline/640x480i/equiangular", BM_Pipeline, &kFormats[0], SubpixelFit::equiangular, 32)
       ->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("BM_Pipeline/640x480i/threads2", [](benchmark::State& state) {
+    vision::MotionParams mp = paramsFor(kFormats[0]);
+    mp.threads = 2;
+    runStream(state, kFormats[0], mp);
+  })->Unit(benchmark::kMillisecond)->UseRealTime();  // wall time: the work is on two threads
   for (const int r : {16, 48}) {
     benchmark::RegisterBenchmark(("BM_Pipeline/640x480i/search" + std::to_string(r)).c_str(), BM_Pipeline, &kFormats[0],
                                  SubpixelFit::lucas_kanade, r)
