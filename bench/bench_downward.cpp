@@ -11,6 +11,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -151,6 +152,29 @@ void BM_MatchFast(benchmark::State& state, std::int64_t target) {
   state.counters["blocks"] = static_cast<double>(c.tiles.size());
 }
 
+/// The production matcher (dispatched target, image-wide sums, no hint) on the first field pair of
+/// each track, all its feature blocks: the roads pair prunes well, the soft farm (near-infrared)
+/// and fine repetitive town pairs are the hard ones.
+void BM_MatchScene(benchmark::State& state, std::size_t scene) {
+  const auto& t = tracks(kFormats[0])[scene];
+  const vision::MotionParams mp = paramsFor(kFormats[0]);
+  cv::Mat previous, current;
+  vision::extractField(t.frames[0], mp.field, previous);
+  vision::extractField(t.frames[1], mp.field, current);
+  std::vector<vision::BlockTile> tiles;
+  vision::selectFeatureBlocks(current, mp.features, tiles);
+  std::erase_if(tiles, [](const vision::BlockTile& b) { return !b.feature; });
+  vision::MatchWorkspace ws;
+  vision::BlockSums sums;
+  for (auto _ : state) {
+    sums.build(previous);
+    for (const auto& b : tiles) {
+      benchmark::DoNotOptimize(vision::matchBlock(current, previous, sums, b.x, b.y, mp.search(), ws));
+    }
+  }
+  state.counters["blocks"] = static_cast<double>(tiles.size());
+}
+
 /// The whole downward pipeline as replay and the daemon run it: each frame's field is extracted
 /// once and paired with the last one (field extraction, feature blocks, matching, sub-pixel,
 /// trust, direction, disparity). Counters: time per pair, feature blocks per pair, valid
@@ -158,6 +182,14 @@ void BM_MatchFast(benchmark::State& state, std::int64_t target) {
 void runStream(benchmark::State& state, const Format& f, vision::MotionParams mp) {
   const auto& all = tracks(f);
   vision::MotionAnalyser analyser(mp);
+  if (mp.threads > 1) {  // a thread per part and step (the daemon keeps a worker instead)
+    analyser.setExecutor(mp.threads, [](int parts, const std::function<void(int)>& work) {
+      std::vector<std::thread> threads;
+      for (int k = 1; k < parts; ++k) threads.emplace_back([&work, k] { work(k); });
+      work(0);
+      for (std::thread& t : threads) t.join();
+    });
+  }
   cv::Mat prev, cur;
   std::vector<double> errors;
   int valid = 0, pairs = 0;
@@ -278,6 +310,11 @@ void registerAll() {
     benchmark::RegisterBenchmark((std::string("BM_MatchFast/") + hwy::TargetName(target)).c_str(), BM_MatchFast, target)
         ->Unit(benchmark::kMillisecond);
   }
+  const char* scene_names[] = {"roads", "farm", "town"};
+  for (std::size_t i = 0; i < std::size(kScenes); ++i) {
+    benchmark::RegisterBenchmark((std::string("BM_MatchScene/") + scene_names[i]).c_str(), BM_MatchScene, i)
+        ->Unit(benchmark::kMillisecond);
+  }
   using vision::SubpixelFit;
   for (const Format& f : kFormats) {
     benchmark::RegisterBenchmark((std::string("BM_Pipeline/") + f.name).c_str(), BM_Pipeline, &f,
@@ -286,6 +323,11 @@ void registerAll() {
   }
   benchmark::RegisterBenchmark("BM_Pipeline/640x480i/equiangular", BM_Pipeline, &kFormats[0], SubpixelFit::equiangular, 32)
       ->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("BM_Pipeline/640x480i/threads2", [](benchmark::State& state) {
+    vision::MotionParams mp = paramsFor(kFormats[0]);
+    mp.threads = 2;
+    runStream(state, kFormats[0], mp);
+  })->Unit(benchmark::kMillisecond)->UseRealTime();  // wall time: the work is on two threads
   for (const int r : {16, 48}) {
     benchmark::RegisterBenchmark(("BM_Pipeline/640x480i/search" + std::to_string(r)).c_str(), BM_Pipeline, &kFormats[0],
                                  SubpixelFit::lucas_kanade, r)
