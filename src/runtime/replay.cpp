@@ -308,9 +308,10 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
     // compensation a downward frame waits for the skyline fixes up to attitudeLag() after it.
     const double lag = forward ? pipeline.attitudeLag() : 0.0;
     while (down.has() || (forward && forward->has())) {
-      const bool take_forward = forward && forward->has() &&
-                                (!down.has() || forward->frame().utc_s < down.frame().utc_s + lag ||
-                                 (lag > 0.0 && forward->frame().utc_s == down.frame().utc_s + lag));
+      const bool take_forward =
+          forward && forward->has() &&
+          (!down.has() || (lag > 0.0 ? forward->frame().utc_s <= down.frame().utc_s + lag
+                                     : forward->frame().utc_s < down.frame().utc_s));
       if (take_forward) {
         processForward(forward->frame());
         forward->advance();

@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "splitmix.hpp"
+
 namespace monoalt::sim {
 
 namespace {
@@ -15,13 +17,6 @@ double sumAt(double t, const std::vector<Sinusoid>& parts) {
   double v = 0.0;
   for (const Sinusoid& s : parts) v += s.amplitude_deg * std::sin(2.0 * kPi * t / s.period_s + s.phase_rad);
   return v;
-}
-
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
 }
 
 double phase(std::uint64_t h, int slot) {
@@ -50,7 +45,7 @@ AttitudeProfile makeAttitudeProfile(double start_utc_s, double roll_amplitude_de
                                     double yaw_amplitude_deg, double yaw_period_s) {
   AttitudeProfile a;
   a.start_utc_s = start_utc_s;
-  const std::uint64_t h = mix(seed ^ kAttitudeSalt);
+  const std::uint64_t h = splitmix64(seed ^ kAttitudeSalt);
   a.roll = axis(roll_amplitude_deg, roll_period_s, 0.0, 0.31, phase(h, 0));
   a.pitch = axis(pitch_amplitude_deg, pitch_period_s, 0.5 * kPi, 0.37, phase(h, 1));
   a.yaw = axis(yaw_amplitude_deg, yaw_period_s, phase(h, 2), 0.29, phase(h, 3));

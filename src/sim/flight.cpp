@@ -17,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/core/time.hpp"
+#include "splitmix.hpp"
 
 namespace monoalt::sim {
 namespace {
@@ -33,13 +34,6 @@ constexpr double kMinRayDrop = 1e-6;
 // Salts that keep the random streams (terrain, GPS, frame noise) independent for one seed.
 constexpr std::uint64_t kGpsSalt = 0x6770735f6e6f6973ULL;
 constexpr std::uint64_t kFrameSalt = 0x6672616d655f6e7aULL;
-
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
 
 // mt19937_64's output sequence is fixed by the standard but std's distributions are not, so the
 // uniform and normal draws are done here to keep flights identical across standard libraries.

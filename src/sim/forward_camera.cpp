@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/core/time.hpp"
+#include "splitmix.hpp"
 
 namespace monoalt::sim {
 
@@ -18,13 +19,6 @@ constexpr double kDegToRad = kPi / 180.0;
 constexpr std::uint64_t kForwardSalt = 0x666f72776172645fULL;
 // Largest pitch the photo scene leaves room for (the view shifts by f * tan(pitch)).
 constexpr double kPhotoPitchMargin_deg = 8.0;
-
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
 
 /// Area of the unit pixel square (centred on 0) on the positive side of a line whose normal is
 /// (sin_r, cos_r), the line passing at signed distance `d` from the pixel centre: exact box
@@ -135,7 +129,7 @@ cv::Mat ForwardCameraSimulator::renderFrame(int k) const {
     for (int y = 1; y < camera_.height; y += 2) bottom.row(y).copyTo(top.row(y));
   }
   if (camera_.noise_sigma > 0.0) {
-    cv::RNG rng(mix(camera_.seed ^ kForwardSalt) + static_cast<std::uint64_t>(k));
+    cv::RNG rng(splitmix64(camera_.seed ^ kForwardSalt) + static_cast<std::uint64_t>(k));
     cv::Mat noisy(top.size(), CV_32FC3);
     rng.fill(noisy, cv::RNG::NORMAL, 0.0, camera_.noise_sigma);
     cv::Mat f;

@@ -31,23 +31,17 @@ double median(std::vector<double> v) {
   return *mid;
 }
 
-/// Fits v(t) = c0 + c1 dt + c2 dt^2 (a line with fewer than 4 points; c2 = 0 then).
+/// Least-squares v(t) = c0 + c1 dt + c2 dt^2 (between() gives it at least four points); the mean
+/// if the points are degenerate.
 cv::Vec3d localFit(const std::vector<double>& dt, const std::vector<double>& v) {
-  const std::size_t n = dt.size();
-  const int degree = n >= 4 ? 2 : 1;
   cv::Matx33d a = cv::Matx33d::zeros();
   cv::Vec3d b(0, 0, 0);
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < dt.size(); ++i) {
     const double basis[3] = {1.0, dt[i], dt[i] * dt[i]};
-    for (int r = 0; r <= degree; ++r) {
+    for (int r = 0; r < 3; ++r) {
       b[r] += basis[r] * v[i];
-      for (int c = 0; c <= degree; ++c) a(r, c) += basis[r] * basis[c];
+      for (int c = 0; c < 3; ++c) a(r, c) += basis[r] * basis[c];
     }
-  }
-  if (degree == 1) {
-    const double det = a(0, 0) * a(1, 1) - a(0, 1) * a(1, 0);
-    if (det == 0.0) return {b[0] / a(0, 0), 0.0, 0.0};
-    return {(b[0] * a(1, 1) - a(0, 1) * b[1]) / det, (a(0, 0) * b[1] - a(1, 0) * b[0]) / det, 0.0};
   }
   cv::Vec3d c;
   if (!cv::solve(a, b, c, cv::DECOMP_CHOLESKY)) return {b[0] / a(0, 0), 0.0, 0.0};
@@ -80,25 +74,6 @@ bool AttitudeHistory::settled(double utc_s) const {
 int AttitudeHistory::fixesNear(double utc_s, double within_s) const {
   return static_cast<int>(std::count_if(fixes_.begin(), fixes_.end(),
                                         [&](const AttitudeFix& f) { return std::abs(f.utc_s - utc_s) <= within_s; }));
-}
-
-std::optional<Attitude> AttitudeHistory::at(double utc_s) const {
-  std::vector<double> dt, roll, pitch;
-  bool before = false, after = false;
-  for (const AttitudeFix& f : fixes_) {
-    const double d = f.utc_s - utc_s;
-    if (std::abs(d) > params_.half_window_s) continue;
-    before = before || (d <= 0.0 && -d <= params_.max_gap_s);
-    after = after || (d >= 0.0 && d <= params_.max_gap_s);
-    dt.push_back(d);
-    roll.push_back(f.roll_deg);
-    pitch.push_back(f.pitch_deg);
-  }
-  if (!before || !after || dt.size() < 2) return std::nullopt;
-  Attitude a;
-  a.roll_deg = localFit(dt, roll)[0];
-  a.pitch_deg = localFit(dt, pitch)[0];
-  return a;
 }
 
 std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_s, double t1_s) const {

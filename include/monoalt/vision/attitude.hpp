@@ -57,14 +57,12 @@ class AttitudeHistory {
 public:
   explicit AttitudeHistory(AttitudeSmoothingParams params = {}) : params_(params) {}
   void add(const AttitudeFix& fix);
-  /// Roll and pitch at `utc_s`, smoothed; nullopt without fixes close enough on both sides.
-  [[nodiscard]] std::optional<Attitude> at(double utc_s) const;
   /// Roll and pitch at two field times from ONE local quadratic fit centred between them, so that
   /// their difference is the fitted rate times the interval: the rotation between the fields is
   /// what the compensation needs, and a single fit halves its noise. Needs a fix at or before
   /// t0 and one at or after t1 (no extrapolation), two on each side of the middle.
   [[nodiscard]] std::optional<std::pair<Attitude, Attitude>> between(double t0_s, double t1_s) const;
-  /// True once fixes later than utc_s + half_window_s have arrived: at(utc_s) is then final.
+  /// True once fixes later than utc_s + half_window_s have arrived: a pair ending at utc_s is then final.
   [[nodiscard]] bool settled(double utc_s) const;
   /// Fixes within `within_s` of utc_s: how well the skyline is working around then.
   [[nodiscard]] int fixesNear(double utc_s, double within_s) const;

@@ -173,7 +173,7 @@ TEST(AttitudeHistory, OneFitBetweenTwoFieldsRecoversTheRotation) {
   // No extrapolation: before the first fix and after the last there is no attitude.
   EXPECT_FALSE(h.between(0.0, period).has_value());
   EXPECT_FALSE(h.between(0.0137 + 39 * period, 0.0137 + 40 * period).has_value());
-  EXPECT_FALSE(h.at(5.0).has_value());
+  EXPECT_FALSE(h.between(5.0, 5.0 + period).has_value());
 }
 
 TEST(AttitudeHistory, SmoothingCutsTheSkylinesFrameToFrameNoise) {
