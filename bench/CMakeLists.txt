@@ -7,3 +7,8 @@ target_compile_definitions(bench_downward PRIVATE MONOALT_DATA_DIR="${PROJECT_SO
 add_executable(bench_skyline bench_skyline.cpp)
 target_link_libraries(bench_skyline PRIVATE monoalt::vision benchmark::benchmark opencv_imgcodecs monoalt_warnings)
 target_compile_definitions(bench_skyline PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+add_executable(bench_stages bench_stages.cpp)
+target_link_libraries(bench_stages PRIVATE monoalt::vision monoalt::altitude benchmark::benchmark opencv_imgcodecs
+  monoalt_warnings)
+target_compile_definitions(bench_stages PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
