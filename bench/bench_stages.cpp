@@ -14,6 +14,7 @@
 #include "monoalt/altitude/disparity.hpp"
 #include "monoalt/vision/field.hpp"
 #include "monoalt/vision/motion_field.hpp"
+#include "monoalt/vision/smoothing.hpp"
 
 namespace {
 
@@ -86,6 +87,17 @@ void BM_BoxSums(benchmark::State& state, std::size_t scene) {
 /// The Lucas-Kanade pre-smoothing of one field (a stream smooths one new field per pair).
 void BM_Presmooth(benchmark::State& state, std::size_t scene) {
   const Pair& p = pair(scene);
+  vision::GaussianSmoother smoother(p.params.lk_presmooth_sigma);
+  cv::Mat out;
+  for (auto _ : state) {
+    smoother.apply(p.current, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+
+/// The same smoothing by OpenCV (what the pipeline used before GaussianSmoother), for the ratio.
+void BM_PresmoothOpenCv(benchmark::State& state, std::size_t scene) {
+  const Pair& p = pair(scene);
   const double sigma = p.params.lk_presmooth_sigma;
   cv::Mat out;
   for (auto _ : state) {
@@ -99,8 +111,9 @@ void BM_LucasKanade(benchmark::State& state, std::size_t scene) {
   const Pair& p = pair(scene);
   const double sigma = p.params.lk_presmooth_sigma;
   cv::Mat sp, sc;
-  cv::GaussianBlur(p.previous, sp, {0, 0}, sigma, sigma, cv::BORDER_REPLICATE);
-  cv::GaussianBlur(p.current, sc, {0, 0}, sigma, sigma, cv::BORDER_REPLICATE);
+  vision::GaussianSmoother smoother(sigma);
+  smoother.apply(p.previous, sp);
+  smoother.apply(p.current, sc);
   const int bs = p.params.features.block_size;
   int blocks = 0;
   for (auto _ : state) {
@@ -144,7 +157,7 @@ void registerAll() {
   using Fn = void (*)(benchmark::State&, std::size_t);
   const std::pair<const char*, Fn> stages[] = {
       {"ExtractField", BM_ExtractField}, {"FeatureBlocks", BM_FeatureBlocks}, {"BoxSums", BM_BoxSums},
-      {"Presmooth", BM_Presmooth},       {"LucasKanade", BM_LucasKanade},     {"Direction", BM_Direction},
+      {"Presmooth", BM_Presmooth},       {"PresmoothOpenCv", BM_PresmoothOpenCv}, {"LucasKanade", BM_LucasKanade},     {"Direction", BM_Direction},
       {"Disparity", BM_Disparity},       {"Analyse", BM_Analyse}};
   for (const auto& [stage, fn] : stages) {
     for (std::size_t i = 0; i < std::size(kScenes); ++i) {

@@ -1,5 +1,6 @@
-// Sobel edge-point counts per block: one pass computes |Gx| + |Gy| and its histogram, a second
-// counts points above the threshold per block.
+// Sobel edge-point counts per block: one pass computes |Gx| + |Gy|, the adaptive rule finds its
+// quantile by bisection over counting passes, and a last pass counts the edge points per block;
+// the per-pixel work is in run-time-dispatched SIMD kernels (feature_kernels.cpp).
 #include "monoalt/vision/feature_blocks.hpp"
 
 #include <algorithm>
@@ -7,6 +8,8 @@
 #include <cstdint>
 #include <cstdlib>
 #include <stdexcept>
+
+#include "vision/feature_kernels.hpp"
 
 namespace monoalt::vision {
 
@@ -32,22 +35,10 @@ FeatureStats selectFeatureBlocks(const cv::Mat& grey, const FeatureParams& param
   magnitude.create(height, width, CV_16UC1);
   const int cap = std::max(params.min_sobel_threshold, params.sobel_threshold);
   const int last_row = grey.rows - 1;
-  const int last_col = grey.cols - 1;
   for (int y = 0; y < height; ++y) {
-    const std::uint8_t* up = grey.ptr<std::uint8_t>(std::max(y - 1, 0));
-    const std::uint8_t* mid = grey.ptr<std::uint8_t>(y);
-    const std::uint8_t* dn = grey.ptr<std::uint8_t>(std::min(y + 1, last_row));
-    auto* mag = magnitude.ptr<std::uint16_t>(y);
-    auto sobel = [&](int x, int xl, int xr) {
-      const int gx = (up[xr] - up[xl]) + 2 * (mid[xr] - mid[xl]) + (dn[xr] - dn[xl]);
-      const int gy = (dn[xl] - up[xl]) + 2 * (dn[x] - up[x]) + (dn[xr] - up[xr]);
-      return static_cast<std::uint16_t>(std::abs(gx) + std::abs(gy));
-    };
-    // Interior columns without border clamps, so the compiler vectorises the loop.
-    const int interior_end = std::min(width, last_col);
-    mag[0] = sobel(0, 0, std::min(1, last_col));
-    for (int x = 1; x < interior_end; ++x) mag[x] = sobel(x, x - 1, x + 1);
-    if (interior_end < width) mag[interior_end] = sobel(interior_end, interior_end - 1, last_col);
+    detail::sobelMagnitudeRow(grey.ptr<std::uint8_t>(std::max(y - 1, 0)), grey.ptr<std::uint8_t>(y),
+                              grey.ptr<std::uint8_t>(std::min(y + 1, last_row)), grey.cols, width,
+                              magnitude.ptr<std::uint16_t>(y));
   }
   stats.threshold = params.sobel_threshold;
   if (params.rule == FeatureRule::adaptive) {
@@ -58,10 +49,7 @@ FeatureStats selectFeatureBlocks(const cv::Mat& grey, const FeatureParams& param
     const auto* all = magnitude.ptr<std::uint16_t>(0);
     const std::size_t total = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
     auto atMost = [&](int q) {  // number of magnitudes <= q
-      const auto t = static_cast<std::uint16_t>(std::clamp(q, 0, 0xFFFF));
-      std::uint64_t n = 0;
-      for (std::size_t i = 0; i < total; ++i) n += all[i] <= t ? 1U : 0U;
-      return n;
+      return detail::countAtMost(all, total, static_cast<std::uint16_t>(std::clamp(q, 0, 0xFFFF)));
     };
     const int lo = params.min_sobel_threshold;
     if (lo >= cap || atMost(lo) > target) {
@@ -78,15 +66,13 @@ FeatureStats selectFeatureBlocks(const cv::Mat& grey, const FeatureParams& param
     }
   }
   const auto threshold = static_cast<std::uint16_t>(stats.threshold);
+  thread_local std::vector<int> counts;
+  counts.assign(out.size(), 0);
   for (int y = 0; y < height; ++y) {
     const auto* mag = magnitude.ptr<std::uint16_t>(y);
-    BlockTile* row_tiles = &out[static_cast<std::size_t>((y / bs) * cols)];
-    for (int bx = 0; bx < cols; ++bx) {
-      int count = 0;
-      for (int x = bx * bs; x < (bx + 1) * bs; ++x) count += mag[x] >= threshold ? 1 : 0;
-      row_tiles[bx].edge_points += count;
-    }
+    detail::countAtLeastPerBlock(mag, cols, bs, threshold, &counts[static_cast<std::size_t>((y / bs) * cols)]);
   }
+  for (std::size_t i = 0; i < out.size(); ++i) out[i].edge_points = counts[i];
   for (BlockTile& t : out) t.feature = t.edge_points > params.min_edge_points;
   return stats;
 }

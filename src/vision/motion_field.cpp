@@ -5,7 +5,6 @@
 #include <cstring>
 #include <stdexcept>
 
-#include <opencv2/imgproc.hpp>
 
 namespace monoalt::vision {
 
@@ -136,10 +135,8 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
     // In a stream this frame's previous image is the last call's current one: reuse its smoothed
     // copy when the pixels are the same (checked, not assumed: a caller may reuse buffers).
     const bool same_as_last = samePixels(last_current_, previous);
-    const double sigma = params_.lk_presmooth_sigma;
-    auto smooth = [sigma](const cv::Mat& src, cv::Mat& dst) {
-      cv::GaussianBlur(src, dst, {0, 0}, sigma, sigma, cv::BORDER_REPLICATE);
-    };
+    if (!smoother_) smoother_.emplace(params_.lk_presmooth_sigma);
+    auto smooth = [this](const cv::Mat& src, cv::Mat& dst) { smoother_->apply(src, dst); };
     if (same_as_last) {
       std::swap(smooth_previous_, smooth_current_);
     } else {

@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "vision/lk_kernels.hpp"
+
 namespace monoalt::vision {
 
 double equiangularOffset(double s_m, double s_0, double s_p) {
@@ -23,48 +25,19 @@ double parabolaOffset(double s_m, double s_0, double s_p) {
 
 namespace {
 
-inline int pixel(const cv::Mat& img, int x, int y) {
-  x = std::clamp(x, 0, img.cols - 1);
-  y = std::clamp(y, 0, img.rows - 1);
-  return img.at<std::uint8_t>(y, x);
+/// The w x h area of `img` whose top-left pixel is (x0, y0), pixels beyond the image replicated
+/// from its edge, copied into `out` (row stride w).
+void gatherClamped(const cv::Mat& img, int x0, int y0, int w, int h, std::vector<std::uint8_t>& out) {
+  out.resize(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* row = img.ptr<std::uint8_t>(std::clamp(y0 + y, 0, img.rows - 1));
+    std::uint8_t* dst = &out[static_cast<std::size_t>(y) * static_cast<std::size_t>(w)];
+    for (int x = 0; x < w; ++x) dst[x] = row[std::clamp(x0 + x, 0, img.cols - 1)];
+  }
 }
 
-/// Sums over the block of G_x * P and G_y * P, with P the previous image's block-sized area whose
-/// top-left corner is (ox, oy) (pixels beyond the image replicated from its edge). Integers:
-/// exact, so the summation order (and the compiler's vectorisation of it) cannot change them.
-struct Correlation {
-  std::int64_t x = 0, y = 0;
-};
-
-Correlation correlate(const std::int16_t* gx, const std::int16_t* gy, int bs, const cv::Mat& previous, int ox,
-                      int oy) {
-  Correlation c;
-  if (ox >= 0 && oy >= 0 && ox + bs <= previous.cols && oy + bs <= previous.rows) {
-    for (int y = 0; y < bs; ++y) {
-      const std::uint8_t* row = previous.ptr<std::uint8_t>(oy + y) + ox;
-      const std::int16_t* g_x = gx + static_cast<std::ptrdiff_t>(y) * bs;
-      const std::int16_t* g_y = gy + static_cast<std::ptrdiff_t>(y) * bs;
-      // 16-bit products summed in pairs into 32 bits: the form compilers turn into PMADDWD.
-      std::array<std::int16_t, 256> r;  // block_size <= 256 (checked by the caller)
-      for (int x = 0; x < bs; ++x) r[static_cast<std::size_t>(x)] = static_cast<std::int16_t>(row[x]);
-      std::int32_t sx = 0, sy = 0;  // |G| <= 255: a row of up to 256 pixels fits easily
-      for (int x = 0; x < bs; ++x) {
-        sx += g_x[x] * r[static_cast<std::size_t>(x)];
-        sy += g_y[x] * r[static_cast<std::size_t>(x)];
-      }
-      c.x += sx;
-      c.y += sy;
-    }
-    return c;
-  }
-  for (int y = 0; y < bs; ++y) {
-    for (int x = 0; x < bs; ++x) {
-      const std::int64_t v = pixel(previous, ox + x, oy + y);
-      c.x += gx[static_cast<std::ptrdiff_t>(y) * bs + x] * v;
-      c.y += gy[static_cast<std::ptrdiff_t>(y) * bs + x] * v;
-    }
-  }
-  return c;
+bool inside(const cv::Mat& img, int x0, int y0, int w, int h) {
+  return x0 >= 0 && y0 >= 0 && x0 + w <= img.cols && y0 + h <= img.rows;
 }
 
 }  // namespace
@@ -83,49 +56,18 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
   if (bs < 1 || bs > 256) return false;
   const std::size_t n = static_cast<std::size_t>(bs) * static_cast<std::size_t>(bs);
   thread_local std::vector<std::int16_t> gx, gy;
+  thread_local std::vector<std::uint8_t> border;  // an area reaching beyond the image, replicated
   gx.resize(n);
   gy.resize(n);
-  std::int64_t hxx = 0, hxy = 0, hyy = 0, tx = 0, ty = 0;
-  const bool block_inside =
-      block_x >= 1 && block_y >= 1 && block_x + bs < current.cols && block_y + bs < current.rows;
-  for (int y = 0; y < bs; ++y) {
-    const int cy = block_y + y;
-    std::int16_t* g_x = &gx[static_cast<std::size_t>(y * bs)];
-    std::int16_t* g_y = &gy[static_cast<std::size_t>(y * bs)];
-    std::array<std::int16_t, 256> t;  // the template row
-    if (block_inside) {
-      const std::uint8_t* up = current.ptr<std::uint8_t>(cy - 1) + block_x;
-      const std::uint8_t* mid = current.ptr<std::uint8_t>(cy) + block_x;
-      const std::uint8_t* dn = current.ptr<std::uint8_t>(cy + 1) + block_x;
-      for (int x = 0; x < bs; ++x) {
-        t[static_cast<std::size_t>(x)] = static_cast<std::int16_t>(mid[x]);
-        g_x[x] = static_cast<std::int16_t>(mid[x + 1] - mid[x - 1]);
-        g_y[x] = static_cast<std::int16_t>(dn[x] - up[x]);
-      }
-    } else {
-      for (int x = 0; x < bs; ++x) {
-        const int cx = block_x + x;
-        t[static_cast<std::size_t>(x)] = static_cast<std::int16_t>(pixel(current, cx, cy));
-        g_x[x] = static_cast<std::int16_t>(pixel(current, cx + 1, cy) - pixel(current, cx - 1, cy));
-        g_y[x] = static_cast<std::int16_t>(pixel(current, cx, cy + 1) - pixel(current, cx, cy - 1));
-      }
-    }
-    // 16-bit products summed into 32 bits per row (PMADDWD), exact.
-    std::int32_t row_xx = 0, row_xy = 0, row_yy = 0, row_tx = 0, row_ty = 0;
-    for (int x = 0; x < bs; ++x) {
-      const auto tx_ = static_cast<std::size_t>(x);
-      row_xx += g_x[x] * g_x[x];
-      row_xy += g_x[x] * g_y[x];
-      row_yy += g_y[x] * g_y[x];
-      row_tx += g_x[x] * t[tx_];
-      row_ty += g_y[x] * t[tx_];
-    }
-    hxx += row_xx;
-    hxy += row_xy;
-    hyy += row_yy;
-    tx += row_tx;
-    ty += row_ty;
+  // The template and its gradients read one pixel around the block.
+  detail::TemplateSums sums;
+  if (inside(current, block_x - 1, block_y - 1, bs + 2, bs + 2)) {
+    sums = detail::templateSums(current.ptr<std::uint8_t>(block_y) + block_x, current.step[0], bs, gx.data(), gy.data());
+  } else {
+    gatherClamped(current, block_x - 1, block_y - 1, bs + 2, bs + 2, border);
+    sums = detail::templateSums(border.data() + bs + 2 + 1, static_cast<std::size_t>(bs + 2), bs, gx.data(), gy.data());
   }
+  const std::int64_t hxx = sums.xx, hxy = sums.xy, hyy = sums.yy, tx = sums.tx, ty = sums.ty;
   // g = G / 2: the Hessian of g is that of G over 4, b that of G over 2.
   const double h_xx = 0.25 * static_cast<double>(hxx);
   const double h_xy = 0.25 * static_cast<double>(hxy);
@@ -137,15 +79,22 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
   constexpr int kCache = 6;
   const int cache_x0 = static_cast<int>(std::floor(block_x + dx)) - kCache / 2 + 1;
   const int cache_y0 = static_cast<int>(std::floor(block_y + dy)) - kCache / 2 + 1;
-  std::array<Correlation, kCache * kCache> cache{};
+  std::array<detail::GradientCorrelation, kCache * kCache> cache{};
   std::array<bool, kCache * kCache> cached{};
   auto correlationAt = [&](int ox, int oy) {
     const int cx = ox - cache_x0;
     const int cy = oy - cache_y0;
-    if (cx < 0 || cy < 0 || cx >= kCache || cy >= kCache) return correlate(gx.data(), gy.data(), bs, previous, ox, oy);
+    auto correlate = [&] {
+      if (inside(previous, ox, oy, bs, bs)) {
+        return detail::correlateGradients(gx.data(), gy.data(), bs, previous.ptr<std::uint8_t>(oy) + ox, previous.step[0]);
+      }
+      gatherClamped(previous, ox, oy, bs, bs, border);
+      return detail::correlateGradients(gx.data(), gy.data(), bs, border.data(), static_cast<std::size_t>(bs));
+    };
+    if (cx < 0 || cy < 0 || cx >= kCache || cy >= kCache) return correlate();
     const auto i = static_cast<std::size_t>(cy * kCache + cx);
     if (!cached[i]) {
-      cache[i] = correlate(gx.data(), gy.data(), bs, previous, ox, oy);
+      cache[i] = correlate();
       cached[i] = true;
     }
     return cache[i];
@@ -161,8 +110,8 @@ bool refineLucasKanade(const cv::Mat& current, const cv::Mat& previous, int bloc
     const int iy = static_cast<int>(std::floor(sy));
     const double fx = sx - ix;
     const double fy = sy - iy;
-    const Correlation c00 = correlationAt(ix, iy), c10 = correlationAt(ix + 1, iy);
-    const Correlation c01 = correlationAt(ix, iy + 1), c11 = correlationAt(ix + 1, iy + 1);
+    const detail::GradientCorrelation c00 = correlationAt(ix, iy), c10 = correlationAt(ix + 1, iy);
+    const detail::GradientCorrelation c01 = correlationAt(ix, iy + 1), c11 = correlationAt(ix + 1, iy + 1);
     const double w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
     const double bx = 0.5 * (w00 * static_cast<double>(c00.x) + w10 * static_cast<double>(c10.x) +
                              w01 * static_cast<double>(c01.x) + w11 * static_cast<double>(c11.x) -

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -10,6 +11,7 @@
 #include "monoalt/vision/block_matcher.hpp"
 #include "monoalt/vision/direction.hpp"
 #include "monoalt/vision/feature_blocks.hpp"
+#include "monoalt/vision/smoothing.hpp"
 #include "monoalt/vision/field.hpp"
 #include "monoalt/vision/subpixel.hpp"
 #include "monoalt/vision/trust.hpp"
@@ -86,6 +88,7 @@ private:
   std::vector<MotionVector> vectors_;
   std::vector<std::size_t> vector_block_;
   std::vector<double> floors_;
+  std::optional<GaussianSmoother> smoother_;  ///< made on first use (lk_presmooth_sigma > 0)
   cv::Mat smooth_previous_, smooth_current_, last_current_;
   MotionField field_;
 };

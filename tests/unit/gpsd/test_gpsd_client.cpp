@@ -26,8 +26,8 @@ struct Received {
 };
 
 /// Serves `log` through gpsfake (one pass, `cycle_s` between sentences), collects everything up
-/// to the log's last epoch (or 3 s of silence), then stops gpsfake and its gpsd and waits for the
-/// client to notice.
+/// to the log's last epoch (or 10 s of silence: a loaded machine can stall gpsfake for seconds),
+/// then stops gpsfake and its gpsd and waits for the client to notice.
 Received serveAndCollect(const std::string& log, double cycle_s, double last_epoch_utc_s, const std::string& scratch) {
   Received r;
   const int port = test::freeLoopbackPort();
@@ -50,7 +50,7 @@ Received serveAndCollect(const std::string& log, double cycle_s, double last_epo
       break;
     }
     const bool at_end = !r.epochs.empty() && r.epochs.back().utc_s >= last_epoch_utc_s;
-    if (!stopped && (at_end || std::chrono::steady_clock::now() - last_news > std::chrono::seconds(3))) {
+    if (!stopped && (at_end || std::chrono::steady_clock::now() - last_news > std::chrono::seconds(10))) {
       std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the epoch's last sentences
       for (const auto& f : client.poll(0.05).fixes) mergeFix(r.epochs, f);
       fake.signal(SIGTERM);  // gpsfake and its gpsd: "gpsd stopped"

@@ -4,3 +4,5 @@ monoalt_test(test_vision
           test_direction.cpp test_motion_field.cpp test_disparity.cpp
   LIBS monoalt::vision monoalt::altitude LABELS unit)
 monoalt_test(test_block_matcher_targets SOURCES test_block_matcher_targets.cpp LIBS monoalt::vision hwy::hwy LABELS unit)
+monoalt_test(test_vision_targets SOURCES test_vision_targets.cpp LIBS monoalt::vision hwy::hwy LABELS unit)
+monoalt_test(test_smoothing SOURCES test_smoothing.cpp LIBS monoalt::vision hwy::hwy LABELS unit)

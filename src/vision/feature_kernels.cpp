@@ -1,0 +1,107 @@
+// SIMD kernels of feature-block selection, compiled once per x86 target through Highway's
+// foreach_target and chosen at run time (the default build has no -march, so plain loops would
+// get SSE2 only). Integer arithmetic throughout: every target gives the same numbers.
+#include "vision/feature_kernels.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "vision/feature_kernels.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+HWY_BEFORE_NAMESPACE();
+namespace monoalt::vision::detail {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+HWY_INLINE std::uint16_t SobelAt(const std::uint8_t* up, const std::uint8_t* mid, const std::uint8_t* dn, int x, int xl,
+                                 int xr) {
+  const int gx = (up[xr] - up[xl]) + 2 * (mid[xr] - mid[xl]) + (dn[xr] - dn[xl]);
+  const int gy = (dn[xl] - up[xl]) + 2 * (dn[x] - up[x]) + (dn[xr] - up[xr]);
+  return static_cast<std::uint16_t>(std::abs(gx) + std::abs(gy));
+}
+
+void SobelMagnitudeRowImpl(const std::uint8_t* up, const std::uint8_t* mid, const std::uint8_t* dn, int cols, int width,
+                           std::uint16_t* out) {
+  if (width <= 0) return;
+  const int last = cols - 1;
+  out[0] = SobelAt(up, mid, dn, 0, 0, std::min(1, last));
+  // Interior columns 1 .. end-1 read x - 1 and x + 1 inside the row.
+  const int end = std::min(width, last);
+  const hn::ScalableTag<std::int16_t> d;
+  const hn::Rebind<std::uint8_t, decltype(d)> d8;
+  const hn::RebindToUnsigned<decltype(d)> du;
+  const int n = static_cast<int>(hn::Lanes(d));
+  auto at = [&](const std::uint8_t* row, int x) { return hn::BitCast(d, hn::PromoteTo(du, hn::LoadU(d8, row + x))); };
+  int x = 1;
+  for (; x + n <= end; x += n) {
+    const auto ul = at(up, x - 1), ur = at(up, x + 1), uc = at(up, x);
+    const auto ml = at(mid, x - 1), mr = at(mid, x + 1);
+    const auto dl = at(dn, x - 1), dr = at(dn, x + 1), dc = at(dn, x);
+    const auto gx = hn::Add(hn::Add(hn::Sub(ur, ul), hn::Sub(dr, dl)), hn::ShiftLeft<1>(hn::Sub(mr, ml)));
+    const auto gy = hn::Add(hn::Add(hn::Sub(dl, ul), hn::Sub(dr, ur)), hn::ShiftLeft<1>(hn::Sub(dc, uc)));
+    hn::StoreU(hn::BitCast(du, hn::Add(hn::Abs(gx), hn::Abs(gy))), du, out + x);
+  }
+  for (; x < end; ++x) out[x] = SobelAt(up, mid, dn, x, x - 1, x + 1);
+  if (end < width && end >= 1) out[end] = SobelAt(up, mid, dn, end, end - 1, last);
+}
+
+std::uint64_t CountAtMostImpl(const std::uint16_t* values, std::size_t n, std::uint16_t t) {
+  const hn::ScalableTag<std::uint16_t> d;
+  const std::size_t lanes = hn::Lanes(d);
+  const auto vt = hn::Set(d, t);
+  std::uint64_t count = 0;
+  std::size_t i = 0;
+  for (; i + lanes <= n; i += lanes) {
+    const auto v = hn::LoadU(d, values + i);
+    count += hn::CountTrue(d, hn::Eq(hn::Min(v, vt), v));  // v <= t (Highway 1.0 has no unsigned Le)
+  }
+  for (; i < n; ++i) count += values[i] <= t ? 1U : 0U;
+  return count;
+}
+
+void CountAtLeastPerBlockImpl(const std::uint16_t* values, int blocks, int block, std::uint16_t t, int* counts) {
+  const hn::ScalableTag<std::uint16_t> d;
+  const int lanes = static_cast<int>(hn::Lanes(d));
+  const auto vt = hn::Set(d, t);
+  for (int b = 0; b < blocks; ++b) {
+    const std::uint16_t* v = values + static_cast<std::ptrdiff_t>(b) * block;
+    std::size_t count = 0;
+    int x = 0;
+    for (; x + lanes <= block; x += lanes) {
+      const auto u = hn::LoadU(d, v + x);
+      count += hn::CountTrue(d, hn::Eq(hn::Max(u, vt), u));  // u >= t
+    }
+    for (; x < block; ++x) count += v[x] >= t ? 1U : 0U;
+    counts[b] += static_cast<int>(count);
+  }
+}
+
+}  // namespace HWY_NAMESPACE
+}  // namespace monoalt::vision::detail
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace monoalt::vision::detail {
+
+HWY_EXPORT(SobelMagnitudeRowImpl);
+HWY_EXPORT(CountAtMostImpl);
+HWY_EXPORT(CountAtLeastPerBlockImpl);
+
+void sobelMagnitudeRow(const std::uint8_t* up, const std::uint8_t* mid, const std::uint8_t* dn, int cols, int width,
+                       std::uint16_t* out) {
+  HWY_DYNAMIC_DISPATCH(SobelMagnitudeRowImpl)(up, mid, dn, cols, width, out);
+}
+
+std::uint64_t countAtMost(const std::uint16_t* values, std::size_t n, std::uint16_t t) {
+  return HWY_DYNAMIC_DISPATCH(CountAtMostImpl)(values, n, t);
+}
+
+void countAtLeastPerBlock(const std::uint16_t* values, int blocks, int block, std::uint16_t t, int* counts) {
+  HWY_DYNAMIC_DISPATCH(CountAtLeastPerBlockImpl)(values, blocks, block, t, counts);
+}
+
+}  // namespace monoalt::vision::detail
+#endif
