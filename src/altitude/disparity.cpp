@@ -13,7 +13,8 @@
 namespace monoalt::altitude {
 namespace {
 
-double median(std::vector<double> v) {
+/// Median of v (reordered).
+double median(std::vector<double>& v) {
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
   if (v.size() % 2 == 1) return *mid;
@@ -29,73 +30,98 @@ double alongTrackPx(double u_px, double v_px, double direction_deg) {
 
 DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d principal_point_px,
                                   const DisparityParams& params) {
+  DisparityWorkspace ws;
+  return estimateDisparity(field, principal_point_px, params, ws);
+}
+
+DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d principal_point_px,
+                                  const DisparityParams& params, DisparityWorkspace& ws) {
   DisparityResult r;
-  std::vector<double> mags, xs, ys;
+  // Room for every block once: the number of direction vectors varies from pair to pair.
+  for (std::vector<double>* v : {&ws.mags, &ws.xs, &ws.ys, &ws.weights, &ws.scratch}) {
+    v->clear();
+    v->reserve(field.blocks.size());
+  }
   for (const auto& b : field.blocks) {
     if (!b.direction_vector) continue;
-    mags.push_back(alongTrackPx(b.u_px, b.v_px, field.direction.direction_deg));
-    xs.push_back(b.centre_px.x - principal_point_px.x);
-    ys.push_back(b.centre_px.y - principal_point_px.y);
+    ws.mags.push_back(alongTrackPx(b.u_px, b.v_px, field.direction.direction_deg));
+    // Coordinates scaled to hundreds of pixels so the quadratic terms stay well conditioned.
+    ws.xs.push_back((b.centre_px.x - principal_point_px.x) / 100.0);
+    ws.ys.push_back((b.centre_px.y - principal_point_px.y) / 100.0);
   }
-  const auto n = static_cast<int>(mags.size());
+  const auto n = static_cast<int>(ws.mags.size());
   if (n < params.min_vectors) return r;
   if (params.model == DisparityModel::paper) {
     r.valid = true;
-    std::vector<double> sorted = mags;
-    std::sort(sorted.begin(), sorted.end());
-    r.disparity_px = core::sortedQuantile(sorted, params.quantile);
+    ws.scratch = ws.mags;
+    std::sort(ws.scratch.begin(), ws.scratch.end());
+    r.disparity_px = core::sortedQuantile(ws.scratch, params.quantile);
     r.a = r.disparity_px;
     r.inliers = n;
     return r;
   }
-  // Start from the constant surface through the median, then Tukey-biweight IRLS. Coordinates
-  // are scaled to hundreds of pixels so the quadratic terms stay well conditioned.
+  // Start from the constant surface through the median, then Tukey-biweight IRLS on the normal
+  // equations (at most 6 unknowns: fixed-size storage, no allocation).
   // The quadratic needs twice its 6 terms to stay robust; with fewer vectors it falls back to the plane.
   const bool quadratic = params.model == DisparityModel::quadratic && n >= 12;
   const int terms = quadratic ? 6 : 3;
-  Eigen::VectorXd coef = Eigen::VectorXd::Zero(terms);
-  coef(0) = median(mags);
-  Eigen::MatrixXd A(n, terms);
-  Eigen::VectorXd y(n), w(n), res(n);
-  for (int i = 0; i < n; ++i) {
-    const double x = xs[static_cast<std::size_t>(i)] / 100.0;
-    const double v = ys[static_cast<std::size_t>(i)] / 100.0;
-    A(i, 0) = 1.0;
-    A(i, 1) = x;
-    A(i, 2) = v;
+  using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;
+  using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+  auto row = [&](int i) {  // the i-th row of the design matrix
+    Vector a(terms);
+    const double x = ws.xs[static_cast<std::size_t>(i)];
+    const double v = ws.ys[static_cast<std::size_t>(i)];
+    a(0) = 1.0;
+    a(1) = x;
+    a(2) = v;
     if (quadratic) {
-      A(i, 3) = x * x;
-      A(i, 4) = x * v;
-      A(i, 5) = v * v;
+      a(3) = x * x;
+      a(4) = x * v;
+      a(5) = v * v;
     }
-    y(i) = mags[static_cast<std::size_t>(i)];
-  }
+    return a;
+  };
+  auto residual = [&](const Vector& coef, int i) { return ws.mags[static_cast<std::size_t>(i)] - row(i).dot(coef); };
+  Vector coef = Vector::Zero(terms);
+  ws.scratch = ws.mags;
+  coef(0) = median(ws.scratch);
+  ws.weights.resize(static_cast<std::size_t>(n));
   double scale = params.min_scale_px;
   for (int it = 0; it < params.irls_iterations; ++it) {
-    res = y - A * coef;
-    std::vector<double> absres(static_cast<std::size_t>(n));
-    for (int i = 0; i < n; ++i) absres[static_cast<std::size_t>(i)] = std::abs(res(i));
-    scale = std::max(params.min_scale_px, 1.4826 * median(absres));
+    ws.scratch.resize(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) ws.scratch[static_cast<std::size_t>(i)] = std::abs(residual(coef, i));
+    scale = std::max(params.min_scale_px, 1.4826 * median(ws.scratch));
     const double cut = params.tukey_c * scale;
+    int weighted = 0;
     for (int i = 0; i < n; ++i) {
-      const double u = res(i) / cut;
-      w(i) = std::abs(u) < 1.0 ? (1.0 - u * u) * (1.0 - u * u) : 0.0;
+      const double u = residual(coef, i) / cut;
+      const double w = std::abs(u) < 1.0 ? (1.0 - u * u) * (1.0 - u * u) : 0.0;
+      ws.weights[static_cast<std::size_t>(i)] = w;
+      weighted += w > 0.0 ? 1 : 0;
     }
-    if ((w.array() > 0.0).count() < std::max(params.min_vectors, 2 * terms)) break;
-    const Eigen::MatrixXd Aw = A.array().colwise() * w.array();
-    const Eigen::MatrixXd normal = A.transpose() * Aw;
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(normal);
+    if (weighted < std::max(params.min_vectors, 2 * terms)) break;
+    Matrix normal = Matrix::Zero(terms, terms);
+    Vector rhs = Vector::Zero(terms);
+    double wsum = 0.0, wysum = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const double w = ws.weights[static_cast<std::size_t>(i)];
+      const Vector a = row(i);
+      normal.noalias() += w * a * a.transpose();
+      rhs.noalias() += (w * ws.mags[static_cast<std::size_t>(i)]) * a;
+      wsum += w;
+      wysum += w * ws.mags[static_cast<std::size_t>(i)];
+    }
+    const Eigen::LDLT<Matrix> ldlt(normal);
     if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-9 * normal.trace()).all()) {
       // Degenerate geometry (all vectors on a line): fall back to a weighted constant.
       coef.setZero();
-      coef(0) = (w.array() * y.array()).sum() / std::max(w.sum(), 1e-12);
+      coef(0) = wysum / std::max(wsum, 1e-12);
       continue;
     }
-    coef = ldlt.solve(Aw.transpose() * y);
+    coef = ldlt.solve(rhs);
   }
-  res = y - A * coef;
   r.inliers = 0;
-  for (int i = 0; i < n; ++i) r.inliers += std::abs(res(i)) < params.tukey_c * scale ? 1 : 0;
+  for (int i = 0; i < n; ++i) r.inliers += std::abs(residual(coef, i)) < params.tukey_c * scale ? 1 : 0;
   r.residual_scale_px = scale;
   r.a = coef(0);
   r.b = coef(1) / 100.0;

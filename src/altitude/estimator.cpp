@@ -67,7 +67,7 @@ AltitudeSample AltitudeEstimator::update(const vision::MotionField& field, doubl
   } else if (!(dt_s > 0.0)) {
     why << "frame time not increasing";
   } else {
-    const DisparityResult d = estimateDisparity(field, params_.principal_point_px, params_.disparity);
+    const DisparityResult d = estimateDisparity(field, params_.principal_point_px, params_.disparity, disparity_workspace_);
     if (!d.valid) {
       why << "disparity invalid (" << d.inliers << " inliers)";
     } else {

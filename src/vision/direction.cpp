@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <utility>
 
 namespace monoalt::vision {
 namespace {
@@ -26,20 +27,26 @@ double vectorAngleDeg(double u_px, double v_px) { return wrap360(std::atan2(-v_p
 DirectionResult findDirection(const std::vector<MotionVector>& vectors, cv::Point2d principal_point_px,
                               const DirectionParams& params) {
   DirectionResult r;
-  r.is_direction_vector.assign(vectors.size(), false);
+  findDirection(vectors, principal_point_px, params, r);
+  return r;
+}
+
+void findDirection(const std::vector<MotionVector>& vectors, cv::Point2d principal_point_px,
+                   const DirectionParams& params, DirectionResult& r) {
+  std::vector<bool> flags = std::move(r.is_direction_vector);  // its storage is reused
+  r = DirectionResult{};
+  flags.assign(vectors.size(), false);
+  r.is_direction_vector = std::move(flags);
+  // Vectors shorter than min_magnitude_px have no direction to vote for (nor to be one).
+  auto binned = [&](const MotionVector& v) { return std::hypot(v.u_px, v.v_px) >= params.min_magnitude_px; };
   std::array<int, 360> hist{};
-  std::vector<double> angles(vectors.size(), 0.0);
-  std::vector<bool> binned(vectors.size(), false);
   int binned_count = 0;
-  for (std::size_t i = 0; i < vectors.size(); ++i) {
-    const auto& v = vectors[i];
-    if (std::hypot(v.u_px, v.v_px) < params.min_magnitude_px) continue;
-    angles[i] = vectorAngleDeg(v.u_px, v.v_px);
-    binned[i] = true;
+  for (const MotionVector& v : vectors) {
+    if (!binned(v)) continue;
     ++binned_count;
-    ++hist[static_cast<std::size_t>(static_cast<int>(angles[i]) % 360)];
+    ++hist[static_cast<std::size_t>(static_cast<int>(vectorAngleDeg(v.u_px, v.v_px)) % 360)];
   }
-  if (binned_count == 0) return r;
+  if (binned_count == 0) return;
   // Circular mean filter; the integer sum is the mean up to a constant factor.
   const int half = params.smoothing_bins / 2;
   int best_bin = 0;
@@ -64,11 +71,13 @@ DirectionResult findDirection(const std::vector<MotionVector>& vectors, cv::Poin
   r.theta_max_deg = wrap360(best_bin + (run - 1) / 2.0 + 0.5);
   double sx = 0.0, sy = 0.0;
   for (std::size_t i = 0; i < vectors.size(); ++i) {
-    if (!binned[i] || angularDistanceDeg(angles[i], r.theta_max_deg) > params.tolerance_deg) continue;
+    if (!binned(vectors[i])) continue;
+    const double angle = vectorAngleDeg(vectors[i].u_px, vectors[i].v_px);
+    if (angularDistanceDeg(angle, r.theta_max_deg) > params.tolerance_deg) continue;
     r.is_direction_vector[i] = true;
     ++r.direction_blocks;
-    sx += std::cos(angles[i] / kDeg);
-    sy += std::sin(angles[i] / kDeg);
+    sx += std::cos(angle / kDeg);
+    sy += std::sin(angle / kDeg);
     const cv::Point2d c = vectors[i].centre_px;
     const double phi = wrap360(std::atan2(-(c.y - principal_point_px.y), c.x - principal_point_px.x) * kDeg);
     ++r.sector_counts[static_cast<std::size_t>(std::min(7, static_cast<int>(phi / 45.0)))];
@@ -76,7 +85,6 @@ DirectionResult findDirection(const std::vector<MotionVector>& vectors, cv::Poin
   r.direction_deg = r.direction_blocks > 0 ? wrap360(std::atan2(sy, sx) * kDeg) : 0.0;
   for (int c : r.sector_counts) r.valid_sectors += c >= params.min_vectors_per_sector ? 1 : 0;
   r.valid = r.valid_sectors >= params.min_valid_sectors;
-  return r;
 }
 
 }  // namespace monoalt::vision

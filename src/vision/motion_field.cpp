@@ -30,13 +30,6 @@ void MotionAnalyser::setExecutor(int parts, PartsExecutor executor) {
   workspaces_.resize(static_cast<std::size_t>(parts_));
 }
 
-void MotionAnalyser::forEachPart(const std::function<void(int part, int parts)>& work) {
-  if (parts_ <= 1) {
-    work(0, 1);
-    return;
-  }
-  executor_(parts_, [&](int part) { work(part, parts_); });
-}
 
 void MotionAnalyser::matchPart(const cv::Mat& previous, const cv::Mat& current, int part, int parts) {
   const SearchParams search = params_.search();
@@ -155,7 +148,7 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
     vectors_.push_back({b.u_px, b.v_px, b.centre_px});
     vector_block_.push_back(i);
   }
-  field_.direction = findDirection(vectors_, params_.principal_point_px, params_.direction);
+  findDirection(vectors_, params_.principal_point_px, params_.direction, field_.direction);
   for (std::size_t k = 0; k < vectors_.size(); ++k) {
     field_.blocks[vector_block_[k]].direction_vector = field_.direction.is_direction_vector[k];
   }

@@ -36,7 +36,15 @@ struct DisparityResult {
 /// Along-track magnitude of a vector for flying direction theta (SPEC section 2 angles).
 double alongTrackPx(double u_px, double v_px, double direction_deg);
 
+/// Scratch space of estimateDisparity, reused from pair to pair (no allocation once warm).
+struct DisparityWorkspace {
+  std::vector<double> mags, xs, ys, weights, scratch;
+};
+
 /// Uses the direction vectors of `field` (field.direction must be valid).
+DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d principal_point_px,
+                                  const DisparityParams& params, DisparityWorkspace& workspace);
+/// The same with a workspace of its own.
 DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d principal_point_px,
                                   const DisparityParams& params);
 

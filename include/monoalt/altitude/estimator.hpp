@@ -62,6 +62,7 @@ private:
   AltitudeParams params_;
   CalibrationTable calibration_;
   AltitudeFilter filter_;
+  DisparityWorkspace disparity_workspace_;
 };
 
 }  // namespace monoalt::altitude

@@ -42,5 +42,8 @@ struct DirectionResult {
 /// `principal_point_px` is the image centre used to split the image into 8 sectors of 45 degrees.
 DirectionResult findDirection(const std::vector<MotionVector>& vectors, cv::Point2d principal_point_px,
                               const DirectionParams& params);
+/// The same into `out`, reusing its storage (no allocation once it has held as many vectors).
+void findDirection(const std::vector<MotionVector>& vectors, cv::Point2d principal_point_px,
+                   const DirectionParams& params, DirectionResult& out);
 
 }  // namespace monoalt::vision

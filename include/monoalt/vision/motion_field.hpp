@@ -77,7 +77,18 @@ private:
   /// Matching and sub-pixel refinement of every parts-th block from `part` (frame_floor: rule (a)).
   void matchPart(const cv::Mat& previous, const cv::Mat& current, int part, int parts);
   void refinePart(const cv::Mat& lk_previous, const cv::Mat& lk_current, double frame_floor, int part, int parts);
-  void forEachPart(const std::function<void(int part, int parts)>& work);
+  /// Runs work(part, parts) for every part. The executor's std::function holds two pointers (no
+  /// allocation: it fits the function's own storage), not the caller's lambda.
+  template <typename Work>
+  void forEachPart(Work&& work) {
+    if (parts_ <= 1) {
+      work(0, 1);
+      return;
+    }
+    auto* w = &work;
+    const int parts = parts_;
+    executor_(parts, [w, parts](int part) { (*w)(part, parts); });
+  }
 
   MotionParams params_;
   int parts_ = 1;
