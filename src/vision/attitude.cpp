@@ -64,7 +64,11 @@ cv::Point2d rotatePixel(const Attitude& from, const Attitude& to, cv::Point2d p,
 void AttitudeHistory::add(const AttitudeFix& fix) {
   if (!fixes_.empty() && !(fix.utc_s > fixes_.back().utc_s)) return;  // time must move on
   fixes_.push_back(fix);
-  while (!fixes_.empty() && fixes_.front().utc_s < fix.utc_s - params_.keep_s) fixes_.pop_front();
+  // A vector, not a deque: a copy of the history (the daemon snapshots it for every downward
+  // frame) then reuses the copy's storage instead of allocating blocks.
+  const auto old = std::find_if(fixes_.begin(), fixes_.end(),
+                                [&](const AttitudeFix& f) { return f.utc_s >= fix.utc_s - params_.keep_s; });
+  fixes_.erase(fixes_.begin(), old);
 }
 
 bool AttitudeHistory::settled(double utc_s) const {

@@ -4,9 +4,9 @@
 // disparity. Pure: no I/O, no clocks.
 #pragma once
 
-#include <deque>
 #include <optional>
 #include <utility>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -70,7 +70,7 @@ public:
 
 private:
   AttitudeSmoothingParams params_;
-  std::deque<AttitudeFix> fixes_;
+  std::vector<AttitudeFix> fixes_;  ///< in time order, the last keep_s
 };
 
 struct CompensationParams {
