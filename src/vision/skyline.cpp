@@ -79,19 +79,27 @@ struct Radial {
   double halfChord(double rho) const { return std::sqrt(std::max(0.0, r_zero * r_zero - rho * rho)); }
 };
 
-/// Bilinear sample of a 3-channel float grid.
-void sampleBilinear3(const cv::Mat& m, double x, double y, std::array<float, 3>& out) {
+/// Bilinear sample of a 4-channel float grid (grey, blueness, log texture, 0): one vector per
+/// corner, the same operations per channel as a scalar sample, so the same values.
+inline void sampleBilinear4(const cv::Mat& m, double x, double y, float* out) {
   x = std::clamp(x, 0.0, m.cols - 1.001);
   y = std::clamp(y, 0.0, m.rows - 1.001);
   const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
   const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-  const float* r0 = m.ptr<float>(y0) + 3 * x0;
-  const float* r1 = m.ptr<float>(y0 + 1) + 3 * x0;
-  for (int c = 0; c < 3; ++c) {
-    const float top = r0[c] + fx * (r0[3 + c] - r0[c]);
-    const float bottom = r1[c] + fx * (r1[3 + c] - r1[c]);
+  const float* r0 = m.ptr<float>(y0) + 4 * x0;
+  const float* r1 = m.ptr<float>(y0 + 1) + 4 * x0;
+#if CV_SIMD128
+  const cv::v_float32x4 vfx = cv::v_setall_f32(fx), vfy = cv::v_setall_f32(fy);
+  const cv::v_float32x4 a = cv::v_load(r0), b = cv::v_load(r0 + 4), c = cv::v_load(r1), d = cv::v_load(r1 + 4);
+  const cv::v_float32x4 top = a + vfx * (b - a), bottom = c + vfx * (d - c);
+  cv::v_store(out, top + vfy * (bottom - top));
+#else
+  for (int c = 0; c < 4; ++c) {
+    const float top = r0[c] + fx * (r0[4 + c] - r0[c]);
+    const float bottom = r1[c] + fx * (r1[4 + c] - r1[c]);
     out[c] = top + fy * (bottom - top);
   }
+#endif
 }
 
 /// sum[k] += src[k]; OpenCV's portable SIMD, since -O2 does not vectorise an unknown trip count.
@@ -242,30 +250,66 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
   cv::add(ws.texture_, 1.0, ws.log_texture_);
   cv::log(ws.log_texture_, ws.log_texture_);
   ws.log_texture_.convertTo(ws.log_texture_, CV_32F, kTextureGain);
-  // Interleaved (grey, blueness, log texture) for sampling along lines.
-  const cv::Mat planes[3] = {ws.grey_, ws.blue_, ws.log_texture_};
-  cv::merge(planes, 3, ws.features_);
+  // Interleaved (grey, blueness, log texture, 0) for sampling along lines, a vector per cell.
+  ws.zero_.create(geo.ny, geo.nx, CV_32F);
+  ws.zero_.setTo(0.0f);
+  const cv::Mat planes[4] = {ws.grey_, ws.blue_, ws.log_texture_, ws.zero_};
+  cv::merge(planes, 4, ws.features_);
+}
+
+/// Positions and radial weights of the coarse cells, which depend on the geometry only: computed
+/// when it changes, so a steady stream computes them once.
+void prepareCoarseGeometry(const Geometry& geo, const Radial& radial, int max_deg, SkylineWorkspace& ws) {
+  const int cnx = geo.nx / 2, cny = geo.ny / 2;
+  const std::array<double, 10> key{static_cast<double>(cnx), static_cast<double>(cny), static_cast<double>(geo.rs),
+                                   static_cast<double>(geo.fyi), geo.row_offset, geo.centre.x, geo.centre.y,
+                                   radial.r_full, radial.r_zero, static_cast<double>(max_deg)};
+  if (key == ws.geometry_key_ && !ws.cell_rows_.empty()) return;
+  ws.geometry_key_ = key;
+  ws.coarse_x_.resize(cnx);
+  ws.coarse_y_.resize(cny);
+  ws.coarse_w_.resize(static_cast<std::size_t>(cnx) * cny);
+  for (int i = 0; i < cnx; ++i) {
+    ws.coarse_x_[i] = static_cast<float>(0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x);
+  }
+  ws.cells_.clear();
+  ws.cell_rows_.clear();
+  ws.cell_index_.clear();
+  for (int j = 0; j < cny; ++j) {
+    ws.cell_rows_.push_back(static_cast<int>(ws.cells_.size()));
+    const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
+    ws.coarse_y_[j] = y;
+    for (int i = 0; i < cnx; ++i) {
+      const float x = ws.coarse_x_[i];
+      const float w = static_cast<float>(radial(x, y));
+      ws.coarse_w_[static_cast<std::size_t>(j) * cnx + i] = w;
+      if (w <= 0.0f) continue;
+      ws.cells_.push_back({x, y, w, 0.0f, 0.0f, 0.0f});
+      ws.cell_index_.push_back(j * cnx + i);
+    }
+  }
+  ws.cell_rows_.push_back(static_cast<int>(ws.cells_.size()));
+  const int n_phi = 2 * max_deg + 1;
+  ws.sin_.resize(n_phi);
+  ws.cos_.resize(n_phi);
+  for (int k = 0; k < n_phi; ++k) {
+    ws.sin_[k] = static_cast<float>(std::sin((-max_deg + k) / kDegPerRad));
+    ws.cos_[k] = static_cast<float>(std::cos((-max_deg + k) / kDegPerRad));
+  }
 }
 
 /// Coarse cells with their position relative to the centre and radial weight (zero-weight cells
 /// left out), for the side statistics of many lines.
-void buildCellTable(const Geometry& geo, const Radial& radial, SkylineWorkspace& ws) {
-  ws.cells_.clear();
-  ws.cell_rows_.clear();
-  for (int j = 0; j < ws.coarse_grey_.rows; ++j) {
-    ws.cell_rows_.push_back(static_cast<int>(ws.cells_.size()));
-    const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
-    const float* g = ws.coarse_grey_.ptr<float>(j);
-    const float* b = ws.coarse_blue_.ptr<float>(j);
-    const float* t = ws.coarse_texture_.ptr<float>(j);
-    for (int i = 0; i < ws.coarse_grey_.cols; ++i) {
-      const float x = static_cast<float>(0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x);
-      const float w = static_cast<float>(radial(x, y));
-      if (w <= 0.0f) continue;
-      ws.cells_.push_back({x, y, w, g[i], b[i], t[i]});
-    }
+void buildCellTable(SkylineWorkspace& ws) {
+  const float* g = ws.coarse_grey_.ptr<float>(0);
+  const float* b = ws.coarse_blue_.ptr<float>(0);
+  const float* t = ws.coarse_texture_.ptr<float>(0);
+  for (std::size_t n = 0; n < ws.cells_.size(); ++n) {
+    const int idx = ws.cell_index_[n];
+    ws.cells_[n].g = g[idx];
+    ws.cells_[n].b = b[idx];
+    ws.cells_[n].t = t[idx];
   }
-  ws.cell_rows_.push_back(static_cast<int>(ws.cells_.size()));
 }
 
 /// Index ranges [first, last) into cells_ that hold every cell of `row` whose signed distance
@@ -336,75 +380,105 @@ struct Hough {
   double rho_max = 0.0;    // rho of bin 0 is -rho_max
 };
 
+#if CV_SIMD128
+/// atanDeg of four (y, x) with x >= 0, the same operations lane by lane.
+inline cv::v_float32x4 atanDeg4(const cv::v_float32x4& y, const cv::v_float32x4& x) {
+  constexpr float kDeg = static_cast<float>(kDegPerRad);
+  const cv::v_float32x4 p1 = cv::v_setall_f32(0.9997878412794807f * kDeg), p3 = cv::v_setall_f32(-0.3258083974640975f * kDeg);
+  const cv::v_float32x4 p5 = cv::v_setall_f32(0.1555786518463281f * kDeg), p7 = cv::v_setall_f32(-0.04432655554792128f * kDeg);
+  const cv::v_float32x4 eps = cv::v_setall_f32(static_cast<float>(DBL_EPSILON)), zero = cv::v_setzero_f32();
+  const cv::v_float32x4 ax = cv::v_abs(x), ay = cv::v_abs(y);
+  const cv::v_float32x4 flat = ax >= ay;
+  const cv::v_float32x4 c = cv::v_select(flat, ay, ax) / (cv::v_select(flat, ax, ay) + eps);
+  const cv::v_float32x4 c2 = c * c;
+  const cv::v_float32x4 poly = (((p7 * c2 + p5) * c2 + p3) * c2 + p1) * c;
+  cv::v_float32x4 r = cv::v_select(flat, poly, cv::v_setall_f32(90.0f) - poly);
+  r = cv::v_select(y < zero, cv::v_setall_f32(360.0f) - r, r);
+  return r;
+}
+#endif
+
 /// Every coarse cell with a gradient votes for the lines through it within +-kHoughSpread degrees
 /// of the edge orientation, weighted by gradient and radial weight; grey and blueness both vote.
-void houghVote(const Geometry& geo, const Radial& radial, const SkylineParams& params, const Hough& h, bool colour,
-               SkylineWorkspace& ws) {
+/// Per row, each channel's gradient, orientation bin and vote are computed for every cell at
+/// once (vectorised); the votes are then added cell by cell, channel by channel, so every bin
+/// sums its votes in the same order as a plain loop would.
+void houghVote(const SkylineParams& params, const Hough& h, bool colour, SkylineWorkspace& ws) {
   ws.hough_.assign(static_cast<std::size_t>(h.n_phi) * h.n_rho, 0.0f);
   const int cnx = ws.coarse_grey_.cols, cny = ws.coarse_grey_.rows;
   const float thr2 = static_cast<float>(params.min_gradient * params.min_gradient);
   const float sat = static_cast<float>(params.vote_saturation);
   const float inv_rho = static_cast<float>(1.0 / kHoughRhoPx), rho_off = static_cast<float>(h.rho_max / kHoughRhoPx + 0.5);
+  const float phi0 = static_cast<float>(h.phi0_deg);
   const cv::Mat* all_chans[3] = {&ws.coarse_grey_, &ws.coarse_log_texture_, &ws.coarse_blue_};
   const int n_chans = colour ? 3 : 2;
-  // Per row: each channel's gradient (gx, gy, squared magnitude) for every cell, vectorised.
-  ws.gradients_.resize(static_cast<std::size_t>(9) * cnx);
-  float* grad[3][3];
-  for (int c = 0; c < 3; ++c) {
-    for (int q = 0; q < 3; ++q) grad[c][q] = ws.gradients_.data() + static_cast<std::size_t>(3 * c + q) * cnx;
-  }
+  // Per row and channel: each cell's vote (0: none) and the orientation bin it centres on.
+  ws.votes_.resize(static_cast<std::size_t>(3) * cnx);
+  ws.bins_.resize(static_cast<std::size_t>(3) * cnx);
+  const auto voteOf = [&](float gx, float gy, float w, float& vote, int& bin) {
+    const float m2 = gx * gx + gy * gy;
+    if (m2 < thr2 || w <= 0.0f) {
+      vote = 0.0f;
+      bin = 0;
+      return;
+    }
+    // Line normal along the gradient, oriented downward, in (-180, 180].
+    float phi_deg = atanDeg(gy >= 0 ? gx : -gx, std::abs(gy));
+    if (phi_deg > 180.0f) phi_deg -= 360.0f;
+    const float bin_pos = phi_deg - phi0 + 0.5f;
+    int centre_bin = static_cast<int>(bin_pos);  // floor, without a libm call
+    if (static_cast<float>(centre_bin) > bin_pos) --centre_bin;
+    // Saturated: a line's votes count its length more than its contrast (a faint horizon
+    // against a bright guard rail).
+    vote = std::min(std::sqrt(m2), sat) * w;
+    bin = centre_bin;
+  };
   for (int j = 1; j + 1 < cny; ++j) {
+    const float* wrow = ws.coarse_w_.data() + static_cast<std::size_t>(j) * cnx;
     for (int c = 0; c < n_chans; ++c) {
       const float* up = all_chans[c]->ptr<float>(j - 1);
       const float* mid = all_chans[c]->ptr<float>(j);
       const float* down = all_chans[c]->ptr<float>(j + 1);
-      float* gxr = grad[c][0];
-      float* gyr = grad[c][1];
-      float* m2r = grad[c][2];
+      float* vr = ws.votes_.data() + static_cast<std::size_t>(c) * cnx;
+      int* br = ws.bins_.data() + static_cast<std::size_t>(c) * cnx;
       // Sobel / 8: a step of d grey levels between neighbouring cells gives |g| = d.
       const auto sobel = [&](int i) {
-        gxr[i] = 0.125f * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
-        gyr[i] = 0.125f * ((down[i - 1] + 2 * down[i] + down[i + 1]) - (up[i - 1] + 2 * up[i] + up[i + 1]));
-        m2r[i] = gxr[i] * gxr[i] + gyr[i] * gyr[i];
+        const float gx = 0.125f * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
+        const float gy = 0.125f * ((down[i - 1] + 2 * down[i] + down[i + 1]) - (up[i - 1] + 2 * up[i] + up[i + 1]));
+        voteOf(gx, gy, wrow[i], vr[i], br[i]);
       };
       int i = 1;
 #if CV_SIMD128
       const cv::v_float32x4 eighth = cv::v_setall_f32(0.125f), two = cv::v_setall_f32(2.0f);
+      const cv::v_float32x4 vthr2 = cv::v_setall_f32(thr2), vsat = cv::v_setall_f32(sat), zero = cv::v_setzero_f32();
+      const cv::v_float32x4 vphi0 = cv::v_setall_f32(phi0), half = cv::v_setall_f32(0.5f);
+      const cv::v_float32x4 v180 = cv::v_setall_f32(180.0f), v360 = cv::v_setall_f32(360.0f);
       for (; i + 5 <= cnx; i += 4) {
         const cv::v_float32x4 ul = cv::v_load(up + i - 1), uc = cv::v_load(up + i), ur = cv::v_load(up + i + 1);
         const cv::v_float32x4 ml = cv::v_load(mid + i - 1), mr = cv::v_load(mid + i + 1);
         const cv::v_float32x4 dl = cv::v_load(down + i - 1), dc = cv::v_load(down + i), dr = cv::v_load(down + i + 1);
         const cv::v_float32x4 gx = eighth * ((ur + two * mr + dr) - (ul + two * ml + dl));
         const cv::v_float32x4 gy = eighth * ((dl + two * dc + dr) - (ul + two * uc + ur));
-        cv::v_store(gxr + i, gx);
-        cv::v_store(gyr + i, gy);
-        cv::v_store(m2r + i, gx * gx + gy * gy);
+        const cv::v_float32x4 m2 = gx * gx + gy * gy;
+        const cv::v_float32x4 w = cv::v_load(wrow + i);
+        const cv::v_float32x4 ok = (m2 >= vthr2) & (w > zero);
+        cv::v_float32x4 phi = atanDeg4(cv::v_select(gy >= zero, gx, zero - gx), cv::v_abs(gy));
+        phi = cv::v_select(phi > v180, phi - v360, phi);
+        const cv::v_int32x4 bin = cv::v_floor(phi - vphi0 + half);
+        const cv::v_float32x4 vote = cv::v_min(cv::v_sqrt(m2), vsat) * w;
+        cv::v_store(vr + i, cv::v_select(ok, vote, zero));
+        cv::v_store(br + i, bin);
       }
 #endif
       for (; i + 1 < cnx; ++i) sobel(i);
     }
-    const float y = static_cast<float>(0.5 * (geo.fineY(2.0 * j) + geo.fineY(2.0 * j + 1.0)) - geo.centre.y);
+    const float y = ws.coarse_y_[j];
     for (int i = 1; i + 1 < cnx; ++i) {
-      float w = -1.0f;  // radial weight, computed once a channel votes
-      float x = 0.0f;
+      const float x = ws.coarse_x_[i];
       for (int c = 0; c < n_chans; ++c) {
-        const float m2 = grad[c][2][i];
-        if (m2 < thr2) continue;
-        const float gx = grad[c][0][i], gy = grad[c][1][i];
-        if (w < 0.0f) {
-          x = static_cast<float>(0.5 * (geo.fineX(2.0 * i) + geo.fineX(2.0 * i + 1.0)) - geo.centre.x);
-          w = static_cast<float>(radial(x, y));
-        }
-        if (w <= 0.0f) break;
-        // Line normal along the gradient, oriented downward, in (-180, 180].
-        float phi_deg = atanDeg(gy >= 0 ? gx : -gx, std::abs(gy));
-        if (phi_deg > 180.0f) phi_deg -= 360.0f;
-        const float bin_pos = phi_deg - static_cast<float>(h.phi0_deg) + 0.5f;
-        int centre_bin = static_cast<int>(bin_pos);  // floor, without a libm call
-        if (static_cast<float>(centre_bin) > bin_pos) --centre_bin;
-        // Saturated: a line's votes count its length more than its contrast (a faint horizon
-        // against a bright guard rail).
-        const float vote = std::min(std::sqrt(m2), sat) * w;
+        const float vote = ws.votes_[static_cast<std::size_t>(c) * cnx + i];
+        if (vote <= 0.0f) continue;
+        const int centre_bin = ws.bins_[static_cast<std::size_t>(c) * cnx + i];
         const int k0 = std::max(0, centre_bin - kHoughSpread), k1 = std::min(h.n_phi - 1, centre_bin + kHoughSpread);
         for (int k = k0; k <= k1; ++k) {
           const int rb = static_cast<int>((x * ws.sin_[k] + y * ws.cos_[k]) * inv_rho + rho_off);
@@ -586,7 +660,7 @@ struct LocalEdge {
 };
 
 int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, double band_px, double min_step,
-                   bool colour, SkylineWorkspace& ws, LocalEdge& le) {
+                   SkylineWorkspace& ws, LocalEdge& le) {
   double& wg = le.wg;
   double& wb = le.wb;
   double& wt = le.wt;
@@ -602,7 +676,7 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
   const double foot_x = geo.centre.x + line.rho * sp, foot_y = geo.centre.y + line.rho * cp;
   ws.foot_.clear();
   const std::size_t max_positions = static_cast<std::size_t>(2.0 * half / kStridePx) + 2;
-  ws.profiles_.resize(max_positions * n_profile * 3);
+  ws.profiles_.resize(max_positions * n_profile * 4);
   float* prof_out = ws.profiles_.data();
   double sum_ga = 0, sum_gb = 0, sum_ba = 0, sum_bb = 0, sum_ta = 0, sum_tb = 0, n = 0;
   for (double t = -std::floor(half / kStridePx) * kStridePx; t <= half; t += kStridePx) {
@@ -623,24 +697,19 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
     const double fi0 = geo.toFineI(px - side * kCellPx * sp), fj0 = geo.toFineJ(py - side * kCellPx * cp);
     const double dfi = geo.toFineI(px + kCellPx * sp) - geo.toFineI(px), dfj = geo.toFineJ(py + kCellPx * cp) - geo.toFineJ(py);
     float* const pr = prof_out;
-    for (int k = 0; k < n_profile; ++k) {
-      std::array<float, 3> f3;
-      sampleBilinear3(ws.features_, fi0 + k * dfi, fj0 + k * dfj, f3);
-      *prof_out++ = f3[0];
-      *prof_out++ = colour ? f3[1] : 0.0f;
-      *prof_out++ = f3[2];
-    }
+    // Blueness is 0 throughout a grey image's grid.
+    for (int k = 0; k < n_profile; ++k, prof_out += 4) sampleBilinear4(ws.features_, fi0 + k * dfi, fj0 + k * dfj, prof_out);
     // Local side means over 1-5 cells either side.
     for (int k = side + 1; k <= side + 5; ++k) {
-      sum_gb += wr * pr[3 * k];
-      sum_bb += wr * pr[3 * k + 1];
-      sum_tb += wr * pr[3 * k + 2];
+      sum_gb += wr * pr[4 * k];
+      sum_bb += wr * pr[4 * k + 1];
+      sum_tb += wr * pr[4 * k + 2];
       n += wr;
     }
     for (int k = side - 5; k <= side - 1; ++k) {
-      sum_ga += wr * pr[3 * k];
-      sum_ba += wr * pr[3 * k + 1];
-      sum_ta += wr * pr[3 * k + 2];
+      sum_ga += wr * pr[4 * k];
+      sum_ba += wr * pr[4 * k + 1];
+      sum_ta += wr * pr[4 * k + 2];
     }
   }
   const int samples = static_cast<int>(ws.foot_.size());
@@ -665,9 +734,9 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
   const double mean_a = wg * sum_ga / n + wb * sum_ba / n + wt * sum_ta / n;
   const double mean_b = wg * sum_gb / n + wb * sum_bb / n + wt * sum_tb / n;
   for (int q = 0; q < samples; ++q) {
-    const float* pr = ws.profiles_.data() + static_cast<std::size_t>(q) * n_profile * 3;
+    const float* pr = ws.profiles_.data() + static_cast<std::size_t>(q) * n_profile * 4;
     for (int k = 0; k < n_profile; ++k) {
-      prof[k] = static_cast<float>(wg * pr[3 * k] + wb * pr[3 * k + 1] + wt * pr[3 * k + 2]);
+      prof[k] = static_cast<float>(wg * pr[4 * k] + wb * pr[4 * k + 1] + wt * pr[4 * k + 2]);
     }
     const double z = ws.foot_[q].z;
     for (int k = side - 5; k <= side - 1; ++k) {
@@ -814,25 +883,18 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
                                                  : 0.5 * std::min(image.cols, frame_rows) + 10.0;
   radial.r_full = std::max(0.0, radial.r_zero - params.support_taper_px);
 
+  const int max_deg = static_cast<int>(std::ceil(params.max_roll_deg));
   buildFineGrid(image, geo, ws);
-  buildCellTable(geo, radial, ws);
+  prepareCoarseGeometry(geo, radial, max_deg, ws);
+  buildCellTable(ws);
 
   // Hough accumulator over (phi, rho).
   Hough h;
-  const int max_deg = static_cast<int>(std::ceil(params.max_roll_deg));
   h.phi0_deg = -max_deg;
   h.n_phi = 2 * max_deg + 1;
   h.rho_max = radial.r_zero;
   h.n_rho = static_cast<int>(2.0 * h.rho_max / kHoughRhoPx) + 1;
-  if (static_cast<int>(ws.sin_.size()) != h.n_phi) {
-    ws.sin_.resize(h.n_phi);
-    ws.cos_.resize(h.n_phi);
-  }
-  for (int k = 0; k < h.n_phi; ++k) {
-    ws.sin_[k] = static_cast<float>(std::sin((h.phi0_deg + k) / kDegPerRad));
-    ws.cos_[k] = static_cast<float>(std::cos((h.phi0_deg + k) / kDegPerRad));
-  }
-  houghVote(geo, radial, params, h, colour, ws);
+  houghVote(params, h, colour, ws);
 
   // Peaks: local maxima (3x3) in one pass, then the strongest with +-4 degrees / +-16 px apart.
   ws.peaks_.clear();
@@ -892,9 +954,9 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
     Line line{cand.roll_deg / kDegPerRad, cand.offset_px};
     LocalEdge le;
     int samples = 0;
-    samples = fineEdgePoints(geo, radial, line, 12.0, params.min_step, colour, ws, le);
+    samples = fineEdgePoints(geo, radial, line, 12.0, params.min_step, ws, le);
     if (ws.points_.size() >= 4) line = tukeyFit(ws.points_, ws.strengths_, geo.centre, 12.0, line, ws.weights_, 4);
-    samples = fineEdgePoints(geo, radial, line, 6.0, params.min_step, colour, ws, le);
+    samples = fineEdgePoints(geo, radial, line, 6.0, params.min_step, ws, le);
     if (ws.points_.size() >= 4) line = tukeyFit(ws.points_, ws.strengths_, geo.centre, 6.0, line, ws.weights_, 2);
     int inl = 0;
     double sq = 0.0;

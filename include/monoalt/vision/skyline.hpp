@@ -1,6 +1,7 @@
 // Skyline (horizon) detection on a forward frame (SPEC section 4): roll, horizon offset, confidence.
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -118,14 +119,19 @@ struct HoughPeak {
 
 /// Buffers reused from frame to frame so a steady stream allocates nothing.
 struct SkylineWorkspace {
-  cv::Mat features_;                       ///< float x3 (grey, blueness, texture), 4-px grid
+  cv::Mat features_;                       ///< float x4 (grey, blueness, log texture, 0), 4-px grid
+  cv::Mat zero_;                           ///< float, 4-px grid, the 4th plane of features_
   std::vector<SkylineCell> cells_;
   std::vector<int> cell_rows_;             ///< index of each coarse row's first cell in cells_, and the end
   cv::Mat sums_;                           ///< one row of column sums
   cv::Mat grey_, blue_, texture_, log_texture_;  ///< float, 4-px grid
   cv::Mat coarse_grey_, coarse_blue_, coarse_texture_, coarse_log_texture_;  ///< float, 8-px grid
   std::vector<float> hough_;
-  std::vector<float> gradients_;           ///< one coarse row's (gx, gy, |g|^2) per channel
+  std::vector<float> votes_;               ///< one coarse row's votes per channel (0: none)
+  std::vector<int> bins_;                  ///< ... and the orientation bins they centre on
+  std::array<double, 10> geometry_key_{};  ///< what coarse_x_, coarse_y_, coarse_w_, the cells' positions and sin_, cos_ were made for
+  std::vector<float> coarse_x_, coarse_y_, coarse_w_;  ///< coarse cell centres from the image centre, radial weights
+  std::vector<int> cell_index_;            ///< coarse index of each of cells_
   std::vector<HoughPeak> peaks_;
   std::vector<float> sin_, cos_;
   std::vector<SkylineCandidate> candidates_;
