@@ -7,6 +7,7 @@
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <span>
 
 #include <opencv2/core/hal/intrin.hpp>
@@ -784,6 +785,26 @@ inline float sampleInput(const cv::Mat& img, double x, double y, const std::arra
   }
   float v = 0.0f;
   const int i = 3 * x0;
+#if CV_SIMD128
+  // Four bytes from each of the two pixels (the 4th lane unused), unless that reads past the row.
+  if (x0 + 2 < img.cols) {
+    const auto load = [](const std::uint8_t* p) {
+      std::uint32_t word;
+      std::memcpy(&word, p, sizeof word);
+      return cv::v_cvt_f32(cv::v_reinterpret_as_s32(cv::v_load_expand_q(reinterpret_cast<const std::uint8_t*>(&word))));
+    };
+    const cv::v_float32x4 vfx = cv::v_setall_f32(fx), vfy = cv::v_setall_f32(fy);
+    const cv::v_float32x4 a = load(r0 + i), b = load(r0 + i + 3), c = load(r1 + i), d = load(r1 + i + 3);
+    const cv::v_float32x4 top = a + vfx * (b - a), bottom = c + vfx * (d - c);
+    const cv::v_float32x4 prod = cv::v_float32x4(coef[0], coef[1], coef[2], 0.0f) * (top + vfy * (bottom - top));
+    float lanes[4];
+    cv::v_store(lanes, prod);
+    v += lanes[0];
+    v += lanes[1];
+    v += lanes[2];
+    return v;
+  }
+#endif
   for (int c = 0; c < 3; ++c) {
     const float top = r0[i + c] + fx * (r0[i + 3 + c] - r0[i + c]);
     const float bottom = r1[i + c] + fx * (r1[i + 3 + c] - r1[i + c]);
@@ -903,13 +924,29 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
     const float* a = ws.hough_.data() + static_cast<std::size_t>(k - 1) * h.n_rho;
     const float* m = a + h.n_rho;
     const float* b = m + h.n_rho;
-    for (int r = 1; r + 1 < h.n_rho; ++r) {
+    const auto isPeak = [&](int r) {
       const float v = m[r];
-      if (v <= peak_floor || v < m[r - 1] || v <= m[r + 1] || v < a[r - 1] || v < a[r] || v < a[r + 1] || v <= b[r - 1] ||
-          v <= b[r] || v <= b[r + 1]) {
-        continue;
+      return !(v <= peak_floor || v < m[r - 1] || v <= m[r + 1] || v < a[r - 1] || v < a[r] || v < a[r + 1] ||
+               v <= b[r - 1] || v <= b[r] || v <= b[r + 1]);
+    };
+    int r = 1;
+#if CV_SIMD128
+    // Four bins at a time; most hold no peak, so the scalar test runs only where one may be.
+    const cv::v_float32x4 vfloor = cv::v_setall_f32(peak_floor);
+    for (; r + 5 <= h.n_rho; r += 4) {
+      const cv::v_float32x4 v = cv::v_load(m + r);
+      const cv::v_float32x4 ok = (v > vfloor) & (v >= cv::v_load(m + r - 1)) & (v > cv::v_load(m + r + 1)) &
+                                 (v >= cv::v_load(a + r - 1)) & (v >= cv::v_load(a + r)) & (v >= cv::v_load(a + r + 1)) &
+                                 (v > cv::v_load(b + r - 1)) & (v > cv::v_load(b + r)) & (v > cv::v_load(b + r + 1));
+      if (cv::v_check_any(ok)) {
+        for (int q = r; q < r + 4; ++q) {
+          if (isPeak(q)) ws.peaks_.push_back({m[q], k, q});
+        }
       }
-      ws.peaks_.push_back({v, k, r});
+    }
+#endif
+    for (; r + 1 < h.n_rho; ++r) {
+      if (isPeak(r)) ws.peaks_.push_back({m[r], k, r});
     }
   }
   // The strongest few are all that can be kept (NMS keeps at most max_candidates of them, and
