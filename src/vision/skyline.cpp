@@ -10,6 +10,7 @@
 #include <cstring>
 #include <span>
 
+#include <opencv2/core/hal/hal.hpp>
 #include <opencv2/core/hal/intrin.hpp>
 
 namespace monoalt::vision {
@@ -61,10 +62,20 @@ struct Geometry {
   int nx = 0, ny = 0;                // fine grid
   double fineX(double i) const { return fxi * i + 0.5 * (fxi - 1); }
   double fineY(double j) const { return rs * (fyi * j + 0.5 * (fyi - 1)) + row_offset; }
-  double toFineI(double x) const { return (x - 0.5 * (fxi - 1)) / fxi; }
-  double toFineJ(double y) const { return ((y - row_offset) / rs - 0.5 * (fyi - 1)) / fyi; }
+  double toFineI(double x) const { return div(x - 0.5 * (fxi - 1), fxi, inv_fxi); }
+  double toFineJ(double y) const { return div(div(y - row_offset, rs, inv_rs) - 0.5 * (fyi - 1), fyi, inv_fyi); }
   double toInputX(double x) const { return x; }
-  double toInputY(double y) const { return (y - row_offset) / rs; }
+  double toInputY(double y) const { return div(y - row_offset, rs, inv_rs); }
+  // Dividing by a power of two is multiplying by its exact reciprocal: the same value, without
+  // a division per sample.
+  double inv_fxi = 0.0, inv_fyi = 0.0, inv_rs = 0.0;  // 0: not a power of two, divide
+  static double reciprocal(int n) { return n > 0 && (n & (n - 1)) == 0 ? 1.0 / n : 0.0; }
+  static double div(double v, int n, double inv) { return inv != 0.0 ? v * inv : v / n; }
+  void setReciprocals() {
+    inv_fxi = reciprocal(fxi);
+    inv_fyi = reciprocal(fyi);
+    inv_rs = reciprocal(rs);
+  }
 };
 
 /// Rotation-invariant evidence weight: 1 near the centre, 0 beyond the support radius.
@@ -151,7 +162,8 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
   ws.blue_.create(geo.ny, geo.nx, CV_32F);
   ws.texture_.create(geo.ny, geo.nx, CV_32F);
   const int row_len = geo.nx * kCellPx * ch;
-  ws.sums_.create(1, row_len, CV_16U);
+  ws.sums_.create(1, row_len + 8, CV_16U);  // the last cell's 4-lane loads read one lane past the row
+  std::fill_n(ws.sums_.ptr<std::uint16_t>(0) + row_len, 8, std::uint16_t{0});
   const float inv_area = 1.0f / static_cast<float>(kCellPx * geo.fyi);
   for (int j = 0; j < geo.ny; ++j) {
     std::uint16_t* sum = ws.sums_.ptr<std::uint16_t>(0);
@@ -164,12 +176,22 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
     const cv::v_float32x4 va = cv::v_setall_f32(inv_area);
     if (colour) {
       const cv::v_float32x4 kb = cv::v_setall_f32(0.114f), kg = cv::v_setall_f32(0.587f), kr = cv::v_setall_f32(0.299f);
+      // Two cells a vector: four (B, G, R, next B) loads 3 lanes apart sum each cell's 4 pixels
+      // (exact integers, as a plain sum), then a transpose gives 4 cells' B, G and R.
+      const auto twoCells = [sum](int c) {
+        const std::uint16_t* p = sum + c * kCellPx * 3;
+        const std::uint16_t* q = p + kCellPx * 3;
+        return cv::v_load_halves(p, q) + cv::v_load_halves(p + 3, q + 3) + cv::v_load_halves(p + 6, q + 6) +
+               cv::v_load_halves(p + 9, q + 9);
+      };
       for (; i + 4 <= geo.nx; i += 4) {
-        const std::uint16_t* p = sum + i * kCellPx * 3;
-        cv::v_uint16x8 b0, g0, r0, b1, g1, r1;
-        cv::v_load_deinterleave(p, b0, g0, r0);
-        cv::v_load_deinterleave(p + 24, b1, g1, r1);
-        const cv::v_float32x4 fb = quadSums(b0, b1) * va, fg = quadSums(g0, g1) * va, fr = quadSums(r0, r1) * va;
+        cv::v_uint32x4 c0, c1, c2, c3, sb, sg, sr, unused;
+        cv::v_expand(twoCells(i), c0, c1);
+        cv::v_expand(twoCells(i + 2), c2, c3);
+        cv::v_transpose4x4(c0, c1, c2, c3, sb, sg, sr, unused);
+        const cv::v_float32x4 fb = cv::v_cvt_f32(cv::v_reinterpret_as_s32(sb)) * va;
+        const cv::v_float32x4 fg = cv::v_cvt_f32(cv::v_reinterpret_as_s32(sg)) * va;
+        const cv::v_float32x4 fr = cv::v_cvt_f32(cv::v_reinterpret_as_s32(sr)) * va;
         cv::v_store(g + i, kb * fb + kg * fg + kr * fr);
         cv::v_store(b + i, fb - fr);
       }
@@ -238,24 +260,63 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
     const float* b1 = ws.blue_.ptr<float>(2 * j + 1);
     float* cg = ws.coarse_grey_.ptr<float>(j);
     float* cb = ws.coarse_blue_.ptr<float>(j);
-    for (int i = 0; i < cnx; ++i) {
+    int i = 0;
+#if CV_SIMD128
+    // Even and odd fine cells deinterleaved, summed in the scalar loop's order.
+    const cv::v_float32x4 quarter = cv::v_setall_f32(0.25f), one = cv::v_setall_f32(1.0f);
+    for (; i + 4 <= cnx; i += 4) {
+      cv::v_float32x4 e0, o0, e1, o1;
+      cv::v_load_deinterleave(g0 + 2 * i, e0, o0);
+      cv::v_load_deinterleave(g1 + 2 * i, e1, o1);
+      cv::v_store(cg + i, quarter * (e0 + o0 + e1 + o1));
+      cv::v_load_deinterleave(b0 + 2 * i, e0, o0);
+      cv::v_load_deinterleave(b1 + 2 * i, e1, o1);
+      cv::v_store(cb + i, quarter * (e0 + o0 + e1 + o1));
+      cv::v_load_deinterleave(t0 + 2 * i, e0, o0);
+      cv::v_load_deinterleave(t1 + 2 * i, e1, o1);
+      const cv::v_float32x4 t = quarter * (e0 + o0 + e1 + o1);
+      cv::v_store(ct + i, t);
+      cv::v_store(clt + i, one + t);
+    }
+#endif
+    for (; i < cnx; ++i) {
       cg[i] = 0.25f * (g0[2 * i] + g0[2 * i + 1] + g1[2 * i] + g1[2 * i + 1]);
       cb[i] = 0.25f * (b0[2 * i] + b0[2 * i + 1] + b1[2 * i] + b1[2 * i + 1]);
       ct[i] = 0.25f * (t0[2 * i] + t0[2 * i + 1] + t1[2 * i] + t1[2 * i + 1]);
       clt[i] = 1.0f + ct[i];
     }
   }
-  // Log texture (OpenCV's vectorised log) for votes and edge search.
-  cv::log(ws.coarse_log_texture_, ws.coarse_log_texture_);
-  ws.coarse_log_texture_.convertTo(ws.coarse_log_texture_, CV_32F, kTextureGain);
-  cv::add(ws.texture_, 1.0, ws.log_texture_);
-  cv::log(ws.log_texture_, ws.log_texture_);
-  ws.log_texture_.convertTo(ws.log_texture_, CV_32F, kTextureGain);
+  // Log texture (OpenCV's vectorised log, the one cv::log calls) for votes and edge search.
+  {
+    float* clt = ws.coarse_log_texture_.ptr<float>(0);
+    const int n = cnx * cny;
+    cv::hal::log32f(clt, clt, n);
+    for (int k = 0; k < n; ++k) clt[k] *= kTextureGain;
+  }
   // Interleaved (grey, blueness, log texture, 0) for sampling along lines, a vector per cell.
-  ws.zero_.create(geo.ny, geo.nx, CV_32F);
-  ws.zero_.setTo(0.0f);
-  const cv::Mat planes[4] = {ws.grey_, ws.blue_, ws.log_texture_, ws.zero_};
-  cv::merge(planes, 4, ws.features_);
+  const int n_fine = geo.nx * geo.ny;
+  ws.log_texture_.create(geo.ny, geo.nx, CV_32F);
+  float* lt = ws.log_texture_.ptr<float>(0);
+  const float* tx = ws.texture_.ptr<float>(0);
+  for (int k = 0; k < n_fine; ++k) lt[k] = tx[k] + 1.0f;
+  cv::hal::log32f(lt, lt, n_fine);
+  ws.features_.create(geo.ny, geo.nx, CV_32FC4);
+  float* f = ws.features_.ptr<float>(0);
+  const float* gr = ws.grey_.ptr<float>(0);
+  const float* bl = ws.blue_.ptr<float>(0);
+  int k = 0;
+#if CV_SIMD128
+  const cv::v_float32x4 gain = cv::v_setall_f32(kTextureGain), zero = cv::v_setzero_f32();
+  for (; k + 4 <= n_fine; k += 4) {
+    cv::v_store_interleave(f + 4 * k, cv::v_load(gr + k), cv::v_load(bl + k), cv::v_load(lt + k) * gain, zero);
+  }
+#endif
+  for (; k < n_fine; ++k) {
+    f[4 * k] = gr[k];
+    f[4 * k + 1] = bl[k];
+    f[4 * k + 2] = lt[k] * kTextureGain;
+    f[4 * k + 3] = 0.0f;
+  }
 }
 
 /// Positions and radial weights of the coarse cells, which depend on the geometry only: computed
@@ -296,6 +357,10 @@ void prepareCoarseGeometry(const Geometry& geo, const Radial& radial, int max_de
   for (int k = 0; k < n_phi; ++k) {
     ws.sin_[k] = static_cast<float>(std::sin((-max_deg + k) / kDegPerRad));
     ws.cos_[k] = static_cast<float>(std::cos((-max_deg + k) / kDegPerRad));
+  }
+  ws.hough_xs_.resize(static_cast<std::size_t>(cnx) * n_phi);
+  for (int i = 0; i < cnx; ++i) {
+    for (int k = 0; k < n_phi; ++k) ws.hough_xs_[static_cast<std::size_t>(i) * n_phi + k] = ws.coarse_x_[i] * ws.sin_[k];
   }
 }
 
@@ -416,6 +481,7 @@ void houghVote(const SkylineParams& params, const Hough& h, bool colour, Skyline
   // Per row and channel: each cell's vote (0: none) and the orientation bin it centres on.
   ws.votes_.resize(static_cast<std::size_t>(3) * cnx);
   ws.bins_.resize(static_cast<std::size_t>(3) * cnx);
+  ws.hough_yc_.resize(h.n_phi);
   const auto voteOf = [&](float gx, float gy, float w, float& vote, int& bin) {
     const float m2 = gx * gx + gy * gy;
     if (m2 < thr2 || w <= 0.0f) {
@@ -473,16 +539,31 @@ void houghVote(const SkylineParams& params, const Hough& h, bool colour, Skyline
 #endif
       for (; i + 1 < cnx; ++i) sobel(i);
     }
+    // A cell's line offsets x sin(phi) + y cos(phi) from tables of the two products, four
+    // orientations at a time: the same sums, so the same bins.
     const float y = ws.coarse_y_[j];
+    float* yc = ws.hough_yc_.data();
+    for (int k = 0; k < h.n_phi; ++k) yc[k] = y * ws.cos_[k];
     for (int i = 1; i + 1 < cnx; ++i) {
-      const float x = ws.coarse_x_[i];
+      const float* xs = ws.hough_xs_.data() + static_cast<std::size_t>(i) * h.n_phi;
       for (int c = 0; c < n_chans; ++c) {
         const float vote = ws.votes_[static_cast<std::size_t>(c) * cnx + i];
         if (vote <= 0.0f) continue;
         const int centre_bin = ws.bins_[static_cast<std::size_t>(c) * cnx + i];
         const int k0 = std::max(0, centre_bin - kHoughSpread), k1 = std::min(h.n_phi - 1, centre_bin + kHoughSpread);
-        for (int k = k0; k <= k1; ++k) {
-          const int rb = static_cast<int>((x * ws.sin_[k] + y * ws.cos_[k]) * inv_rho + rho_off);
+        int k = k0;
+#if CV_SIMD128
+        const cv::v_float32x4 vinv = cv::v_setall_f32(inv_rho), voff = cv::v_setall_f32(rho_off);
+        for (; k + 3 <= k1; k += 4) {
+          alignas(16) int rbs[4];
+          cv::v_store(rbs, cv::v_trunc((cv::v_load(xs + k) + cv::v_load(yc + k)) * vinv + voff));
+          for (int q = 0; q < 4; ++q) {
+            if (rbs[q] >= 0 && rbs[q] < h.n_rho) ws.hough_[static_cast<std::size_t>(k + q) * h.n_rho + rbs[q]] += vote;
+          }
+        }
+#endif
+        for (; k <= k1; ++k) {
+          const int rb = static_cast<int>((xs[k] + yc[k]) * inv_rho + rho_off);
           if (rb >= 0 && rb < h.n_rho) ws.hough_[static_cast<std::size_t>(k) * h.n_rho + rb] += vote;
         }
       }
@@ -894,6 +975,7 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   geo.fyi = std::max(1, kCellPx / geo.rs);
   geo.nx = image.cols / geo.fxi;
   geo.ny = image.rows / geo.fyi;
+  geo.setReciprocals();
   if (geo.nx < 16 || geo.ny < 16) return res;
   const int frame_rows = image.rows * geo.rs;
   geo.centre = {0.5 * (image.cols - 1), 0.5 * (frame_rows - 1)};
@@ -955,7 +1037,10 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
     return x.votes > y.votes || (x.votes == y.votes && (x.phi_bin < y.phi_bin || (x.phi_bin == y.phi_bin && x.rho_bin < y.rho_bin)));
   };
   const std::size_t n_sorted = std::min<std::size_t>(ws.peaks_.size(), 64);
-  std::partial_sort(ws.peaks_.begin(), ws.peaks_.begin() + static_cast<std::ptrdiff_t>(n_sorted), ws.peaks_.end(), stronger);
+  // `stronger` is a strict total order, so selecting then sorting gives partial_sort's result.
+  const auto sorted_end = ws.peaks_.begin() + static_cast<std::ptrdiff_t>(n_sorted);
+  if (n_sorted < ws.peaks_.size()) std::nth_element(ws.peaks_.begin(), sorted_end, ws.peaks_.end(), stronger);
+  std::sort(ws.peaks_.begin(), sorted_end, stronger);
   ws.peaks_.resize(n_sorted);
   ws.candidates_.clear();
   const int max_candidates = std::min(params.max_candidates, kMaxCandidates);
