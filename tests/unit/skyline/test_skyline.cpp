@@ -154,6 +154,32 @@ TEST(Skyline, KnownLineIsRecovered) {
   }
 }
 
+// Widths and heights that are no multiple of the vector widths or the grids run the loops'
+// scalar tails and the image-edge paths; the line must come out the same as on a full frame.
+TEST(Skyline, KnownLineIsRecoveredOnOddSizedImages) {
+  struct Row { double roll_deg, offset_px; int cols, rows; };
+  const Row rows[] = {{20, 30, 617, 459}, {-35, -40, 603, 471}, {10, 60, 581, 437}};
+  SkylineParams params;
+  SkylineWorkspace ws;
+  for (const Row& row : rows) {
+    const cv::Mat full = knownScene(row.roll_deg, row.offset_px);
+    ASSERT_FALSE(full.empty());
+    const cv::Mat crop = full(cv::Rect(0, 0, row.cols, row.rows));
+    // The same line about the crop's centre.
+    const double t = row.roll_deg * kPi / 180.0;
+    const double cx = 0.5 * (row.cols - 1), cy = 0.5 * (row.rows - 1);
+    const double offset = row.offset_px + (319.5 - cx) * std::sin(t) + (239.5 - cy) * std::cos(t);
+    for (int channels : {3, 1}) {
+      cv::Mat image = crop.clone();
+      if (channels == 1) cv::cvtColor(crop, image, cv::COLOR_BGR2GRAY);
+      const SkylineResult r = detectSkyline(image, params, ws);
+      EXPECT_TRUE(r.valid) << row.cols << "x" << row.rows << " " << skylineStatusName(r.status);
+      EXPECT_NEAR(r.roll_deg, row.roll_deg, 0.5) << row.cols << "x" << row.rows << " channels " << channels;
+      EXPECT_NEAR(r.horizon_offset_px, offset, 2.0) << row.cols << "x" << row.rows << " channels " << channels;
+    }
+  }
+}
+
 void expectNoHorizon(const cv::Mat& image, const char* what) {
   SkylineWorkspace ws;
   const SkylineResult r = detectSkyline(image, SkylineParams{}, ws);
