@@ -7,7 +7,6 @@
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <span>
 
 #include <opencv2/core/hal/hal.hpp>
@@ -440,6 +439,22 @@ inline float atanDeg(float y, float x) {
   return a;
 }
 
+/// Largest element (a maximum is exact in any order, so four lanes at a time give the same).
+float maxOf(const std::vector<float>& v) {
+  const std::size_t n = v.size();
+  float m = -FLT_MAX;
+  std::size_t k = 0;
+#if CV_SIMD128
+  if (n >= 4) {
+    cv::v_float32x4 vm = cv::v_load(v.data());
+    for (k = 4; k + 4 <= n; k += 4) vm = cv::v_max(vm, cv::v_load(v.data() + k));
+    m = cv::v_reduce_max(vm);
+  }
+#endif
+  for (; k < n; ++k) m = std::max(m, v[k]);
+  return m;
+}
+
 struct Hough {
   int n_phi = 0, n_rho = 0;
   double phi0_deg = 0.0;   // angle of bin 0
@@ -521,13 +536,17 @@ void houghVote(const SkylineParams& params, const Hough& h, bool colour, Skyline
       const cv::v_float32x4 vphi0 = cv::v_setall_f32(phi0), half = cv::v_setall_f32(0.5f);
       const cv::v_float32x4 v180 = cv::v_setall_f32(180.0f), v360 = cv::v_setall_f32(360.0f);
       for (; i + 5 <= cnx; i += 4) {
+        const cv::v_float32x4 w = cv::v_load(wrow + i);
+        if (!cv::v_check_any(w > zero)) {  // outside the support circle (a third of the cells)
+          cv::v_store(vr + i, zero);
+          continue;
+        }
         const cv::v_float32x4 ul = cv::v_load(up + i - 1), uc = cv::v_load(up + i), ur = cv::v_load(up + i + 1);
         const cv::v_float32x4 ml = cv::v_load(mid + i - 1), mr = cv::v_load(mid + i + 1);
         const cv::v_float32x4 dl = cv::v_load(down + i - 1), dc = cv::v_load(down + i), dr = cv::v_load(down + i + 1);
         const cv::v_float32x4 gx = eighth * ((ur + two * mr + dr) - (ul + two * ml + dl));
         const cv::v_float32x4 gy = eighth * ((dl + two * dc + dr) - (ul + two * uc + ur));
         const cv::v_float32x4 m2 = gx * gx + gy * gy;
-        const cv::v_float32x4 w = cv::v_load(wrow + i);
         const cv::v_float32x4 ok = (m2 >= vthr2) & (w > zero);
         cv::v_float32x4 phi = atanDeg4(cv::v_select(gy >= zero, gx, zero - gx), cv::v_abs(gy));
         phi = cv::v_select(phi > v180, phi - v360, phi);
@@ -867,15 +886,21 @@ inline float sampleInput(const cv::Mat& img, double x, double y, const std::arra
   float v = 0.0f;
   const int i = 3 * x0;
 #if CV_SIMD128
-  // Four bytes from each of the two pixels (the 4th lane unused), unless that reads past the row.
-  if (x0 + 2 < img.cols) {
-    const auto load = [](const std::uint8_t* p) {
-      std::uint32_t word;
-      std::memcpy(&word, p, sizeof word);
-      return cv::v_cvt_f32(cv::v_reinterpret_as_s32(cv::v_load_expand_q(reinterpret_cast<const std::uint8_t*>(&word))));
+  // Eight bytes a row hold both pixels (B, G, R and one more lane, unused), unless that reads
+  // past the row.
+  if (x0 + 3 < img.cols) {
+    const auto load = [](const std::uint8_t* p, cv::v_float32x4& left, cv::v_float32x4& right) {
+      const cv::v_uint16x8 px = cv::v_load_expand(p);
+      cv::v_uint32x4 lo, unused;
+      cv::v_expand(px, lo, unused);
+      left = cv::v_cvt_f32(cv::v_reinterpret_as_s32(lo));
+      cv::v_expand(cv::v_rotate_right<3>(px), lo, unused);
+      right = cv::v_cvt_f32(cv::v_reinterpret_as_s32(lo));
     };
     const cv::v_float32x4 vfx = cv::v_setall_f32(fx), vfy = cv::v_setall_f32(fy);
-    const cv::v_float32x4 a = load(r0 + i), b = load(r0 + i + 3), c = load(r1 + i), d = load(r1 + i + 3);
+    cv::v_float32x4 a, b, c, d;
+    load(r0 + i, a, b);
+    load(r1 + i, c, d);
     const cv::v_float32x4 top = a + vfx * (b - a), bottom = c + vfx * (d - c);
     const cv::v_float32x4 prod = cv::v_float32x4(coef[0], coef[1], coef[2], 0.0f) * (top + vfy * (bottom - top));
     float lanes[4];
@@ -1001,7 +1026,7 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
 
   // Peaks: local maxima (3x3) in one pass, then the strongest with +-4 degrees / +-16 px apart.
   ws.peaks_.clear();
-  const float peak_floor = 0.05f * *std::max_element(ws.hough_.begin(), ws.hough_.end());
+  const float peak_floor = 0.05f * maxOf(ws.hough_);
   for (int k = 1; k + 1 < h.n_phi; ++k) {
     const float* a = ws.hough_.data() + static_cast<std::size_t>(k - 1) * h.n_rho;
     const float* m = a + h.n_rho;
