@@ -322,9 +322,16 @@ void buildFineGrid(const cv::Mat& image, const Geometry& geo, SkylineWorkspace& 
 /// when it changes, so a steady stream computes them once.
 void prepareCoarseGeometry(const Geometry& geo, const Radial& radial, int max_deg, SkylineWorkspace& ws) {
   const int cnx = geo.nx / 2, cny = geo.ny / 2;
-  const std::array<double, 10> key{static_cast<double>(cnx), static_cast<double>(cny), static_cast<double>(geo.rs),
-                                   static_cast<double>(geo.fyi), geo.row_offset, geo.centre.x, geo.centre.y,
-                                   radial.r_full, radial.r_zero, static_cast<double>(max_deg)};
+  const std::array<double, 10> key{static_cast<double>(cnx),
+                                   static_cast<double>(cny),
+                                   static_cast<double>(geo.rs),
+                                   static_cast<double>(geo.fyi),
+                                   geo.row_offset,
+                                   geo.centre.x,
+                                   geo.centre.y,
+                                   radial.r_full,
+                                   radial.r_zero,
+                                   static_cast<double>(max_deg)};
   if (key == ws.geometry_key_ && !ws.cell_rows_.empty()) return;
   ws.geometry_key_ = key;
   ws.coarse_x_.resize(cnx);
@@ -359,7 +366,8 @@ void prepareCoarseGeometry(const Geometry& geo, const Radial& radial, int max_de
   }
   ws.hough_xs_.resize(static_cast<std::size_t>(cnx) * n_phi);
   for (int i = 0; i < cnx; ++i) {
-    for (int k = 0; k < n_phi; ++k) ws.hough_xs_[static_cast<std::size_t>(i) * n_phi + k] = ws.coarse_x_[i] * ws.sin_[k];
+    for (int k = 0; k < n_phi; ++k)
+      ws.hough_xs_[static_cast<std::size_t>(i) * n_phi + k] = ws.coarse_x_[i] * ws.sin_[k];
   }
 }
 
@@ -465,8 +473,10 @@ struct Hough {
 /// atanDeg of four (y, x) with x >= 0, the same operations lane by lane.
 inline cv::v_float32x4 atanDeg4(const cv::v_float32x4& y, const cv::v_float32x4& x) {
   constexpr float kDeg = static_cast<float>(kDegPerRad);
-  const cv::v_float32x4 p1 = cv::v_setall_f32(0.9997878412794807f * kDeg), p3 = cv::v_setall_f32(-0.3258083974640975f * kDeg);
-  const cv::v_float32x4 p5 = cv::v_setall_f32(0.1555786518463281f * kDeg), p7 = cv::v_setall_f32(-0.04432655554792128f * kDeg);
+  const cv::v_float32x4 p1 = cv::v_setall_f32(0.9997878412794807f * kDeg),
+                        p3 = cv::v_setall_f32(-0.3258083974640975f * kDeg);
+  const cv::v_float32x4 p5 = cv::v_setall_f32(0.1555786518463281f * kDeg),
+                        p7 = cv::v_setall_f32(-0.04432655554792128f * kDeg);
   const cv::v_float32x4 eps = cv::v_setall_f32(static_cast<float>(DBL_EPSILON)), zero = cv::v_setzero_f32();
   const cv::v_float32x4 ax = cv::v_abs(x), ay = cv::v_abs(y);
   const cv::v_float32x4 flat = ax >= ay;
@@ -525,7 +535,8 @@ void houghVote(const SkylineParams& params, const Hough& h, bool colour, Skyline
       int* br = ws.bins_.data() + static_cast<std::size_t>(c) * cnx;
       // Sobel / 8: a step of d grey levels between neighbouring cells gives |g| = d.
       const auto sobel = [&](int i) {
-        const float gx = 0.125f * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
+        const float gx =
+            0.125f * ((up[i + 1] + 2 * mid[i + 1] + down[i + 1]) - (up[i - 1] + 2 * mid[i - 1] + down[i - 1]));
         const float gy = 0.125f * ((down[i - 1] + 2 * down[i] + down[i + 1]) - (up[i - 1] + 2 * up[i] + up[i + 1]));
         voteOf(gx, gy, wrow[i], vr[i], br[i]);
       };
@@ -799,7 +810,8 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
     const double dfi = geo.toFineI(px + kCellPx * sp) - geo.toFineI(px), dfj = geo.toFineJ(py + kCellPx * cp) - geo.toFineJ(py);
     float* const pr = prof_out;
     // Blueness is 0 throughout a grey image's grid.
-    for (int k = 0; k < n_profile; ++k, prof_out += 4) sampleBilinear4(ws.features_, fi0 + k * dfi, fj0 + k * dfj, prof_out);
+    for (int k = 0; k < n_profile; ++k, prof_out += 4)
+      sampleBilinear4(ws.features_, fi0 + k * dfi, fj0 + k * dfj, prof_out);
     // Local side means over 1-5 cells either side.
     for (int k = side + 1; k <= side + 5; ++k) {
       sum_gb += wr * pr[4 * k];
@@ -1043,8 +1055,9 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
     for (; r + 5 <= h.n_rho; r += 4) {
       const cv::v_float32x4 v = cv::v_load(m + r);
       const cv::v_float32x4 ok = (v > vfloor) & (v >= cv::v_load(m + r - 1)) & (v > cv::v_load(m + r + 1)) &
-                                 (v >= cv::v_load(a + r - 1)) & (v >= cv::v_load(a + r)) & (v >= cv::v_load(a + r + 1)) &
-                                 (v > cv::v_load(b + r - 1)) & (v > cv::v_load(b + r)) & (v > cv::v_load(b + r + 1));
+                                 (v >= cv::v_load(a + r - 1)) & (v >= cv::v_load(a + r)) &
+                                 (v >= cv::v_load(a + r + 1)) & (v > cv::v_load(b + r - 1)) & (v > cv::v_load(b + r)) &
+                                 (v > cv::v_load(b + r + 1));
       if (cv::v_check_any(ok)) {
         for (int q = r; q < r + 4; ++q) {
           if (isPeak(q)) ws.peaks_.push_back({m[q], k, q});

@@ -119,20 +119,22 @@ struct HoughPeak {
 
 /// Buffers reused from frame to frame so a steady stream allocates nothing.
 struct SkylineWorkspace {
-  cv::Mat features_;                       ///< float x4 (grey, blueness, log texture, 0), 4-px grid
+  cv::Mat features_;  ///< float x4 (grey, blueness, log texture, 0), 4-px grid
   std::vector<SkylineCell> cells_;
   std::vector<int> cell_rows_;             ///< index of each coarse row's first cell in cells_, and the end
   cv::Mat sums_;                           ///< one row of column sums
   cv::Mat grey_, blue_, texture_, log_texture_;  ///< float, 4-px grid
   cv::Mat coarse_grey_, coarse_blue_, coarse_texture_, coarse_log_texture_;  ///< float, 8-px grid
   std::vector<float> hough_;
-  std::vector<float> votes_;               ///< one coarse row's votes per channel (0: none)
-  std::vector<int> bins_;                  ///< ... and the orientation bins they centre on
-  std::array<double, 10> geometry_key_{};  ///< what coarse_x_, coarse_y_, coarse_w_, the cells' positions and sin_, cos_ were made for
+  std::vector<float> votes_;  ///< one coarse row's votes per channel (0: none)
+  std::vector<int> bins_;     ///< ... and the orientation bins they centre on
+  /// The geometry (image size, field, support circle, roll range) that coarse_x_, coarse_y_,
+  /// coarse_w_, the cells' positions, sin_, cos_ and hough_xs_ were made for.
+  std::array<double, 10> geometry_key_{};
   std::vector<float> coarse_x_, coarse_y_, coarse_w_;  ///< coarse cell centres from the image centre, radial weights
-  std::vector<int> cell_index_;            ///< coarse index of each of cells_
-  std::vector<float> hough_xs_;            ///< x sin(phi) per coarse column and Hough orientation
-  std::vector<float> hough_yc_;            ///< y cos(phi) of one coarse row
+  std::vector<int> cell_index_;                        ///< coarse index of each of cells_
+  std::vector<float> hough_xs_;                        ///< x sin(phi) per coarse column and Hough orientation
+  std::vector<float> hough_yc_;                        ///< y cos(phi) of one coarse row
   std::vector<HoughPeak> peaks_;
   std::vector<float> sin_, cos_;
   std::vector<SkylineCandidate> candidates_;

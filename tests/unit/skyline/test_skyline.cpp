@@ -157,7 +157,10 @@ TEST(Skyline, KnownLineIsRecovered) {
 // Widths and heights that are no multiple of the vector widths or the grids run the loops'
 // scalar tails and the image-edge paths; the line must come out the same as on a full frame.
 TEST(Skyline, KnownLineIsRecoveredOnOddSizedImages) {
-  struct Row { double roll_deg, offset_px; int cols, rows; };
+  struct Row {
+    double roll_deg, offset_px;
+    int cols, rows;
+  };
   const Row rows[] = {{20, 30, 617, 459}, {-35, -40, 603, 471}, {10, 60, 581, 437}};
   SkylineParams params;
   SkylineWorkspace ws;
