@@ -10,6 +10,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(GEOGRAPHICLIB REQUIRED IMPORTED_TARGET geographiclib)
 pkg_check_modules(LIBGPS REQUIRED IMPORTED_TARGET libgps)
 pkg_check_modules(COMEDI REQUIRED IMPORTED_TARGET comedilib)
+# FFmpeg itself for reading video (the libraries OpenCV's videoio already loads): see capture.
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale)
 if(MONOALT_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

@@ -6,6 +6,7 @@ packages=(
   libopencv-dev libeigen3-dev libgeographiclib-dev libgps-dev libcomedi-dev
   libspdlog-dev libyaml-cpp-dev libcli11-dev libhwy-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libavformat-dev libavcodec-dev libswscale-dev
   gpsd gpsd-clients ffmpeg
 )
 missing=()

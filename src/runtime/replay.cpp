@@ -125,11 +125,21 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
         readWholeFile(settings.calibration_table_path, "calibration table"), settings.calibration_table_path);
   }
 
-  // Each stream decodes on its own thread, the pipelines run on this one, in time order.
-  StreamCursor down(std::make_unique<capture::VideoFileSource>(bundle.path("down.mkv"), bundle.path("down.csv")));
+  // Each stream decodes on its own thread, the pipelines run on this one, in time order. The
+  // downward pipeline reads only the luma, so its frames come as luma, converted on the decoding
+  // thread (the same grey it would take from the BGR frame); the overlay wants them in colour.
+  // The forward camera's skyline uses colour.
+  capture::VideoReadOptions down_read;
+  down_read.luma = !options.overlay;
+  down_read.decoder_threads = options.decoder_threads;
+  capture::VideoReadOptions forward_read;
+  forward_read.decoder_threads = options.decoder_threads;
+  StreamCursor down(
+      std::make_unique<capture::VideoFileSource>(bundle.path("down.mkv"), bundle.path("down.csv"), down_read));
   std::optional<StreamCursor> forward;
   if (has_forward_video) {
-    forward.emplace(std::make_unique<capture::VideoFileSource>(bundle.path("forward.mkv"), bundle.path("forward.csv")));
+    forward.emplace(
+        std::make_unique<capture::VideoFileSource>(bundle.path("forward.mkv"), bundle.path("forward.csv"), forward_read));
   }
   summary.has_forward = forward.has_value();
   CsvFile altitude_csv(options.out_dir + "/altitude.csv", kAltitudeHeader);

@@ -30,11 +30,23 @@ public:
 /// increasing. Throws CaptureError "<path>:<line>: <what>".
 std::vector<double> readFramesCsv(const std::string& path);
 
+/// How a VideoFileSource hands out its frames.
+struct VideoReadOptions {
+  /// false: 8UC3 BGR, the pixels cv::VideoCapture (FFmpeg backend) gives for the file.
+  /// true: 8UC1, exactly the luma the pipeline takes from those BGR pixels (BT.601,
+  /// cv::COLOR_BGR2GRAY), computed on the decoding thread; a grey video's own samples.
+  bool luma = false;
+  /// FFmpeg decoder threads; 0 lets FFmpeg choose (one per core). The pixels do not depend on it.
+  int decoder_threads = 0;
+};
+
 /// Plays a video file with its frames CSV. The video and CSV must agree frame for frame:
 /// a video that ends early or runs on past the CSV is a CaptureError naming both files.
+/// Frames come from a small pool of buffers reused once the caller has let go of them.
 class VideoFileSource final : public FrameSource {
 public:
-  VideoFileSource(const std::string& video_path, const std::string& frames_csv_path);
+  VideoFileSource(const std::string& video_path, const std::string& frames_csv_path,
+                  const VideoReadOptions& options = {});
   ~VideoFileSource() override;
   bool next(core::Frame& frame) override;
   [[nodiscard]] std::string describe() const override;

@@ -1,1 +1,3 @@
 monoalt_test(test_capture SOURCES test_capture.cpp LIBS monoalt::capture LABELS unit)
+monoalt_test(test_video_file_source SOURCES test_video_file_source.cpp LIBS monoalt::capture opencv_videoio
+  opencv_imgproc LABELS unit)
