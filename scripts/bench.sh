@@ -3,37 +3,69 @@
 # ratios: matchers (reference, fast per SIMD target), the downward pipeline (formats, search
 # ranges, sub-pixel fits), the OpenCV peers (DIS, pyramidal Lucas-Kanade) with their motion error,
 # the skyline stage, and replay throughput on simulated H.264 and FFV1 bundles (with decoding).
-# Usage: scripts/bench.sh [REPETITIONS]   (default 5; the machine is shared: medians of one run)
+# Usage: scripts/bench.sh [REPETITIONS] [replay]   (default 5; the machine is shared: medians of
+# one run; "replay": the replay throughput part only)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 reps=${1:-5}
+replay_only=0
+[ "${2:-}" = replay ] && replay_only=1
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DMONOALT_WERROR=ON >/dev/null
-cmake --build build -j2 --target bench_downward bench_skyline monoalt >/dev/null
+if [ "$replay_only" = 1 ]; then
+  cmake --build build -j2 --target monoalt >/dev/null
+else
+  cmake --build build -j2 --target bench_downward bench_skyline monoalt >/dev/null
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
 common=(--benchmark_repetitions="$reps" --benchmark_report_aggregates_only=true --benchmark_format=json)
-echo "bench: downward suite ($reps repetitions)..." >&2
-build/bench/bench_downward "${common[@]}" >"$tmp/downward.json"
-echo "bench: skyline..." >&2
-build/bench/bench_skyline "${common[@]}" >"$tmp/skyline.json"
+if [ "$replay_only" = 1 ]; then
+  echo '{"benchmarks": []}' >"$tmp/downward.json"
+  echo '{"benchmarks": []}' >"$tmp/skyline.json"
+else
+  echo "bench: downward suite ($reps repetitions)..." >&2
+  build/bench/bench_downward "${common[@]}" >"$tmp/downward.json"
+  echo "bench: skyline..." >&2
+  build/bench/bench_skyline "${common[@]}" >"$tmp/skyline.json"
+fi
 
-# Replay throughput: a 4 s simulated flight (120 frames) per codec, replayed with default settings;
-# decoding alone (ffmpeg, one thread) for the FFV1 ratio of SPEC section 9.
+# Replay throughput (SPEC section 9): simulated flights of 4 s and 20 s (120 and 600 frames) over
+# the construction-site photograph, H.264 and FFV1, downward camera alone and with the forward
+# camera; each replayed REPETITIONS times with default settings (and --no-plot), wall time of the
+# whole command, median. Decoding alone: ffmpeg on one thread, every stream of the bundle, median.
+# Process start: `monoalt --help` (loading monoalt's ~265 shared libraries), median.
 seconds() { date +%s.%N; }
-for codec in h264 ffv1; do
-  echo "bench: replay $codec..." >&2
-  build/monoalt simulate --texture data/textures/aerial_construction_roads_1.jpg --out "$tmp/$codec" \
-    --duration 4 --codec "$codec" --quiet >/dev/null
-  frames=$(($(wc -l <"$tmp/$codec/down.csv") - 1))
-  t0=$(seconds)
-  build/monoalt replay "$tmp/$codec" --out "$tmp/out_$codec" --quiet --no-plot >/dev/null
-  t1=$(seconds)
-  ffmpeg -v error -threads 1 -i "$tmp/$codec/down.mkv" -f null - 2>/dev/null
-  t2=$(seconds)
-  echo "$codec $frames $(echo "$t1 - $t0" | bc -l) $(echo "$t2 - $t1" | bc -l)" >>"$tmp/replay.txt"
+median() { python3 -c 'import sys, statistics; print(statistics.median(float(x) for x in sys.argv[1:]))' "$@"; }
+fastest() { python3 -c 'import sys; print(min(float(x) for x in sys.argv[1:]))' "$@"; }  # least disturbed run
+startup=()
+for _ in $(seq "$reps"); do
+  t0=$(seconds); build/monoalt --help >/dev/null; t1=$(seconds)
+  startup+=("$(echo "$t1 - $t0" | bc -l)")
 done
-
+echo "startup $(median "${startup[@]}")" >"$tmp/replay.txt"
+for flight in "h264 4" "h264 20" "ffv1 4" "ffv1 20" "h264 4 forward" "h264 20 forward" "ffv1 4 forward"; do
+  read -r codec duration cameras <<<"$flight"
+  name="${codec}_${duration}s${cameras:+_$cameras}"
+  echo "bench: replay $name..." >&2
+  horizon=()
+  [ -n "$cameras" ] && horizon=(--horizon data/horizon/horizon_mountains_meadow_1.jpg)
+  build/monoalt simulate --texture data/textures/aerial_construction_roads_1.jpg --out "$tmp/$name" \
+    --duration "$duration" --codec "$codec" "${horizon[@]}" --quiet >/dev/null
+  frames=$(($(wc -l <"$tmp/$name/down.csv") - 1))
+  replay=() decode=()
+  for _ in $(seq "$reps"); do
+    t0=$(seconds)
+    build/monoalt replay "$tmp/$name" --out "$tmp/out_$name" --quiet --no-plot >/dev/null
+    t1=$(seconds)
+    for video in "$tmp/$name"/*.mkv; do ffmpeg -v error -threads 1 -i "$video" -f null - 2>/dev/null; done
+    t2=$(seconds)
+    replay+=("$(echo "$t1 - $t0" | bc -l)")
+    decode+=("$(echo "$t2 - $t1" | bc -l)")
+  done
+  echo "$name $frames $(median "${replay[@]}") $(median "${decode[@]}") $(fastest "${replay[@]}")" >>"$tmp/replay.txt"
+  rm -rf "$tmp/$name" "$tmp/out_$name"
+done
 python3 - "$tmp" <<'EOF'
 import json, sys
 tmp = sys.argv[1]
@@ -79,10 +111,17 @@ for name, b in rows.items():
 for name, b in rows.items():
     if name.startswith("BM_Skyline"):
         print(f"{name:42} {ms(b):8.3f} ms {'':>24}  skyline stage (bench_skyline)")
+startup_s = 0.0
 for line in open(f"{tmp}/replay.txt"):
-    codec, frames, replay_s, decode_s = line.split()
-    frames, replay_s, decode_s = int(frames), float(replay_s), float(decode_s)
+    if line.startswith("startup "):
+        startup_s = float(line.split()[1])
+        print(f"{'process start (monoalt --help)':42} {startup_s * 1e3:8.0f} ms")
+        continue
+    name, frames, replay_s, decode_s, fastest_s = line.split()
+    frames, replay_s, decode_s, fastest_s = int(frames), float(replay_s), float(decode_s), float(fastest_s)
     pps = (frames - 1) / replay_s
-    print(f"{'replay ' + codec:42} {pps:8.0f} /s {'replay/decode ' + format(replay_s / decode_s, '.2f'):>24}"
-          f"  frame pairs per second incl. decoding ({frames} frames: replay {replay_s:.2f} s, decoding alone {decode_s:.2f} s)")
+    after_start = (frames - 1) / max(replay_s - startup_s, 1e-9)
+    print(f"{'replay ' + name:42} {pps:8.0f} /s {'replay/decode ' + format(replay_s / decode_s, '.2f'):>24}"
+          f"  frame pairs per second incl. decoding and process start ({frames} frames: replay {replay_s:.2f} s,"
+          f" fastest {fastest_s:.2f} s, decoding alone {decode_s:.2f} s; {after_start:.0f} /s after the process start)")
 EOF

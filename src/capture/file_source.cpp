@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <mutex>
+#include <thread>
 
 #include <opencv2/imgproc.hpp>
 
@@ -129,7 +130,9 @@ struct VideoFileSource::Impl {
     if (decoder == nullptr) return false;
     codec = avcodec_alloc_context3(decoder);
     if (codec == nullptr || avcodec_parameters_to_context(codec, par) < 0) return false;
-    codec->thread_count = options.decoder_threads;
+    // 0: one thread per core, capped at 16, as cv::VideoCapture sets it (FFmpeg's own 0 is one more).
+    const int cores = static_cast<int>(std::thread::hardware_concurrency());
+    codec->thread_count = options.decoder_threads > 0 ? options.decoder_threads : std::clamp(cores, 1, 16);
     if (avcodec_open2(codec, decoder, nullptr) < 0) return false;
     packet = av_packet_alloc();
     picture = av_frame_alloc();

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -58,10 +59,9 @@ namespace {
 /// One camera stream read ahead by one frame, so that two streams can be merged in time order.
 class StreamCursor {
 public:
+  /// Starts decoding; the first frame is there after the first advance().
   explicit StreamCursor(std::unique_ptr<capture::VideoFileSource> video)
-      : count_(video->frameCount()), source_(std::move(video)) {
-    advance();
-  }
+      : count_(video->frameCount()), source_(std::move(video)) {}
   [[nodiscard]] bool has() const { return has_; }
   [[nodiscard]] const core::Frame& frame() const { return frame_; }
   [[nodiscard]] std::size_t count() const { return count_; }
@@ -134,13 +134,21 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   down_read.decoder_threads = options.decoder_threads;
   capture::VideoReadOptions forward_read;
   forward_read.decoder_threads = options.decoder_threads;
+  // Opening a video (FFmpeg probes it) and its first frames take tens of milliseconds: the forward
+  // stream opens on another thread meanwhile, and both decode before either is waited for.
+  std::future<std::unique_ptr<capture::VideoFileSource>> forward_video;
+  if (has_forward_video) {
+    forward_video = std::async(std::launch::async, [&] {
+      return std::make_unique<capture::VideoFileSource>(bundle.path("forward.mkv"), bundle.path("forward.csv"),
+                                                        forward_read);
+    });
+  }
   StreamCursor down(
       std::make_unique<capture::VideoFileSource>(bundle.path("down.mkv"), bundle.path("down.csv"), down_read));
   std::optional<StreamCursor> forward;
-  if (has_forward_video) {
-    forward.emplace(
-        std::make_unique<capture::VideoFileSource>(bundle.path("forward.mkv"), bundle.path("forward.csv"), forward_read));
-  }
+  if (forward_video.valid()) forward.emplace(forward_video.get());
+  down.advance();
+  if (forward) forward->advance();
   summary.has_forward = forward.has_value();
   CsvFile altitude_csv(options.out_dir + "/altitude.csv", kAltitudeHeader);
   CsvFile control_csv(options.out_dir + "/control.csv", kControlHeader);

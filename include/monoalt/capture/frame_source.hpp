@@ -36,7 +36,8 @@ struct VideoReadOptions {
   /// true: 8UC1, exactly the luma the pipeline takes from those BGR pixels (BT.601,
   /// cv::COLOR_BGR2GRAY), computed on the decoding thread; a grey video's own samples.
   bool luma = false;
-  /// FFmpeg decoder threads; 0 lets FFmpeg choose (one per core). The pixels do not depend on it.
+  /// FFmpeg decoder threads; 0: one per core (at most 16), as cv::VideoCapture. The pixels do not
+  /// depend on it.
   int decoder_threads = 0;
 };
 

@@ -26,8 +26,8 @@ struct ReplayOptions {
   bool plot = true;
   bool overlay = false;      ///< write overlay.mkv: both cameras with their detections drawn
   /// FFmpeg decoder threads per stream: 1 decodes on the stream's own thread only (SPEC section 9:
-  /// decoding on one core, the pipelines on the other), 0 lets FFmpeg choose (frame threads, one
-  /// per core: more CPU in all for H.264). The outputs do not depend on it.
+  /// decoding on one core, the pipelines on the other), 0 one per core (frame threads: more CPU in
+  /// all for H.264). The outputs do not depend on it.
   int decoder_threads = 1;
   /// Called every few hundred frames with (frames done, frames total).
   std::function<void(std::size_t, std::size_t)> progress;
