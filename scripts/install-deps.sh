@@ -8,6 +8,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libavformat-dev libavcodec-dev libswscale-dev
   gpsd gpsd-clients ffmpeg
+  python3 bc  # scripts/bench.sh: its table and timings
 )
 missing=()
 for p in "${packages[@]}"; do
