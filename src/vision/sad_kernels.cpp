@@ -1,14 +1,28 @@
 // SIMD kernel of the production block matcher, compiled once per x86 target (SSSE3, SSE4, AVX2,
 // AVX-512) through Highway's foreach_target and chosen at run time: no -march needed.
 //
-// Exact successive elimination: with C_k and P_k the sums of the k-th 8x8 sub-block of the block
-// and of a candidate, LB = sum_k |C_k - P_k| <= SAD (triangle inequality). The 8x8 box sums of the
-// candidate window are computed once per block, so LB costs (block/8)^2 operations per candidate
-// instead of block^2. A candidate's SAD is computed only if its LB does not exceed T, where T =
-// max(SAD_a, SAD_b) over some pair of computed candidates a, b at Chebyshev distance >= 3: one of
-// them lies more than 1 from the final best, so SAD_2 <= T and SAD_min <= T. Every candidate with
-// SAD <= T is therefore computed, which makes the best (with its raster tie-break), SAD_2 and the
-// neighbours (computed on demand) exactly those of the full surface.
+// Exact successive elimination in one pass. With C_k and P_k the sums of the k-th 8x8 sub-block
+// of the block and of a candidate, sum_k |C_k - P_k| <= SAD (triangle inequality); per band of 8
+// rows, B_j = the bound of bands j.. (8x8 box sums of the candidate window, computed once).
+//
+// T, an upper bound of SAD_2: walk a set S of exactly computed SADs in ascending order; the first
+// value at which the candidates so far can no longer be covered by one 3x3 window is T (whatever
+// the final best is, one of them lies outside its 3x3, so SAD_2 <= T); T = infinity while they can.
+// S starts as the 5x5 around the hint (or the least bound) and, after the first band, the 5x5
+// around the least (band 0 + B_1); T only falls as S grows.
+//
+// Every other candidate goes through the bands in order and leaves the search at band j as soon as
+// (its exact SAD over bands < j) + B_j > T. That sum is a lower bound of its SAD and T never rises,
+// so a candidate that leaves has SAD > T_final. The candidates that pass every band have exact
+// SADs and join S. Hence every candidate with SAD <= T_final is in S with its exact SAD, and since
+// SAD_min <= SAD_2 <= T_final, the best (least SAD, first in raster order among equals), SAD_2
+// (least SAD in S more than 1 from the best) and the candidate count are those of the full
+// surface; the four neighbours are taken from S or computed.
+//
+// The test runs on a strip of 64 candidates of a row at once (vector compare into a 64-bit mask,
+// no branch per candidate); a strip's band is summed for all 64 at once with VDBPSADBW where the
+// target has it (AVX-512) and enough candidates live (16-bit sums of one band of <= 32 columns are
+// exact), else candidate by candidate. Which way a band is summed never changes its value.
 #include "vision/sad_kernels.hpp"
 
 #include <algorithm>
@@ -76,6 +90,63 @@ HWY_INLINE std::uint32_t BlockSad(const std::uint8_t* a, std::size_t as, const s
                                   int n_runtime) {
   return BlockSadRows<kN>(a, as, b, bstr, n_runtime, kN > 0 ? kN : n_runtime);
 }
+
+/// Candidates of a row are searched in strips of this many (one 64-bit mask each).
+constexpr int kStrip = 64;
+
+#undef MONOALT_SAD_DENSE  // defined per target pass
+#if HWY_ARCH_X86 && HWY_TARGET <= HWY_AVX3
+#define MONOALT_SAD_DENSE 1
+/// A strip's band is computed for all 64 lanes (DenseBand) once this many of them live; fewer go
+/// candidate by candidate.
+constexpr int kDenseLanes = 12;
+
+/// SADs of the 8 block rows at `cur` against the 64 candidates at prev + 0..63 (rows `ps` apart),
+/// added to out[0..63] (stored when `first`). VDBPSADBW with the block's 4 bytes g*4.. broadcast
+/// gives, in each 64-bit lane c of a vector loaded at p, the 4-byte SADs of candidates 8c+0..3
+/// (at p + 4) of 8c+4..7): 16-bit sums of 8 rows x bs <= 32 bytes are exact (<= 65280).
+/// `avail` bytes of each row from prev on may be read (masked loads where a vector would pass them).
+HWY_INLINE void DenseBand(const std::uint8_t* cur, std::size_t cs, const std::uint8_t* prev, std::size_t ps, int bs,
+                          int avail, bool first, std::uint32_t* out) {
+  const int groups = bs / 4;
+  __m512i acc[4] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
+  const bool edge = avail < bs + 64;  // the last load would pass the window's row
+  for (int r = 0; r < 8; ++r, cur += cs, prev += ps) {
+    for (int g = 0; g < groups; ++g) {
+      std::int32_t quad;
+      std::memcpy(&quad, cur + 4 * g, sizeof quad);
+      const __m512i bc = _mm512_set1_epi32(quad);
+      __m512i lo, hi;
+      if (edge) {
+        auto bytes = [&](int o) {
+          const int n = avail - o;
+          return n <= 0 ? __mmask64{0} : n >= 64 ? ~__mmask64{0} : static_cast<__mmask64>((std::uint64_t{1} << n) - 1U);
+        };
+        lo = _mm512_maskz_loadu_epi8(bytes(4 * g), prev + 4 * g);
+        hi = _mm512_maskz_loadu_epi8(bytes(4 * g + 4), prev + 4 * g + 4);
+      } else {
+        lo = _mm512_loadu_si512(prev + 4 * g);
+        hi = _mm512_loadu_si512(prev + 4 * g + 4);
+      }
+      const int k = 2 * (g & 1);
+      acc[k] = _mm512_add_epi16(acc[k], _mm512_dbsad_epu8(bc, lo, 0xE4));
+      acc[k + 1] = _mm512_add_epi16(acc[k + 1], _mm512_dbsad_epu8(bc, hi, 0xE4));
+    }
+  }
+  const __m512i a = _mm512_add_epi16(acc[0], acc[2]);  // candidates 8c + 0..3
+  const __m512i b = _mm512_add_epi16(acc[1], acc[3]);  // candidates 8c + 4..7
+  // Interleave the 64-bit lanes of a and b into candidate order.
+  const __m512i v0 = _mm512_permutex2var_epi64(a, _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), b);
+  const __m512i v1 = _mm512_permutex2var_epi64(a, _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15), b);
+  const __m512i w[4] = {_mm512_cvtepu16_epi32(_mm512_castsi512_si256(v0)), _mm512_cvtepu16_epi32(_mm512_extracti64x4_epi64(v0, 1)),
+                        _mm512_cvtepu16_epi32(_mm512_castsi512_si256(v1)), _mm512_cvtepu16_epi32(_mm512_extracti64x4_epi64(v1, 1))};
+  for (int q = 0; q < 4; ++q) {
+    __m512i v = w[q];
+    if (!first) v = _mm512_add_epi32(v, _mm512_loadu_si512(out + 16 * q));
+    _mm512_storeu_si512(out + 16 * q, v);
+  }
+}
+#endif
 
 HWY_INLINE int Chebyshev(int ax, int ay, int bx, int by) { return std::max(std::abs(ax - bx), std::abs(ay - by)); }
 
@@ -165,8 +236,8 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
 
   // 3. Lower bound of every candidate, per band of 8 rows: plane j holds the bound of bands j..
   // (saturating, so still a lower bound; plane 0 is the whole bound).
-  const int lbw = ((w + n16 - 1) / n16) * n16;
-  const std::size_t lbs = static_cast<std::size_t>(lbw);
+  const int lbw = ((w + n16 - 1) / n16) * n16;  // bounds computed in whole vectors
+  const std::size_t lbs = static_cast<std::size_t>(((w + kStrip - 1) / kStrip) * kStrip);  // whole strips
   const std::size_t plane = static_cast<std::size_t>(h) * lbs;
   if (ws.lower_bound.size() < plane * static_cast<std::size_t>(nb)) ws.lower_bound.resize(plane * static_cast<std::size_t>(nb));
   std::uint16_t* lb = ws.lower_bound.data();
@@ -191,59 +262,70 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
     if (vec_end < w) bounds(d16_tail, vec_end, yi);
   }
 
-  // 4. Exact SADs where the bound allows. Partial distortion elimination: after each band the
-  // exact SAD so far plus the bound of the remaining bands is again a lower bound.
+  // Padding lanes (xi >= w) get the largest bound (never read as a candidate: the masks exclude them).
+  for (int yi = 0; yi < h; ++yi) {
+    for (int j = 0; j < nb; ++j) {
+      std::uint16_t* row = lb + static_cast<std::size_t>(j) * plane + static_cast<std::size_t>(yi) * lbs;
+      std::fill(row + w, row + lbs, std::uint16_t{0xFFFF});
+    }
+  }
+
+  // 4. Seeds: exact SADs of the 5x5 around the hint (or the least bound), and the upper bound T of
+  // SAD_2 they prove (see the header comment).
   const std::size_t count = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   if (ws.surface.size() < count) ws.surface.resize(count);
   std::uint32_t* surface = ws.surface.data();
   std::fill(surface, surface + count, kNoSad);
   std::vector<int>& computed = ws.computed;
   computed.clear();
+  const int nstrips = (w + kStrip - 1) / kStrip;
+  const std::size_t mask_count = static_cast<std::size_t>(h) * static_cast<std::size_t>(nstrips);
+  if (ws.alive.size() < mask_count) ws.alive.resize(mask_count);
+  std::uint64_t* alive = ws.alive.data();
+  for (int yi = 0; yi < h; ++yi) {
+    for (int s = 0; s < nstrips; ++s) {
+      const int lanes = std::min(kStrip, w - s * kStrip);
+      alive[yi * nstrips + s] = lanes == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << lanes) - 1U;
+    }
+  }
+  if (ws.partial.size() < plane) ws.partial.resize(plane);
+  std::uint32_t* partial = ws.partial.data();
+
   auto candidate = [&](int xi, int yi) { return win.prev + static_cast<std::size_t>(yi) * ps + xi; };
   auto full = [&](int xi, int yi) { return BlockSad<kN>(win.cur, win.cur_stride, candidate(xi, yi), ps, bs); };
-  // Exact SAD, or kNoSad once it provably exceeds `limit` (>= limit when `strict` is false).
-  auto pruned = [&](int xi, int yi, std::uint32_t limit, bool strict) {
-    const std::uint8_t* a = win.cur;
-    const std::uint8_t* b = candidate(xi, yi);
-    const std::size_t at = static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(xi);
-    std::uint32_t acc = 0;
-    for (int j = 0; j < nb; ++j) {
-      acc += BlockSadRows<kN>(a, win.cur_stride, b, ps, bs, 8);
-      a += 8 * win.cur_stride;
-      b += 8 * ps;
-      const std::uint32_t bound = acc + (j + 1 < nb ? std::uint32_t{lb[static_cast<std::size_t>(j + 1) * plane + at]} : 0U);
-      if (strict ? bound > limit : bound >= limit) return kNoSad;
-    }
-    surface[yi * w + xi] = acc;
-    computed.push_back(yi * w + xi);
-    return acc;
+  auto known = [&](int i) { return surface[i] != kNoSad; };
+  auto record = [&](int i, std::uint32_t sad) {
+    surface[i] = sad;
+    computed.push_back(i);
   };
-
-  // Padding lanes (xi >= w) get the largest bound so that vector scans need no tail handling.
-  for (int yi = 0; yi < h; ++yi) {
-    std::fill(lb + static_cast<std::size_t>(yi) * lbs + w, lb + static_cast<std::size_t>(yi + 1) * lbs, std::uint16_t{0xFFFF});
-  }
-  // Calls visit(xi, yi) for every candidate whose bound is <= limit() (re-read after each visit).
-  auto scan = [&](auto&& limit, auto&& visit) {
-    for (int yi = 0; yi < h; ++yi) {
-      const std::uint16_t* lrow = lb + static_cast<std::size_t>(yi) * lbs;
-      for (int xi = 0; xi < lbw; xi += n16) {
-        const auto v = hn::LoadU(d16, lrow + xi);
-        const auto lim = hn::Set(d16, static_cast<std::uint16_t>(std::min<std::uint32_t>(limit(), 0xFFFF)));
-        const auto mask = hn::Eq(hn::Min(v, lim), v);
-        if (hn::AllFalse(d16, mask)) continue;
-        std::uint8_t bytes[8] = {};
-        hn::StoreMaskBits(d16, mask, bytes);
-        std::uint64_t bits = 0;
-        std::memcpy(&bits, bytes, sizeof bits);
-        while (bits != 0) {
-          const int lane = __builtin_ctzll(bits);
-          bits &= bits - 1;
-          const int x = xi + lane;
-          if (x < w && lrow[x] <= limit()) visit(x, yi);
-        }
+  // Exact SADs of the 5x5 around (cx, cy); those leave the band search.
+  auto seedAround = [&](int cx, int cy) {
+    for (int yi = std::max(0, cy - 2); yi <= std::min(h - 1, cy + 2); ++yi) {
+      for (int xi = std::max(0, cx - 2); xi <= std::min(w - 1, cx + 2); ++xi) {
+        const int i = yi * w + xi;
+        if (known(i)) continue;
+        record(i, full(xi, yi));
+        alive[yi * nstrips + xi / kStrip] &= ~(std::uint64_t{1} << (xi % kStrip));
       }
     }
+  };
+  // T: walking the computed SADs in ascending order, the first one at which they can no longer be
+  // covered by one 3x3 window; kNoSad while they can.
+  std::vector<std::uint64_t>& order = ws.order;
+  auto upperBoundOfSecond = [&]() {
+    order.clear();
+    for (const int i : computed) order.push_back((std::uint64_t{surface[i]} << 32) | static_cast<std::uint32_t>(i));
+    std::sort(order.begin(), order.end());
+    int x0 = w, x1 = -1, y0 = h, y1 = -1;
+    for (const std::uint64_t e : order) {
+      const int i = static_cast<int>(e & 0xFFFFFFFFU);
+      x0 = std::min(x0, i % w);
+      x1 = std::max(x1, i % w);
+      y0 = std::min(y0, i / w);
+      y1 = std::max(y1, i / w);
+      if (x1 - x0 > 2 || y1 - y0 > 2) return static_cast<std::uint32_t>(e >> 32);
+    }
+    return kNoSad;
   };
   // Least bound over the candidates (any one will do as a seed).
   auto argminBound = [&]() {
@@ -261,104 +343,120 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
         if (lane >= 0 && xi + lane < w) return yi * w + xi + static_cast<int>(lane);
       }
     }
-    return -1;
+    return 0;  // every bound saturated
   };
+  const int seed = win.hint_xi >= 0 && win.hint_xi < w && win.hint_yi >= 0 && win.hint_yi < h
+                       ? win.hint_yi * w + win.hint_xi
+                       : argminBound();
+  seedAround(seed % w, seed / w);
+  std::uint32_t limit = upperBoundOfSecond();
 
-  // 4a. The best: every candidate whose bound does not exceed the least SAD so far, seeded with the
-  // hint (the block's motion in the last pair, usually within a pixel of the best) or else the
-  // least bound. Ties are kept in raster order.
-  int best = win.hint_xi >= 0 && win.hint_xi < w && win.hint_yi >= 0 && win.hint_yi < h
-                 ? win.hint_yi * w + win.hint_xi
-                 : argminBound();
-  if (best < 0) best = 0;  // only if every bound saturated: no pruning below anyway
-  std::uint32_t vbest = full(best % w, best / w);
-  surface[best] = vbest;
-  computed.push_back(best);
-  scan([&] { return vbest; },
-       [&](int xi, int yi) {
-         const int i = yi * w + xi;
-         if (surface[i] != kNoSad) return;
-         const std::uint32_t s = pruned(xi, yi, vbest, true);
-         if (s == kNoSad) return;
-         if (s < vbest || i < best) {  // s <= vbest here
-           vbest = s;
-           best = i;
-         }
-       });
-  const int bxi = best % w;
-  const int byi = best / w;
-  auto outside = [&](int xi, int yi) { return Chebyshev(xi, yi, bxi, byi) > 1; };
-
-  // 4b. SAD_2 with the best fixed. On textured ground it lies on the ring of candidates two steps
-  // from the best, so that ring seeds it; then every other candidate outside the 3x3 whose bound
-  // is below it goes through the bands in batches (no data-dependent branch per candidate: the
-  // survivors of a band are compacted and go on to the next one).
-  std::uint32_t second = kNoSad;
-  for (const int i : computed) {
-    if (outside(i % w, i / w)) second = std::min(second, surface[i]);
-  }
-  for (int yi = std::max(0, byi - 2); yi <= std::min(h - 1, byi + 2); ++yi) {
-    for (int xi = std::max(0, bxi - 2); xi <= std::min(w - 1, bxi + 2); ++xi) {
-      if (Chebyshev(xi, yi, bxi, byi) == 2 && surface[yi * w + xi] == kNoSad) {
-        second = std::min(second, pruned(xi, yi, second, false));
-      }
-    }
-  }
-  if (second > 0) {
-    std::vector<MatchWorkspace::Pending>& pending = ws.pending;
-    pending.resize(count);
-    std::size_t n = 0;
-    const std::uint32_t limit = second - 1;  // candidates that could still be strictly below
-    const auto lim = hn::Set(d16, static_cast<std::uint16_t>(std::min<std::uint32_t>(limit, 0xFFFF)));
+  // 5. Bands of 8 rows for every other candidate, band by band over the strips of 64 candidates of
+  // a row: a candidate goes on to band j only while (its SAD over bands < j) + (bound of bands
+  // j..) <= T, tested for a whole strip at once; a strip's band is computed for all its lanes at
+  // once where the target can (vdbpsadbw) and enough of them live, else candidate by candidate.
+  const hn::ScalableTag<std::uint32_t> d32;
+  const hn::Rebind<std::uint16_t, decltype(d32)> d16h;
+  const int n32 = static_cast<int>(hn::Lanes(d32));
+  const std::uint8_t* band_cur = win.cur;
+  for (int j = 0; j < nb; ++j, band_cur += 8 * win.cur_stride) {
+    const std::uint16_t* lbj = lb + static_cast<std::size_t>(j) * plane;
+    const auto vlimit = hn::Set(d32, limit);
     for (int yi = 0; yi < h; ++yi) {
-      const std::uint16_t* lrow = lb + static_cast<std::size_t>(yi) * lbs;
-      for (int xi = 0; xi < lbw; xi += n16) {
-        const auto mask = hn::Eq(hn::Min(hn::LoadU(d16, lrow + xi), lim), hn::LoadU(d16, lrow + xi));
-        if (hn::AllFalse(d16, mask)) continue;
-        std::uint8_t bytes[8] = {};
-        hn::StoreMaskBits(d16, mask, bytes);
-        std::uint64_t bits = 0;
-        std::memcpy(&bits, bytes, sizeof bits);
-        while (bits != 0) {
-          const int x = xi + __builtin_ctzll(bits);
-          bits &= bits - 1;
-          const int i = yi * w + x;
-          pending[n] = {static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(static_cast<std::size_t>(yi) * lbs + x),
-                        static_cast<std::uint32_t>(static_cast<std::size_t>(yi) * ps + x), 0U};
-          n += (x < w && surface[i] == kNoSad && outside(x, yi)) ? 1 : 0;
+      const std::uint8_t* band_prev = win.prev + static_cast<std::size_t>(yi + 8 * j) * ps;
+      for (int s = 0; s < nstrips; ++s) {
+        std::uint64_t m = alive[yi * nstrips + s];
+        if (m == 0) continue;
+        const std::size_t at = static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
+        std::uint64_t over = 0;  // lanes whose bound exceeds T
+        for (int k = 0; k < kStrip; k += n32) {
+          auto bound = hn::PromoteTo(d32, hn::LoadU(d16h, lbj + at + k));
+          if (j > 0) bound = hn::Add(bound, hn::LoadU(d32, partial + at + k));
+          std::uint8_t bytes[8] = {};
+          hn::StoreMaskBits(d32, hn::Gt(bound, vlimit), bytes);
+          std::uint64_t bits = 0;
+          std::memcpy(&bits, bytes, sizeof bits);
+          over |= bits << k;
+        }
+        m &= ~over;
+        alive[yi * nstrips + s] = m;
+        if (m == 0) continue;
+        const int x0 = s * kStrip;
+#ifdef MONOALT_SAD_DENSE
+        if (bs <= 32 && __builtin_popcountll(m) >= kDenseLanes) {
+          DenseBand(band_cur, win.cur_stride, band_prev + x0, ps, bs, (w - x0 - 1) + bs, j == 0, partial + at);
+          continue;
+        }
+#endif
+        while (m != 0) {
+          const int lane = __builtin_ctzll(m);
+          m &= m - 1;
+          const std::uint32_t sad = BlockSadRows<kN>(band_cur, win.cur_stride, band_prev + x0 + lane, ps, bs, 8);
+          partial[at + static_cast<std::size_t>(lane)] = (j > 0 ? partial[at + static_cast<std::size_t>(lane)] : 0U) + sad;
         }
       }
     }
-    const std::uint8_t* cur = win.cur;
-    const std::uint8_t* prev = win.prev;
-    for (int j = 0; j < nb && n > 0; ++j) {
-      const std::uint16_t* rest = j + 1 < nb ? lb + static_cast<std::size_t>(j + 1) * plane : nullptr;
-      std::size_t kept = 0;
-      for (std::size_t k = 0; k < n; ++k) {
-        MatchWorkspace::Pending c = pending[k];
-        c.partial += BlockSadRows<kN>(cur, win.cur_stride, prev + c.prev_offset, ps, bs, 8);
-        pending[kept] = c;
-        kept += c.partial + (rest != nullptr ? std::uint32_t{rest[c.bound_index]} : 0U) < second ? 1 : 0;
+    if (j == 0 && nb > 1) {
+      // Re-seed where the first band and the bound of the others are least: on soft or repetitive
+      // ground the 8x8 bounds alone hardly tell where the best is, the first band does.
+      const std::uint16_t* lb1 = lb + plane;
+      std::uint32_t least = kNoSad;
+      int where = -1;
+      for (int yi = 0; yi < h; ++yi) {
+        for (int s = 0; s < nstrips; ++s) {
+          const std::uint64_t m = alive[yi * nstrips + s];
+          if (m == 0) continue;
+          const std::size_t at = static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
+          for (int k = 0; k < kStrip; k += n32) {
+            const std::uint64_t lanes = (m >> k) & ((std::uint64_t{1} << n32) - 1U);
+            if (lanes == 0) continue;
+            const auto v = hn::Add(hn::LoadU(d32, partial + at + k), hn::PromoteTo(d32, hn::LoadU(d16h, lb1 + at + k)));
+            const auto live = hn::LoadMaskBits(d32, reinterpret_cast<const std::uint8_t*>(&lanes));
+            const auto masked = hn::IfThenElse(live, v, hn::Set(d32, kNoSad));
+            const std::uint32_t vmin = hn::GetLane(hn::MinOfLanes(d32, masked));
+            if (vmin < least) {
+              least = vmin;
+              where = yi * w + s * kStrip + k + static_cast<int>(hn::FindFirstTrue(d32, hn::Eq(masked, hn::Set(d32, vmin))));
+            }
+          }
+        }
       }
-      n = kept;
-      cur += 8 * win.cur_stride;
-      prev += 8 * ps;
+      if (where >= 0 && least < limit) {
+        seedAround(where % w, where / w);
+        limit = upperBoundOfSecond();
+      }
     }
-    for (std::size_t k = 0; k < n; ++k) {  // survivors: exact SADs below the seed
-      const MatchWorkspace::Pending& c = pending[k];
-      surface[c.surface_index] = c.partial;
-      computed.push_back(static_cast<int>(c.surface_index));
-      second = std::min(second, c.partial);
+  }
+  // The survivors of the last band: their exact SADs.
+  for (int yi = 0; yi < h; ++yi) {
+    for (int s = 0; s < nstrips; ++s) {
+      std::uint64_t m = alive[yi * nstrips + s];
+      while (m != 0) {
+        const int lane = __builtin_ctzll(m);
+        m &= m - 1;
+        record(yi * w + s * kStrip + lane, partial[static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip + lane)]);
+      }
     }
   }
 
-  // 5. Result; neighbours computed where they were pruned.
+  // 6. Result: the best (least SAD, first in raster order), SAD_2, and the neighbours (computed
+  // where they were pruned).
+  int best = computed.front();
+  for (const int i : computed) {
+    if (surface[i] < surface[best] || (surface[i] == surface[best] && i < best)) best = i;
+  }
+  const int bxi = best % w;
+  const int byi = best / w;
+  std::uint32_t second = kNoSad;
+  for (const int i : computed) {
+    if (Chebyshev(i % w, i / w, bxi, byi) > 1) second = std::min(second, surface[i]);
+  }
   MatchResult m;
   m.valid = true;
   m.candidates = w * h;
   m.dx = win.dx0 + bxi;
   m.dy = win.dy0 + byi;
-  m.sad_min = vbest;
+  m.sad_min = surface[best];
   m.sad_second = second;
   auto at = [&](int xi, int yi) {
     const std::uint32_t s = surface[yi * w + xi];
