@@ -29,6 +29,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <vector>
 
 #undef HWY_TARGET_INCLUDE
@@ -106,35 +107,36 @@ constexpr int kDenseLanes = 12;
 /// gives, in each 64-bit lane c of a vector loaded at p, the 4-byte SADs of candidates 8c+0..3
 /// (at p + 4) of 8c+4..7): 16-bit sums of 8 rows x bs <= 32 bytes are exact (<= 65280).
 /// `avail` bytes of each row from prev on may be read (masked loads where a vector would pass them).
-HWY_INLINE void DenseBand(const std::uint8_t* cur, std::size_t cs, const std::uint8_t* prev, std::size_t ps, int bs,
-                          int avail, bool first, std::uint32_t* out) {
-  const int groups = bs / 4;
-  __m512i acc[4] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
-  const bool edge = avail < bs + 64;  // the last load would pass the window's row
+template <int kGroups, bool kEdge>
+HWY_INLINE void DenseBandT(const std::uint8_t* cur, std::size_t cs, const std::uint8_t* prev, std::size_t ps, int avail,
+                           bool first, std::uint32_t* out) {
+  __m512i a0 = _mm512_setzero_si512(), b0 = a0, a1 = a0, b1 = a0;  // two chains each for a, b
+  auto bytes = [avail](int o) {  // the bytes of a vector at offset o that lie inside the window's row
+    const int n = avail - o;
+    return n <= 0 ? __mmask64{0} : n >= 64 ? ~__mmask64{0} : static_cast<__mmask64>((std::uint64_t{1} << n) - 1U);
+  };
+  auto load = [&](const std::uint8_t* row, int o) {
+    if constexpr (kEdge) return _mm512_maskz_loadu_epi8(bytes(o), row + o);
+    return _mm512_loadu_si512(row + o);
+  };
   for (int r = 0; r < 8; ++r, cur += cs, prev += ps) {
-    for (int g = 0; g < groups; ++g) {
+    for (int g = 0; g < kGroups; ++g) {
       std::int32_t quad;
       std::memcpy(&quad, cur + 4 * g, sizeof quad);
       const __m512i bc = _mm512_set1_epi32(quad);
-      __m512i lo, hi;
-      if (edge) {
-        auto bytes = [&](int o) {
-          const int n = avail - o;
-          return n <= 0 ? __mmask64{0} : n >= 64 ? ~__mmask64{0} : static_cast<__mmask64>((std::uint64_t{1} << n) - 1U);
-        };
-        lo = _mm512_maskz_loadu_epi8(bytes(4 * g), prev + 4 * g);
-        hi = _mm512_maskz_loadu_epi8(bytes(4 * g + 4), prev + 4 * g + 4);
+      const __m512i sa = _mm512_dbsad_epu8(bc, load(prev, 4 * g), 0xE4);
+      const __m512i sb = _mm512_dbsad_epu8(bc, load(prev, 4 * g + 4), 0xE4);
+      if (g % 2 == 0) {
+        a0 = _mm512_add_epi16(a0, sa);
+        b0 = _mm512_add_epi16(b0, sb);
       } else {
-        lo = _mm512_loadu_si512(prev + 4 * g);
-        hi = _mm512_loadu_si512(prev + 4 * g + 4);
+        a1 = _mm512_add_epi16(a1, sa);
+        b1 = _mm512_add_epi16(b1, sb);
       }
-      const int k = 2 * (g & 1);
-      acc[k] = _mm512_add_epi16(acc[k], _mm512_dbsad_epu8(bc, lo, 0xE4));
-      acc[k + 1] = _mm512_add_epi16(acc[k + 1], _mm512_dbsad_epu8(bc, hi, 0xE4));
     }
   }
-  const __m512i a = _mm512_add_epi16(acc[0], acc[2]);  // candidates 8c + 0..3
-  const __m512i b = _mm512_add_epi16(acc[1], acc[3]);  // candidates 8c + 4..7
+  const __m512i a = _mm512_add_epi16(a0, a1);  // candidates 8c + 0..3
+  const __m512i b = _mm512_add_epi16(b0, b1);  // candidates 8c + 4..7
   // Interleave the 64-bit lanes of a and b into candidate order.
   const __m512i v0 = _mm512_permutex2var_epi64(a, _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), b);
   const __m512i v1 = _mm512_permutex2var_epi64(a, _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15), b);
@@ -146,9 +148,24 @@ HWY_INLINE void DenseBand(const std::uint8_t* cur, std::size_t cs, const std::ui
     _mm512_storeu_si512(out + 16 * q, v);
   }
 }
-#endif
 
-HWY_INLINE int Chebyshev(int ax, int ay, int bx, int by) { return std::max(std::abs(ax - bx), std::abs(ay - by)); }
+template <int kN>
+HWY_INLINE void DenseBand(const std::uint8_t* cur, std::size_t cs, const std::uint8_t* prev, std::size_t ps, int bs,
+                          int avail, bool first, std::uint32_t* out) {
+  const bool edge = avail < bs + 64;  // the last vector would pass the window's row
+  if constexpr (kN > 0) {
+    if (edge) return DenseBandT<kN / 4, true>(cur, cs, prev, ps, avail, first, out);
+    return DenseBandT<kN / 4, false>(cur, cs, prev, ps, avail, first, out);
+  } else {
+    switch (bs) {  // block sizes up to 32 (multiples of 8)
+      case 8: return DenseBandT<2, true>(cur, cs, prev, ps, avail, first, out);
+      case 16: return DenseBandT<4, true>(cur, cs, prev, ps, avail, first, out);
+      case 24: return DenseBandT<6, true>(cur, cs, prev, ps, avail, first, out);
+      default: return DenseBandT<8, true>(cur, cs, prev, ps, avail, first, out);
+    }
+  }
+}
+#endif
 
 /// 8x8 box sums: out(r, c) = sum of the 8x8 area of src whose top-left is (c, r), for the `rows`
 /// x `cols` top-left positions (src has rows + 7 rows and cols + 7 columns). `hsum` is scratch of
@@ -225,12 +242,19 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   std::uint16_t csum[32 * 32];  // block_size <= 256 (checked by the caller)
   for (int sy = 0; sy < nb; ++sy) {
     for (int sx = 0; sx < nbx; ++sx) {
-      unsigned s = 0;
+      const std::uint8_t* p = win.cur + static_cast<std::size_t>(sy * 8) * win.cur_stride + sx * kSw;
+#ifdef MONOALT_SAD_PSADBW
+      const hn::CappedTag<std::uint8_t, 8> d8;  // one sub-block row; PSADBW against 0 sums it
+      auto acc = SadU8(hn::LoadU(d8, p), hn::Zero(d8));
+      for (int y = 1; y < 8; ++y) acc = hn::Add(acc, SadU8(hn::LoadU(d8, p + static_cast<std::size_t>(y) * win.cur_stride), hn::Zero(d8)));
+      csum[sy * nbx + sx] = static_cast<std::uint16_t>(hn::GetLane(acc));
+#else
+      unsigned sum = 0;
       for (int y = 0; y < 8; ++y) {
-        const std::uint8_t* p = win.cur + static_cast<std::size_t>(sy * 8 + y) * win.cur_stride + sx * kSw;
-        for (int x = 0; x < kSw; ++x) s += p[x];
+        for (int x = 0; x < kSw; ++x) sum += p[static_cast<std::size_t>(y) * win.cur_stride + static_cast<std::size_t>(x)];
       }
-      csum[sy * nbx + sx] = static_cast<std::uint16_t>(s);
+      csum[sy * nbx + sx] = static_cast<std::uint16_t>(sum);
+#endif
     }
   }
 
@@ -276,7 +300,9 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   if (ws.surface.size() < count) ws.surface.resize(count);
   std::uint32_t* surface = ws.surface.data();
   std::fill(surface, surface + count, kNoSad);
-  std::vector<int>& computed = ws.computed;
+  // S as keys (SAD << 32) | (yi << 16) | xi: ascending keys are ascending SADs, equal SADs in
+  // raster order.
+  std::vector<std::uint64_t>& computed = ws.computed;
   computed.clear();
   const int nstrips = (w + kStrip - 1) / kStrip;
   const std::size_t mask_count = static_cast<std::size_t>(h) * static_cast<std::size_t>(nstrips);
@@ -294,9 +320,9 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   auto candidate = [&](int xi, int yi) { return win.prev + static_cast<std::size_t>(yi) * ps + xi; };
   auto full = [&](int xi, int yi) { return BlockSad<kN>(win.cur, win.cur_stride, candidate(xi, yi), ps, bs); };
   auto known = [&](int i) { return surface[i] != kNoSad; };
-  auto record = [&](int i, std::uint32_t sad) {
-    surface[i] = sad;
-    computed.push_back(i);
+  auto record = [&](int xi, int yi, std::uint32_t sad) {
+    surface[yi * w + xi] = sad;
+    computed.push_back((std::uint64_t{sad} << 32) | (static_cast<std::uint64_t>(yi) << 16) | static_cast<std::uint64_t>(xi));
   };
   // Exact SADs of the 5x5 around (cx, cy); those leave the band search.
   auto seedAround = [&](int cx, int cy) {
@@ -304,7 +330,7 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
       for (int xi = std::max(0, cx - 2); xi <= std::min(w - 1, cx + 2); ++xi) {
         const int i = yi * w + xi;
         if (known(i)) continue;
-        record(i, full(xi, yi));
+        record(xi, yi, full(xi, yi));
         alive[yi * nstrips + xi / kStrip] &= ~(std::uint64_t{1} << (xi % kStrip));
       }
     }
@@ -313,16 +339,19 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   // covered by one 3x3 window; kNoSad while they can.
   std::vector<std::uint64_t>& order = ws.order;
   auto upperBoundOfSecond = [&]() {
-    order.clear();
-    for (const int i : computed) order.push_back((std::uint64_t{surface[i]} << 32) | static_cast<std::uint32_t>(i));
-    std::sort(order.begin(), order.end());
+    order.assign(computed.begin(), computed.end());
+    std::make_heap(order.begin(), order.end(), std::greater<>());  // least key first, taken one by one
     int x0 = w, x1 = -1, y0 = h, y1 = -1;
-    for (const std::uint64_t e : order) {
-      const int i = static_cast<int>(e & 0xFFFFFFFFU);
-      x0 = std::min(x0, i % w);
-      x1 = std::max(x1, i % w);
-      y0 = std::min(y0, i / w);
-      y1 = std::max(y1, i / w);
+    while (!order.empty()) {
+      std::pop_heap(order.begin(), order.end(), std::greater<>());
+      const std::uint64_t e = order.back();
+      order.pop_back();
+      const int xi = static_cast<int>(e & 0xFFFFU);
+      const int yi = static_cast<int>((e >> 16) & 0xFFFFU);
+      x0 = std::min(x0, xi);
+      x1 = std::max(x1, xi);
+      y0 = std::min(y0, yi);
+      y1 = std::max(y1, yi);
       if (x1 - x0 > 2 || y1 - y0 > 2) return static_cast<std::uint32_t>(e >> 32);
     }
     return kNoSad;
@@ -384,7 +413,7 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
         const int x0 = s * kStrip;
 #ifdef MONOALT_SAD_DENSE
         if (bs <= 32 && __builtin_popcountll(m) >= kDenseLanes) {
-          DenseBand(band_cur, win.cur_stride, band_prev + x0, ps, bs, (w - x0 - 1) + bs, j == 0, partial + at);
+          DenseBand<kN>(band_cur, win.cur_stride, band_prev + x0, ps, bs, (w - x0 - 1) + bs, j == 0, partial + at);
           continue;
         }
 #endif
@@ -434,30 +463,30 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
       while (m != 0) {
         const int lane = __builtin_ctzll(m);
         m &= m - 1;
-        record(yi * w + s * kStrip + lane, partial[static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip + lane)]);
+        const int xi = s * kStrip + lane;
+        record(xi, yi, partial[static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(xi)]);
       }
     }
   }
 
   // 6. Result: the best (least SAD, first in raster order), SAD_2, and the neighbours (computed
   // where they were pruned).
-  int best = computed.front();
-  for (const int i : computed) {
-    if (surface[i] < surface[best] || (surface[i] == surface[best] && i < best)) best = i;
-  }
-  const int bxi = best % w;
-  const int byi = best / w;
-  std::uint32_t second = kNoSad;
-  for (const int i : computed) {
-    if (Chebyshev(i % w, i / w, bxi, byi) > 1) second = std::min(second, surface[i]);
+  const std::uint64_t best = *std::min_element(computed.begin(), computed.end());
+  const int bxi = static_cast<int>(best & 0xFFFFU);
+  const int byi = static_cast<int>((best >> 16) & 0xFFFFU);
+  std::uint64_t second = std::uint64_t{kNoSad} << 32;
+  for (const std::uint64_t e : computed) {
+    const int dx = static_cast<int>(e & 0xFFFFU) - bxi;
+    const int dy = static_cast<int>((e >> 16) & 0xFFFFU) - byi;
+    if (dx < -1 || dx > 1 || dy < -1 || dy > 1) second = std::min(second, e);
   }
   MatchResult m;
   m.valid = true;
   m.candidates = w * h;
   m.dx = win.dx0 + bxi;
   m.dy = win.dy0 + byi;
-  m.sad_min = surface[best];
-  m.sad_second = second;
+  m.sad_min = static_cast<std::uint32_t>(best >> 32);
+  m.sad_second = static_cast<std::uint32_t>(second >> 32);
   auto at = [&](int xi, int yi) {
     const std::uint32_t s = surface[yi * w + xi];
     return s != kNoSad ? s : full(xi, yi);

@@ -45,10 +45,10 @@ struct MatchWorkspace {
   std::vector<std::uint16_t> row_sums8;    ///< 8-pixel horizontal sums of the candidate window
   std::vector<std::uint16_t> box_sums8;    ///< 8x8 box sums of the candidate window
   std::vector<std::uint16_t> lower_bound;  ///< per-candidate lower bound of the SAD
-  std::vector<int> computed;               ///< candidates whose exact SAD is in `surface`
+  std::vector<std::uint64_t> computed;     ///< candidates whose exact SAD is in `surface` (sorting keys)
   std::vector<std::uint32_t> partial;      ///< per-candidate SAD of the bands computed so far
   std::vector<std::uint64_t> alive;        ///< per strip of 64 candidates: those still searched
-  std::vector<std::uint64_t> order;        ///< computed SADs sorted (for the bound of SAD_2)
+  std::vector<std::uint64_t> order;        ///< a heap of `computed` (for the bound of SAD_2)
 };
 
 /// The production matcher: same result as matchBlockReference for every input.
