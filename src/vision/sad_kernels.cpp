@@ -30,6 +30,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <functional>
+#include <type_traits>
 #include <vector>
 
 #undef HWY_TARGET_INCLUDE
@@ -98,70 +99,97 @@ constexpr int kStrip = 64;
 #undef MONOALT_SAD_DENSE  // defined per target pass
 #if HWY_ARCH_X86 && HWY_TARGET <= HWY_AVX3
 #define MONOALT_SAD_DENSE 1
-/// A strip's band is computed for all 64 lanes (DenseBand) once this many of them live; fewer go
-/// candidate by candidate.
-constexpr int kDenseLanes = 12;
+/// Half a strip's band is computed for all its 32 lanes at once (DenseBand) when this many of
+/// them live; fewer go candidate by candidate.
+constexpr int kDenseLanes = 6;
 
 /// SADs of the 8 block rows at `cur` against the 64 candidates at prev + 0..63 (rows `ps` apart),
 /// added to out[0..63] (stored when `first`). VDBPSADBW with the block's 4 bytes g*4.. broadcast
 /// gives, in each 64-bit lane c of a vector loaded at p, the 4-byte SADs of candidates 8c+0..3
 /// (at p + 4) of 8c+4..7): 16-bit sums of 8 rows x bs <= 32 bytes are exact (<= 65280).
 /// `avail` bytes of each row from prev on may be read (masked loads where a vector would pass them).
-template <int kGroups, bool kEdge>
+template <int kGroups, bool kEdge, int kLanes>
 HWY_INLINE void DenseBandT(const std::uint8_t* cur, std::size_t cs, const std::uint8_t* prev, std::size_t ps, int avail,
                            bool first, std::uint32_t* out) {
-  __m512i a0 = _mm512_setzero_si512(), b0 = a0, a1 = a0, b1 = a0;  // two chains each for a, b
-  auto bytes = [avail](int o) {  // the bytes of a vector at offset o that lie inside the window's row
-    const int n = avail - o;
-    return n <= 0 ? __mmask64{0} : n >= 64 ? ~__mmask64{0} : static_cast<__mmask64>((std::uint64_t{1} << n) - 1U);
+  using V = std::conditional_t<kLanes == 64, __m512i, __m256i>;
+  auto zero = [] {
+    if constexpr (kLanes == 64) return _mm512_setzero_si512();
+    else return _mm256_setzero_si256();
   };
-  auto load = [&](const std::uint8_t* row, int o) {
-    if constexpr (kEdge) return _mm512_maskz_loadu_epi8(bytes(o), row + o);
-    return _mm512_loadu_si512(row + o);
+  auto add16 = [](V x, V y) {
+    if constexpr (kLanes == 64) return _mm512_add_epi16(x, y);
+    else return _mm256_add_epi16(x, y);
   };
+  auto load = [avail](const std::uint8_t* row, int o) {
+    if constexpr (kEdge) {  // only the bytes of the vector that lie inside the window's row
+      const int n = std::max(0, std::min(kLanes, avail - o));
+      const std::uint64_t bits = n >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << n) - 1U;
+      if constexpr (kLanes == 64) return _mm512_maskz_loadu_epi8(static_cast<__mmask64>(bits), row + o);
+      else return _mm256_maskz_loadu_epi8(static_cast<__mmask32>(bits), row + o);
+    } else {
+      if constexpr (kLanes == 64) return _mm512_loadu_si512(row + o);
+      else return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + o));
+    }
+  };
+  auto dbsad = [](V quad, V p) {
+    if constexpr (kLanes == 64) return _mm512_dbsad_epu8(quad, p, 0xE4);
+    else return _mm256_dbsad_epu8(quad, p, 0xE4);
+  };
+  V a0 = zero(), b0 = zero(), a1 = zero(), b1 = zero();  // two chains each for a, b
   for (int r = 0; r < 8; ++r, cur += cs, prev += ps) {
     for (int g = 0; g < kGroups; ++g) {
       std::int32_t quad;
       std::memcpy(&quad, cur + 4 * g, sizeof quad);
-      const __m512i bc = _mm512_set1_epi32(quad);
-      const __m512i sa = _mm512_dbsad_epu8(bc, load(prev, 4 * g), 0xE4);
-      const __m512i sb = _mm512_dbsad_epu8(bc, load(prev, 4 * g + 4), 0xE4);
+      V bc;
+      if constexpr (kLanes == 64) bc = _mm512_set1_epi32(quad);
+      else bc = _mm256_set1_epi32(quad);
+      const V sa = dbsad(bc, load(prev, 4 * g));
+      const V sb = dbsad(bc, load(prev, 4 * g + 4));
       if (g % 2 == 0) {
-        a0 = _mm512_add_epi16(a0, sa);
-        b0 = _mm512_add_epi16(b0, sb);
+        a0 = add16(a0, sa);
+        b0 = add16(b0, sb);
       } else {
-        a1 = _mm512_add_epi16(a1, sa);
-        b1 = _mm512_add_epi16(b1, sb);
+        a1 = add16(a1, sa);
+        b1 = add16(b1, sb);
       }
     }
   }
-  const __m512i a = _mm512_add_epi16(a0, a1);  // candidates 8c + 0..3
-  const __m512i b = _mm512_add_epi16(b0, b1);  // candidates 8c + 4..7
-  // Interleave the 64-bit lanes of a and b into candidate order.
-  const __m512i v0 = _mm512_permutex2var_epi64(a, _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), b);
-  const __m512i v1 = _mm512_permutex2var_epi64(a, _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15), b);
-  const __m512i w[4] = {_mm512_cvtepu16_epi32(_mm512_castsi512_si256(v0)), _mm512_cvtepu16_epi32(_mm512_extracti64x4_epi64(v0, 1)),
-                        _mm512_cvtepu16_epi32(_mm512_castsi512_si256(v1)), _mm512_cvtepu16_epi32(_mm512_extracti64x4_epi64(v1, 1))};
-  for (int q = 0; q < 4; ++q) {
+  const V a = add16(a0, a1);  // candidates 8c + 0..3
+  const V b = add16(b0, b1);  // candidates 8c + 4..7
+  // Interleave the 64-bit lanes of a and b into candidate order, widen to 32 bits.
+  __m512i w[kLanes / 16];
+  if constexpr (kLanes == 64) {
+    const __m512i v0 = _mm512_permutex2var_epi64(a, _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), b);
+    const __m512i v1 = _mm512_permutex2var_epi64(a, _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15), b);
+    w[0] = _mm512_cvtepu16_epi32(_mm512_castsi512_si256(v0));
+    w[1] = _mm512_cvtepu16_epi32(_mm512_extracti64x4_epi64(v0, 1));
+    w[2] = _mm512_cvtepu16_epi32(_mm512_castsi512_si256(v1));
+    w[3] = _mm512_cvtepu16_epi32(_mm512_extracti64x4_epi64(v1, 1));
+  } else {
+    w[0] = _mm512_cvtepu16_epi32(_mm256_permutex2var_epi64(a, _mm256_setr_epi64x(0, 4, 1, 5), b));
+    w[1] = _mm512_cvtepu16_epi32(_mm256_permutex2var_epi64(a, _mm256_setr_epi64x(2, 6, 3, 7), b));
+  }
+  for (int q = 0; q < kLanes / 16; ++q) {
     __m512i v = w[q];
     if (!first) v = _mm512_add_epi32(v, _mm512_loadu_si512(out + 16 * q));
     _mm512_storeu_si512(out + 16 * q, v);
   }
 }
 
-template <int kN>
+/// DenseBandT for a block width of kN (0: bs, up to 32) on kLanes = 64 or 32 candidates.
+template <int kN, int kLanes>
 HWY_INLINE void DenseBand(const std::uint8_t* cur, std::size_t cs, const std::uint8_t* prev, std::size_t ps, int bs,
                           int avail, bool first, std::uint32_t* out) {
-  const bool edge = avail < bs + 64;  // the last vector would pass the window's row
+  const bool edge = avail < bs + kLanes;  // the last vector would pass the window's row
   if constexpr (kN > 0) {
-    if (edge) return DenseBandT<kN / 4, true>(cur, cs, prev, ps, avail, first, out);
-    return DenseBandT<kN / 4, false>(cur, cs, prev, ps, avail, first, out);
+    if (edge) return DenseBandT<kN / 4, true, kLanes>(cur, cs, prev, ps, avail, first, out);
+    return DenseBandT<kN / 4, false, kLanes>(cur, cs, prev, ps, avail, first, out);
   } else {
     switch (bs) {  // block sizes up to 32 (multiples of 8)
-      case 8: return DenseBandT<2, true>(cur, cs, prev, ps, avail, first, out);
-      case 16: return DenseBandT<4, true>(cur, cs, prev, ps, avail, first, out);
-      case 24: return DenseBandT<6, true>(cur, cs, prev, ps, avail, first, out);
-      default: return DenseBandT<8, true>(cur, cs, prev, ps, avail, first, out);
+      case 8: return DenseBandT<2, true, kLanes>(cur, cs, prev, ps, avail, first, out);
+      case 16: return DenseBandT<4, true, kLanes>(cur, cs, prev, ps, avail, first, out);
+      case 24: return DenseBandT<6, true, kLanes>(cur, cs, prev, ps, avail, first, out);
+      default: return DenseBandT<8, true, kLanes>(cur, cs, prev, ps, avail, first, out);
     }
   }
 }
@@ -412,9 +440,21 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
         if (m == 0) continue;
         const int x0 = s * kStrip;
 #ifdef MONOALT_SAD_DENSE
-        if (bs <= 32 && __builtin_popcountll(m) >= kDenseLanes) {
-          DenseBand<kN>(band_cur, win.cur_stride, band_prev + x0, ps, bs, (w - x0 - 1) + bs, j == 0, partial + at);
-          continue;
+        if (bs <= 32) {
+          const int avail = (w - x0 - 1) + bs;  // bytes of each row from candidate x0 on
+          const bool lo = __builtin_popcountll(m & 0xFFFFFFFFU) >= kDenseLanes;
+          const bool hi = __builtin_popcountll(m >> 32) >= kDenseLanes;
+          if (lo && hi) {
+            DenseBand<kN, 64>(band_cur, win.cur_stride, band_prev + x0, ps, bs, avail, j == 0, partial + at);
+            continue;
+          }
+          if (lo) {
+            DenseBand<kN, 32>(band_cur, win.cur_stride, band_prev + x0, ps, bs, avail, j == 0, partial + at);
+            m &= ~std::uint64_t{0xFFFFFFFFU};
+          } else if (hi) {
+            DenseBand<kN, 32>(band_cur, win.cur_stride, band_prev + x0 + 32, ps, bs, avail - 32, j == 0, partial + at + 32);
+            m &= 0xFFFFFFFFU;
+          }
         }
 #endif
         while (m != 0) {
