@@ -105,5 +105,65 @@ TEST(BlockMatcherTargets, EverySupportedSimdTargetEqualsTheReference) {
             << detail::dispatchedTargetName() << ")\n";
 }
 
+TEST(BlockMatcherTargets, EveryTargetEqualsTheReferenceOnWindowsOfEveryWidth) {
+  // The search goes over strips of 64 candidates of a row (halves of 32 summed at once on AVX-512,
+  // with masked loads where a vector would pass the window's last column): blocks near the left
+  // border of a hard (fine repetitive) texture give every window width from 33 to 129, and near the
+  // right border the same widths clipped on the other side.
+  const cv::Mat& grey = greyTexture(aerialTextureNames()[2], 0.5);
+  const auto pair = integerPair(grey, 1200, 400, 320, 64, 3, 1);
+  for (const std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
+    const TargetMock mock(target);
+    SCOPED_TRACE(std::string("target ") + hwy::TargetName(target));
+    MatchWorkspace ws;
+    BlockSums sums;
+    sums.build(pair.previous);
+    int differing = 0, compared = 0;
+    for (const int range_x : {32, 64}) {
+      const SearchParams sp{32, range_x, 3};
+      for (int k = 0; k <= range_x + 1; ++k) {
+        for (const int bx : {k, pair.current.cols - 32 - k}) {
+          const int by = 8 + k % 24;
+          if (!sameAsReference(pair.current, pair.previous, sums, bx, by, sp, ws, {true, 3, 1})) ++differing;
+          ++compared;
+        }
+      }
+    }
+    EXPECT_EQ(differing, 0) << "of " << compared;
+  }
+}
+
+TEST(BlockMatcherTargets, EveryTargetKeepsRasterOrderAmongEqualMinimaFarApart) {
+  // A texture of period 8 columns: the true shift and every shift 8 columns from it have SAD 0, so
+  // SAD_2 = SAD_min = 0 and the best must be the first of them in raster order, wherever the
+  // search found its first zero.
+  cv::RNG rng(77);
+  cv::Mat tile(96, 8, CV_8UC1);
+  rng.fill(tile, cv::RNG::UNIFORM, 0, 256);
+  cv::Mat wide;
+  cv::repeat(tile, 1, 24, wide);  // 96 x 192
+  const cv::Mat current = wide(cv::Rect(40, 20, 140, 60)).clone();
+  const cv::Mat previous = wide(cv::Rect(43, 22, 140, 60)).clone();
+  const SearchParams sp{32, 32, 8};
+  for (const std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
+    const TargetMock mock(target);
+    SCOPED_TRACE(std::string("target ") + hwy::TargetName(target));
+    MatchWorkspace ws;
+    BlockSums sums;
+    sums.build(previous);
+    for (const cv::Point b : {cv::Point{0, 2}, cv::Point{54, 14}, cv::Point{108, 28}}) {
+      for (const MatchHint hint : {MatchHint{}, MatchHint{true, -3, -2}, MatchHint{true, 21, -2}}) {
+        const MatchResult m = matchBlock(current, previous, sums, b.x, b.y, sp, ws, hint);
+        EXPECT_EQ(m, matchBlockReference(current, previous, b.x, b.y, sp));
+        EXPECT_EQ(m.sad_min, 0U);
+        EXPECT_EQ(m.sad_second, 0U);
+        EXPECT_EQ(m.dy, -2);  // rows do not repeat: only the columns do
+        EXPECT_EQ(((m.dx + 3) % 8 + 8) % 8, 0);
+        EXPECT_LT(m.dx - 8, std::max(-sp.range_x, -b.x));  // the first zero of the row
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace monoalt::vision
