@@ -490,9 +490,17 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
           }
         }
       }
-      if (where >= 0 && least < limit) {
-        seedAround(where % w, where / w);
-        limit = upperBoundOfSecond();
+      // Its 5x5 only if its own SAD would lower T: else the seeds already hold the minimum's ring.
+      if (where >= 0 && least < limit && !known(where)) {
+        const int xi = where % w;
+        const int yi = where / w;
+        const std::uint32_t sad = full(xi, yi);
+        record(xi, yi, sad);
+        alive[yi * nstrips + xi / kStrip] &= ~(std::uint64_t{1} << (xi % kStrip));
+        if (sad < limit) {
+          seedAround(xi, yi);
+          limit = upperBoundOfSecond();
+        }
       }
     }
   }
