@@ -8,8 +8,8 @@
 // T, an upper bound of SAD_2: walk a set S of exactly computed SADs in ascending order; the first
 // value at which the candidates so far can no longer be covered by one 3x3 window is T (whatever
 // the final best is, one of them lies outside its 3x3, so SAD_2 <= T); T = infinity while they can.
-// S starts as the 5x5 around the hint (or the least bound) and, after the first band, the 5x5
-// around the least (band 0 + B_1); T only falls as S grows.
+// S starts as the 5x5 around the hint (or the least bound); after the first band it gains the
+// candidate of least (band 0 + B_1), and its 5x5 if that SAD is below T. T only falls as S grows.
 //
 // Every other candidate goes through the bands in order and leaves the search at band j as soon as
 // (its exact SAD over bands < j) + B_j > T. That sum is a lower bound of its SAD and T never rises,
