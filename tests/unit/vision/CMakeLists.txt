@@ -6,3 +6,7 @@ monoalt_test(test_vision
 monoalt_test(test_block_matcher_targets SOURCES test_block_matcher_targets.cpp LIBS monoalt::vision hwy::hwy LABELS unit)
 monoalt_test(test_vision_targets SOURCES test_vision_targets.cpp LIBS monoalt::vision hwy::hwy LABELS unit)
 monoalt_test(test_smoothing SOURCES test_smoothing.cpp LIBS monoalt::vision hwy::hwy LABELS unit)
+# It replaces the C allocator, which sanitizers replace too.
+if(NOT MONOALT_SANITIZE)
+  monoalt_test(test_allocations SOURCES test_allocations.cpp LIBS monoalt::vision monoalt::altitude LABELS unit)
+endif()
