@@ -143,7 +143,8 @@ void BM_Direction(benchmark::State& state, std::size_t scene) {
 
 void BM_Disparity(benchmark::State& state, std::size_t scene) {
   const Pair& p = pair(scene);
-  for (auto _ : state) benchmark::DoNotOptimize(altitude::estimateDisparity(p.field, p.params.principal_point_px, {}));
+  altitude::DisparityWorkspace ws;
+  for (auto _ : state) benchmark::DoNotOptimize(altitude::estimateDisparity(p.field, p.params.principal_point_px, {}, ws));
 }
 
 /// The whole analyser on the pair (matching included), for the share of each stage.

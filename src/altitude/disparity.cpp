@@ -42,6 +42,7 @@ DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d 
     v->clear();
     v->reserve(field.blocks.size());
   }
+  ws.design.reserve(6 * field.blocks.size());
   for (const auto& b : field.blocks) {
     if (!b.direction_vector) continue;
     ws.mags.push_back(alongTrackPx(b.u_px, b.v_px, field.direction.direction_deg));
@@ -67,49 +68,66 @@ DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d 
   const int terms = quadratic ? 6 : 3;
   using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;
   using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
-  auto row = [&](int i) {  // the i-th row of the design matrix
-    Vector a(terms);
+  // The design matrix, row i = (1, x, y[, x^2, x y, y^2]), in the workspace (terms per row).
+  ws.design.resize(static_cast<std::size_t>(n) * static_cast<std::size_t>(terms));
+  for (int i = 0; i < n; ++i) {
+    double* a = &ws.design[static_cast<std::size_t>(i) * static_cast<std::size_t>(terms)];
     const double x = ws.xs[static_cast<std::size_t>(i)];
     const double v = ws.ys[static_cast<std::size_t>(i)];
-    a(0) = 1.0;
-    a(1) = x;
-    a(2) = v;
+    a[0] = 1.0;
+    a[1] = x;
+    a[2] = v;
     if (quadratic) {
-      a(3) = x * x;
-      a(4) = x * v;
-      a(5) = v * v;
+      a[3] = x * x;
+      a[4] = x * v;
+      a[5] = v * v;
     }
-    return a;
-  };
-  auto residual = [&](const Vector& coef, int i) { return ws.mags[static_cast<std::size_t>(i)] - row(i).dot(coef); };
+  }
   Vector coef = Vector::Zero(terms);
+  auto residual = [&](int i) {
+    const double* a = &ws.design[static_cast<std::size_t>(i) * static_cast<std::size_t>(terms)];
+    double fit = 0.0;
+    for (int j = 0; j < terms; ++j) fit += a[j] * coef(j);
+    return ws.mags[static_cast<std::size_t>(i)] - fit;
+  };
   ws.scratch = ws.mags;
   coef(0) = median(ws.scratch);
   ws.weights.resize(static_cast<std::size_t>(n));
   double scale = params.min_scale_px;
   for (int it = 0; it < params.irls_iterations; ++it) {
     ws.scratch.resize(static_cast<std::size_t>(n));
-    for (int i = 0; i < n; ++i) ws.scratch[static_cast<std::size_t>(i)] = std::abs(residual(coef, i));
+    for (int i = 0; i < n; ++i) ws.scratch[static_cast<std::size_t>(i)] = std::abs(residual(i));
     scale = std::max(params.min_scale_px, 1.4826 * median(ws.scratch));
     const double cut = params.tukey_c * scale;
     int weighted = 0;
     for (int i = 0; i < n; ++i) {
-      const double u = residual(coef, i) / cut;
+      const double u = residual(i) / cut;
       const double w = std::abs(u) < 1.0 ? (1.0 - u * u) * (1.0 - u * u) : 0.0;
       ws.weights[static_cast<std::size_t>(i)] = w;
       weighted += w > 0.0 ? 1 : 0;
     }
     if (weighted < std::max(params.min_vectors, 2 * terms)) break;
-    Matrix normal = Matrix::Zero(terms, terms);
-    Vector rhs = Vector::Zero(terms);
+    // Weighted normal equations (upper triangle, then mirrored).
+    double normal_sums[6][6] = {}, rhs_sums[6] = {};
     double wsum = 0.0, wysum = 0.0;
     for (int i = 0; i < n; ++i) {
       const double w = ws.weights[static_cast<std::size_t>(i)];
-      const Vector a = row(i);
-      normal.noalias() += w * a * a.transpose();
-      rhs.noalias() += (w * ws.mags[static_cast<std::size_t>(i)]) * a;
+      if (w == 0.0) continue;
+      const double* a = &ws.design[static_cast<std::size_t>(i) * static_cast<std::size_t>(terms)];
+      const double y = ws.mags[static_cast<std::size_t>(i)];
+      for (int j = 0; j < terms; ++j) {
+        const double wa = w * a[j];
+        for (int k = j; k < terms; ++k) normal_sums[j][k] += wa * a[k];
+        rhs_sums[j] += wa * y;
+      }
       wsum += w;
-      wysum += w * ws.mags[static_cast<std::size_t>(i)];
+      wysum += w * y;
+    }
+    Matrix normal(terms, terms);
+    Vector rhs(terms);
+    for (int j = 0; j < terms; ++j) {
+      rhs(j) = rhs_sums[j];
+      for (int k = j; k < terms; ++k) normal(j, k) = normal(k, j) = normal_sums[j][k];
     }
     const Eigen::LDLT<Matrix> ldlt(normal);
     if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-9 * normal.trace()).all()) {
@@ -121,7 +139,7 @@ DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d 
     coef = ldlt.solve(rhs);
   }
   r.inliers = 0;
-  for (int i = 0; i < n; ++i) r.inliers += std::abs(residual(coef, i)) < params.tukey_c * scale ? 1 : 0;
+  for (int i = 0; i < n; ++i) r.inliers += std::abs(residual(i)) < params.tukey_c * scale ? 1 : 0;
   r.residual_scale_px = scale;
   r.a = coef(0);
   r.b = coef(1) / 100.0;

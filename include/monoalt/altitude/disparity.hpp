@@ -38,7 +38,7 @@ double alongTrackPx(double u_px, double v_px, double direction_deg);
 
 /// Scratch space of estimateDisparity, reused from pair to pair (no allocation once warm).
 struct DisparityWorkspace {
-  std::vector<double> mags, xs, ys, weights, scratch;
+  std::vector<double> mags, xs, ys, weights, scratch, design;
 };
 
 /// Uses the direction vectors of `field` (field.direction must be valid).
