@@ -2,7 +2,8 @@
 # Builds monoalt (Release) and runs the whole benchmark suite, printing one table of medians and
 # ratios: matchers (reference, fast per SIMD target), the downward pipeline (formats, search
 # ranges, sub-pixel fits), the OpenCV peers (DIS, pyramidal Lucas-Kanade) with their motion error,
-# the skyline stage, and replay throughput on simulated H.264 and FFV1 bundles (with decoding).
+# the downward stages one by one, the skyline stage, and replay throughput on simulated H.264 and
+# FFV1 bundles (with decoding).
 # Usage: scripts/bench.sh [REPETITIONS] [replay]   (default 5; the machine is shared: medians of
 # one run; "replay": the replay throughput part only)
 set -euo pipefail
@@ -14,7 +15,7 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DMONOALT_WERROR=ON >/de
 if [ "$replay_only" = 1 ]; then
   cmake --build build -j2 --target monoalt >/dev/null
 else
-  cmake --build build -j2 --target bench_downward bench_skyline monoalt >/dev/null
+  cmake --build build -j2 --target bench_downward bench_stages bench_skyline monoalt >/dev/null
 fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -23,11 +24,14 @@ common=(--benchmark_repetitions="$reps" --benchmark_report_aggregates_only=true 
 if [ "$replay_only" = 1 ]; then
   echo '{"benchmarks": []}' >"$tmp/downward.json"
   echo '{"benchmarks": []}' >"$tmp/skyline.json"
+  echo '{"benchmarks": []}' >"$tmp/stages.json"
 else
   echo "bench: downward suite ($reps repetitions)..." >&2
   build/bench/bench_downward "${common[@]}" >"$tmp/downward.json"
   echo "bench: skyline..." >&2
   build/bench/bench_skyline "${common[@]}" >"$tmp/skyline.json"
+  echo "bench: downward stages..." >&2
+  build/bench/bench_stages "${common[@]}" >"$tmp/stages.json"
 fi
 
 # Replay throughput (SPEC section 9): simulated flights of 4 s and 20 s (120 and 600 frames) over
@@ -78,6 +82,7 @@ def load(path):
         rows[name] = b
 load(f"{tmp}/downward.json")
 load(f"{tmp}/skyline.json")
+load(f"{tmp}/stages.json")
 
 def ms(b):  # CPU time in ms
     scale = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[b["time_unit"]]
@@ -111,6 +116,9 @@ for name, b in rows.items():
 for name, b in rows.items():
     if name.startswith("BM_Skyline"):
         print(f"{name:42} {ms(b):8.3f} ms {'':>24}  skyline stage (bench_skyline)")
+for name, b in rows.items():
+    if name.startswith("BM_Stage"):
+        print(f"{name:42} {ms(b):8.3f} ms {'':>24}  one stage of one field pair (bench_stages)")
 startup_s = 0.0
 for line in open(f"{tmp}/replay.txt"):
     if line.startswith("startup "):
