@@ -46,9 +46,6 @@ constexpr auto kControlTick = std::chrono::milliseconds(20);
 // see the same fixes; on long flights the fused filter has long converged.
 // TODO(issue 4): an incremental GroundSpeedEstimator would make this window unnecessary.
 constexpr double kSpeedHistory_s = 120.0;
-/// Longest wait of a downward frame for the GPS fix after it (a 10 Hz receiver's period plus
-/// gpsd's delivery); a newest fix older than this before the frame means the GPS is not flowing.
-constexpr double kGpsWait_s = 0.25;
 constexpr std::size_t kLatencySamples = 20000;
 
 double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
@@ -360,18 +357,7 @@ struct Daemon::Impl {
     const double wait_s = forward.enabled ? pipeline.attitudeLag() + 0.1 : 0.0;
     vision::AttitudeHistory snapshot(settings().attitude.smoothing);
     while (auto item = down.queue.pop(stop)) {
-      // The pair's speed is interpolated between the fixes around its mid-time, as replay does:
-      // while the GPS is flowing, wait (a GPS period at most) for a fix after the current field,
-      // so that the live altitude is the one a replay of the recording computes. A silent or
-      // lost GPS is not waited for (its speed goes stale on its own).
-      const double gps_field_utc = pipeline.fieldTime(item->frame.utc_s);
-      auto [estimator, version] = speed_slot.waitFor(
-          stop, std::chrono::duration<double>(kGpsWait_s),
-          [&](const std::shared_ptr<const gps::GroundSpeedEstimator>& e) {
-            if (!e || e->fixes().empty()) return true;
-            const double newest = e->fixes().back().utc_s;
-            return newest >= gps_field_utc || newest < gps_field_utc - kGpsWait_s;
-          });
+      auto [estimator, version] = speed_slot.load();
       if (version != speed_version && estimator) {
         pipeline.setSpeed(*estimator);
         speed_version = version;

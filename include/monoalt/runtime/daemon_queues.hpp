@@ -2,7 +2,6 @@
 // pipeline: a late frame is worth less than the next one) and a latest-value slot (fixes, results).
 #pragma once
 
-#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -61,20 +60,9 @@ template <typename T>
 class LatestSlot {
 public:
   void store(T value) {
-    {
-      std::lock_guard lock(mutex_);
-      value_ = std::move(value);
-      ++version_;
-    }
-    stored_.notify_all();
-  }
-  /// Waits until ready(value) holds, `timeout` passes or `stop` is requested; then as load().
-  template <typename Ready, typename Rep, typename Period>
-  [[nodiscard]] std::pair<T, std::uint64_t> waitFor(const std::stop_token& stop, std::chrono::duration<Rep, Period> timeout,
-                                                    Ready&& ready) const {
-    std::unique_lock lock(mutex_);
-    stored_.wait_for(lock, stop, timeout, [&] { return ready(value_); });
-    return {value_, version_};
+    std::lock_guard lock(mutex_);
+    value_ = std::move(value);
+    ++version_;
   }
   /// (value, version); version 0 means nothing stored yet.
   [[nodiscard]] std::pair<T, std::uint64_t> load() const {
@@ -88,7 +76,6 @@ public:
 
 private:
   mutable std::mutex mutex_;
-  mutable std::condition_variable_any stored_;
   T value_{};
   std::uint64_t version_ = 0;
 };
