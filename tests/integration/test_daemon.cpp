@@ -229,6 +229,21 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   if (std::regex_search(text, m, std::regex(R"(oldest queued frame dropped \(at frame [0-9]+, utc ([0-9.]+)\))"))) {
     compare_until = std::min(compare_until, std::stod(m[1].str()) - 2 * 0.0334);
   }
+  // Between two GPS fixes the daemon holds the last fix's speed; replay interpolates between the
+  // fixes around the pair (it has them all). Their altitudes then differ by up to the altitude
+  // times the relative change of speed over one GPS period (0.1 s: three frames earlier), plus
+  // gpsd's 1 mm/s print resolution (2 cm): near a Table 1 step either voltage is the right one.
+  auto altitude_csv = readCsvColumns(dir + "/replay/altitude.csv");
+  ASSERT_EQ(altitude_csv["speed_mps"].size(), rep_utc.size());  // no forward camera: one row per frame
+  auto stepTolerance = [&](std::size_t j) {
+    const double v = altitude_csv["speed_mps"][j];
+    const double v_before = j >= 3 ? altitude_csv["speed_mps"][j - 3] : v;
+    const double h = altitude_csv["altitude_m"][j];
+    const double held = std::isfinite(v) && std::isfinite(v_before) && std::isfinite(h) && v > 0.0
+                            ? h * std::abs(v - v_before) / v
+                            : 0.0;
+    return 0.02 + held;
+  };
   std::size_t compared = 0, exact = 0;
   for (const DacRow& r : rows) {
     if (r.mode != "AUTO" || r.utc_s < t_auto_row || r.utc_s >= compare_until) continue;
@@ -239,8 +254,7 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
     bool ok = false;
     for (std::size_t j : {k - 1, k - 2}) {
       const double dh = control["delta_h_m"][j];
-      // gpsd prints speeds to 1 mm/s: an altitude within 2 cm of a Table 1 step may tip either way.
-      if (std::abs(control["pitch_v"][j] - r.pitch_v) < 5e-4 || nearTable1Step(dh, 0.02)) ok = true;
+      if (std::abs(control["pitch_v"][j] - r.pitch_v) < 5e-4 || nearTable1Step(dh, stepTolerance(j))) ok = true;
     }
     if (std::abs(control["pitch_v"][k - 1] - r.pitch_v) < 5e-4) ++exact;
     EXPECT_TRUE(ok) << "live pitch " << r.pitch_v << " V at utc " << std::fixed << r.utc_s << ", replay "
