@@ -107,9 +107,9 @@ DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d 
       weighted += w > 0.0 ? 1 : 0;
     }
     if (weighted < std::max(params.min_vectors, 2 * terms)) break;
-    // Weighted normal equations (upper triangle, then mirrored).
+    // Weighted normal equations (upper triangle, then mirrored). With a[0] = 1, normal_sums[0][0]
+    // is the sum of the weights and rhs_sums[0] that of the weighted magnitudes.
     double normal_sums[6][6] = {}, rhs_sums[6] = {};
-    double wsum = 0.0, wysum = 0.0;
     for (int i = 0; i < n; ++i) {
       const double w = ws.weights[static_cast<std::size_t>(i)];
       if (w == 0.0) continue;
@@ -120,8 +120,6 @@ DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d 
         for (int k = j; k < terms; ++k) normal_sums[j][k] += wa * a[k];
         rhs_sums[j] += wa * y;
       }
-      wsum += w;
-      wysum += w * y;
     }
     Matrix normal(terms, terms);
     Vector rhs(terms);
@@ -133,7 +131,7 @@ DisparityResult estimateDisparity(const vision::MotionField& field, cv::Point2d 
     if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 1e-9 * normal.trace()).all()) {
       // Degenerate geometry (all vectors on a line): fall back to a weighted constant.
       coef.setZero();
-      coef(0) = wysum / std::max(wsum, 1e-12);
+      coef(0) = rhs_sums[0] / std::max(normal_sums[0][0], 1e-12);
       continue;
     }
     coef = ldlt.solve(rhs);
