@@ -5,7 +5,6 @@
 #include <cstring>
 #include <stdexcept>
 
-
 namespace monoalt::vision {
 
 namespace {
@@ -22,14 +21,15 @@ bool samePixels(const cv::Mat& a, const cv::Mat& b) {
 
 }  // namespace
 
-MotionAnalyser::MotionAnalyser(MotionParams params) : params_(params) {}
+MotionAnalyser::MotionAnalyser(MotionParams params) : params_(params) {
+  if (params_.lk_presmooth_sigma > 0.0) smoother_.emplace(params_.lk_presmooth_sigma);
+}
 
 void MotionAnalyser::setExecutor(int parts, PartsExecutor executor) {
   parts_ = executor && parts > 1 ? parts : 1;
   executor_ = parts_ > 1 ? std::move(executor) : PartsExecutor{};
   workspaces_.resize(static_cast<std::size_t>(parts_));
 }
-
 
 void MotionAnalyser::matchPart(const cv::Mat& previous, const cv::Mat& current, int part, int parts) {
   const SearchParams search = params_.search();
@@ -128,7 +128,6 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
     // In a stream this frame's previous image is the last call's current one: reuse its smoothed
     // copy when the pixels are the same (checked, not assumed: a caller may reuse buffers).
     const bool same_as_last = samePixels(last_current_, previous);
-    if (!smoother_) smoother_.emplace(params_.lk_presmooth_sigma);
     auto smooth = [this](const cv::Mat& src, cv::Mat& dst) { smoother_->apply(src, dst); };
     if (same_as_last) {
       std::swap(smooth_previous_, smooth_current_);

@@ -11,8 +11,8 @@
 #include "monoalt/vision/block_matcher.hpp"
 #include "monoalt/vision/direction.hpp"
 #include "monoalt/vision/feature_blocks.hpp"
-#include "monoalt/vision/smoothing.hpp"
 #include "monoalt/vision/field.hpp"
+#include "monoalt/vision/smoothing.hpp"
 #include "monoalt/vision/subpixel.hpp"
 #include "monoalt/vision/trust.hpp"
 
@@ -99,7 +99,7 @@ private:
   std::vector<MotionVector> vectors_;
   std::vector<std::size_t> vector_block_;
   std::vector<double> floors_;
-  std::optional<GaussianSmoother> smoother_;  ///< made on first use (lk_presmooth_sigma > 0)
+  std::optional<GaussianSmoother> smoother_;  ///< when lk_presmooth_sigma > 0
   cv::Mat smooth_previous_, smooth_current_, last_current_;
   MotionField field_;
 };
