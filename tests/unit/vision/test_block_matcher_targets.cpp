@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "monoalt/vision/block_matcher.hpp"
+#include "target_mock.hpp"
 #include "vision_fixtures.hpp"
 
 namespace monoalt::vision::detail {
@@ -26,13 +27,7 @@ using monoalt::test::aerialTextureNames;
 using monoalt::test::vision::greyTexture;
 using monoalt::test::vision::integerPair;
 
-/// Restores the normal dispatch when a test ends, even on failure.
-struct TargetMock {
-  explicit TargetMock(std::int64_t target) { hwy::SetSupportedTargetsForTest(target); }
-  ~TargetMock() { hwy::SetSupportedTargetsForTest(0); }
-  TargetMock(const TargetMock&) = delete;
-  TargetMock& operator=(const TargetMock&) = delete;
-};
+using monoalt::test::vision::TargetMock;
 
 /// The matcher's two forms (box sums per block, or built once for the image and searched from a
 /// hint) against the reference; the hint is any displacement, right, wrong or outside the range.

@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/vision/smoothing.hpp"
+#include "target_mock.hpp"
 #include "vision_fixtures.hpp"
 
 namespace monoalt::vision {
@@ -22,6 +23,7 @@ namespace {
 
 using monoalt::test::aerialTextureNames;
 using monoalt::test::vision::greyTexture;
+using monoalt::test::vision::TargetMock;
 
 /// The exact convolution in double precision with the same truncated kernel (radius ceil(3 sigma),
 /// replicated border).
@@ -106,7 +108,7 @@ TEST(GaussianSmoother, EveryTargetGivesTheSameBytes) {
   cv::Mat field_first, noise_first, out;
   int targets = 0;
   for (const std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
-    hwy::SetSupportedTargetsForTest(target);
+    const TargetMock mock(target);
     smoother.apply(field, out);
     if (field_first.empty()) field_first = out.clone();
     EXPECT_EQ(cv::norm(out, field_first, cv::NORM_INF), 0.0) << hwy::TargetName(target);
@@ -115,7 +117,6 @@ TEST(GaussianSmoother, EveryTargetGivesTheSameBytes) {
     EXPECT_EQ(cv::norm(out, noise_first, cv::NORM_INF), 0.0) << hwy::TargetName(target);
     ++targets;
   }
-  hwy::SetSupportedTargetsForTest(0);
   EXPECT_GE(targets, 2);
 }
 

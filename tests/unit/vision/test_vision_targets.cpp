@@ -21,6 +21,7 @@
 #include "monoalt/vision/feature_blocks.hpp"
 #include "monoalt/vision/smoothing.hpp"
 #include "monoalt/vision/subpixel.hpp"
+#include "target_mock.hpp"
 #include "vision_fixtures.hpp"
 
 namespace monoalt::vision {
@@ -29,12 +30,7 @@ namespace {
 using monoalt::test::aerialTextureNames;
 using monoalt::test::vision::greyTexture;
 
-struct TargetMock {
-  explicit TargetMock(std::int64_t target) { hwy::SetSupportedTargetsForTest(target); }
-  ~TargetMock() { hwy::SetSupportedTargetsForTest(0); }
-  TargetMock(const TargetMock&) = delete;
-  TargetMock& operator=(const TargetMock&) = delete;
-};
+using monoalt::test::vision::TargetMock;
 
 /// The plain reference: cv::Sobel (replicated border), the documented quantile, counts per tile.
 struct Expected {
