@@ -21,6 +21,7 @@
 #include "monoalt/altitude/disparity.hpp"
 #include "monoalt/vision/field.hpp"
 #include "monoalt/vision/motion_field.hpp"
+#include "bench_scenes.hpp"
 
 namespace {
 
@@ -42,16 +43,8 @@ struct Track {
   cv::Point2d motion_px;
 };
 
-/// Where each photograph (at half size) has every one of the 140 blocks of a 640x480 field
-/// featured, and the motion of its track (odd v: a half-row shift on the interlaced field grid).
-struct Scene {
-  const char* texture;
-  cv::Point origin;
-  cv::Point motion;
-};
-const Scene kScenes[] = {{"aerial_construction_roads_1.jpg", {700, 700}, {3, -12}},
-                         {"aerial_farm_road_nir_1.jpg", {200, 200}, {-5, 9}},
-                         {"aerial_island_town_1.jpg", {1000, 200}, {8, 7}}};
+using bench::kScenes;
+using bench::Scene;
 constexpr int kFramesPerTrack = 9;
 
 cv::Mat photo(const char* name, double scale) {
@@ -310,9 +303,8 @@ void registerAll() {
     benchmark::RegisterBenchmark((std::string("BM_MatchFast/") + hwy::TargetName(target)).c_str(), BM_MatchFast, target)
         ->Unit(benchmark::kMillisecond);
   }
-  const char* scene_names[] = {"roads", "farm", "town"};
   for (std::size_t i = 0; i < std::size(kScenes); ++i) {
-    benchmark::RegisterBenchmark((std::string("BM_MatchScene/") + scene_names[i]).c_str(), BM_MatchScene, i)
+    benchmark::RegisterBenchmark((std::string("BM_MatchScene/") + kScenes[i].name).c_str(), BM_MatchScene, i)
         ->Unit(benchmark::kMillisecond);
   }
   using vision::SubpixelFit;

@@ -15,21 +15,14 @@
 #include "monoalt/vision/field.hpp"
 #include "monoalt/vision/motion_field.hpp"
 #include "monoalt/vision/smoothing.hpp"
+#include "bench_scenes.hpp"
 
 namespace {
 
 using namespace monoalt;
 
-struct Scene {
-  const char* name;
-  const char* texture;
-  cv::Point origin;
-  cv::Point motion;
-};
-// The tracks of bench_downward: half-size photographs, one frame-pixel motion per pair.
-const Scene kScenes[] = {{"roads", "aerial_construction_roads_1.jpg", {700, 700}, {3, -12}},
-                         {"farm", "aerial_farm_road_nir_1.jpg", {200, 200}, {-5, 9}},
-                         {"town", "aerial_island_town_1.jpg", {1000, 200}, {8, 7}}};
+using bench::kScenes;
+using bench::Scene;
 
 /// One pair of a scene: the BGR frames, their fields, and the analyser's result on them.
 struct Pair {
