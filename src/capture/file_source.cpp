@@ -7,6 +7,7 @@
 #include <fstream>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 
@@ -170,11 +171,15 @@ struct VideoFileSource::Impl {
     return false;
   }
 
+  /// (width, height) the current picture is converted at: the coded size, as cv::VideoCapture does.
+  [[nodiscard]] std::pair<int, int> codedSize() const {
+    return {std::max(codec->coded_width, picture->width), std::max(codec->coded_height, picture->height)};
+  }
+
   /// The picture as cv::VideoCapture converts it: SWS_BICUBIC to BGR24 at the coded size, into
   /// `out` (rows of a multiple of 32 bytes); returns the visible part. Null when swscale refuses.
   bool toBgr(cv::Mat& out, cv::Mat& visible) {
-    const int coded_w = std::max(codec->coded_width, picture->width);
-    const int coded_h = std::max(codec->coded_height, picture->height);
+    const auto [coded_w, coded_h] = codedSize();
     sws = sws_getCachedContext(sws, coded_w, coded_h, static_cast<AVPixelFormat>(picture->format), coded_w, coded_h,
                                AV_PIX_FMT_BGR24, SWS_BICUBIC, nullptr, nullptr, nullptr);
     if (sws == nullptr) return false;
@@ -205,8 +210,7 @@ struct VideoFileSource::Impl {
       cv::cvtColor(bgr, image, cv::COLOR_BGR2GRAY);
       return true;
     }
-    const int coded_w = std::max(codec->coded_width, picture->width);
-    const int coded_h = std::max(codec->coded_height, picture->height);
+    const auto [coded_w, coded_h] = codedSize();
     cv::Mat buffer = takeBuffer(pool, coded_h, paddedBgrCols(coded_w), CV_8UC3);
     return toBgr(buffer, image);
   }
