@@ -4,15 +4,28 @@ include(GoogleTest)
 # Test data: the repository's data/ (real photographs and NMEA logs, see data/SOURCES.md).
 set(MONOALT_DATA_DIR ${PROJECT_SOURCE_DIR}/data)
 
-# monoalt_test(NAME SOURCES ... LIBS ... LABELS ...)
+# monoalt_test(NAME SOURCES ... LIBS ... LABELS ... [TIMEOUT SECONDS] [RUN_SERIAL])
+# The ctest properties are set by an include file over the discovered tests, not through
+# gtest_discover_tests' PROPERTIES: that flattens into one list, so two labels ("integration;slow")
+# shifted every property after them (RUN_SERIAL and TIMEOUT were silently lost that way).
 function(monoalt_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "RUN_SERIAL" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} monoalt_test_support GTest::gtest_main
     monoalt_warnings monoalt_sanitize)
   target_compile_definitions(${name} PRIVATE MONOALT_DATA_DIR="${MONOALT_DATA_DIR}"
     MONOALT_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  set(props "LABELS \"${T_LABELS}\"")
+  if(T_TIMEOUT)
+    string(APPEND props " TIMEOUT ${T_TIMEOUT}")
+  endif()
+  if(T_RUN_SERIAL)
+    string(APPEND props " RUN_SERIAL TRUE")
+  endif()
+  set(file "${CMAKE_CURRENT_BINARY_DIR}/${name}_properties.cmake")
+  file(WRITE "${file}" "foreach(t IN LISTS ${name}_TESTS)\n  set_tests_properties(\"\${t}\" PROPERTIES ${props})\nendforeach()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${file}")
 endfunction()
 
 add_subdirectory(support)

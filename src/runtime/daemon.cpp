@@ -386,6 +386,7 @@ struct Daemon::Impl {
         }
       }
       resultReady(down, item->arrival);
+      if (recorder) recorder->pushAltitude(item->frame.index, s);
       if (options.keep_view_frames) {
         std::lock_guard lock(view_mutex);
         view.down = item->frame;
@@ -413,6 +414,7 @@ struct Daemon::Impl {
       }
       attitude_arrived.notify_all();
       resultReady(forward, item->arrival);
+      if (recorder) recorder->pushSkyline(s);
       if (options.keep_view_frames) {
         std::lock_guard lock(view_mutex);
         view.forward = item->frame;

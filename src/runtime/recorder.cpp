@@ -14,6 +14,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "monoalt/core/time.hpp"
+#include "monoalt/runtime/telemetry.hpp"
 
 namespace monoalt::runtime {
 namespace {
@@ -88,8 +89,20 @@ struct Recorder::Impl {
   mutable std::mutex mutex;
   std::map<std::string, std::unique_ptr<StreamWriter>> streams;
   std::FILE* nmea = nullptr;
+  std::unique_ptr<CsvFile> live_altitude, live_skyline;
   bool closed = false;
   std::string error;
+
+  /// Writes one row (mutex held); the first failure is kept, the session goes on.
+  void writeRow(std::unique_ptr<CsvFile>& file, const char* name, const char* header, const std::string& row) {
+    if (closed) return;
+    try {
+      if (!file) file = std::make_unique<CsvFile>(dir + "/live/" + name, header);
+      file->writeLine(row);
+    } catch (const std::exception& e) {
+      if (error.empty()) error = e.what();
+    }
+  }
 };
 
 Recorder::Recorder(const std::string& dir, const std::string& flight_yaml_text) : impl_(std::make_unique<Impl>()) {
@@ -105,6 +118,9 @@ Recorder::Recorder(const std::string& dir, const std::string& flight_yaml_text) 
   if (!yaml) throw std::runtime_error(dir + "/flight.yaml: cannot write");
   impl_->nmea = std::fopen((dir + "/gps.nmea").c_str(), "w");
   if (impl_->nmea == nullptr) throw std::runtime_error(dir + "/gps.nmea: cannot create");
+  std::filesystem::create_directories(dir + "/live", ec);
+  if (ec) throw std::runtime_error(dir + "/live: cannot create: " + ec.message());
+  impl_->live_altitude = std::make_unique<CsvFile>(dir + "/live/altitude.csv", kAltitudeHeader);
 }
 
 Recorder::~Recorder() { close(); }
@@ -143,6 +159,18 @@ void Recorder::pushNmea(const std::string& sentence) {
   std::fflush(impl_->nmea);
 }
 
+void Recorder::pushAltitude(int frame, const altitude::AltitudeSample& sample) {
+  const std::string row = altitudeRow(frame, sample);
+  std::lock_guard lock(impl_->mutex);
+  impl_->writeRow(impl_->live_altitude, "altitude.csv", kAltitudeHeader, row);
+}
+
+void Recorder::pushSkyline(const SkylineSample& sample) {
+  const std::string row = skylineRow(sample);
+  std::lock_guard lock(impl_->mutex);
+  impl_->writeRow(impl_->live_skyline, "skyline.csv", kSkylineHeader, row);
+}
+
 void Recorder::close() noexcept {
   std::map<std::string, std::unique_ptr<StreamWriter>> streams;
   {
@@ -152,6 +180,8 @@ void Recorder::close() noexcept {
     streams.swap(impl_->streams);
     if (impl_->nmea != nullptr) std::fclose(impl_->nmea);
     impl_->nmea = nullptr;
+    impl_->live_altitude.reset();
+    impl_->live_skyline.reset();
   }
   for (auto& [name, w] : streams) {
     {

@@ -8,10 +8,7 @@ add_dependencies(test_forward_stream monoalt)
 monoalt_test(test_attitude_flights SOURCES test_attitude_flights.cpp LIBS LABELS "integration;slow")
 add_dependencies(test_attitude_flights monoalt)
 # The daemon against a real gpsd (gpsfake): each test bounded by a ctest timeout, never a hang.
-add_executable(test_daemon test_daemon.cpp)
-target_link_libraries(test_daemon PRIVATE monoalt_test_support GTest::gtest_main monoalt_warnings monoalt_sanitize)
-target_compile_definitions(test_daemon PRIVATE MONOALT_DATA_DIR="${MONOALT_DATA_DIR}" MONOALT_BINARY_DIR="${PROJECT_BINARY_DIR}")
 # RUN_SERIAL: gpsfake paces the log in real time; a second test beside it on a 2-core machine
 # makes it fall behind the video (no fix after t: no altitude), which is right but not the test.
-gtest_discover_tests(test_daemon PROPERTIES LABELS "integration;slow" TIMEOUT 180 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+monoalt_test(test_daemon SOURCES test_daemon.cpp LIBS monoalt::control LABELS "integration;slow" TIMEOUT 180 RUN_SERIAL)
 add_dependencies(test_daemon monoalt)

@@ -10,6 +10,8 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <map>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -19,6 +21,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "monoalt/control/laws.hpp"
 #include "support/child_process.hpp"
 #include "support/process.hpp"
 #include "support/test_data.hpp"
@@ -30,6 +33,8 @@ using namespace std::chrono_literals;
 
 constexpr double kAltitudeTimeout_s = 0.5;  // failsafe.altitude_timeout_s default
 constexpr double kTick_s = 0.05;            // control loop period (20 ms) with scheduling margin
+constexpr double kSpeedMaxAge_s = 1.0;      // gps.max_age_s default: how long live holds a fix's speed
+constexpr double kSpeedStartPart = 0.005;   // how far the fused filter's start can part two runs
 
 /// The simulated flight, made once per test process: 12 s at 30 m over a textured town, H.264
 /// (cheap to decode). Each test has its own copy: ctest runs each test in its own process, and
@@ -216,6 +221,7 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   std::smatch m;
   ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(down: ([0-9]+) frames, ([0-9]+) dropped)"))) << text;
   const std::size_t frames_seen = std::stoul(m[1].str());
+  const std::size_t frames_dropped = std::stoul(m[2].str());
   EXPECT_EQ(recorded["utc"].size(), frames_seen) << "frames lost from the recording";
   ASSERT_LE(recorded["utc"].size(), original["utc"].size());
   for (std::size_t i = 0; i < recorded["utc"].size(); ++i) ASSERT_EQ(recorded["utc"][i], original["utc"][i]) << i;
@@ -229,43 +235,109 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   if (std::regex_search(text, m, std::regex(R"(oldest queued frame dropped \(at frame [0-9]+, utc ([0-9.]+)\))"))) {
     compare_until = std::min(compare_until, std::stod(m[1].str()) - 2 * 0.0334);
   }
-  // Between two GPS fixes the daemon holds the last fix's speed; replay interpolates between the
-  // fixes around the pair (it has them all). Their altitudes then differ by up to the altitude
-  // times the relative change of speed over one GPS period (0.1 s: three frames earlier), plus
-  // gpsd's 1 mm/s print resolution (2 cm): near a Table 1 step either voltage is the right one.
-  auto altitude_csv = readCsvColumns(dir + "/replay/altitude.csv");
-  ASSERT_EQ(altitude_csv["speed_mps"].size(), rep_utc.size());  // no forward camera: one row per frame
-  auto stepTolerance = [&](std::size_t j) {
-    const double v = altitude_csv["speed_mps"][j];
-    const double v_before = j >= 3 ? altitude_csv["speed_mps"][j - 3] : v;
-    const double h = altitude_csv["altitude_m"][j];
-    const double held = std::isfinite(v) && std::isfinite(v_before) && std::isfinite(h) && v > 0.0
-                            ? h * std::abs(v - v_before) / v
-                            : 0.0;
-    return 0.02 + held;
+
+  // What the daemon computed (live/altitude.csv of the recording) against replay of the recording.
+  // The vision is the same code on the same pixels: equal. The speed is not quite: live has the
+  // fixes received so far (it holds the newest one's speed where replay interpolates to the next),
+  // and its first fix is gpsd's report of an epoch whose first sentence came before the daemon
+  // connected, where replay reads that epoch from the recorded sentences; the fused filter then
+  // starts apart and converges. So the altitude follows eq. 3 with live's own speed.
+  auto live = readCsvColumns(rec + "/live/altitude.csv");
+  auto replayed = readCsvColumns(dir + "/replay/altitude.csv");
+  ASSERT_EQ(replayed["frame"].size(), rep_utc.size());  // no forward camera: one row per frame
+  EXPECT_EQ(live["frame"].size(), frames_seen - frames_dropped) << "frames the daemon processed but did not record";
+  auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+  std::map<int, std::size_t> live_row;  // frame -> row of live/altitude.csv
+  std::size_t vision_compared = 0, speed_compared = 0;
+  double max_speed_diff = 0.0;
+  for (std::size_t i = 0; i < live["frame"].size(); ++i) {
+    const int f = static_cast<int>(live["frame"][i]);
+    ASSERT_GE(f, 0);
+    ASSERT_LT(static_cast<std::size_t>(f), replayed["frame"].size());
+    live_row[f] = i;
+    const auto j = static_cast<std::size_t>(f);
+    ASSERT_EQ(live["utc"][i], replayed["utc"][j]) << "frame " << f;
+    if (live["utc"][i] >= compare_until) continue;
+    for (const char* c : {"direction_deg", "feature_blocks", "trusted_blocks", "direction_blocks"}) {
+      EXPECT_TRUE(same(live[c][i], replayed[c][j])) << c << " of frame " << f << ": live " << live[c][i] << ", replay "
+                                                    << replayed[c][j];
+    }
+    const double v_live = live["speed_mps"][i], v_rep = replayed["speed_mps"][j];
+    if (std::isnan(v_live)) {
+      EXPECT_EQ(live["valid"][i], 0.0) << "frame " << f << " valid without a speed";
+    } else {
+      // Live has a speed only from fixes replay has too.
+      ASSERT_TRUE(std::isfinite(v_rep)) << "frame " << f;
+      EXPECT_TRUE(same(live["disparity_px"][i], replayed["disparity_px"][j])) << "frame " << f;
+      EXPECT_EQ(live["valid"][i], replayed["valid"][j]) << "frame " << f;
+      // eq. 3 with live's speed: H = f b / d and b = v dt, so H_live v_rep = H_replay v_live, to
+      // the print resolution (1 mm in H, 1e-4 m/s in v).
+      const double h_live = live["altitude_raw_m"][i], h_rep = replayed["altitude_raw_m"][j];
+      if (std::isfinite(h_rep)) {
+        const double print = 0.0005 * (1.0 + v_live / v_rep) + h_rep * 0.00005 * (1.0 / v_rep + 1.0 / v_live);
+        EXPECT_NEAR(h_live, h_rep * v_live / v_rep, print) << "frame " << f << ": speed live " << v_live << ", replay " << v_rep;
+      }
+      max_speed_diff = std::max(max_speed_diff, std::abs(v_live / v_rep - 1.0));
+      // Live's speed is one replay had within the hold time (the newest fix's, up to
+      // gps.max_age_s old), but for the filter's start: both run the same filter on the same fixes
+      // but for the first, and the GPS's own error floor (SPEC section 5: 1 % speed = 1 % altitude)
+      // is far above where they can part.
+      double lo = v_rep, hi = v_rep;
+      for (std::size_t b = j; b-- > 0 && replayed["utc"][j] - replayed["utc"][b] <= kSpeedMaxAge_s + 0.034;) {
+        if (!std::isfinite(replayed["speed_mps"][b])) break;
+        lo = std::min(lo, replayed["speed_mps"][b]);
+        hi = std::max(hi, replayed["speed_mps"][b]);
+      }
+      EXPECT_GE(v_live, lo * (1.0 - kSpeedStartPart)) << "frame " << f << ": replay " << v_rep;
+      EXPECT_LE(v_live, hi * (1.0 + kSpeedStartPart)) << "frame " << f << ": replay " << v_rep;
+      ++speed_compared;
+    }
+    ++vision_compared;
+  }
+  EXPECT_GE(speed_compared, 60U) << "too few frames with a live speed (gpsfake behind? see the log)";
+
+  // The D/A in AUTO is Table 1 of the height the daemon had: that of the newest frame processed
+  // (the last one at or before the row, or the one before it if that one was still in the
+  // pipeline), or of the newest valid frame before it while that is fresh, else neutral.
+  const control::PitchLawParams law;  // target 30 m, the daemon's default
+  const std::vector<double>& live_utc = live["utc"];
+  auto expected = [&](std::size_t last_frame, double row_utc, double& height) {
+    for (auto it = live_row.upper_bound(static_cast<int>(last_frame)); it != live_row.begin();) {
+      --it;
+      const std::size_t i = it->second;
+      if (live["valid"][i] != 1.0) continue;
+      if (row_utc - live_utc[i] > kAltitudeTimeout_s) break;
+      height = live["height_m"][i];
+      return control::pitchVoltage(height, law);
+    }
+    height = NAN;
+    return control::kNeutral_v;
   };
-  std::size_t compared = 0, exact = 0;
+  std::size_t compared = 0, newest = 0;
   for (const DacRow& r : rows) {
     if (r.mode != "AUTO" || r.utc_s < t_auto_row || r.utc_s >= compare_until) continue;
-    // The row reflects the newest frame processed: the last frame at or before its time, or the
-    // one before it if that one was still in the pipeline.
     const auto k = static_cast<std::size_t>(std::upper_bound(rep_utc.begin(), rep_utc.end(), r.utc_s) - rep_utc.begin());
     ASSERT_GE(k, 2U);
     bool ok = false;
+    std::ostringstream seen;
     for (std::size_t j : {k - 1, k - 2}) {
-      const double dh = control["delta_h_m"][j];
-      if (std::abs(control["pitch_v"][j] - r.pitch_v) < 5e-4 || nearTable1Step(dh, stepTolerance(j))) ok = true;
+      double h = NAN;
+      const double v = expected(j, r.utc_s, h);
+      // A height printed to 1 mm can sit on either side of a Table 1 step.
+      if (std::abs(v - r.pitch_v) < 5e-4 || nearTable1Step(law.target_altitude_m - h, 0.001)) {
+        ok = true;
+        if (j == k - 1) ++newest;
+      }
+      seen << " frame " << j << ": " << std::setprecision(6) << h << " m -> " << v << " V;";
     }
-    if (std::abs(control["pitch_v"][k - 1] - r.pitch_v) < 5e-4) ++exact;
-    EXPECT_TRUE(ok) << "live pitch " << r.pitch_v << " V at utc " << std::fixed << r.utc_s << ", replay "
-                    << control["pitch_v"][k - 1] << " / " << control["pitch_v"][k - 2] << " V";
+    EXPECT_TRUE(ok) << "live pitch " << r.pitch_v << " V at utc " << std::fixed << r.utc_s << ";" << seen.str();
     EXPECT_EQ(r.roll_v, 2.5);  // no forward camera in this bundle: roll neutral (failsafe)
     ++compared;
   }
   EXPECT_GE(compared, 60U) << "too little AUTO time compared (drops? see the log)";
-  std::printf("[ daemon   ] %zu AUTO samples compared with replay, %zu equal to the newest frame's; gps lost at %.3f,"
-              " %zu neutral samples after\n",
-              compared, exact, t_loss, after);
+  std::printf("[ daemon   ] %zu AUTO samples, %zu of them Table 1 of the newest frame's height; %zu frames compared"
+              " with replay, %zu with a speed, which parts by at most %.4f %%; gps lost at %.3f, %zu neutral samples after\n",
+              compared, newest, vision_compared, speed_compared, 100.0 * max_speed_diff, t_loss, after);
   if (std::regex_search(text, m, std::regex(R"(down: [0-9]+ frames, [0-9]+ dropped, latency[^\n]*)"))) {
     std::printf("[ daemon   ] %s\n", m[0].str().c_str());
   }

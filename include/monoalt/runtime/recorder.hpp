@@ -1,11 +1,16 @@
 // Records a live session as a flight bundle (SPEC section 8): each camera's video (FFV1, lossless,
-// so replay sees the very pixels the pipeline saw) with its frames CSV, the raw NMEA, flight.yaml.
+// so replay sees the very pixels the pipeline saw) with its frames CSV, the raw NMEA, flight.yaml;
+// and, beyond the bundle, what the daemon computed from them: live/altitude.csv and
+// live/skyline.csv in replay's own columns, so that diffing them with a replay shows where the two
+// part (live holds the newest GPS fix's speed, replay interpolates between the fixes around a pair).
 #pragma once
 
 #include <memory>
 #include <string>
 
+#include "monoalt/altitude/estimator.hpp"
 #include "monoalt/core/frame.hpp"
+#include "monoalt/runtime/forward_pipeline.hpp"
 
 namespace monoalt::runtime {
 
@@ -23,6 +28,10 @@ public:
   void pushFrame(const std::string& stream, const core::Frame& frame, bool luma_only);
   /// Appends one NMEA sentence (CRLF, flushed).
   void pushNmea(const std::string& sentence);
+  /// Appends the daemon's result for downward frame `frame` to live/altitude.csv (flushed).
+  void pushAltitude(int frame, const altitude::AltitudeSample& sample);
+  /// Appends the daemon's skyline result to live/skyline.csv (made on the first one, flushed).
+  void pushSkyline(const SkylineSample& sample);
   /// Writes out every queued frame and closes the files: nothing queued is lost. Idempotent.
   void close() noexcept;
   [[nodiscard]] std::uint64_t dropped(const std::string& stream) const;
