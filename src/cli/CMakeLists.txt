@@ -1,5 +1,7 @@
 add_executable(monoalt main.cpp cmd_simulate.cpp cmd_replay.cpp cmd_run.cpp cmd_ctl.cpp)
 target_include_directories(monoalt PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(monoalt PRIVATE monoalt::runtime monoalt::ui monoalt::sim CLI11::CLI11 spdlog::spdlog opencv_imgcodecs
+target_link_libraries(monoalt PRIVATE monoalt::runtime monoalt::ui monoalt::sim CLI11::CLI11 spdlog::spdlog
   monoalt_warnings monoalt_sanitize)
 set_target_properties(monoalt PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# simulate and the operator window load it at run time (ui/cv_gui.hpp): build it with the binary.
+add_dependencies(monoalt monoalt_cvgui)

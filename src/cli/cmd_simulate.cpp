@@ -2,12 +2,12 @@
 #include <cstdio>
 #include <memory>
 
-#include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
 
 #include "cli/commands.hpp"
 #include "monoalt/runtime/bundle_writer.hpp"
 #include "monoalt/sim/flight.hpp"
+#include "monoalt/ui/cv_gui.hpp"
 
 namespace monoalt::cli {
 
@@ -32,7 +32,9 @@ struct SimulateArgs {
 };
 
 int runSimulate(SimulateArgs& a) {
-  const cv::Mat texture = cv::imread(a.texture, cv::IMREAD_COLOR);
+  // OpenCV's JPEG decoder (its pixels make the flight), loaded only here: see ui/cv_gui.hpp.
+  ui::CvGui& images = ui::cvGui("reading the texture and horizon photographs");
+  const cv::Mat texture = images.readColourImage(a.texture);
   if (texture.empty()) throw std::runtime_error(a.texture + ": cannot read texture image");
   a.terrain_params.kind = a.terrain == "hills" ? sim::TerrainKind::hills : sim::TerrainKind::flat;
   a.camera.interlaced = !a.progressive;
@@ -60,7 +62,7 @@ int runSimulate(SimulateArgs& a) {
   }
   std::unique_ptr<sim::ForwardCameraSimulator> forward;
   if (!a.horizon.empty()) {
-    const cv::Mat photo = cv::imread(a.horizon, cv::IMREAD_COLOR);
+    const cv::Mat photo = images.readColourImage(a.horizon);
     if (photo.empty()) throw std::runtime_error(a.horizon + ": cannot read horizon photograph");
     a.forward.start_utc_s = a.flight.start_utc_s + a.forward_delay_s;
     a.forward.duration_s = a.flight.duration_s;

@@ -5,8 +5,7 @@
 #include <fstream>
 #include <stdexcept>
 
-#include <opencv2/videoio.hpp>
-
+#include "monoalt/capture/media_writer.hpp"
 #include "monoalt/runtime/telemetry.hpp"
 
 namespace monoalt::runtime {
@@ -14,13 +13,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
-int fourcc(VideoCodec c) {
+capture::VideoCodec captureCodec(VideoCodec c) {
   switch (c) {
-    case VideoCodec::ffv1: return cv::VideoWriter::fourcc('F', 'F', 'V', '1');
-    case VideoCodec::h264: return cv::VideoWriter::fourcc('a', 'v', 'c', '1');
-    case VideoCodec::mjpeg: return cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+    case VideoCodec::ffv1: return capture::VideoCodec::ffv1;
+    case VideoCodec::h264: return capture::VideoCodec::h264;
+    case VideoCodec::mjpeg: return capture::VideoCodec::mjpeg;
   }
-  return 0;
+  return capture::VideoCodec::ffv1;
 }
 
 void writeText(const std::string& path, const std::string& text) {
@@ -29,12 +28,8 @@ void writeText(const std::string& path, const std::string& text) {
   if (!out) throw std::runtime_error(path + ": cannot write");
 }
 
-cv::VideoWriter openVideo(const std::string& path, VideoCodec codec, double fps, cv::Size size) {
-  cv::VideoWriter video;
-  if (!video.open(path, cv::CAP_FFMPEG, fourcc(codec), fps, size, true)) {
-    throw std::runtime_error(path + ": cannot open a video writer for this codec");
-  }
-  return video;
+capture::VideoFileWriter openVideo(const std::string& path, VideoCodec codec, double fps, cv::Size size) {
+  return capture::VideoFileWriter(path, captureCodec(codec), fps, size, true);
 }
 
 double frameRate(double t0, double t1) { return t1 > t0 ? 1.0 / (t1 - t0) : 30000.0 / 1001.0; }
@@ -57,7 +52,7 @@ void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraPara
   const sim::ForwardCameraSimulator* forward = options.forward;
   const int down_frames = sim.frameCount();
   const int total_frames = down_frames + (forward ? forward->frameCount() : 0);
-  cv::VideoWriter video = openVideo(options.dir + "/down.mkv", options.codec,
+  capture::VideoFileWriter video = openVideo(options.dir + "/down.mkv", options.codec,
                                     sim.frameCount() > 1 ? frameRate(sim.frameUtc(0), sim.frameUtc(1)) : 0.0,
                                     {camera.width, camera.height});
   CsvFile frames(options.dir + "/down.csv", "frame,utc");
@@ -85,13 +80,13 @@ void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraPara
     truth.writeLine(row);
     if (options.progress) options.progress(k + 1, total_frames);
   }
-  video.release();
+  video.finish();
   std::string yaml = "# Cameras of this simulated session (a config fragment; SPEC section 8).\n" +
                      cameraYaml("down", camera.width, camera.height, camera.interlaced, camera.focal_length_px,
                                 camera.cx_px, camera.cy_px);
   if (forward) {
     const sim::ForwardCameraParams& fc = forward->camera();
-    cv::VideoWriter fwd = openVideo(options.dir + "/forward.mkv", options.codec,
+    capture::VideoFileWriter fwd = openVideo(options.dir + "/forward.mkv", options.codec,
                                     forward->frameCount() > 1 ? frameRate(forward->frameUtc(0), forward->frameUtc(1))
                                                               : 0.0,
                                     {fc.width, fc.height});
@@ -105,6 +100,7 @@ void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraPara
                           "," + formatValue(t.horizon_offset_true_px, 6));
       if (options.progress) options.progress(down_frames + k + 1, total_frames);
     }
+    fwd.finish();
     yaml += cameraYaml("forward", fc.width, fc.height, fc.interlaced, fc.focal_length_px, (fc.width - 1) / 2.0,
                        (fc.height - 1) / 2.0);
   }

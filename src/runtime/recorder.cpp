@@ -8,11 +8,12 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
+#include "monoalt/capture/media_writer.hpp"
 #include "monoalt/core/time.hpp"
 #include "monoalt/runtime/telemetry.hpp"
 
@@ -34,8 +35,23 @@ struct StreamWriter {
   std::thread worker;
 
   void run() {
-    cv::VideoWriter video;
-    std::FILE* csv = nullptr;
+    try {
+      encode();
+    } catch (const capture::MediaWriteError& e) {
+      std::lock_guard lock(mutex);
+      error = e.what();
+    }
+  }
+
+  /// Writes queued frames until closed; a video that cannot be written ends the stream.
+  void encode() {
+    std::optional<capture::VideoFileWriter> video;
+    struct CsvCloser {
+      std::FILE* file = nullptr;
+      ~CsvCloser() {
+        if (file != nullptr) std::fclose(file);
+      }
+    } csv;
     int index = 0;
     for (;;) {
       core::Frame f;
@@ -56,29 +72,19 @@ struct StreamWriter {
           cv::cvtColor(f.image, image, cv::COLOR_YUV2BGR_YUYV);
         }
       }
-      if (!video.isOpened()) {
-        const std::string path = dir + "/" + name + ".mkv";
-        const bool colour = image.channels() == 3;
-        if (!video.open(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'), 1.0 / core::kNtscFramePeriod_s,
-                        image.size(), colour)) {
-          std::lock_guard lock(mutex);
-          error = path + ": cannot create the FFV1 video";
-          break;
-        }
-        csv = std::fopen((dir + "/" + name + ".csv").c_str(), "w");
-        if (csv == nullptr) {
-          std::lock_guard lock(mutex);
-          error = dir + "/" + name + ".csv: cannot create";
-          break;
-        }
-        std::fputs("frame,utc\n", csv);
+      if (!video) {
+        // Lossless: the session replays to exactly what the daemon saw.
+        video.emplace(dir + "/" + name + ".mkv", capture::VideoCodec::ffv1, 1.0 / core::kNtscFramePeriod_s,
+                      image.size(), image.channels() == 3);
+        csv.file = std::fopen((dir + "/" + name + ".csv").c_str(), "w");
+        if (csv.file == nullptr) throw capture::MediaWriteError(dir + "/" + name + ".csv: cannot create");
+        std::fputs("frame,utc\n", csv.file);
       }
-      video.write(image);
-      std::fprintf(csv, "%d,%.6f\n", index++, f.utc_s);
-      std::fflush(csv);
+      video->write(image);
+      std::fprintf(csv.file, "%d,%.6f\n", index++, f.utc_s);
+      std::fflush(csv.file);
     }
-    video.release();  // finishes the Matroska file
-    if (csv != nullptr) std::fclose(csv);
+    if (video) video->finish();  // the Matroska trailer
   }
 };
 

@@ -10,10 +10,9 @@
 #include <optional>
 #include <sstream>
 
-#include <opencv2/videoio.hpp>
-
 #include "monoalt/altitude/calibration_table.hpp"
 #include "monoalt/capture/frame_source.hpp"
+#include "monoalt/capture/media_writer.hpp"
 #include "monoalt/capture/prefetch_source.hpp"
 #include "monoalt/core/statistics.hpp"
 #include "monoalt/core/time.hpp"
@@ -76,13 +75,19 @@ private:
 };
 
 /// A video writer for the overlay: H.264 when this FFmpeg build has an encoder, else MJPEG.
-cv::VideoWriter openOverlayWriter(const std::string& path, cv::Size size, std::vector<std::string>& warnings) {
-  cv::VideoWriter writer;
+std::optional<capture::VideoFileWriter> openOverlayWriter(const std::string& path, cv::Size size,
+                                                          std::vector<std::string>& warnings) {
   const double fps = 30000.0 / 1001.0;
-  if (writer.open(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), fps, size, true)) return writer;
-  if (writer.open(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, size, true)) return writer;
-  warnings.push_back(path + ": cannot open a video writer: no overlay video");
-  return writer;
+  std::string why;
+  for (const capture::VideoCodec codec : {capture::VideoCodec::h264, capture::VideoCodec::mjpeg}) {
+    try {
+      return capture::VideoFileWriter(path, codec, fps, size, true);
+    } catch (const capture::MediaWriteError& e) {
+      why = e.what();
+    }
+  }
+  warnings.push_back(why + ": no overlay video");
+  return std::nullopt;
 }
 
 }  // namespace
@@ -195,13 +200,22 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   summary.has_truth = truth.has_value();
   summary.has_forward_truth = forward_truth.has_value();
 
-  std::optional<cv::VideoWriter> overlay;
+  std::optional<capture::VideoFileWriter> overlay;
   if (options.overlay) {
     const cv::Size size(effective.down.width + (forward ? effective.forward.width : 0),
                         std::max(effective.down.height, forward ? effective.forward.height : 0));
     overlay = openOverlayWriter(options.out_dir + "/overlay.mkv", size, summary.warnings);
   }
   cv::Mat forward_overlay;  // the latest forward frame with its skyline, shown beside each downward one
+  // A video that cannot be written (a full disk) is a warning: the telemetry goes on.
+  auto writeOverlay = [&](const cv::Mat& image) {
+    try {
+      overlay->write(image);
+    } catch (const capture::MediaWriteError& e) {
+      summary.warnings.push_back(std::string(e.what()) + ": overlay video stopped");
+      overlay.reset();
+    }
+  };
 
   // Plot series, against time since the first downward frame.
   const double t0 = down.has() ? down.frame().utc_s : (forward && forward->has() ? forward->frame().utc_s : 0.0);
@@ -268,7 +282,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
         if (std::isfinite(d_true)) err_disp.push_back(100.0 * std::abs(s.disparity_px - d_true) / d_true);
       }
     }
-    if (overlay && overlay->isOpened()) {
+    if (overlay) {
       cv::Mat left = ui::toBgr(frame.image);
       ui::drawMotionField(left, pipeline.motion(), vision::rowScale(effective.motion.field));
       char text[200];
@@ -277,7 +291,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
                     out.roll_v);
       ui::drawLabel(left, text, {8, left.rows - 10}, cv::Scalar(255, 255, 255));
       if (!forward) {
-        overlay->write(left);
+        writeOverlay(left);
       } else {
         cv::Mat canvas(std::max(left.rows, effective.forward.height), left.cols + effective.forward.width, CV_8UC3,
                        cv::Scalar::all(0));
@@ -286,7 +300,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
             forward_overlay.rows <= canvas.rows) {
           forward_overlay.copyTo(canvas(cv::Rect(left.cols, 0, forward_overlay.cols, forward_overlay.rows)));
         }
-        overlay->write(canvas);
+        writeOverlay(canvas);
       }
     }
   };
@@ -343,7 +357,13 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   } catch (const capture::CaptureError& e) {
     summary.error = e.what();
   }
-  if (overlay) overlay->release();
+  if (overlay) {
+    try {
+      overlay->finish();
+    } catch (const capture::MediaWriteError& e) {
+      summary.warnings.push_back(e.what());
+    }
+  }
   summary.seconds = std::isfinite(first_utc) ? last_utc - first_utc : 0.0;
   if (!valid_alt.empty()) {
     std::sort(valid_alt.begin(), valid_alt.end());

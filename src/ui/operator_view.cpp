@@ -1,12 +1,12 @@
-// Operator view: image composition (pure OpenCV drawing) and the HighGUI window.
+// Operator view: image composition (pure OpenCV drawing) and the HighGUI window (libmonoalt_cvgui.so).
 #include "monoalt/ui/operator_view.hpp"
 
 #include <cmath>
 #include <cstdio>
 
-#include <opencv2/highgui.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "monoalt/ui/cv_gui.hpp"
 #include "monoalt/ui/overlay.hpp"
 
 namespace monoalt::ui {
@@ -71,15 +71,13 @@ cv::Mat renderOperatorView(const cv::Mat& down_bgr, const cv::Mat& forward_bgr, 
   return canvas;
 }
 
-OperatorWindow::OperatorWindow(const std::string& title) : title_(title) {
-  cv::namedWindow(title_, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);  // full size, no toolbar
+OperatorWindow::OperatorWindow(const std::string& title)
+    : title_(title), gui_(&cvGui("the operator window (or run with --headless)")) {
+  gui_->openWindow(title_);
 }
 
-OperatorWindow::~OperatorWindow() { cv::destroyWindow(title_); }
+OperatorWindow::~OperatorWindow() { gui_->closeWindow(title_); }
 
-int OperatorWindow::show(const cv::Mat& image, int wait_ms) {
-  cv::imshow(title_, image);
-  return cv::waitKey(wait_ms);
-}
+int OperatorWindow::show(const cv::Mat& image, int wait_ms) { return gui_->showInWindow(title_, image, wait_ms); }
 
 }  // namespace monoalt::ui

@@ -6,8 +6,9 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "monoalt/capture/media_writer.hpp"
 
 namespace monoalt::ui {
 namespace {
@@ -110,7 +111,11 @@ cv::Mat renderPlot(const std::vector<PlotPanel>& panels, cv::Size panel_size) {
 }
 
 void writePlot(const std::string& path, const std::vector<PlotPanel>& panels, cv::Size panel_size) {
-  if (!cv::imwrite(path, renderPlot(panels, panel_size))) throw std::runtime_error(path + ": cannot write plot");
+  try {
+    capture::writePng(path, renderPlot(panels, panel_size));
+  } catch (const capture::MediaWriteError& e) {
+    throw std::runtime_error(std::string(e.what()) + " (plot)");
+  }
 }
 
 }  // namespace monoalt::ui

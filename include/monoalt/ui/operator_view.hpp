@@ -26,7 +26,10 @@ struct HudState {
 /// Composes the view: `down_bgr` and `forward_bgr` (already drawn on; either may be empty) and the HUD.
 cv::Mat renderOperatorView(const cv::Mat& down_bgr, const cv::Mat& forward_bgr, const HudState& hud);
 
-/// A HighGUI window. Keys: 'a' AUTO, 'm' MANUAL, 'q' or Esc quit.
+class CvGui;
+
+/// A HighGUI window (through libmonoalt_cvgui.so: the constructor throws std::runtime_error
+/// naming it when it cannot be loaded). Keys: 'a' AUTO, 'm' MANUAL, 'q' or Esc quit.
 class OperatorWindow {
 public:
   explicit OperatorWindow(const std::string& title);
@@ -38,6 +41,7 @@ public:
 
 private:
   std::string title_;
+  CvGui* gui_;
 };
 
 }  // namespace monoalt::ui

@@ -1,0 +1,60 @@
+// Video and image files written with FFmpeg directly (FFV1, H.264, MJPEG in Matroska; PNG): what
+// cv::VideoWriter and cv::imwrite did, without mapping OpenCV's videoio and imgcodecs and the
+// hundreds of libraries they pull in (docs/performance.md, issue 5).
+#pragma once
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace monoalt::capture {
+
+/// A file that cannot be written; what() is one line naming the file.
+class MediaWriteError : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class VideoCodec {
+  ffv1,   ///< lossless: 8UC1 frames are stored as gray8, BGR frames as bgr0, sample for sample
+  h264,   ///< libx264, CRF 23, yuv420p (cv::VideoWriter's 'avc1' settings)
+  mjpeg,  ///< yuvj420p at 6 bits per pixel per second (cv::VideoWriter's 'MJPG' settings)
+};
+
+/// "FFV1", "H.264", "MJPEG": for messages.
+const char* videoCodecName(VideoCodec codec);
+
+/// A Matroska video file (the container follows the name, as with cv::VideoWriter) written frame
+/// by frame. The encoder settings are those cv::VideoWriter (FFmpeg backend) used, so that files
+/// decode as before: the same time base for `fps`, an odd width or height truncated to even, BGR
+/// converted to the codec's YUV by swscale's bicubic path, the encoder's own thread defaults.
+class VideoFileWriter {
+public:
+  /// Creates `path` for frames of `size`: 8UC3 BGR when `colour`, else 8UC1. Throws
+  /// MediaWriteError naming the file (no encoder for the codec, a bad size or rate, cannot create).
+  VideoFileWriter(const std::string& path, VideoCodec codec, double fps, cv::Size size, bool colour);
+  /// Finishes the file if finish() was not called; a failure then is lost (call finish()).
+  ~VideoFileWriter();
+  VideoFileWriter(const VideoFileWriter&) = delete;
+  VideoFileWriter& operator=(const VideoFileWriter&) = delete;
+  VideoFileWriter(VideoFileWriter&&) noexcept;
+  VideoFileWriter& operator=(VideoFileWriter&&) noexcept;
+
+  /// Encodes one frame (its size and type as opened). Throws MediaWriteError naming the file.
+  void write(const cv::Mat& image);
+  /// Flushes the encoder and writes the trailer; later calls do nothing. Throws MediaWriteError.
+  void finish();
+  [[nodiscard]] const std::string& path() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Writes an 8UC3 BGR or 8UC1 image as a PNG (lossless: the file decodes to exactly `image`).
+/// Throws MediaWriteError naming the file.
+void writePng(const std::string& path, const cv::Mat& image);
+
+}  // namespace monoalt::capture
