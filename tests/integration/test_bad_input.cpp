@@ -144,5 +144,23 @@ TEST_F(BadInput, CorruptTruthIsWarnedAboutNeverFatal) {
   EXPECT_NE(r.output.find("truth.csv"), std::string::npos) << r.output;
 }
 
+// OpenCV's imgcodecs and highgui live in libmonoalt_cvgui.so beside the binary, loaded only when
+// needed: a binary without it replays (so replay never maps them), and simulate, which reads a JPEG
+// with them, says in one line which module it could not load.
+TEST_F(BadInput, WithoutTheCvGuiModuleReplayRunsAndSimulateNamesTheModule) {
+  const std::string bin = root_ + "/bin";
+  fs::create_directories(bin);
+  fs::copy_file(monoaltBinary(), bin + "/monoalt", fs::copy_options::overwrite_existing);
+  const std::string bundle = copyBundle("no_module");
+  const CommandResult r =
+      runCommand("'" + bin + "/monoalt' replay --quiet '" + bundle + "' --out '" + bundle + "-out'");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(bundle + "-out/altitude.png")) << r.output;
+  const CommandResult s = runCommand("'" + bin + "/monoalt' simulate --quiet --texture '" +
+                                     dataPath("textures/aerial_island_town_1.jpg") + "' --out '" + root_ +
+                                     "/sim' --duration 0.5");
+  expectOneLineError(s, "libmonoalt_cvgui.so");
+}
+
 }  // namespace
 }  // namespace monoalt::test

@@ -17,9 +17,11 @@ std::string scratchDir(const std::string& name) {
   return dir.string();
 }
 
-CommandResult runMonoalt(const std::string& args) {
+CommandResult runMonoalt(const std::string& args) { return runCommand(monoaltBinary() + " " + args); }
+
+CommandResult runCommand(const std::string& command) {
   CommandResult r;
-  const std::string cmd = monoaltBinary() + " " + args + " 2>&1";
+  const std::string cmd = command + " 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   if (pipe == nullptr) return r;
   std::array<char, 4096> buf{};

@@ -16,5 +16,7 @@ std::string monoaltBinary();
 std::string scratchDir(const std::string& name);
 /// Runs `monoalt <args>` through the shell; args must be shell-quoted by the caller.
 CommandResult runMonoalt(const std::string& args);
+/// Runs a shell command line (quoted by the caller), stderr with stdout.
+CommandResult runCommand(const std::string& command);
 
 }  // namespace monoalt::test
