@@ -29,7 +29,8 @@ CvGui& cvGui(const std::string& needed_for) {
     if (handle == nullptr) {
       const char* err = dlerror();
       if (tried.empty()) tried = err != nullptr ? err : "not found";
-      throw std::runtime_error(std::string(kCvGuiModule) + ": cannot load it, needed for " + needed_for + ": " + tried);
+      throw std::runtime_error(std::string(kCvGuiModule) + " (OpenCV's imgcodecs and highgui) is needed for " +
+                               needed_for + " but cannot be loaded: " + tried);
     }
   }
   using Entry = CvGui* (*)();
