@@ -325,9 +325,6 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   // 4. Seeds: exact SADs of the 5x5 around the hint (or the least bound), and the upper bound T of
   // SAD_2 they prove (see the header comment).
   const std::size_t count = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  if (ws.surface.size() < count) ws.surface.resize(count);
-  std::uint32_t* surface = ws.surface.data();
-  std::fill(surface, surface + count, kNoSad);
   // S as keys (SAD << 32) | (yi << 16) | xi: ascending keys are ascending SADs, equal SADs in
   // raster order.
   std::vector<std::uint64_t>& computed = ws.computed;
@@ -348,22 +345,25 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   }
   if (ws.partial.size() < plane) ws.partial.resize(plane);
   std::uint32_t* partial = ws.partial.data();
+  // Per strip: the candidates whose exact SAD is a seed (in `computed`; never searched by bands).
+  if (ws.seeded.size() < mask_count) ws.seeded.resize(mask_count);
+  std::uint64_t* seeded = ws.seeded.data();
+  std::fill(seeded, seeded + mask_count, std::uint64_t{0});
 
   auto candidate = [&](int xi, int yi) { return win.prev + static_cast<std::size_t>(yi) * ps + xi; };
   auto full = [&](int xi, int yi) { return BlockSad<kN>(win.cur, win.cur_stride, candidate(xi, yi), ps, bs); };
-  auto known = [&](int i) { return surface[i] != kNoSad; };
+  auto bit = [](int xi) { return std::uint64_t{1} << (xi % kStrip); };
+  auto known = [&](int xi, int yi) { return (seeded[yi * nstrips + xi / kStrip] & bit(xi)) != 0; };
   auto record = [&](int xi, int yi, std::uint32_t sad) {
-    surface[yi * w + xi] = sad;
+    seeded[yi * nstrips + xi / kStrip] |= bit(xi);
+    alive[yi * nstrips + xi / kStrip] &= ~bit(xi);
     computed.push_back((std::uint64_t{sad} << 32) | (static_cast<std::uint64_t>(yi) << 16) | static_cast<std::uint64_t>(xi));
   };
   // Exact SADs of the 5x5 around (cx, cy); those leave the band search.
   auto seedAround = [&](int cx, int cy) {
     for (int yi = std::max(0, cy - 2); yi <= std::min(h - 1, cy + 2); ++yi) {
       for (int xi = std::max(0, cx - 2); xi <= std::min(w - 1, cx + 2); ++xi) {
-        const int i = yi * w + xi;
-        if (known(i)) continue;
-        record(xi, yi, full(xi, yi));
-        alive[yi * nstrips + xi / kStrip] &= ~(std::uint64_t{1} << (xi % kStrip));
+        if (!known(xi, yi)) record(xi, yi, full(xi, yi));
       }
     }
   };
@@ -495,12 +495,11 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
         }
       }
       // Its 5x5 only if its own SAD would lower T: else the seeds already hold the minimum's ring.
-      if (where >= 0 && least < limit && !known(where)) {
+      if (where >= 0 && least < limit && !known(where % w, where / w)) {
         const int xi = where % w;
         const int yi = where / w;
         const std::uint32_t sad = full(xi, yi);
         record(xi, yi, sad);
-        alive[yi * nstrips + xi / kStrip] &= ~(std::uint64_t{1} << (xi % kStrip));
         if (sad < limit) {
           seedAround(xi, yi);
           limit = upperBoundOfSecond();
@@ -508,40 +507,92 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
       }
     }
   }
-  // The survivors of the last band: their exact SADs.
-  for (int yi = 0; yi < h; ++yi) {
-    for (int s = 0; s < nstrips; ++s) {
-      std::uint64_t m = alive[yi * nstrips + s];
-      while (m != 0) {
-        const int lane = __builtin_ctzll(m);
-        m &= m - 1;
-        const int xi = s * kStrip + lane;
-        record(xi, yi, partial[static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(xi)]);
+  // 6. Result. The survivors of the last band have their exact SADs in `partial` (lanes of
+  // `alive`), the seeds theirs in `computed`: together they are S. The best is the least key
+  // (SAD, then raster order) of S; SAD_2 the least SAD of S more than 1 from it; the neighbours
+  // are taken from S or computed where they were pruned.
+  const auto vnone = hn::Set(d32, kNoSad);
+  // Least SAD over the survivors whose mask bits are given by `mask(yi, s)`, one vector at a time.
+  auto survivorMin = [&](auto mask) {
+    auto vmin = vnone;
+    for (int yi = 0; yi < h; ++yi) {
+      for (int s = 0; s < nstrips; ++s) {
+        const std::uint64_t m = mask(yi, s);
+        if (m == 0) continue;
+        const std::uint32_t* row = partial + static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
+        for (int k = 0; k < kStrip; k += n32) {
+          const std::uint64_t lanes = (m >> k) & ((std::uint64_t{2} << (n32 - 1)) - 1U);
+          if (lanes == 0) continue;
+          const auto live = hn::LoadMaskBits(d32, reinterpret_cast<const std::uint8_t*>(&lanes));
+          vmin = hn::Min(vmin, hn::IfThenElse(live, hn::LoadU(d32, row + k), vnone));
+        }
+      }
+    }
+    return hn::GetLane(hn::MinOfLanes(d32, vmin));
+  };
+  auto survivors = [&](int yi, int s) { return alive[yi * nstrips + s]; };
+  std::uint64_t best = *std::min_element(computed.begin(), computed.end());
+  const std::uint32_t least_survivor = survivorMin(survivors);
+  if (least_survivor <= static_cast<std::uint32_t>(best >> 32)) {  // the first survivor with it, in raster order
+    const auto vleast = hn::Set(d32, least_survivor);
+    bool found = false;
+    for (int yi = 0; yi < h && !found; ++yi) {
+      for (int s = 0; s < nstrips && !found; ++s) {
+        const std::uint64_t m = alive[yi * nstrips + s];
+        if (m == 0) continue;
+        const std::uint32_t* row = partial + static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
+        for (int k = 0; k < kStrip; k += n32) {
+          std::uint8_t bytes[8] = {};
+          hn::StoreMaskBits(d32, hn::Eq(hn::LoadU(d32, row + k), vleast), bytes);
+          std::uint64_t eq = 0;
+          std::memcpy(&eq, bytes, sizeof eq);
+          eq = (eq << k) & m;
+          if (eq == 0) continue;
+          const int xi = s * kStrip + __builtin_ctzll(eq);
+          best = std::min(best, (std::uint64_t{least_survivor} << 32) | (static_cast<std::uint64_t>(yi) << 16) |
+                                    static_cast<std::uint64_t>(xi));
+          found = true;
+          break;
+        }
       }
     }
   }
-
-  // 6. Result: the best (least SAD, first in raster order), SAD_2, and the neighbours (computed
-  // where they were pruned).
-  const std::uint64_t best = *std::min_element(computed.begin(), computed.end());
   const int bxi = static_cast<int>(best & 0xFFFFU);
   const int byi = static_cast<int>((best >> 16) & 0xFFFFU);
-  std::uint64_t second = std::uint64_t{kNoSad} << 32;
+  std::uint32_t second = kNoSad;
   for (const std::uint64_t e : computed) {
     const int dx = static_cast<int>(e & 0xFFFFU) - bxi;
     const int dy = static_cast<int>((e >> 16) & 0xFFFFU) - byi;
-    if (dx < -1 || dx > 1 || dy < -1 || dy > 1) second = std::min(second, e);
+    if (dx < -1 || dx > 1 || dy < -1 || dy > 1) second = std::min(second, static_cast<std::uint32_t>(e >> 32));
   }
+  // The 3x3 around the best, as mask bits of strip s.
+  auto ring = [&](int s) {
+    std::uint64_t r = 0;
+    for (int xi = std::max(bxi - 1, s * kStrip); xi <= std::min(bxi + 1, s * kStrip + kStrip - 1); ++xi) r |= bit(xi);
+    return r;
+  };
+  second = std::min(second, survivorMin([&](int yi, int s) {
+    const std::uint64_t m = alive[yi * nstrips + s];
+    return yi >= byi - 1 && yi <= byi + 1 ? m & ~ring(s) : m;
+  }));
   MatchResult m;
   m.valid = true;
   m.candidates = w * h;
   m.dx = win.dx0 + bxi;
   m.dy = win.dy0 + byi;
   m.sad_min = static_cast<std::uint32_t>(best >> 32);
-  m.sad_second = static_cast<std::uint32_t>(second >> 32);
+  m.sad_second = second;
   auto at = [&](int xi, int yi) {
-    const std::uint32_t s = surface[yi * w + xi];
-    return s != kNoSad ? s : full(xi, yi);
+    if ((alive[yi * nstrips + xi / kStrip] & bit(xi)) != 0) {
+      return partial[static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(xi)];
+    }
+    if (known(xi, yi)) {
+      const std::uint64_t where = (static_cast<std::uint64_t>(yi) << 16) | static_cast<std::uint64_t>(xi);
+      for (const std::uint64_t e : computed) {
+        if ((e & 0xFFFFFFFFU) == where) return static_cast<std::uint32_t>(e >> 32);
+      }
+    }
+    return full(xi, yi);
   };
   if (bxi > 0) m.neighbour_sad[0] = at(bxi - 1, byi);
   if (bxi < w - 1) m.neighbour_sad[1] = at(bxi + 1, byi);
