@@ -38,6 +38,10 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
 
+#ifndef MONOALT_TUNE_DECL
+#define MONOALT_TUNE_DECL
+namespace monoalt::vision::detail { extern int g_tune[4]; }
+#endif
 HWY_BEFORE_NAMESPACE();
 namespace monoalt::vision::detail {
 namespace HWY_NAMESPACE {
@@ -72,11 +76,19 @@ HWY_INLINE std::uint32_t BlockSadRows(const std::uint8_t* a, std::size_t as, con
   const int nv = n - n % lanes;
   auto acc = hn::Zero(d64);
   auto acc8 = hn::Zero(d8_64);
-  for (int y = 0; y < rows; ++y, a += as, b += bstr) {
+  auto acc1 = hn::Zero(d64);  // a second chain for the whole-vector rows
+  int y = 0;
+  if (nv == n && nv == lanes) {  // one vector a row (n = 32 on AVX2 and up): two rows at a time
+    for (; y + 2 <= rows; y += 2, a += 2 * as, b += 2 * bstr) {
+      acc = hn::Add(acc, SadU8(hn::LoadU(d, a), hn::LoadU(d, b)));
+      acc1 = hn::Add(acc1, SadU8(hn::LoadU(d, a + as), hn::LoadU(d, b + bstr)));
+    }
+  }
+  for (; y < rows; ++y, a += as, b += bstr) {
     for (int x = 0; x < nv; x += lanes) acc = hn::Add(acc, SadU8(hn::LoadU(d, a + x), hn::LoadU(d, b + x)));
     for (int x = nv; x < n; x += 8) acc8 = hn::Add(acc8, SadU8(hn::LoadU(d8, a + x), hn::LoadU(d8, b + x)));
   }
-  return static_cast<std::uint32_t>(hn::GetLane(hn::SumOfLanes(d64, acc)) + hn::GetLane(acc8));
+  return static_cast<std::uint32_t>(hn::GetLane(hn::SumOfLanes(d64, hn::Add(acc, acc1))) + hn::GetLane(acc8));
 #else
   std::uint32_t s = 0;
   for (int y = 0; y < rows; ++y, a += as, b += bstr) {
@@ -102,6 +114,8 @@ constexpr int kStrip = 64;
 /// Half a strip's band is computed for all its 32 lanes at once (DenseBand) when this many of
 /// them live; fewer go candidate by candidate.
 constexpr int kDenseLanes = 6;
+inline int tuneD64() { return g_tune[0]; }
+inline int tuneD32() { return g_tune[1]; }
 
 /// SADs of the 8 block rows at `cur` against the 64 candidates at prev + 0..63 (rows `ps` apart),
 /// added to out[0..63] (stored when `first`). VDBPSADBW with the block's 4 bytes g*4.. broadcast
@@ -120,10 +134,18 @@ HWY_INLINE void DenseBandT(const std::uint8_t* cur, std::size_t cs, const std::u
     if constexpr (kLanes == 64) return _mm512_add_epi16(x, y);
     else return _mm256_add_epi16(x, y);
   };
-  auto load = [avail](const std::uint8_t* row, int o) {
+  // Masks of the bytes of each vector (at offsets 0, 4, .., 4 * kGroups) that lie inside the
+  // window's row, computed once for the 8 rows.
+  std::uint64_t edge_bits[kGroups + 1] = {};
+  if constexpr (kEdge) {
+    for (int g = 0; g <= kGroups; ++g) {
+      const int n = std::max(0, std::min(kLanes, avail - 4 * g));
+      edge_bits[g] = n >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << n) - 1U;
+    }
+  }
+  auto load = [&edge_bits](const std::uint8_t* row, int o) {
     if constexpr (kEdge) {  // only the bytes of the vector that lie inside the window's row
-      const int n = std::max(0, std::min(kLanes, avail - o));
-      const std::uint64_t bits = n >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << n) - 1U;
+      const std::uint64_t bits = edge_bits[o / 4];
       if constexpr (kLanes == 64) return _mm512_maskz_loadu_epi8(static_cast<__mmask64>(bits), row + o);
       else return _mm256_maskz_loadu_epi8(static_cast<__mmask32>(bits), row + o);
     } else {
@@ -446,16 +468,18 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
 #ifdef MONOALT_SAD_DENSE
         if (bs <= 32) {
           const int avail = (w - x0 - 1) + bs;  // bytes of each row from candidate x0 on
-          const bool lo = __builtin_popcountll(m & 0xFFFFFFFFU) >= kDenseLanes;
-          const bool hi = __builtin_popcountll(m >> 32) >= kDenseLanes;
-          if (lo && hi) {
+          const int nlo = __builtin_popcountll(m & 0xFFFFFFFFU);
+          const int nhi = __builtin_popcountll(m >> 32);
+          // A 64-lane band costs about what a 32-lane one does (VDBPSADBW on zmm and ymm alike):
+          // both halves at once whenever both have live lanes and enough live in all.
+          if (nlo > 0 && nhi > 0 && nlo + nhi >= tuneD64()) {
             DenseBand<kN, 64>(band_cur, win.cur_stride, band_prev + x0, ps, bs, avail, j == 0, partial + at);
             continue;
           }
-          if (lo) {
+          if (nlo >= tuneD32()) {
             DenseBand<kN, 32>(band_cur, win.cur_stride, band_prev + x0, ps, bs, avail, j == 0, partial + at);
             m &= ~std::uint64_t{0xFFFFFFFFU};
-          } else if (hi) {
+          } else if (nhi >= tuneD32()) {
             DenseBand<kN, 32>(band_cur, win.cur_stride, band_prev + x0 + 32, ps, bs, avail - 32, j == 0, partial + at + 32);
             m &= 0xFFFFFFFFU;
           }
@@ -620,6 +644,7 @@ HWY_AFTER_NAMESPACE();
 
 #if HWY_ONCE
 namespace monoalt::vision::detail {
+int g_tune[4] = {6, 6, 0, 0};
 
 HWY_EXPORT(MatchWindowImpl);
 HWY_EXPORT(TargetNameImpl);
