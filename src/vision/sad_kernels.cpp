@@ -14,15 +14,22 @@
 // Every other candidate goes through the bands in order and leaves the search at band j as soon as
 // (its exact SAD over bands < j) + B_j > T. That sum is a lower bound of its SAD and T never rises,
 // so a candidate that leaves has SAD > T_final. The candidates that pass every band have exact
-// SADs and join S. Hence every candidate with SAD <= T_final is in S with its exact SAD, and since
-// SAD_min <= SAD_2 <= T_final, the best (least SAD, first in raster order among equals), SAD_2
-// (least SAD in S more than 1 from the best) and the candidate count are those of the full
-// surface; the four neighbours are taken from S or computed.
+// SADs (their sums over all bands) and join S. Hence every candidate with SAD <= T_final is in S
+// with its exact SAD, and since SAD_min <= SAD_2 <= T_final, the best (least SAD, first in raster
+// order among equals), SAD_2 (least SAD in S more than 1 from the best) and the candidate count
+// are those of the full surface; the four neighbours are taken from S or computed.
+//
+// S is kept in two parts that never overlap: the seeds as (SAD, row, column) keys with a bit per
+// candidate (a seed leaves the band search), and the survivors of the last band as the lanes of the
+// strips' live masks, their sums in place. The best is the lesser of the least seed key and the
+// first (raster order) survivor of least SAD; SAD_2 is the least over both parts with the best's
+// 3x3 masked out; both are exact integer minima, so the order they are taken in does not matter.
 //
 // The test runs on a strip of 64 candidates of a row at once (vector compare into a 64-bit mask,
 // no branch per candidate); a strip's band is summed for all 64 at once with VDBPSADBW where the
 // target has it (AVX-512) and enough candidates live (16-bit sums of one band of <= 32 columns are
-// exact), else candidate by candidate. Which way a band is summed never changes its value.
+// exact), else candidate by candidate. Which way a band is summed never changes its value, nor
+// does computing lanes that are no longer live (their sums are never read).
 #include "vision/sad_kernels.hpp"
 
 #include <algorithm>
@@ -38,10 +45,6 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
 
-#ifndef MONOALT_TUNE_DECL
-#define MONOALT_TUNE_DECL
-namespace monoalt::vision::detail { extern int g_tune[4]; }
-#endif
 HWY_BEFORE_NAMESPACE();
 namespace monoalt::vision::detail {
 namespace HWY_NAMESPACE {
@@ -111,11 +114,9 @@ constexpr int kStrip = 64;
 #undef MONOALT_SAD_DENSE  // defined per target pass
 #if HWY_ARCH_X86 && HWY_TARGET <= HWY_AVX3
 #define MONOALT_SAD_DENSE 1
-/// Half a strip's band is computed for all its 32 lanes at once (DenseBand) when this many of
-/// them live; fewer go candidate by candidate.
+/// A strip's band is computed for all its lanes at once (DenseBand: all 64 when both halves have
+/// live lanes, else the live half's 32) when this many of them live; fewer go candidate by candidate.
 constexpr int kDenseLanes = 6;
-inline int tuneD64() { return g_tune[0]; }
-inline int tuneD32() { return g_tune[1]; }
 
 /// SADs of the 8 block rows at `cur` against the 64 candidates at prev + 0..63 (rows `ps` apart),
 /// added to out[0..63] (stored when `first`). VDBPSADBW with the block's 4 bytes g*4.. broadcast
@@ -444,7 +445,6 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   const std::uint8_t* band_cur = win.cur;
   for (int j = 0; j < nb; ++j, band_cur += 8 * win.cur_stride) {
     const std::uint16_t* lbj = lb + static_cast<std::size_t>(j) * plane;
-    const auto vlimit = hn::Set(d32, limit);
     for (int yi = 0; yi < h; ++yi) {
       const std::uint8_t* band_prev = win.prev + static_cast<std::size_t>(yi + 8 * j) * ps;
       for (int s = 0; s < nstrips; ++s) {
@@ -452,6 +452,23 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
         if (m == 0) continue;
         const std::size_t at = static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
         std::uint64_t over = 0;  // lanes whose bound exceeds T
+#ifdef MONOALT_SAD_DENSE
+        // AVX-512: the compare masks as they are. Band 0 compares the 16-bit bounds with T capped
+        // at 0xFFFF (a bound is at most 0xFFFF, so the same lanes exceed T as in 32 bits).
+        if (j == 0) {
+          const __m512i lim16 = _mm512_set1_epi16(static_cast<short>(std::min<std::uint32_t>(limit, 0xFFFFU)));
+          over = _mm512_cmpgt_epu16_mask(_mm512_loadu_si512(lbj + at), lim16) |
+                 (std::uint64_t{_mm512_cmpgt_epu16_mask(_mm512_loadu_si512(lbj + at + 32), lim16)} << 32);
+        } else {
+          const __m512i lim32 = _mm512_set1_epi32(static_cast<int>(limit));
+          for (int k = 0; k < kStrip; k += 16) {
+            const __m512i bound = _mm512_add_epi32(_mm512_cvtepu16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(lbj + at + k))),
+                                                   _mm512_loadu_si512(partial + at + k));
+            over |= std::uint64_t{_mm512_cmpgt_epu32_mask(bound, lim32)} << k;
+          }
+        }
+#else
+        const auto vlimit = hn::Set(d32, limit);
         for (int k = 0; k < kStrip; k += n32) {
           auto bound = hn::PromoteTo(d32, hn::LoadU(d16h, lbj + at + k));
           if (j > 0) bound = hn::Add(bound, hn::LoadU(d32, partial + at + k));
@@ -461,6 +478,7 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
           std::memcpy(&bits, bytes, sizeof bits);
           over |= bits << k;
         }
+#endif
         m &= ~over;
         alive[yi * nstrips + s] = m;
         if (m == 0) continue;
@@ -472,14 +490,14 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
           const int nhi = __builtin_popcountll(m >> 32);
           // A 64-lane band costs about what a 32-lane one does (VDBPSADBW on zmm and ymm alike):
           // both halves at once whenever both have live lanes and enough live in all.
-          if (nlo > 0 && nhi > 0 && nlo + nhi >= tuneD64()) {
+          if (nlo > 0 && nhi > 0 && nlo + nhi >= kDenseLanes) {
             DenseBand<kN, 64>(band_cur, win.cur_stride, band_prev + x0, ps, bs, avail, j == 0, partial + at);
             continue;
           }
-          if (nlo >= tuneD32()) {
+          if (nlo >= kDenseLanes) {
             DenseBand<kN, 32>(band_cur, win.cur_stride, band_prev + x0, ps, bs, avail, j == 0, partial + at);
             m &= ~std::uint64_t{0xFFFFFFFFU};
-          } else if (nhi >= tuneD32()) {
+          } else if (nhi >= kDenseLanes) {
             DenseBand<kN, 32>(band_cur, win.cur_stride, band_prev + x0 + 32, ps, bs, avail - 32, j == 0, partial + at + 32);
             m &= 0xFFFFFFFFU;
           }
@@ -644,7 +662,6 @@ HWY_AFTER_NAMESPACE();
 
 #if HWY_ONCE
 namespace monoalt::vision::detail {
-int g_tune[4] = {6, 6, 0, 0};
 
 HWY_EXPORT(MatchWindowImpl);
 HWY_EXPORT(TargetNameImpl);

@@ -160,5 +160,33 @@ TEST(BlockMatcherTargets, EveryTargetKeepsRasterOrderAmongEqualMinimaFarApart) {
   }
 }
 
+TEST(BlockMatcherTargets, EveryTargetEqualsTheReferenceWithTheMinimumOnAStripBoundary) {
+  // The 65 candidates of a row are two strips (0..63 and the 65th alone); the best's 3x3, which
+  // SAD_2 leaves out, then spans both when the true shift puts the minimum in window column 63 or
+  // 64 (dx = 31, 32) or at the first columns (dx = -32, -31). On a smooth real texture the
+  // neighbours' SADs are far below the rest, so SAD_2 is wrong if any of them is not left out.
+  const cv::Mat& grey = greyTexture(aerialTextureNames()[1], 0.5);
+  const SearchParams sp;
+  for (const std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
+    const TargetMock mock(target);
+    SCOPED_TRACE(std::string("target ") + hwy::TargetName(target));
+    int differing = 0, compared = 0;
+    for (const int dx : {-32, -31, 30, 31, 32}) {
+      for (const int dy : {-16, 0, 15}) {
+        const auto pair = integerPair(grey, 300, 300, 192, 96, dx, dy);
+        MatchWorkspace ws;
+        BlockSums sums;
+        sums.build(pair.previous);
+        for (const MatchHint hint : {MatchHint{true, dx, dy}, MatchHint{true, -dx, -dy}}) {
+          if (!sameAsReference(pair.current, pair.previous, sums, 80, 32, sp, ws, hint)) ++differing;
+          EXPECT_EQ(matchBlock(pair.current, pair.previous, sums, 80, 32, sp, ws, hint).dx, dx);
+          ++compared;
+        }
+      }
+    }
+    EXPECT_EQ(differing, 0) << "of " << compared;
+  }
+}
+
 }  // namespace
 }  // namespace monoalt::vision
