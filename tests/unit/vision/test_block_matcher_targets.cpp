@@ -8,6 +8,7 @@
 #include <hwy/targets.h>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -161,30 +162,58 @@ TEST(BlockMatcherTargets, EveryTargetKeepsRasterOrderAmongEqualMinimaFarApart) {
 }
 
 TEST(BlockMatcherTargets, EveryTargetEqualsTheReferenceWithTheMinimumOnAStripBoundary) {
-  // The 65 candidates of a row are two strips (0..63 and the 65th alone); the best's 3x3, which
-  // SAD_2 leaves out, then spans both when the true shift puts the minimum in window column 63 or
-  // 64 (dx = 31, 32) or at the first columns (dx = -32, -31). On a smooth real texture the
-  // neighbours' SADs are far below the rest, so SAD_2 is wrong if any of them is not left out.
-  const cv::Mat& grey = greyTexture(aerialTextureNames()[1], 0.5);
+  // The 65 candidates of a row are two strips (0..63 and the 65th alone), so the best's 3x3, which
+  // SAD_2 leaves out, spans both when the best lies in window column 63 or 64 (dx = 31, 32).
+  // A real texture stretched 4x horizontally (the left and right neighbours' SADs about half of
+  // any other) shifted to the first and last columns, hinted at the best, far from it, and 2
+  // columns left of it (the hint's 5x5 then holds the best but not its right neighbour); and
+  // two-level noise (SADs nearly equal everywhere, so the best is found by the band search), the
+  // blocks of it whose best lies in columns 0-1 or 62-64.
   const SearchParams sp;
+  struct Case {
+    cv::Mat current, previous;
+    cv::Point block;
+    MatchHint hint;
+    MatchResult ref;
+  };
+  std::vector<Case> cases;
+  cv::Mat grey;
+  cv::resize(greyTexture(aerialTextureNames()[0], 0.5)(cv::Rect(200, 200, 100, 200)), grey, {}, 4.0, 1.0, cv::INTER_LINEAR);
+  for (const int dx : {-32, -31, 31, 32}) {
+    const auto pair = integerPair(grey, 100, 40, 192, 96, dx, 5);
+    for (const MatchHint hint : {MatchHint{true, dx, 5}, MatchHint{true, -dx, -5}, MatchHint{true, dx - 2, 5},
+                                 MatchHint{true, dx - 2, 3}, MatchHint{true, dx - 2, 7}}) {
+      cases.push_back({pair.current, pair.previous, {80, 32}, hint, {}});
+    }
+  }
+  cv::RNG rng(31);
+  cv::Mat current(112, 256, CV_8UC1), previous(112, 256, CV_8UC1);
+  rng.fill(current, cv::RNG::UNIFORM, 0, 2);
+  rng.fill(previous, cv::RNG::UNIFORM, 0, 2);
+  int on_boundary = 0;
+  for (int k = 0; k < 160 && on_boundary < 6; ++k) {
+    const cv::Point block(rng.uniform(32, 256 - 64 + 1), rng.uniform(16, 112 - 48 + 1));
+    const MatchResult ref = matchBlockReference(current, previous, block.x, block.y, sp);
+    const int column = ref.dx + sp.range_x;
+    if (column > 1 && column < 62) continue;
+    ++on_boundary;
+    cases.push_back({current, previous, block, {}, ref});
+  }
+  EXPECT_GE(on_boundary, 3);
+  for (Case& c : cases) {
+    if (c.ref.candidates == 0) c.ref = matchBlockReference(c.current, c.previous, c.block.x, c.block.y, sp);
+  }
   for (const std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
     const TargetMock mock(target);
     SCOPED_TRACE(std::string("target ") + hwy::TargetName(target));
-    int differing = 0, compared = 0;
-    for (const int dx : {-32, -31, 30, 31, 32}) {
-      for (const int dy : {-16, 0, 15}) {
-        const auto pair = integerPair(grey, 300, 300, 192, 96, dx, dy);
-        MatchWorkspace ws;
-        BlockSums sums;
-        sums.build(pair.previous);
-        for (const MatchHint hint : {MatchHint{true, dx, dy}, MatchHint{true, -dx, -dy}}) {
-          if (!sameAsReference(pair.current, pair.previous, sums, 80, 32, sp, ws, hint)) ++differing;
-          EXPECT_EQ(matchBlock(pair.current, pair.previous, sums, 80, 32, sp, ws, hint).dx, dx);
-          ++compared;
-        }
-      }
+    MatchWorkspace ws;
+    for (const Case& c : cases) {
+      BlockSums sums;
+      sums.build(c.previous);
+      EXPECT_EQ(matchBlock(c.current, c.previous, sums, c.block.x, c.block.y, sp, ws, c.hint), c.ref)
+          << "block (" << c.block.x << ", " << c.block.y << ")";
+      EXPECT_EQ(matchBlock(c.current, c.previous, c.block.x, c.block.y, sp, ws), c.ref);
     }
-    EXPECT_EQ(differing, 0) << "of " << compared;
   }
 }
 
