@@ -160,14 +160,18 @@ HWY_INLINE void DenseBandT(const std::uint8_t* cur, std::size_t cs, const std::u
   };
   V a0 = zero(), b0 = zero(), a1 = zero(), b1 = zero();  // two chains each for a, b
   for (int r = 0; r < 8; ++r, cur += cs, prev += ps) {
+    // The kGroups + 1 vectors of the row at offsets 0, 4, ..: group g reads the g-th and the next
+    // one, so each is loaded once.
+    V pv[kGroups + 1];
+    for (int g = 0; g <= kGroups; ++g) pv[g] = load(prev, 4 * g);
     for (int g = 0; g < kGroups; ++g) {
       std::int32_t quad;
       std::memcpy(&quad, cur + 4 * g, sizeof quad);
       V bc;
       if constexpr (kLanes == 64) bc = _mm512_set1_epi32(quad);
       else bc = _mm256_set1_epi32(quad);
-      const V sa = dbsad(bc, load(prev, 4 * g));
-      const V sb = dbsad(bc, load(prev, 4 * g + 4));
+      const V sa = dbsad(bc, pv[g]);
+      const V sb = dbsad(bc, pv[g + 1]);
       if (g % 2 == 0) {
         a0 = add16(a0, sa);
         b0 = add16(b0, sb);
