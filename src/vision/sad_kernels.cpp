@@ -558,14 +558,21 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   // (SAD, then raster order) of S; SAD_2 the least SAD of S more than 1 from it; the neighbours
   // are taken from S or computed where they were pruned.
   const auto vnone = hn::Set(d32, kNoSad);
-  // Least SAD over the survivors whose mask bits are given by `mask(yi, s)`, one vector at a time.
+  // Least SAD over the survivors whose mask bits are given by `mask(yi, s)`: one by one in a strip
+  // where few live, else a vector at a time.
+  constexpr int kFew = 8;
   auto survivorMin = [&](auto mask) {
     auto vmin = vnone;
+    std::uint32_t least = kNoSad;
     for (int yi = 0; yi < h; ++yi) {
       for (int s = 0; s < nstrips; ++s) {
-        const std::uint64_t m = mask(yi, s);
+        std::uint64_t m = mask(yi, s);
         if (m == 0) continue;
         const std::uint32_t* row = partial + static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
+        if (__builtin_popcountll(m) <= kFew) {
+          for (; m != 0; m &= m - 1) least = std::min(least, row[__builtin_ctzll(m)]);
+          continue;
+        }
         for (int k = 0; k < kStrip; k += n32) {
           const std::uint64_t lanes = (m >> k) & ((std::uint64_t{2} << (n32 - 1)) - 1U);
           if (lanes == 0) continue;
@@ -574,7 +581,7 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
         }
       }
     }
-    return hn::GetLane(hn::MinOfLanes(d32, vmin));
+    return std::min(least, static_cast<std::uint32_t>(hn::GetLane(hn::MinOfLanes(d32, vmin))));
   };
   auto survivors = [&](int yi, int s) { return alive[yi * nstrips + s]; };
   std::uint64_t best = *std::min_element(computed.begin(), computed.end());
@@ -587,6 +594,16 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
         const std::uint64_t m = alive[yi * nstrips + s];
         if (m == 0) continue;
         const std::uint32_t* row = partial + static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
+        if (__builtin_popcountll(m) <= kFew) {
+          for (std::uint64_t rest = m; rest != 0 && !found; rest &= rest - 1) {
+            const int lane = __builtin_ctzll(rest);
+            if (row[lane] != least_survivor) continue;
+            best = std::min(best, (std::uint64_t{least_survivor} << 32) | (static_cast<std::uint64_t>(yi) << 16) |
+                                      static_cast<std::uint64_t>(s * kStrip + lane));
+            found = true;
+          }
+          continue;
+        }
         for (int k = 0; k < kStrip; k += n32) {
           std::uint8_t bytes[8] = {};
           hn::StoreMaskBits(d32, hn::Eq(hn::LoadU(d32, row + k), vleast), bytes);
