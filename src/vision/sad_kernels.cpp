@@ -14,15 +14,22 @@
 // Every other candidate goes through the bands in order and leaves the search at band j as soon as
 // (its exact SAD over bands < j) + B_j > T. That sum is a lower bound of its SAD and T never rises,
 // so a candidate that leaves has SAD > T_final. The candidates that pass every band have exact
-// SADs and join S. Hence every candidate with SAD <= T_final is in S with its exact SAD, and since
-// SAD_min <= SAD_2 <= T_final, the best (least SAD, first in raster order among equals), SAD_2
-// (least SAD in S more than 1 from the best) and the candidate count are those of the full
-// surface; the four neighbours are taken from S or computed.
+// SADs (their sums over all bands) and join S. Hence every candidate with SAD <= T_final is in S
+// with its exact SAD, and since SAD_min <= SAD_2 <= T_final, the best (least SAD, first in raster
+// order among equals), SAD_2 (least SAD in S more than 1 from the best) and the candidate count
+// are those of the full surface; the four neighbours are taken from S or computed.
+//
+// S is kept in two parts that never overlap: the seeds as (SAD, row, column) keys with a bit per
+// candidate (a seed leaves the band search), and the survivors of the last band as the lanes of the
+// strips' live masks, their sums in place. The best is the lesser of the least seed key and the
+// first (raster order) survivor of least SAD; SAD_2 is the least over both parts with the best's
+// 3x3 masked out; both are exact integer minima, so the order they are taken in does not matter.
 //
 // The test runs on a strip of 64 candidates of a row at once (vector compare into a 64-bit mask,
 // no branch per candidate); a strip's band is summed for all 64 at once with VDBPSADBW where the
 // target has it (AVX-512) and enough candidates live (16-bit sums of one band of <= 32 columns are
-// exact), else candidate by candidate. Which way a band is summed never changes its value.
+// exact), else candidate by candidate. Which way a band is summed never changes its value, nor
+// does computing lanes that are no longer live (their sums are never read).
 #include "vision/sad_kernels.hpp"
 
 #include <algorithm>
@@ -72,11 +79,19 @@ HWY_INLINE std::uint32_t BlockSadRows(const std::uint8_t* a, std::size_t as, con
   const int nv = n - n % lanes;
   auto acc = hn::Zero(d64);
   auto acc8 = hn::Zero(d8_64);
-  for (int y = 0; y < rows; ++y, a += as, b += bstr) {
+  auto acc1 = hn::Zero(d64);  // a second chain for the whole-vector rows
+  int y = 0;
+  if (nv == n && nv == lanes) {  // one vector a row (n = 32 on AVX2 and up): two rows at a time
+    for (; y + 2 <= rows; y += 2, a += 2 * as, b += 2 * bstr) {
+      acc = hn::Add(acc, SadU8(hn::LoadU(d, a), hn::LoadU(d, b)));
+      acc1 = hn::Add(acc1, SadU8(hn::LoadU(d, a + as), hn::LoadU(d, b + bstr)));
+    }
+  }
+  for (; y < rows; ++y, a += as, b += bstr) {
     for (int x = 0; x < nv; x += lanes) acc = hn::Add(acc, SadU8(hn::LoadU(d, a + x), hn::LoadU(d, b + x)));
     for (int x = nv; x < n; x += 8) acc8 = hn::Add(acc8, SadU8(hn::LoadU(d8, a + x), hn::LoadU(d8, b + x)));
   }
-  return static_cast<std::uint32_t>(hn::GetLane(hn::SumOfLanes(d64, acc)) + hn::GetLane(acc8));
+  return static_cast<std::uint32_t>(hn::GetLane(hn::SumOfLanes(d64, hn::Add(acc, acc1))) + hn::GetLane(acc8));
 #else
   std::uint32_t s = 0;
   for (int y = 0; y < rows; ++y, a += as, b += bstr) {
@@ -99,8 +114,8 @@ constexpr int kStrip = 64;
 #undef MONOALT_SAD_DENSE  // defined per target pass
 #if HWY_ARCH_X86 && HWY_TARGET <= HWY_AVX3
 #define MONOALT_SAD_DENSE 1
-/// Half a strip's band is computed for all its 32 lanes at once (DenseBand) when this many of
-/// them live; fewer go candidate by candidate.
+/// A strip's band is computed for all its lanes at once (DenseBand: all 64 when both halves have
+/// live lanes, else the live half's 32) when this many of them live; fewer go candidate by candidate.
 constexpr int kDenseLanes = 6;
 
 /// SADs of the 8 block rows at `cur` against the 64 candidates at prev + 0..63 (rows `ps` apart),
@@ -120,10 +135,18 @@ HWY_INLINE void DenseBandT(const std::uint8_t* cur, std::size_t cs, const std::u
     if constexpr (kLanes == 64) return _mm512_add_epi16(x, y);
     else return _mm256_add_epi16(x, y);
   };
-  auto load = [avail](const std::uint8_t* row, int o) {
+  // Masks of the bytes of each vector (at offsets 0, 4, .., 4 * kGroups) that lie inside the
+  // window's row, computed once for the 8 rows.
+  std::uint64_t edge_bits[kGroups + 1] = {};
+  if constexpr (kEdge) {
+    for (int g = 0; g <= kGroups; ++g) {
+      const int n = std::max(0, std::min(kLanes, avail - 4 * g));
+      edge_bits[g] = n >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << n) - 1U;
+    }
+  }
+  auto load = [&edge_bits](const std::uint8_t* row, int o) {
     if constexpr (kEdge) {  // only the bytes of the vector that lie inside the window's row
-      const int n = std::max(0, std::min(kLanes, avail - o));
-      const std::uint64_t bits = n >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << n) - 1U;
+      const std::uint64_t bits = edge_bits[o / 4];
       if constexpr (kLanes == 64) return _mm512_maskz_loadu_epi8(static_cast<__mmask64>(bits), row + o);
       else return _mm256_maskz_loadu_epi8(static_cast<__mmask32>(bits), row + o);
     } else {
@@ -137,14 +160,18 @@ HWY_INLINE void DenseBandT(const std::uint8_t* cur, std::size_t cs, const std::u
   };
   V a0 = zero(), b0 = zero(), a1 = zero(), b1 = zero();  // two chains each for a, b
   for (int r = 0; r < 8; ++r, cur += cs, prev += ps) {
+    // The kGroups + 1 vectors of the row at offsets 0, 4, ..: group g reads the g-th and the next
+    // one, so each is loaded once.
+    V pv[kGroups + 1];
+    for (int g = 0; g <= kGroups; ++g) pv[g] = load(prev, 4 * g);
     for (int g = 0; g < kGroups; ++g) {
       std::int32_t quad;
       std::memcpy(&quad, cur + 4 * g, sizeof quad);
       V bc;
       if constexpr (kLanes == 64) bc = _mm512_set1_epi32(quad);
       else bc = _mm256_set1_epi32(quad);
-      const V sa = dbsad(bc, load(prev, 4 * g));
-      const V sb = dbsad(bc, load(prev, 4 * g + 4));
+      const V sa = dbsad(bc, pv[g]);
+      const V sb = dbsad(bc, pv[g + 1]);
       if (g % 2 == 0) {
         a0 = add16(a0, sa);
         b0 = add16(b0, sb);
@@ -325,9 +352,6 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   // 4. Seeds: exact SADs of the 5x5 around the hint (or the least bound), and the upper bound T of
   // SAD_2 they prove (see the header comment).
   const std::size_t count = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  if (ws.surface.size() < count) ws.surface.resize(count);
-  std::uint32_t* surface = ws.surface.data();
-  std::fill(surface, surface + count, kNoSad);
   // S as keys (SAD << 32) | (yi << 16) | xi: ascending keys are ascending SADs, equal SADs in
   // raster order.
   std::vector<std::uint64_t>& computed = ws.computed;
@@ -348,22 +372,25 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   }
   if (ws.partial.size() < plane) ws.partial.resize(plane);
   std::uint32_t* partial = ws.partial.data();
+  // Per strip: the candidates whose exact SAD is a seed (in `computed`; never searched by bands).
+  if (ws.seeded.size() < mask_count) ws.seeded.resize(mask_count);
+  std::uint64_t* seeded = ws.seeded.data();
+  std::fill(seeded, seeded + mask_count, std::uint64_t{0});
 
   auto candidate = [&](int xi, int yi) { return win.prev + static_cast<std::size_t>(yi) * ps + xi; };
   auto full = [&](int xi, int yi) { return BlockSad<kN>(win.cur, win.cur_stride, candidate(xi, yi), ps, bs); };
-  auto known = [&](int i) { return surface[i] != kNoSad; };
+  auto bit = [](int xi) { return std::uint64_t{1} << (xi % kStrip); };
+  auto known = [&](int xi, int yi) { return (seeded[yi * nstrips + xi / kStrip] & bit(xi)) != 0; };
   auto record = [&](int xi, int yi, std::uint32_t sad) {
-    surface[yi * w + xi] = sad;
+    seeded[yi * nstrips + xi / kStrip] |= bit(xi);
+    alive[yi * nstrips + xi / kStrip] &= ~bit(xi);
     computed.push_back((std::uint64_t{sad} << 32) | (static_cast<std::uint64_t>(yi) << 16) | static_cast<std::uint64_t>(xi));
   };
   // Exact SADs of the 5x5 around (cx, cy); those leave the band search.
   auto seedAround = [&](int cx, int cy) {
     for (int yi = std::max(0, cy - 2); yi <= std::min(h - 1, cy + 2); ++yi) {
       for (int xi = std::max(0, cx - 2); xi <= std::min(w - 1, cx + 2); ++xi) {
-        const int i = yi * w + xi;
-        if (known(i)) continue;
-        record(xi, yi, full(xi, yi));
-        alive[yi * nstrips + xi / kStrip] &= ~(std::uint64_t{1} << (xi % kStrip));
+        if (!known(xi, yi)) record(xi, yi, full(xi, yi));
       }
     }
   };
@@ -422,7 +449,6 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
   const std::uint8_t* band_cur = win.cur;
   for (int j = 0; j < nb; ++j, band_cur += 8 * win.cur_stride) {
     const std::uint16_t* lbj = lb + static_cast<std::size_t>(j) * plane;
-    const auto vlimit = hn::Set(d32, limit);
     for (int yi = 0; yi < h; ++yi) {
       const std::uint8_t* band_prev = win.prev + static_cast<std::size_t>(yi + 8 * j) * ps;
       for (int s = 0; s < nstrips; ++s) {
@@ -430,6 +456,23 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
         if (m == 0) continue;
         const std::size_t at = static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
         std::uint64_t over = 0;  // lanes whose bound exceeds T
+#ifdef MONOALT_SAD_DENSE
+        // AVX-512: the compare masks as they are. Band 0 compares the 16-bit bounds with T capped
+        // at 0xFFFF (a bound is at most 0xFFFF, so the same lanes exceed T as in 32 bits).
+        if (j == 0) {
+          const __m512i lim16 = _mm512_set1_epi16(static_cast<short>(std::min<std::uint32_t>(limit, 0xFFFFU)));
+          over = _mm512_cmpgt_epu16_mask(_mm512_loadu_si512(lbj + at), lim16) |
+                 (std::uint64_t{_mm512_cmpgt_epu16_mask(_mm512_loadu_si512(lbj + at + 32), lim16)} << 32);
+        } else {
+          const __m512i lim32 = _mm512_set1_epi32(static_cast<int>(limit));
+          for (int k = 0; k < kStrip; k += 16) {
+            const __m512i bound = _mm512_add_epi32(_mm512_cvtepu16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(lbj + at + k))),
+                                                   _mm512_loadu_si512(partial + at + k));
+            over |= std::uint64_t{_mm512_cmpgt_epu32_mask(bound, lim32)} << k;
+          }
+        }
+#else
+        const auto vlimit = hn::Set(d32, limit);
         for (int k = 0; k < kStrip; k += n32) {
           auto bound = hn::PromoteTo(d32, hn::LoadU(d16h, lbj + at + k));
           if (j > 0) bound = hn::Add(bound, hn::LoadU(d32, partial + at + k));
@@ -439,6 +482,7 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
           std::memcpy(&bits, bytes, sizeof bits);
           over |= bits << k;
         }
+#endif
         m &= ~over;
         alive[yi * nstrips + s] = m;
         if (m == 0) continue;
@@ -446,16 +490,18 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
 #ifdef MONOALT_SAD_DENSE
         if (bs <= 32) {
           const int avail = (w - x0 - 1) + bs;  // bytes of each row from candidate x0 on
-          const bool lo = __builtin_popcountll(m & 0xFFFFFFFFU) >= kDenseLanes;
-          const bool hi = __builtin_popcountll(m >> 32) >= kDenseLanes;
-          if (lo && hi) {
+          const int nlo = __builtin_popcountll(m & 0xFFFFFFFFU);
+          const int nhi = __builtin_popcountll(m >> 32);
+          // A 64-lane band costs about what a 32-lane one does (VDBPSADBW on zmm and ymm alike):
+          // both halves at once whenever both have live lanes and enough live in all.
+          if (nlo > 0 && nhi > 0 && nlo + nhi >= kDenseLanes) {
             DenseBand<kN, 64>(band_cur, win.cur_stride, band_prev + x0, ps, bs, avail, j == 0, partial + at);
             continue;
           }
-          if (lo) {
+          if (nlo >= kDenseLanes) {
             DenseBand<kN, 32>(band_cur, win.cur_stride, band_prev + x0, ps, bs, avail, j == 0, partial + at);
             m &= ~std::uint64_t{0xFFFFFFFFU};
-          } else if (hi) {
+          } else if (nhi >= kDenseLanes) {
             DenseBand<kN, 32>(band_cur, win.cur_stride, band_prev + x0 + 32, ps, bs, avail - 32, j == 0, partial + at + 32);
             m &= 0xFFFFFFFFU;
           }
@@ -495,12 +541,11 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
         }
       }
       // Its 5x5 only if its own SAD would lower T: else the seeds already hold the minimum's ring.
-      if (where >= 0 && least < limit && !known(where)) {
+      if (where >= 0 && least < limit && !known(where % w, where / w)) {
         const int xi = where % w;
         const int yi = where / w;
         const std::uint32_t sad = full(xi, yi);
         record(xi, yi, sad);
-        alive[yi * nstrips + xi / kStrip] &= ~(std::uint64_t{1} << (xi % kStrip));
         if (sad < limit) {
           seedAround(xi, yi);
           limit = upperBoundOfSecond();
@@ -508,40 +553,109 @@ MatchResult MatchWindowT(const CandidateWindow& win, MatchWorkspace& ws) {
       }
     }
   }
-  // The survivors of the last band: their exact SADs.
-  for (int yi = 0; yi < h; ++yi) {
-    for (int s = 0; s < nstrips; ++s) {
-      std::uint64_t m = alive[yi * nstrips + s];
-      while (m != 0) {
-        const int lane = __builtin_ctzll(m);
-        m &= m - 1;
-        const int xi = s * kStrip + lane;
-        record(xi, yi, partial[static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(xi)]);
+  // 6. Result. The survivors of the last band have their exact SADs in `partial` (lanes of
+  // `alive`), the seeds theirs in `computed`: together they are S. The best is the least key
+  // (SAD, then raster order) of S; SAD_2 the least SAD of S more than 1 from it; the neighbours
+  // are taken from S or computed where they were pruned.
+  const auto vnone = hn::Set(d32, kNoSad);
+  // Least SAD over the survivors whose mask bits are given by `mask(yi, s)`: one by one in a strip
+  // where few live, else a vector at a time.
+  constexpr int kFew = 8;
+  auto survivorMin = [&](auto mask) {
+    auto vmin = vnone;
+    std::uint32_t least = kNoSad;
+    for (int yi = 0; yi < h; ++yi) {
+      for (int s = 0; s < nstrips; ++s) {
+        std::uint64_t m = mask(yi, s);
+        if (m == 0) continue;
+        const std::uint32_t* row = partial + static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
+        if (__builtin_popcountll(m) <= kFew) {
+          for (; m != 0; m &= m - 1) least = std::min(least, row[__builtin_ctzll(m)]);
+          continue;
+        }
+        for (int k = 0; k < kStrip; k += n32) {
+          const std::uint64_t lanes = (m >> k) & ((std::uint64_t{2} << (n32 - 1)) - 1U);
+          if (lanes == 0) continue;
+          const auto live = hn::LoadMaskBits(d32, reinterpret_cast<const std::uint8_t*>(&lanes));
+          vmin = hn::Min(vmin, hn::IfThenElse(live, hn::LoadU(d32, row + k), vnone));
+        }
+      }
+    }
+    return std::min(least, static_cast<std::uint32_t>(hn::GetLane(hn::MinOfLanes(d32, vmin))));
+  };
+  auto survivors = [&](int yi, int s) { return alive[yi * nstrips + s]; };
+  std::uint64_t best = *std::min_element(computed.begin(), computed.end());
+  const std::uint32_t least_survivor = survivorMin(survivors);
+  if (least_survivor <= static_cast<std::uint32_t>(best >> 32)) {  // the first survivor with it, in raster order
+    const auto vleast = hn::Set(d32, least_survivor);
+    bool found = false;
+    for (int yi = 0; yi < h && !found; ++yi) {
+      for (int s = 0; s < nstrips && !found; ++s) {
+        const std::uint64_t m = alive[yi * nstrips + s];
+        if (m == 0) continue;
+        const std::uint32_t* row = partial + static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(s * kStrip);
+        if (__builtin_popcountll(m) <= kFew) {
+          for (std::uint64_t rest = m; rest != 0 && !found; rest &= rest - 1) {
+            const int lane = __builtin_ctzll(rest);
+            if (row[lane] != least_survivor) continue;
+            best = std::min(best, (std::uint64_t{least_survivor} << 32) | (static_cast<std::uint64_t>(yi) << 16) |
+                                      static_cast<std::uint64_t>(s * kStrip + lane));
+            found = true;
+          }
+          continue;
+        }
+        for (int k = 0; k < kStrip; k += n32) {
+          std::uint8_t bytes[8] = {};
+          hn::StoreMaskBits(d32, hn::Eq(hn::LoadU(d32, row + k), vleast), bytes);
+          std::uint64_t eq = 0;
+          std::memcpy(&eq, bytes, sizeof eq);
+          eq = (eq << k) & m;
+          if (eq == 0) continue;
+          const int xi = s * kStrip + __builtin_ctzll(eq);
+          best = std::min(best, (std::uint64_t{least_survivor} << 32) | (static_cast<std::uint64_t>(yi) << 16) |
+                                    static_cast<std::uint64_t>(xi));
+          found = true;
+          break;
+        }
       }
     }
   }
-
-  // 6. Result: the best (least SAD, first in raster order), SAD_2, and the neighbours (computed
-  // where they were pruned).
-  const std::uint64_t best = *std::min_element(computed.begin(), computed.end());
   const int bxi = static_cast<int>(best & 0xFFFFU);
   const int byi = static_cast<int>((best >> 16) & 0xFFFFU);
-  std::uint64_t second = std::uint64_t{kNoSad} << 32;
+  std::uint32_t second = kNoSad;
   for (const std::uint64_t e : computed) {
     const int dx = static_cast<int>(e & 0xFFFFU) - bxi;
     const int dy = static_cast<int>((e >> 16) & 0xFFFFU) - byi;
-    if (dx < -1 || dx > 1 || dy < -1 || dy > 1) second = std::min(second, e);
+    if (dx < -1 || dx > 1 || dy < -1 || dy > 1) second = std::min(second, static_cast<std::uint32_t>(e >> 32));
   }
+  // The 3x3 around the best, as mask bits of strip s.
+  auto ring = [&](int s) {
+    std::uint64_t r = 0;
+    for (int xi = std::max(bxi - 1, s * kStrip); xi <= std::min(bxi + 1, s * kStrip + kStrip - 1); ++xi) r |= bit(xi);
+    return r;
+  };
+  second = std::min(second, survivorMin([&](int yi, int s) {
+    const std::uint64_t m = alive[yi * nstrips + s];
+    return yi >= byi - 1 && yi <= byi + 1 ? m & ~ring(s) : m;
+  }));
   MatchResult m;
   m.valid = true;
   m.candidates = w * h;
   m.dx = win.dx0 + bxi;
   m.dy = win.dy0 + byi;
   m.sad_min = static_cast<std::uint32_t>(best >> 32);
-  m.sad_second = static_cast<std::uint32_t>(second >> 32);
+  m.sad_second = second;
   auto at = [&](int xi, int yi) {
-    const std::uint32_t s = surface[yi * w + xi];
-    return s != kNoSad ? s : full(xi, yi);
+    if ((alive[yi * nstrips + xi / kStrip] & bit(xi)) != 0) {
+      return partial[static_cast<std::size_t>(yi) * lbs + static_cast<std::size_t>(xi)];
+    }
+    if (known(xi, yi)) {
+      const std::uint64_t where = (static_cast<std::uint64_t>(yi) << 16) | static_cast<std::uint64_t>(xi);
+      for (const std::uint64_t e : computed) {
+        if ((e & 0xFFFFFFFFU) == where) return static_cast<std::uint32_t>(e >> 32);
+      }
+    }
+    return full(xi, yi);
   };
   if (bxi > 0) m.neighbour_sad[0] = at(bxi - 1, byi);
   if (bxi < w - 1) m.neighbour_sad[1] = at(bxi + 1, byi);
