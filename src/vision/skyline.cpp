@@ -39,11 +39,14 @@ constexpr double kBandPx = 64.0;     // side statistics within this distance of 
 constexpr double kGapPx = 8.0;
 constexpr int kMaxCandidates = 16;
 constexpr double kStridePx = 8.0;  // candidate edge search, positions along the line
+// A candidate whose coarse refinement scores under this fraction of the best one's is not
+// refined further (it cannot win: the sky and ground cues scale a score by 0.05-1).
+constexpr double kScreenFraction = 0.1;
 // Texture enters edge search and votes as kTextureGain * log(1 + texture): a smooth sky over a
 // field as bright as it differs by a factor in texture, not by a difference.
 constexpr float kTextureGain = 20.0f;
-constexpr double kFarStripPx = 96.0;
-constexpr double kNearPx = 32.0;  // ground test: the band just below a line  // sky test: the strip of the support circle farthest above       // ... and beyond this one (the boundary itself left out)
+constexpr double kFarStripPx = 96.0;  // sky test: the strip of the support circle farthest above
+constexpr double kNearPx = 32.0;      // ground test: the band just below a line (beyond kGapPx)
 
 /// Line in full-frame pixels: downward normal n = (sin phi, cos phi), points p with
 /// (p - centre) . n = rho. phi > 0 raises the right end (SPEC section 2).
@@ -1107,16 +1110,34 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   int best_c = -1;
   std::array<Sides, kMaxCandidates> cand_sides{};
   std::array<LocalEdge, kMaxCandidates> cand_edges{};
+  // Screen: every candidate gets the coarse (12 px) refinement, and its straightness x contrast
+  // there (coverage^3 x separation, the score without the sky and ground cues) decides whether
+  // it is worth the fine refinement and the side statistics.
+  std::array<Line, kMaxCandidates> screened{};
+  std::array<double, kMaxCandidates> pre_score{};
+  double best_pre = 0.0;
   for (std::size_t c = 0; c < ws.candidates_.size(); ++c) {
-    SkylineCandidate& cand = ws.candidates_[c];
+    const SkylineCandidate& cand = ws.candidates_[c];
+    pre_score[c] = -1.0;
     // Far weaker peaks are not worth refining (votes are saturated, so this is about length).
     if (cand.votes < params.min_candidate_votes * ws.candidates_[0].votes) continue;
     Line line{cand.roll_deg / kDegPerRad, cand.offset_px};
     LocalEdge le;
-    int samples = 0;
-    samples = fineEdgePoints(geo, radial, line, 12.0, params.min_step, ws, le);
+    const int samples = fineEdgePoints(geo, radial, line, 12.0, params.min_step, ws, le);
     if (ws.points_.size() >= 4) line = tukeyFit(ws.points_, ws.strengths_, geo.centre, 12.0, line, ws.weights_, 4);
-    samples = fineEdgePoints(geo, radial, line, 6.0, params.min_step, ws, le);
+    int inl = 0;
+    for (const cv::Point2d& p : ws.points_) inl += std::abs(residual(p, line, geo.centre)) < 4.0 ? 1 : 0;
+    const double cov = samples > 0 ? static_cast<double>(inl) / samples : 0.0;
+    screened[c] = line;
+    pre_score[c] = cov * cov * cov * std::min(le.separation, params.max_score_separation);
+    best_pre = std::max(best_pre, pre_score[c]);
+  }
+  for (std::size_t c = 0; c < ws.candidates_.size(); ++c) {
+    SkylineCandidate& cand = ws.candidates_[c];
+    if (pre_score[c] < 0.0 || pre_score[c] < kScreenFraction * best_pre) continue;
+    Line line = screened[c];
+    LocalEdge le;
+    const int samples = fineEdgePoints(geo, radial, line, 6.0, params.min_step, ws, le);
     if (ws.points_.size() >= 4) line = tukeyFit(ws.points_, ws.strengths_, geo.centre, 6.0, line, ws.weights_, 2);
     int inl = 0;
     double sq = 0.0;
