@@ -495,8 +495,8 @@ inline cv::v_float32x4 atanDeg4(const cv::v_float32x4& y, const cv::v_float32x4&
 /// Every coarse cell with a gradient votes for the lines through it within +-kHoughSpread degrees
 /// of the edge orientation, weighted by gradient and radial weight; grey and blueness both vote.
 /// Per row, each channel's gradient, orientation bin and vote are computed for every cell at
-/// once (vectorised); the votes are then added cell by cell, channel by channel, so every bin
-/// sums its votes in the same order as a plain loop would.
+/// once (vectorised); the votes are then added cell by cell, the channels that share an
+/// orientation bin as one vote.
 void houghVote(const SkylineParams& params, const Hough& h, bool colour, SkylineWorkspace& ws) {
   ws.hough_.assign(static_cast<std::size_t>(h.n_phi) * h.n_rho, 0.0f);
   const int cnx = ws.coarse_grey_.cols, cny = ws.coarse_grey_.rows;
@@ -579,10 +579,27 @@ void houghVote(const SkylineParams& params, const Hough& h, bool colour, Skyline
     for (int k = 0; k < h.n_phi; ++k) yc[k] = y * ws.cos_[k];
     for (int i = 1; i + 1 < cnx; ++i) {
       const float* xs = ws.hough_xs_.data() + static_cast<std::size_t>(i) * h.n_phi;
+      // Channels voting for the same orientation (an edge in grey and blueness alike) add their
+      // votes first: one pass over the five bins instead of two or three.
+      std::array<float, 3> cell_votes{};
+      std::array<int, 3> cell_bins{};
+      int n_votes = 0;
       for (int c = 0; c < n_chans; ++c) {
-        const float vote = ws.votes_[static_cast<std::size_t>(c) * cnx + i];
-        if (vote <= 0.0f) continue;
-        const int centre_bin = ws.bins_[static_cast<std::size_t>(c) * cnx + i];
+        const float v = ws.votes_[static_cast<std::size_t>(c) * cnx + i];
+        if (v <= 0.0f) continue;
+        const int b = ws.bins_[static_cast<std::size_t>(c) * cnx + i];
+        int q = 0;
+        while (q < n_votes && cell_bins[q] != b) ++q;
+        if (q == n_votes) {
+          cell_bins[n_votes] = b;
+          cell_votes[n_votes++] = v;
+        } else {
+          cell_votes[q] += v;
+        }
+      }
+      for (int c = 0; c < n_votes; ++c) {
+        const float vote = cell_votes[c];
+        const int centre_bin = cell_bins[c];
         const int k0 = std::max(0, centre_bin - kHoughSpread), k1 = std::min(h.n_phi - 1, centre_bin + kHoughSpread);
         int k = k0;
 #if CV_SIMD128
@@ -934,11 +951,12 @@ inline float sampleInput(const cv::Mat& img, double x, double y, const std::arra
   return v;
 }
 
-/// Sub-pixel edge points along `line` on the full-resolution input: every 4 px along the chord,
+/// Sub-pixel edge points along `line` on the full-resolution input: every `stride_px` along the chord,
 /// the maximum of the projection's derivative across the line within +-band_px (1-px samples,
 /// parabola through the peak). Returns positions searched.
 int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial, const Line& line,
-                   const std::array<float, 3>& coef, double band_px, double min_step, SkylineWorkspace& ws) {
+                   const std::array<float, 3>& coef, double band_px, double stride_px, double min_step,
+                   SkylineWorkspace& ws) {
   ws.points_.clear();
   ws.strengths_.clear();
   const double sp = std::sin(line.phi), cp = std::cos(line.phi);
@@ -951,7 +969,7 @@ int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial
   const double frame_rows = img.rows * geo.rs;
   const double foot_x = geo.centre.x + line.rho * sp, foot_y = geo.centre.y + line.rho * cp;
   int samples = 0;
-  for (double t = -std::floor(half / kCellPx) * kCellPx; t <= half; t += kCellPx) {
+  for (double t = -std::floor(half / stride_px) * stride_px; t <= half; t += stride_px) {
     const double px = foot_x + t * cp, py = foot_y - t * sp;
     const double wr = radial(px - geo.centre.x, py - geo.centre.y);
     if (wr <= 0.0) continue;
@@ -1233,9 +1251,12 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   // the full-resolution image: its fine-grid fit stands.
   const double colour_part = std::hypot(best_wg, best_wb);
   const Line fine_line = line;
-  constexpr std::array<double, 3> kBands{12.0, 6.0, 4.0};
+  // The wide passes pull the line onto the edge from every other position; the last one, every
+  // 4 px, is the fit.
+  constexpr std::array<double, 3> kBands{12.0, 6.0, 4.0}, kStrides{8.0, 8.0, 4.0};
   for (std::size_t pass = 0; pass < kBands.size() && colour_part > 0.7; ++pass) {
-    res.samples = fullEdgePoints(image, geo, radial, line, coef, kBands[pass], 0.5 * params.min_step, ws);
+    res.samples =
+        fullEdgePoints(image, geo, radial, line, coef, kBands[pass], kStrides[pass], 0.5 * params.min_step, ws);
     if (ws.points_.size() < 4) break;
     line = adaptiveTukeyFit(ws.points_, ws.strengths_, geo.centre, params.inlier_tolerance_px, line, ws.weights_,
                             ws.residuals_, scale_px);
