@@ -42,6 +42,10 @@ constexpr double kStridePx = 8.0;  // candidate edge search, positions along the
 // A candidate whose coarse refinement scores under this fraction of the best one's is not
 // refined further (it cannot win: the sky and ground cues scale a score by 0.05-1).
 constexpr double kScreenFraction = 0.1;
+// The full-resolution edge search runs down input columns for lines within 41 degrees of level
+// (steeper ones: along the normal, interpolated; at 45 degrees the column search was 0.7 degree off
+// on the grey known-line scene).
+constexpr double kColumnProfileCos = 0.75;
 // Texture enters edge search and votes as kTextureGain * log(1 + texture): a smooth sky over a
 // field as bright as it differs by a factor in texture, not by a difference.
 constexpr float kTextureGain = 20.0f;
@@ -951,6 +955,62 @@ inline float sampleInput(const cv::Mat& img, double x, double y, const std::arra
   return v;
 }
 
+/// Projection coef . (B, G, R) (or coef[0] x grey) of input pixel (x, row).
+inline float pixelValue(const std::uint8_t* row, int x, int channels, const std::array<float, 3>& coef) {
+  if (channels == 1) return coef[0] * static_cast<float>(row[x]);
+  const std::uint8_t* p = row + 3 * x;
+  return coef[0] * static_cast<float>(p[0]) + coef[1] * static_cast<float>(p[1]) + coef[2] * static_cast<float>(p[2]);
+}
+
+/// fullEdgePoints for a line near level (cos phi >= kColumnProfileCos): the profile is the input column
+/// through each position (pixels as they are, no interpolation), the edge's row on it found to
+/// sub-pixel by the parabola, the band widened to the same distance from the line.
+int fullEdgeColumns(const cv::Mat& img, const Geometry& geo, const Radial& radial, const Line& line,
+                    const std::array<float, 3>& coef, double band_px, double stride_px, double min_step,
+                    SkylineWorkspace& ws) {
+  const double sp = std::sin(line.phi), cp = std::cos(line.phi);
+  const double half = radial.halfChord(line.rho);
+  // Frame px along the column per px from the line is 1 / cp; input rows per frame px 1 / rs.
+  const int band = static_cast<int>(std::ceil(band_px / (cp * geo.rs)));
+  const int side = band + 2;
+  const int n_profile = 2 * side + 1;
+  std::array<float, 64> prof{}, der{};
+  if (n_profile > static_cast<int>(prof.size())) return 0;
+  const int channels = img.channels();
+  const double foot_x = geo.centre.x + line.rho * sp;
+  int samples = 0;
+  for (double t = -std::floor(half / stride_px) * stride_px; t <= half; t += stride_px) {
+    const int x = static_cast<int>(std::lround(foot_x + t * cp));
+    if (x < 0 || x >= img.cols) continue;
+    // The line's row at column x, frame then input rows.
+    const double y_line = geo.centre.y + (line.rho - (x - geo.centre.x) * sp) / cp;
+    const double wr = radial(x - geo.centre.x, y_line - geo.centre.y);
+    if (wr <= 0.0) continue;
+    const int r0 = static_cast<int>(std::lround(geo.toInputY(y_line))) - side;
+    if (r0 < 0 || r0 + n_profile > img.rows) continue;
+    ++samples;
+    const std::uint8_t* row = img.ptr<std::uint8_t>(r0);
+    for (int k = 0; k < n_profile; ++k, row += img.step[0]) prof[k] = pixelValue(row, x, channels, coef);
+    for (int k = 1; k + 1 < n_profile; ++k) der[k] = prof[k - 1] - prof[k + 1];  // above minus below, 2 rows
+    int best_k = -1;
+    float best = 0.0f;
+    for (int k = std::max(2, side - band); k <= std::min(n_profile - 3, side + band); ++k) {
+      if (der[k] > best) {
+        best = der[k];
+        best_k = k;
+      }
+    }
+    if (best_k < 0 || best < min_step) continue;
+    const double a = der[best_k - 1], b = der[best_k], c = der[best_k + 1];
+    const double denom = a - 2.0 * b + c;
+    const double delta = denom < 0.0 ? std::clamp(0.5 * (a - c) / denom, -0.5, 0.5) : 0.0;
+    const double y_edge = (r0 + best_k + delta) * geo.rs + geo.row_offset;
+    ws.points_.emplace_back(static_cast<double>(x), y_edge);
+    ws.strengths_.push_back(best * wr);
+  }
+  return samples;
+}
+
 /// Sub-pixel edge points along `line` on the full-resolution input: every `stride_px` along the chord,
 /// the maximum of the projection's derivative across the line within +-band_px (1-px samples,
 /// parabola through the peak). Returns positions searched.
@@ -969,6 +1029,9 @@ int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial
   const double frame_rows = img.rows * geo.rs;
   const double foot_x = geo.centre.x + line.rho * sp, foot_y = geo.centre.y + line.rho * cp;
   int samples = 0;
+  if (cp >= kColumnProfileCos) {
+    return fullEdgeColumns(img, geo, radial, line, coef, band_px, stride_px, min_step, ws);
+  }
   for (double t = -std::floor(half / stride_px) * stride_px; t <= half; t += stride_px) {
     const double px = foot_x + t * cp, py = foot_y - t * sp;
     const double wr = radial(px - geo.centre.x, py - geo.centre.y);
