@@ -1122,7 +1122,10 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
 
   // Peaks: local maxima (3x3) in one pass, then the strongest with +-4 degrees / +-16 px apart.
   ws.peaks_.clear();
-  const float peak_floor = 0.05f * maxOf(ws.hough_);
+  // Peaks weaker than min_candidate_votes of the strongest are never refined, and coming after
+  // every stronger one they suppress none of those: not looked for.
+  const float peak_floor =
+      static_cast<float>(std::max(0.05, params.min_candidate_votes)) * maxOf(ws.hough_);
   for (int k = 1; k + 1 < h.n_phi; ++k) {
     const float* a = ws.hough_.data() + static_cast<std::size_t>(k - 1) * h.n_rho;
     const float* m = a + h.n_rho;
