@@ -16,13 +16,15 @@ namespace monoalt::vision {
 ///    on a 4-px grid; on an 8-px grid every gradient votes for lines within +-2 degrees of its
 ///    orientation (Hough, saturated votes so length counts more than contrast).
 /// 2. Each of the strongest peaks is refined on the 4-px grid in the projection of its own local
-///    contrast (so a treeline darker than the sky above and the water below is located), and
+///    contrast (so a treeline darker than the sky above and the water below is located); those
+///    whose first refinement is straight and contrasted enough are refined again and
 ///    scored: coverage of the support chord cubed x local separation x sky cues above
 ///    (brighter, bluer, smoother) x a ground cue below (rougher than the sky far above). Of
 ///    nearly as good, nearly parallel candidates the uppermost wins if its edge is not much
 ///    fainter: the horizon over a guard rail.
 /// 3. The winner is refitted to sub-pixel edge points of the full-resolution image (derivative
-///    peak along the normal, parabola) by Tukey IRLS with a MAD scale.
+///    peak down the input column, or along the normal for a line steeper than 41 degrees;
+///    parabola) by Tukey IRLS with a MAD scale.
 /// 4. Valid only with enough coverage and separation, not dark, and a smooth strip (sky) at the
 ///    top of the support circle, smooth more often than the part below the line.
 /// Evidence is weighted by distance from the image centre only (`support_radius_px`), so the
