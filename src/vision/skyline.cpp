@@ -39,11 +39,18 @@ constexpr double kBandPx = 64.0;     // side statistics within this distance of 
 constexpr double kGapPx = 8.0;
 constexpr int kMaxCandidates = 16;
 constexpr double kStridePx = 8.0;  // candidate edge search, positions along the line
+// A candidate whose coarse refinement scores under this fraction of the best one's is not
+// refined further (it cannot win: the sky and ground cues scale a score by 0.05-1).
+constexpr double kScreenFraction = 0.1;
+// The full-resolution edge search runs down input columns for lines within 41 degrees of level
+// (steeper ones: along the normal, interpolated; at 45 degrees the column search was 0.7 degree off
+// on the grey known-line scene).
+constexpr double kColumnProfileCos = 0.75;
 // Texture enters edge search and votes as kTextureGain * log(1 + texture): a smooth sky over a
 // field as bright as it differs by a factor in texture, not by a difference.
 constexpr float kTextureGain = 20.0f;
-constexpr double kFarStripPx = 96.0;
-constexpr double kNearPx = 32.0;  // ground test: the band just below a line  // sky test: the strip of the support circle farthest above       // ... and beyond this one (the boundary itself left out)
+constexpr double kFarStripPx = 96.0;  // sky test: the strip of the support circle farthest above
+constexpr double kNearPx = 32.0;      // ground test: the band just below a line (beyond kGapPx)
 
 /// Line in full-frame pixels: downward normal n = (sin phi, cos phi), points p with
 /// (p - centre) . n = rho. phi > 0 raises the right end (SPEC section 2).
@@ -492,8 +499,8 @@ inline cv::v_float32x4 atanDeg4(const cv::v_float32x4& y, const cv::v_float32x4&
 /// Every coarse cell with a gradient votes for the lines through it within +-kHoughSpread degrees
 /// of the edge orientation, weighted by gradient and radial weight; grey and blueness both vote.
 /// Per row, each channel's gradient, orientation bin and vote are computed for every cell at
-/// once (vectorised); the votes are then added cell by cell, channel by channel, so every bin
-/// sums its votes in the same order as a plain loop would.
+/// once (vectorised); the votes are then added cell by cell, the channels that share an
+/// orientation bin as one vote.
 void houghVote(const SkylineParams& params, const Hough& h, bool colour, SkylineWorkspace& ws) {
   ws.hough_.assign(static_cast<std::size_t>(h.n_phi) * h.n_rho, 0.0f);
   const int cnx = ws.coarse_grey_.cols, cny = ws.coarse_grey_.rows;
@@ -576,10 +583,27 @@ void houghVote(const SkylineParams& params, const Hough& h, bool colour, Skyline
     for (int k = 0; k < h.n_phi; ++k) yc[k] = y * ws.cos_[k];
     for (int i = 1; i + 1 < cnx; ++i) {
       const float* xs = ws.hough_xs_.data() + static_cast<std::size_t>(i) * h.n_phi;
+      // Channels voting for the same orientation (an edge in grey and blueness alike) add their
+      // votes first: one pass over the five bins instead of two or three.
+      std::array<float, 3> cell_votes{};
+      std::array<int, 3> cell_bins{};
+      int n_votes = 0;
       for (int c = 0; c < n_chans; ++c) {
-        const float vote = ws.votes_[static_cast<std::size_t>(c) * cnx + i];
-        if (vote <= 0.0f) continue;
-        const int centre_bin = ws.bins_[static_cast<std::size_t>(c) * cnx + i];
+        const float v = ws.votes_[static_cast<std::size_t>(c) * cnx + i];
+        if (v <= 0.0f) continue;
+        const int b = ws.bins_[static_cast<std::size_t>(c) * cnx + i];
+        int q = 0;
+        while (q < n_votes && cell_bins[q] != b) ++q;
+        if (q == n_votes) {
+          cell_bins[n_votes] = b;
+          cell_votes[n_votes++] = v;
+        } else {
+          cell_votes[q] += v;
+        }
+      }
+      for (int c = 0; c < n_votes; ++c) {
+        const float vote = cell_votes[c];
+        const int centre_bin = cell_bins[c];
         const int k0 = std::max(0, centre_bin - kHoughSpread), k1 = std::min(h.n_phi - 1, centre_bin + kHoughSpread);
         int k = k0;
 #if CV_SIMD128
@@ -931,11 +955,68 @@ inline float sampleInput(const cv::Mat& img, double x, double y, const std::arra
   return v;
 }
 
-/// Sub-pixel edge points along `line` on the full-resolution input: every 4 px along the chord,
+/// Projection coef . (B, G, R) (or coef[0] x grey) of input pixel (x, row).
+inline float pixelValue(const std::uint8_t* row, int x, int channels, const std::array<float, 3>& coef) {
+  if (channels == 1) return coef[0] * static_cast<float>(row[x]);
+  const std::uint8_t* p = row + 3 * x;
+  return coef[0] * static_cast<float>(p[0]) + coef[1] * static_cast<float>(p[1]) + coef[2] * static_cast<float>(p[2]);
+}
+
+/// fullEdgePoints for a line near level (cos phi >= kColumnProfileCos): the profile is the input column
+/// through each position (pixels as they are, no interpolation), the edge's row on it found to
+/// sub-pixel by the parabola, the band widened to the same distance from the line.
+int fullEdgeColumns(const cv::Mat& img, const Geometry& geo, const Radial& radial, const Line& line,
+                    const std::array<float, 3>& coef, double band_px, double stride_px, double min_step,
+                    SkylineWorkspace& ws) {
+  const double sp = std::sin(line.phi), cp = std::cos(line.phi);
+  const double half = radial.halfChord(line.rho);
+  // Frame px along the column per px from the line is 1 / cp; input rows per frame px 1 / rs.
+  const int band = static_cast<int>(std::ceil(band_px / (cp * geo.rs)));
+  const int side = band + 2;
+  const int n_profile = 2 * side + 1;
+  std::array<float, 64> prof{}, der{};
+  if (n_profile > static_cast<int>(prof.size())) return 0;
+  const int channels = img.channels();
+  const double foot_x = geo.centre.x + line.rho * sp;
+  int samples = 0;
+  for (double t = -std::floor(half / stride_px) * stride_px; t <= half; t += stride_px) {
+    const int x = static_cast<int>(std::lround(foot_x + t * cp));
+    if (x < 0 || x >= img.cols) continue;
+    // The line's row at column x, frame then input rows.
+    const double y_line = geo.centre.y + (line.rho - (x - geo.centre.x) * sp) / cp;
+    const double wr = radial(x - geo.centre.x, y_line - geo.centre.y);
+    if (wr <= 0.0) continue;
+    const int r0 = static_cast<int>(std::lround(geo.toInputY(y_line))) - side;
+    if (r0 < 0 || r0 + n_profile > img.rows) continue;
+    ++samples;
+    const std::uint8_t* row = img.ptr<std::uint8_t>(r0);
+    for (int k = 0; k < n_profile; ++k, row += img.step[0]) prof[k] = pixelValue(row, x, channels, coef);
+    for (int k = 1; k + 1 < n_profile; ++k) der[k] = prof[k - 1] - prof[k + 1];  // above minus below, 2 rows
+    int best_k = -1;
+    float best = 0.0f;
+    for (int k = std::max(2, side - band); k <= std::min(n_profile - 3, side + band); ++k) {
+      if (der[k] > best) {
+        best = der[k];
+        best_k = k;
+      }
+    }
+    if (best_k < 0 || best < min_step) continue;
+    const double a = der[best_k - 1], b = der[best_k], c = der[best_k + 1];
+    const double denom = a - 2.0 * b + c;
+    const double delta = denom < 0.0 ? std::clamp(0.5 * (a - c) / denom, -0.5, 0.5) : 0.0;
+    const double y_edge = (r0 + best_k + delta) * geo.rs + geo.row_offset;
+    ws.points_.emplace_back(static_cast<double>(x), y_edge);
+    ws.strengths_.push_back(best * wr);
+  }
+  return samples;
+}
+
+/// Sub-pixel edge points along `line` on the full-resolution input: every `stride_px` along the chord,
 /// the maximum of the projection's derivative across the line within +-band_px (1-px samples,
 /// parabola through the peak). Returns positions searched.
 int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial, const Line& line,
-                   const std::array<float, 3>& coef, double band_px, double min_step, SkylineWorkspace& ws) {
+                   const std::array<float, 3>& coef, double band_px, double stride_px, double min_step,
+                   SkylineWorkspace& ws) {
   ws.points_.clear();
   ws.strengths_.clear();
   const double sp = std::sin(line.phi), cp = std::cos(line.phi);
@@ -948,7 +1029,10 @@ int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial
   const double frame_rows = img.rows * geo.rs;
   const double foot_x = geo.centre.x + line.rho * sp, foot_y = geo.centre.y + line.rho * cp;
   int samples = 0;
-  for (double t = -std::floor(half / kCellPx) * kCellPx; t <= half; t += kCellPx) {
+  if (cp >= kColumnProfileCos) {
+    return fullEdgeColumns(img, geo, radial, line, coef, band_px, stride_px, min_step, ws);
+  }
+  for (double t = -std::floor(half / stride_px) * stride_px; t <= half; t += stride_px) {
     const double px = foot_x + t * cp, py = foot_y - t * sp;
     const double wr = radial(px - geo.centre.x, py - geo.centre.y);
     if (wr <= 0.0) continue;
@@ -1038,7 +1122,10 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
 
   // Peaks: local maxima (3x3) in one pass, then the strongest with +-4 degrees / +-16 px apart.
   ws.peaks_.clear();
-  const float peak_floor = 0.05f * maxOf(ws.hough_);
+  // Peaks weaker than min_candidate_votes of the strongest are never refined, and coming after
+  // every stronger one they suppress none of those: not looked for.
+  const float peak_floor =
+      static_cast<float>(std::max(0.05, params.min_candidate_votes)) * maxOf(ws.hough_);
   for (int k = 1; k + 1 < h.n_phi; ++k) {
     const float* a = ws.hough_.data() + static_cast<std::size_t>(k - 1) * h.n_rho;
     const float* m = a + h.n_rho;
@@ -1107,16 +1194,34 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   int best_c = -1;
   std::array<Sides, kMaxCandidates> cand_sides{};
   std::array<LocalEdge, kMaxCandidates> cand_edges{};
+  // Screen: every candidate gets the coarse (12 px) refinement, and its straightness x contrast
+  // there (coverage^3 x separation, the score without the sky and ground cues) decides whether
+  // it is worth the fine refinement and the side statistics.
+  std::array<Line, kMaxCandidates> screened{};
+  std::array<double, kMaxCandidates> pre_score{};
+  double best_pre = 0.0;
   for (std::size_t c = 0; c < ws.candidates_.size(); ++c) {
-    SkylineCandidate& cand = ws.candidates_[c];
+    const SkylineCandidate& cand = ws.candidates_[c];
+    pre_score[c] = -1.0;
     // Far weaker peaks are not worth refining (votes are saturated, so this is about length).
     if (cand.votes < params.min_candidate_votes * ws.candidates_[0].votes) continue;
     Line line{cand.roll_deg / kDegPerRad, cand.offset_px};
     LocalEdge le;
-    int samples = 0;
-    samples = fineEdgePoints(geo, radial, line, 12.0, params.min_step, ws, le);
+    const int samples = fineEdgePoints(geo, radial, line, 12.0, params.min_step, ws, le);
     if (ws.points_.size() >= 4) line = tukeyFit(ws.points_, ws.strengths_, geo.centre, 12.0, line, ws.weights_, 4);
-    samples = fineEdgePoints(geo, radial, line, 6.0, params.min_step, ws, le);
+    int inl = 0;
+    for (const cv::Point2d& p : ws.points_) inl += std::abs(residual(p, line, geo.centre)) < 4.0 ? 1 : 0;
+    const double cov = samples > 0 ? static_cast<double>(inl) / samples : 0.0;
+    screened[c] = line;
+    pre_score[c] = cov * cov * cov * std::min(le.separation, params.max_score_separation);
+    best_pre = std::max(best_pre, pre_score[c]);
+  }
+  for (std::size_t c = 0; c < ws.candidates_.size(); ++c) {
+    SkylineCandidate& cand = ws.candidates_[c];
+    if (pre_score[c] < 0.0 || pre_score[c] < kScreenFraction * best_pre) continue;
+    Line line = screened[c];
+    LocalEdge le;
+    const int samples = fineEdgePoints(geo, radial, line, 6.0, params.min_step, ws, le);
     if (ws.points_.size() >= 4) line = tukeyFit(ws.points_, ws.strengths_, geo.centre, 6.0, line, ws.weights_, 2);
     int inl = 0;
     double sq = 0.0;
@@ -1212,9 +1317,12 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   // the full-resolution image: its fine-grid fit stands.
   const double colour_part = std::hypot(best_wg, best_wb);
   const Line fine_line = line;
-  constexpr std::array<double, 3> kBands{12.0, 6.0, 4.0};
+  // The wide passes pull the line onto the edge from every other position; the last one, every
+  // 4 px, is the fit.
+  constexpr std::array<double, 3> kBands{12.0, 6.0, 4.0}, kStrides{8.0, 8.0, 4.0};
   for (std::size_t pass = 0; pass < kBands.size() && colour_part > 0.7; ++pass) {
-    res.samples = fullEdgePoints(image, geo, radial, line, coef, kBands[pass], 0.5 * params.min_step, ws);
+    res.samples =
+        fullEdgePoints(image, geo, radial, line, coef, kBands[pass], kStrides[pass], 0.5 * params.min_step, ws);
     if (ws.points_.size() < 4) break;
     line = adaptiveTukeyFit(ws.points_, ws.strengths_, geo.centre, params.inlier_tolerance_px, line, ws.weights_,
                             ws.residuals_, scale_px);
