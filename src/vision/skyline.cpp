@@ -7,6 +7,7 @@
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <span>
 
 #include <opencv2/core/hal/hal.hpp>
@@ -795,6 +796,32 @@ struct LocalEdge {
   double g_a = 0, g_b = 0, b_a = 0, b_b = 0, t_a = 0, t_b = 0;  // local side means
 };
 
+/// The strongest positive step d[k] for k in [lo, hi] (the first of equals) if it is at least
+/// `min_step`, with the vertex of the parabola through it and its two neighbours as a sub-sample
+/// offset in [-0.5, 0.5] (0 where the three do not make a peak).
+template <typename T>
+struct ProfileStep {
+  int k = -1;
+  T strength = 0;
+  double offset = 0.0;
+};
+
+template <typename T>
+std::optional<ProfileStep<T>> strongestStep(const std::array<T, 64>& d, int lo, int hi, double min_step) {
+  ProfileStep<T> e;
+  for (int k = lo; k <= hi; ++k) {
+    if (d[k] > e.strength) {
+      e.strength = d[k];
+      e.k = k;
+    }
+  }
+  if (e.k < 0 || e.strength < min_step) return std::nullopt;
+  const double a = d[e.k - 1], b = d[e.k], c = d[e.k + 1];
+  const double denom = a - 2.0 * b + c;
+  e.offset = denom < 0.0 ? std::clamp(0.5 * (a - c) / denom, -0.5, 0.5) : 0.0;
+  return e;
+}
+
 int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, double band_px, double min_step,
                    SkylineWorkspace& ws, LocalEdge& le) {
   double& wg = le.wg;
@@ -886,22 +913,12 @@ int fineEdgePoints(const Geometry& geo, const Radial& radial, const Line& line, 
     }
     // Step between samples k-1 and k, two either side; the side above positive.
     for (int k = 2; k + 1 < n_profile; ++k) step[k] = 0.5f * ((prof[k - 1] + prof[k - 2]) - (prof[k] + prof[k + 1]));
-    int best_k = -1;
-    float best = 0.0f;
-    for (int k = std::max(3, side - band); k <= std::min(n_profile - 3, side + band); ++k) {
-      if (step[k] > best) {
-        best = step[k];
-        best_k = k;
-      }
-    }
-    if (best_k < 0 || best < min_step) continue;
-    const double a = step[best_k - 1], b = step[best_k], c = step[best_k + 1];
-    const double denom = a - 2.0 * b + c;
-    const double delta = denom < 0.0 ? std::clamp(0.5 * (a - c) / denom, -0.5, 0.5) : 0.0;
-    const double s_edge = (best_k - side - 0.5 + delta) * kCellPx;
+    const auto e = strongestStep(step, std::max(3, side - band), std::min(n_profile - 3, side + band), min_step);
+    if (!e) continue;
+    const double s_edge = (e->k - side - 0.5 + e->offset) * kCellPx;
     const cv::Point3d& f = ws.foot_[q];
     ws.points_.emplace_back(f.x + s_edge * sp, f.y + s_edge * cp);
-    ws.strengths_.push_back(best * f.z);
+    ws.strengths_.push_back(e->strength * f.z);
   }
   separation = contrast / std::sqrt(var_sum / std::max(var_n, 1e-9) + 1.0);
   return samples;
@@ -992,21 +1009,11 @@ int fullEdgeColumns(const cv::Mat& img, const Geometry& geo, const Radial& radia
     const std::uint8_t* row = img.ptr<std::uint8_t>(r0);
     for (int k = 0; k < n_profile; ++k, row += img.step[0]) prof[k] = pixelValue(row, x, channels, coef);
     for (int k = 1; k + 1 < n_profile; ++k) der[k] = prof[k - 1] - prof[k + 1];  // above minus below, 2 rows
-    int best_k = -1;
-    float best = 0.0f;
-    for (int k = std::max(2, side - band); k <= std::min(n_profile - 3, side + band); ++k) {
-      if (der[k] > best) {
-        best = der[k];
-        best_k = k;
-      }
-    }
-    if (best_k < 0 || best < min_step) continue;
-    const double a = der[best_k - 1], b = der[best_k], c = der[best_k + 1];
-    const double denom = a - 2.0 * b + c;
-    const double delta = denom < 0.0 ? std::clamp(0.5 * (a - c) / denom, -0.5, 0.5) : 0.0;
-    const double y_edge = (r0 + best_k + delta) * geo.rs + geo.row_offset;
+    const auto e = strongestStep(der, std::max(2, side - band), std::min(n_profile - 3, side + band), min_step);
+    if (!e) continue;
+    const double y_edge = (r0 + e->k + e->offset) * geo.rs + geo.row_offset;
     ws.points_.emplace_back(static_cast<double>(x), y_edge);
-    ws.strengths_.push_back(best * wr);
+    ws.strengths_.push_back(e->strength * wr);
   }
   return samples;
 }
@@ -1048,21 +1055,11 @@ int fullEdgePoints(const cv::Mat& img, const Geometry& geo, const Radial& radial
       prof[k] = sampleInput(img, x, geo.toInputY(y), coef);
     }
     for (int k = 1; k + 1 < n_profile; ++k) der[k] = prof[k - 1] - prof[k + 1];  // above minus below, over 2 px
-    int best_k = -1;
-    double best = 0.0;
-    for (int k = std::max(2, side - band); k <= std::min(n_profile - 3, side + band); ++k) {
-      if (der[k] > best) {
-        best = der[k];
-        best_k = k;
-      }
-    }
-    if (best_k < 0 || best < min_step) continue;
-    const double a = der[best_k - 1], b = der[best_k], c = der[best_k + 1];
-    const double denom = a - 2.0 * b + c;
-    const double delta = denom < 0.0 ? std::clamp(0.5 * (a - c) / denom, -0.5, 0.5) : 0.0;
-    const double s_edge = best_k - side + delta;
+    const auto e = strongestStep(der, std::max(2, side - band), std::min(n_profile - 3, side + band), min_step);
+    if (!e) continue;
+    const double s_edge = e->k - side + e->offset;
     ws.points_.emplace_back(px + s_edge * sp, py + s_edge * cp);
-    ws.strengths_.push_back(best * wr);
+    ws.strengths_.push_back(e->strength * wr);
   }
   return samples;
 }

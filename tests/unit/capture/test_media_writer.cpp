@@ -12,11 +12,14 @@
 
 #include "monoalt/capture/frame_source.hpp"
 #include "monoalt/capture/media_writer.hpp"
+#include "opencv_frames.hpp"
 #include "support/process.hpp"
 #include "support/test_data.hpp"
 
 namespace monoalt::capture {
 namespace {
+
+using monoalt::test::openCvFrames;
 
 constexpr double kFps = 30000.0 / 1001.0;
 
@@ -34,14 +37,6 @@ std::vector<cv::Mat> flightFrames(int count, cv::Size size, bool colour) {
       frames.push_back(grey);
     }
   }
-  return frames;
-}
-
-std::vector<cv::Mat> openCvFrames(const std::string& video) {
-  cv::VideoCapture cap(video, cv::CAP_FFMPEG);
-  EXPECT_TRUE(cap.isOpened()) << video;
-  std::vector<cv::Mat> frames;
-  for (cv::Mat f; cap.read(f) && !f.empty();) frames.push_back(f.clone());
   return frames;
 }
 

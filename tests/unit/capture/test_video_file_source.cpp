@@ -10,11 +10,14 @@
 #include <opencv2/videoio.hpp>
 
 #include "monoalt/capture/frame_source.hpp"
+#include "opencv_frames.hpp"
 #include "support/process.hpp"
 #include "support/test_data.hpp"
 
 namespace monoalt::capture {
 namespace {
+
+using monoalt::test::openCvFrames;
 
 namespace fs = std::filesystem;
 
@@ -24,15 +27,6 @@ std::string framesCsv(const std::string& path, int frames) {
   out << "frame,utc\n";
   for (int i = 0; i < frames; ++i) out << i << "," << 1000.0 + i / 30.0 << "\n";
   return path;
-}
-
-/// Every frame cv::VideoCapture (FFmpeg backend) reads from the file.
-std::vector<cv::Mat> openCvFrames(const std::string& video) {
-  cv::VideoCapture cap(video, cv::CAP_FFMPEG);
-  EXPECT_TRUE(cap.isOpened()) << video;
-  std::vector<cv::Mat> frames;
-  for (cv::Mat f; cap.read(f) && !f.empty();) frames.push_back(f.clone());
-  return frames;
 }
 
 /// A short FFV1 video of the sample flight's first frames, in colour (bgr0) or grey (gray), as
