@@ -5,7 +5,6 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
-#include <mutex>
 #include <thread>
 #include <utility>
 
@@ -14,11 +13,11 @@
 extern "C" {
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
-#include <libavutil/log.h>
 #include <libswscale/swscale.h>
 }
 
 #include "monoalt/capture/frame_source.hpp"
+#include "ffmpeg_log.hpp"
 
 namespace monoalt::capture {
 namespace {
@@ -120,8 +119,7 @@ struct VideoFileSource::Impl {
 
   /// Opens the file; false when FFmpeg cannot read it or it has no video stream.
   bool open(const std::string& path) {
-    static std::once_flag quiet;
-    std::call_once(quiet, [] { av_log_set_level(AV_LOG_ERROR); });  // as OpenCV's FFmpeg backend
+    quietFfmpeg();
     if (avformat_open_input(&format, path.c_str(), nullptr, nullptr) < 0) return false;
     if (avformat_find_stream_info(format, nullptr) < 0) return false;
     stream = av_find_best_stream(format, AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);

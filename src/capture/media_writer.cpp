@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <mutex>
 
 #include <opencv2/imgproc.hpp>
 
@@ -16,10 +15,11 @@ extern "C" {
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
 #include <libavutil/error.h>
-#include <libavutil/log.h>
 #include <libavutil/opt.h>
 #include <libswscale/swscale.h>
 }
+
+#include "ffmpeg_log.hpp"
 
 namespace monoalt::capture {
 namespace {
@@ -30,9 +30,9 @@ std::string avError(int code) {
   return text;
 }
 
-void quietFfmpeg() {
-  static std::once_flag once;
-  std::call_once(once, [] { av_log_set_level(AV_LOG_ERROR); });  // as OpenCV's FFmpeg backend
+/// The one-line error of a file that cannot be written: what failed, then FFmpeg's reason.
+[[noreturn]] void fail(const std::string& path, const std::string& what, int code) {
+  throw MediaWriteError(path + ": " + what + (code < 0 ? ": " + avError(code) : std::string()));
 }
 
 /// Copies the first `rows` rows of `bytes` bytes each from an image into a frame plane.
@@ -78,9 +78,7 @@ struct VideoFileWriter::Impl {
     }
   }
 
-  [[noreturn]] void fail(const std::string& what, int code) const {
-    throw MediaWriteError(path + ": " + what + (code < 0 ? ": " + avError(code) : std::string()));
-  }
+  [[noreturn]] void fail(const std::string& what, int code) const { capture::fail(path, what, code); }
 
   /// Sends one frame (nullptr: flush) and writes what the encoder gives back.
   void encode(const AVFrame* frame) {
@@ -274,9 +272,7 @@ void writePng(const std::string& path, const cv::Mat& image) {
       avcodec_free_context(&codec);
     }
   } res;
-  auto fail = [&](const std::string& what, int code) {
-    throw MediaWriteError(path + ": " + what + (code < 0 ? ": " + avError(code) : std::string()));
-  };
+  auto fail = [&](const std::string& what, int code) { capture::fail(path, what, code); };
   const AVCodec* encoder = avcodec_find_encoder(AV_CODEC_ID_PNG);
   if (encoder == nullptr) fail("this FFmpeg has no PNG encoder", 0);
   res.codec = avcodec_alloc_context3(encoder);

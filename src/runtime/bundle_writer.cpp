@@ -13,23 +13,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-capture::VideoCodec captureCodec(VideoCodec c) {
-  switch (c) {
-    case VideoCodec::ffv1: return capture::VideoCodec::ffv1;
-    case VideoCodec::h264: return capture::VideoCodec::h264;
-    case VideoCodec::mjpeg: return capture::VideoCodec::mjpeg;
-  }
-  return capture::VideoCodec::ffv1;
-}
-
 void writeText(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   out << text;
   if (!out) throw std::runtime_error(path + ": cannot write");
-}
-
-capture::VideoFileWriter openVideo(const std::string& path, VideoCodec codec, double fps, cv::Size size) {
-  return capture::VideoFileWriter(path, captureCodec(codec), fps, size, true);
 }
 
 double frameRate(double t0, double t1) { return t1 > t0 ? 1.0 / (t1 - t0) : 30000.0 / 1001.0; }
@@ -52,9 +39,9 @@ void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraPara
   const sim::ForwardCameraSimulator* forward = options.forward;
   const int down_frames = sim.frameCount();
   const int total_frames = down_frames + (forward ? forward->frameCount() : 0);
-  capture::VideoFileWriter video = openVideo(options.dir + "/down.mkv", options.codec,
-                                    sim.frameCount() > 1 ? frameRate(sim.frameUtc(0), sim.frameUtc(1)) : 0.0,
-                                    {camera.width, camera.height});
+  capture::VideoFileWriter video(options.dir + "/down.mkv", options.codec,
+                                 sim.frameCount() > 1 ? frameRate(sim.frameUtc(0), sim.frameUtc(1)) : 0.0,
+                                 {camera.width, camera.height}, true);
   CsvFile frames(options.dir + "/down.csv", "frame,utc");
   CsvFile truth(options.dir + "/truth.csv",
                 "frame,utc,altitude_true_m,speed_true_mps,direction_true_deg,disparity_true_px,height_true_m,"
@@ -86,10 +73,9 @@ void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraPara
                                 camera.cx_px, camera.cy_px);
   if (forward) {
     const sim::ForwardCameraParams& fc = forward->camera();
-    capture::VideoFileWriter fwd = openVideo(options.dir + "/forward.mkv", options.codec,
-                                    forward->frameCount() > 1 ? frameRate(forward->frameUtc(0), forward->frameUtc(1))
-                                                              : 0.0,
-                                    {fc.width, fc.height});
+    capture::VideoFileWriter fwd(options.dir + "/forward.mkv", options.codec,
+                                 forward->frameCount() > 1 ? frameRate(forward->frameUtc(0), forward->frameUtc(1)) : 0.0,
+                                 {fc.width, fc.height}, true);
     CsvFile fwd_frames(options.dir + "/forward.csv", "frame,utc");
     CsvFile fwd_truth(options.dir + "/forward_truth.csv", "frame,utc,roll_true_deg,horizon_offset_true_px");
     for (int k = 0; k < forward->frameCount(); ++k) {

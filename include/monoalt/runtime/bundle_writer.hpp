@@ -5,12 +5,13 @@
 #include <functional>
 #include <string>
 
+#include "monoalt/capture/media_writer.hpp"
 #include "monoalt/sim/flight.hpp"
 #include "monoalt/sim/forward_camera.hpp"
 
 namespace monoalt::runtime {
 
-enum class VideoCodec { ffv1, h264, mjpeg };
+using capture::VideoCodec;
 
 struct BundleWriteOptions {
   std::string dir;
