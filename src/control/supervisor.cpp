@@ -42,6 +42,21 @@ ModeChange Supervisor::requestMode(Mode m, bool can_auto, const std::string& why
   return {true, {}};
 }
 
+std::string Supervisor::autoRefusal(const ControlInput& in, const AutoPreconditions& p) const {
+  if (!p.outputs_ok) return "no D/A outputs (" + p.outputs + ")";
+  if (!p.gps_fix) return "no GPS fix (gps " + p.gps_state + ")";
+  // The same freshness as the pitch law's: AUTO would at once hold pitch neutral otherwise.
+  if (!fresh(in.altitude_m, in.altitude_utc_s, in.utc_s, params_.altitude_timeout_s)) {
+    return "no valid altitude" + (p.altitude_reason.empty() ? std::string() : " (" + p.altitude_reason + ")");
+  }
+  return {};
+}
+
+ModeChange Supervisor::requestMode(Mode m, const ControlInput& in, const AutoPreconditions& p) {
+  const std::string why = m == Mode::automatic ? autoRefusal(in, p) : std::string();
+  return requestMode(m, why.empty(), why);
+}
+
 ControlOutput Supervisor::update(const ControlInput& in) const {
   ControlOutput out;
   out.utc_s = in.utc_s;

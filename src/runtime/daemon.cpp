@@ -1,5 +1,5 @@
-// The live daemon's threads and wiring. The pure stages (DownwardPipeline, ForwardPipeline,
-// Supervisor) are the ones replay runs; this file only moves data between them and the devices.
+// The live daemon's threads and wiring: the devices' loops around one FlightSession, the same
+// one replay drives; this file only moves data between it and the devices.
 #include "monoalt/runtime/daemon.hpp"
 
 #include <algorithm>
@@ -18,7 +18,6 @@
 
 #include <spdlog/spdlog.h>
 
-#include "monoalt/altitude/calibration_table.hpp"
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/capture/realtime_source.hpp"
 #include "monoalt/capture/v4l2_source.hpp"
@@ -27,7 +26,8 @@
 #include "monoalt/gpsd/gpsd_client.hpp"
 #include "monoalt/runtime/control_socket.hpp"
 #include "monoalt/runtime/daemon_queues.hpp"
-#include "monoalt/runtime/downward_pipeline.hpp"
+#include "monoalt/runtime/parts_pool.hpp"
+#include "monoalt/session/flight_session.hpp"
 #include "monoalt/runtime/recorder.hpp"
 #include "monoalt/vision/field.hpp"
 
@@ -43,10 +43,6 @@ constexpr std::size_t kFrameQueueDepth = 4;
 constexpr double kReopen_s = 1.0;
 // The control loop writes at least this often (failsafes act between frames too).
 constexpr auto kControlTick = std::chrono::milliseconds(20);
-// GPS fixes the speed estimator is rebuilt from. Longer than any test flight, so live and replay
-// see the same fixes; on long flights the fused filter has long converged.
-// TODO(issue 4): an incremental GroundSpeedEstimator would make this window unnecessary.
-constexpr double kSpeedHistory_s = 120.0;
 constexpr std::size_t kLatencySamples = 20000;
 
 double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
@@ -170,7 +166,9 @@ std::string formatStatus(const DaemonStatus& s) {
   return o.str();
 }
 
-struct Daemon::Impl {
+/// The daemon's state: the session under one lock (`mutex`), the devices' threads around it.
+/// Lock order: mutex, then a StreamState's or the Alarms' own (never the other way).
+struct Daemon::Impl final : session::SessionListener {
   DaemonOptions options;
   const Settings& settings() const { return options.settings; }
   std::shared_ptr<capture::PlaybackClock> playback;  // file sources: the session runs on recorded time
@@ -182,52 +180,69 @@ struct Daemon::Impl {
   std::vector<std::jthread> threads;
   std::atomic<bool> started{false}, stopped{false};
 
-  // D/A
-  mutable std::mutex dac_mutex;
-  std::unique_ptr<dac::AnalogSink> sink;
-  std::string dac_text;
-
-  // GPS
-  LatestSlot<std::shared_ptr<const gps::GroundSpeedEstimator>> speed_slot;
-  mutable std::mutex gps_mutex;
-  std::string gps_state = "connecting";
-  bool gps_has_fix = false;
-  double gps_speed_mps = core::kNaN;
-  std::size_t gps_fixes = 0;
-
-  // Results and control
-  mutable std::mutex state_mutex;
-  std::condition_variable_any wake;
+  // Everything below is guarded by `mutex`, but `sink`, which only the control thread uses
+  // (start() and stop() run when it does not).
+  mutable std::mutex mutex;
+  std::condition_variable_any wake;  ///< a result to write, or a mode change
+  std::unique_ptr<session::FlightSession> session;
   bool new_result = false;
+  std::deque<Clock::time_point> down_arrivals;  ///< of downward frames given to the session, not yet measured
+  Clock::time_point forward_arrival;            ///< of the forward frame being measured
   std::vector<std::pair<StreamState*, Clock::time_point>> pending_latency;
-  control::Supervisor supervisor{control::SupervisorParams{}};
-  control::ControlInput input;
-  control::ControlOutput output;
-  std::string altitude_reason;
   std::string fatal;
-
-  // Skyline attitude for the downward pipeline's compensation (issue 6).
-  mutable std::mutex attitude_mutex;
-  std::condition_variable_any attitude_arrived;
-  vision::AttitudeHistory attitude{options.settings.attitude.smoothing};
-
-  // View
-  mutable std::mutex view_mutex;
+  bool dac_ok = false;
+  std::string dac_text;
   ViewState view;
+  std::unique_ptr<dac::AnalogSink> sink;
 
   double now() const { return playback ? playback->nowUtc() : systemUtc(); }
 
   void fail(const std::string& what) {
-    std::lock_guard lock(state_mutex);
+    std::lock_guard lock(mutex);
     if (fatal.empty()) fatal = what;
     spdlog::critical("{}", what);
   }
 
-  // ---- D/A -------------------------------------------------------------------------------
+  // ---- session results (called by the session, with `mutex` held) -------------------------
+  void altitudeMeasured(const core::Frame& frame, const altitude::AltitudeSample& s,
+                        const vision::MotionField& motion) override {
+    Clock::time_point arrival = Clock::now();
+    if (!down_arrivals.empty()) {
+      arrival = down_arrivals.front();
+      down_arrivals.pop_front();
+    }
+    resultReady(down, arrival);
+    if (recorder) recorder->pushAltitude(frame.index, s);
+    if (options.keep_view_frames) {
+      view.down = frame;
+      view.motion = motion;
+      view.has_motion = frame.index > 0;
+      view.down_row_scale = vision::rowScale(settings().motion.field);
+    }
+  }
+
+  void skylineMeasured(const core::Frame& frame, const session::SkylineSample& s) override {
+    resultReady(forward, forward_arrival);
+    if (recorder) recorder->pushSkyline(s);
+    if (options.keep_view_frames) {
+      view.forward = frame;
+      view.skyline = s;
+      view.has_skyline = true;
+      view.forward_principal_point_px = settings().forward.principal_point_px;
+    }
+  }
+
+  void resultReady(StreamState& st, Clock::time_point arrival) {
+    pending_latency.emplace_back(&st, arrival);
+    new_result = true;
+    wake.notify_all();
+  }
+
+  // ---- D/A (control thread) ----------------------------------------------------------------
   void openDac() {
     const Settings::LiveSettings& l = settings().live;
-    std::unique_ptr<dac::AnalogSink> s;
     try {
+      std::unique_ptr<dac::AnalogSink> s;
       if (l.dac_kind == "csv") {
         if (l.dac_csv_path.empty()) throw dac::DacError("dac.csv_path: required with dac.kind: csv");
         s = std::make_unique<dac::CsvAnalogSink>(l.dac_csv_path);
@@ -235,23 +250,22 @@ struct Daemon::Impl {
         s = std::make_unique<dac::ComediAnalogSink>(dac::ComediParams{l.dac_device, l.pitch_channel, l.roll_channel});
       }
       s->write(now(), control::Mode::manual, control::kNeutral_v, control::kNeutral_v);
-      std::lock_guard lock(dac_mutex);
-      dac_text = s->describe();
+      setDac(true, s->describe());
       sink = std::move(s);
       alarms.clear("dac", now());
     } catch (const dac::DacError& e) {
-      std::lock_guard lock(dac_mutex);
-      dac_text = e.what();
+      setDac(false, e.what());
       alarms.raise("dac", e.what(), now());
     }
   }
 
-  bool dacOk() const {
-    std::lock_guard lock(dac_mutex);
-    return sink != nullptr;
+  void setDac(bool ok, const std::string& text) {
+    std::lock_guard lock(mutex);
+    dac_ok = ok;
+    dac_text = text;
   }
 
-  // ---- capture ---------------------------------------------------------------------------
+  // ---- capture -----------------------------------------------------------------------------
   std::unique_ptr<capture::FrameSource> openSource(StreamState& st, const std::stop_token& stop) {
     const auto& c = st.config;
     if (c.source == "file") {
@@ -269,6 +283,34 @@ struct Daemon::Impl {
     return src;
   }
 
+  /// Reads one opened source until it ends (true) or stops; a fault propagates.
+  bool readSource(StreamState& st, capture::FrameSource& source, double& last_utc, std::size_t& stale,
+                  const std::stop_token& stop) {
+    const std::string key = st.name + " camera";
+    for (;;) {
+      core::Frame frame;  // a fresh image per frame: queue, recorder and view share it
+      if (!source.next(frame)) return !stop.stop_requested();
+      if (!(frame.utc_s > last_utc)) {
+        if (stale++ == 0) {
+          spdlog::warn("{}: frame {} at utc {:.6f} is not after the last one ({:.6f}): skipped", st.name, frame.index,
+                       frame.utc_s, last_utc);
+        }
+        continue;
+      }
+      last_utc = frame.utc_s;
+      const auto arrival = Clock::now();
+      st.arrived(arrival);
+      alarms.clear(key, frame.utc_s);
+      if (recorder) recorder->pushFrame(st.name, frame, st.name == "down");
+      const std::uint64_t drops_before = st.queue.dropped();
+      st.queue.push({frame, arrival});
+      if (st.queue.dropped() != drops_before) {
+        spdlog::warn("{}: pipeline behind, oldest queued frame dropped (at frame {}, utc {:.6f})", st.name,
+                     frame.index, frame.utc_s);
+      }
+    }
+  }
+
   void captureLoop(StreamState& st, const std::stop_token& stop) {
     const std::string key = st.name + " camera";
     // Across reopens: a stream's times only move on (a file source reopened after a fault starts
@@ -283,35 +325,14 @@ struct Daemon::Impl {
           std::lock_guard lock(st.mutex);
           st.source = source->describe();
         }
-        for (;;) {
-          core::Frame frame;  // a fresh image per frame: queue, recorder and view share it
-          if (!source->next(frame)) break;
-          if (!(frame.utc_s > last_utc)) {
-            if (stale++ == 0) {
-              spdlog::warn("{}: frame {} at utc {:.6f} is not after the last one ({:.6f}): skipped", st.name,
-                           frame.index, frame.utc_s, last_utc);
-            }
-            continue;
-          }
-          last_utc = frame.utc_s;
-          const auto arrival = Clock::now();
-          st.arrived(arrival);
-          alarms.clear(key, frame.utc_s);
-          if (recorder) recorder->pushFrame(st.name, frame, st.name == "down");
-          const std::uint64_t drops_before = st.queue.dropped();
-          st.queue.push({frame, arrival});
-          if (st.queue.dropped() != drops_before) {
-            spdlog::warn("{}: pipeline behind, oldest queued frame dropped (at frame {}, utc {:.6f})", st.name,
-                         frame.index, frame.utc_s);
-          }
-        }
-        if (stop.stop_requested()) return;
+        if (!readSource(st, *source, last_utc, stale, stop)) return;
         // A file source's regular end: the flight is over, the camera stays silent.
         {
           std::lock_guard lock(st.mutex);
           st.ended = true;
           st.up = false;
         }
+        st.queue.close();
         alarms.raise(key, source->describe() + ": end of the recorded video", now());
         return;
       } catch (const capture::CaptureError& e) {
@@ -329,188 +350,75 @@ struct Daemon::Impl {
     }
   }
 
-  // ---- pipelines -------------------------------------------------------------------------
-  void resultReady(StreamState& st, Clock::time_point arrival) {
-    std::lock_guard lock(state_mutex);
-    pending_latency.emplace_back(&st, arrival);
-    new_result = true;
-    wake.notify_all();
-  }
-
+  // ---- pipelines: frames into the session ---------------------------------------------------
   void downLoop(const std::stop_token& stop) {
-    altitude::CalibrationTable calibration;
-    if (!settings().calibration_table_path.empty()) {
-      std::ifstream in(settings().calibration_table_path);
-      std::stringstream ss;
-      ss << in.rdbuf();
-      if (!in) {
-        fail(settings().calibration_table_path + ": cannot read calibration table (down.calibration_table)");
-        return;
-      }
-      calibration = altitude::CalibrationTable::parseCsv(ss.str(), settings().calibration_table_path);
-    }
-    DownwardPipeline pipeline(settings(), gps::GroundSpeedEstimator({}, settings().speed), std::move(calibration));
-    std::uint64_t speed_version = 0;
-    const int row_scale = vision::rowScale(settings().motion.field);
-    const bool vertical = settings().attitude.control_height == AttitudeSettings::ControlHeight::vertical;
-    // With compensation, a frame waits for the skyline fixes up to attitudeLag() after its field
-    // (the forward frame after it comes within one frame period) but never longer than this.
-    const double wait_s = forward.enabled ? pipeline.attitudeLag() + 0.1 : 0.0;
-    vision::AttitudeHistory snapshot(settings().attitude.smoothing);
     while (auto item = down.queue.pop(stop)) {
-      auto [estimator, version] = speed_slot.load();
-      if (version != speed_version && estimator) {
-        pipeline.setSpeed(*estimator);
-        speed_version = version;
-      }
-      const vision::AttitudeHistory* history = nullptr;
-      if (wait_s > 0.0) {
-        const double field_utc = pipeline.fieldTime(item->frame.utc_s);
-        std::unique_lock lock(attitude_mutex);
-        attitude_arrived.wait_for(lock, stop, std::chrono::duration<double>(wait_s),
-                                  [&] {
-                                    // No wait while the skyline is not working (no fix lately).
-                                    return attitude.settled(field_utc) || attitude.fixesNear(field_utc, 0.5) == 0;
-                                  });
-        snapshot = attitude;
-        history = &snapshot;
-      }
-      const altitude::AltitudeSample s = pipeline.process(item->frame, history);
-      {
-        std::lock_guard lock(state_mutex);
-        if (s.valid) {
-          input.altitude_m = vertical ? s.height_m : s.altitude_m;
-          input.altitude_utc_s = s.utc_s;
-          altitude_reason.clear();
-        } else {
-          altitude_reason = s.reason;
-        }
-      }
-      resultReady(down, item->arrival);
-      if (recorder) recorder->pushAltitude(item->frame.index, s);
-      if (options.keep_view_frames) {
-        std::lock_guard lock(view_mutex);
-        view.down = item->frame;
-        view.motion = pipeline.motion();
-        view.has_motion = item->frame.index > 0;
-        view.down_row_scale = row_scale;
-      }
+      std::lock_guard lock(mutex);
+      down_arrivals.push_back(item->arrival);
+      session->onDownFrame(item->frame);
     }
   }
 
   void forwardLoop(const std::stop_token& stop) {
-    ForwardPipeline pipeline(settings());
     while (auto item = forward.queue.pop(stop)) {
-      const SkylineSample s = pipeline.process(item->frame);
-      {
-        std::lock_guard lock(state_mutex);
-        if (s.result.valid) {
-          input.roll_deg = s.result.roll_deg;
-          input.roll_utc_s = s.field_utc_s;
-        }
-      }
-      if (const auto fix = skylineAttitude(s, settings().forward.focal_length_px, settings().attitude.forward_mount_pitch_deg)) {
-        std::lock_guard lock(attitude_mutex);
-        attitude.add(*fix);
-      }
-      attitude_arrived.notify_all();
-      resultReady(forward, item->arrival);
-      if (recorder) recorder->pushSkyline(s);
-      if (options.keep_view_frames) {
-        std::lock_guard lock(view_mutex);
-        view.forward = item->frame;
-        view.skyline = s;
-        view.has_skyline = true;
-        view.forward_principal_point_px = settings().forward.principal_point_px;
-      }
+      std::lock_guard lock(mutex);
+      forward_arrival = item->arrival;
+      session->onForwardFrame(item->frame);
     }
+    if (stop.stop_requested()) return;
+    // The recorded forward video ended: downward frames no longer wait for it.
+    std::lock_guard lock(mutex);
+    session->forwardEnded();
   }
 
-  // ---- GPS -------------------------------------------------------------------------------
-  void setGpsState(const std::string& state, bool has_fix, double speed, std::size_t fixes) {
-    std::lock_guard lock(gps_mutex);
-    gps_state = state;
-    gps_has_fix = has_fix;
-    gps_speed_mps = speed;
-    gps_fixes = fixes;
-  }
-
+  // ---- GPS -----------------------------------------------------------------------------------
   void gpsLoop(const std::stop_token& stop) {
     gpsd::GpsdClient client({settings().gps_host, settings().gps_port, 0.5});
-    std::vector<core::GpsFix> history;
     auto last_fix = Clock::now();
-    bool usable = false;  // the published estimator holds fixes
-    const auto empty = std::make_shared<const gps::GroundSpeedEstimator>(std::vector<core::GpsFix>{}, settings().speed);
-    speed_slot.store(empty);
     while (!stop.stop_requested()) {
       const gpsd::GpsdPoll p = client.poll(0.05);
       if (recorder) {
         for (const auto& s : p.nmea) recorder->pushNmea(s);
       }
       const double t = now();
-      bool fresh = false;
-      if (!p.fixes.empty()) {
-        for (const auto& f : p.fixes) gpsd::mergeFix(history, f);
-        const double newest = history.back().utc_s;
-        std::erase_if(history, [&](const core::GpsFix& f) { return f.utc_s < newest - kSpeedHistory_s; });
-        last_fix = Clock::now();
-        fresh = true;
+      if (!p.fixes.empty()) last_fix = Clock::now();
+      // Silence or a lost gpsd: the fixes stop, so the speed goes stale (SPEC section 3).
+      const bool silent = p.connected && seconds(Clock::now() - last_fix) > settings().speed.max_age_s;
+      session::GpsLink link;
+      {
+        std::lock_guard lock(mutex);
+        for (const auto& f : p.fixes) session->onGpsFix(f);
+        link = session->state().gps;
+        if (!p.connected || silent) {
+          link = {false, p.connected ? "silent" : "lost", false};
+        } else if (!p.fixes.empty()) {
+          const bool position = p.fixes.back().has_position;
+          link = {position, position ? "fix" : "no fix", true};
+        }
+        session->onGpsLink(link);
       }
-      // Silence or a lost gpsd: the speed is stale, so no altitude (SPEC section 3).
-      const double silent_s = seconds(Clock::now() - last_fix);
-      const bool silent = p.connected && silent_s > settings().speed.max_age_s;
-      if (!p.connected || silent) {
-        if (usable) {
-          speed_slot.store(empty);
-          usable = false;
-        }
-        if (!p.error.empty()) alarms.raise("gps", p.error + "; reconnecting", t);
-        if (silent) {
-          alarms.raise("gps", "no report from " + client.describe() + " for more than " + fmt3(settings().speed.max_age_s) +
-                                  " s (gps.max_age_s): no altitude",
-                       t);
-        }
-        setGpsState(p.connected ? "silent" : "lost", false, core::kNaN, history.size());
-      } else if (fresh) {
-        speed_slot.store(std::make_shared<const gps::GroundSpeedEstimator>(history, settings().speed));
-        usable = true;
-        const core::GpsFix& f = history.back();
+      if (!p.error.empty()) alarms.raise("gps", p.error + "; reconnecting", t);
+      if (silent) {
+        alarms.raise("gps", "no report from " + client.describe() + " for more than " +
+                                fmt3(settings().speed.max_age_s) + " s (gps.max_age_s): no altitude",
+                     t);
+      } else if (p.connected && !p.fixes.empty()) {
         alarms.clear("gps", t);
-        if (f.has_position) {
+        if (link.has_fix) {
           alarms.clear("gps fix", t);
         } else {
           alarms.raise("gps fix", "receiver reports no position fix", t);
         }
-        setGpsState(f.has_position ? "fix" : "no fix", f.has_position, f.speed_mps, history.size());
       }
     }
   }
 
-  // ---- control ---------------------------------------------------------------------------
-  std::string autoRefusal() const {
-    // Called with state_mutex held.
-    if (!dacOk()) {
-      std::lock_guard lock(dac_mutex);
-      return "no D/A outputs (" + dac_text + ")";
-    }
-    {
-      std::lock_guard lock(gps_mutex);
-      if (!gps_has_fix) return "no GPS fix (gps " + gps_state + ")";
-    }
-    const double t = now();
-    if (!std::isfinite(input.altitude_utc_s) ||
-        t - input.altitude_utc_s > settings().control.altitude_timeout_s) {
-      return "no valid altitude" + (altitude_reason.empty() ? std::string() : " (" + altitude_reason + ")");
-    }
-    return {};
-  }
-
+  // ---- control -------------------------------------------------------------------------------
   control::ModeChange requestMode(control::Mode m, const std::string& from) {
-    std::lock_guard lock(state_mutex);
-    const std::string why = m == control::Mode::automatic ? autoRefusal() : std::string();
-    control::ModeChange c = supervisor.requestMode(m, why.empty(), why);
+    std::lock_guard lock(mutex);
+    const control::ModeChange c = session->requestMode(m, now(), dac_ok, dac_text);
     if (c.accepted) {
-      spdlog::info("mode {} ({})", control::modeName(supervisor.mode()), from);
+      spdlog::info("mode {} ({})", control::modeName(session->mode()), from);
     } else {
       spdlog::warn("AUTO refused ({}): {}", from, c.reason);
     }
@@ -519,68 +427,70 @@ struct Daemon::Impl {
     return c;
   }
 
+  /// Writes one output; a failed write is MANUAL and a reopen.
+  void writeDac(const control::ControlOutput& out) {
+    try {
+      sink->write(out.utc_s, out.mode, out.pitch_v, out.roll_v);
+    } catch (const dac::DacError& e) {
+      alarms.raise("dac", std::string(e.what()) + "; MANUAL, reopening", out.utc_s);
+      setDac(false, e.what());
+      requestMode(control::Mode::manual, "D/A failure");
+      sink.reset();
+    }
+  }
+
+  /// The mode switch line: a rising edge asks for AUTO, a falling edge for MANUAL.
+  struct ModeLine {
+    std::unique_ptr<dac::ComediDigitalInput> line;
+    bool level = false;
+    Clock::time_point next_retry = Clock::now();
+  };
+  void pollModeLine(ModeLine& m, double utc_s) {
+    const Settings::LiveSettings& l = settings().live;
+    try {
+      if (!m.line && Clock::now() >= m.next_retry) {
+        m.next_retry = Clock::now() + std::chrono::seconds(1);
+        m.line = std::make_unique<dac::ComediDigitalInput>(l.dac_device, l.mode_input_channel);
+        m.level = m.line->read();
+        alarms.clear("mode switch", utc_s);
+      }
+      if (m.line) {
+        const bool level = m.line->read();
+        if (level != m.level) requestMode(level ? control::Mode::automatic : control::Mode::manual, m.line->describe());
+        m.level = level;
+      }
+    } catch (const dac::DacError& e) {
+      alarms.raise("mode switch", e.what(), utc_s);
+      m.line.reset();
+    }
+  }
+
   void controlLoop(const std::stop_token& stop) {
     const Settings::LiveSettings& l = settings().live;
-    std::unique_ptr<dac::ComediDigitalInput> mode_line;
-    bool line_level = false;
+    ModeLine mode_line;
     auto next_dac_retry = Clock::now();
-    auto next_line_retry = Clock::now();
     while (!stop.stop_requested()) {
       std::vector<std::pair<StreamState*, Clock::time_point>> consumed;
       control::ControlOutput out;
       {
-        std::unique_lock lock(state_mutex);
+        std::unique_lock lock(mutex);
         wake.wait_for(lock, stop, kControlTick, [&] { return new_result; });
         if (stop.stop_requested()) break;
+        const double t = now();
+        session->expire(t);  // a downward frame whose forward frames are late is measured now
         new_result = false;
         consumed.swap(pending_latency);
-        input.utc_s = now();
-        out = supervisor.update(input);
-        output = out;
+        out = session->tick(t);
       }
-      dac::AnalogSink* s = nullptr;
-      {
-        std::lock_guard lock(dac_mutex);
-        s = sink.get();
-      }
-      if (s != nullptr) {
-        try {
-          s->write(out.utc_s, out.mode, out.pitch_v, out.roll_v);
-        } catch (const dac::DacError& e) {
-          alarms.raise("dac", std::string(e.what()) + "; MANUAL, reopening", out.utc_s);
-          requestMode(control::Mode::manual, "D/A failure");
-          std::lock_guard lock(dac_mutex);
-          dac_text = e.what();
-          sink.reset();
-        }
+      if (sink) {
+        writeDac(out);
       } else if (Clock::now() >= next_dac_retry) {
         next_dac_retry = Clock::now() + std::chrono::seconds(1);
         openDac();
       }
       const auto written = Clock::now();
       for (auto& [st, arrival] : consumed) st->latency(1e3 * seconds(written - arrival));
-
-      // The mode switch line: a rising edge asks for AUTO, a falling edge for MANUAL.
-      if (l.mode_input_channel >= 0 && l.dac_kind == "comedi") {
-        try {
-          if (!mode_line && Clock::now() >= next_line_retry) {
-            next_line_retry = Clock::now() + std::chrono::seconds(1);
-            mode_line = std::make_unique<dac::ComediDigitalInput>(l.dac_device, l.mode_input_channel);
-            line_level = mode_line->read();
-            alarms.clear("mode switch", out.utc_s);
-          }
-          if (mode_line) {
-            const bool level = mode_line->read();
-            if (level != line_level) {
-              requestMode(level ? control::Mode::automatic : control::Mode::manual, mode_line->describe());
-            }
-            line_level = level;
-          }
-        } catch (const dac::DacError& e) {
-          alarms.raise("mode switch", e.what(), out.utc_s);
-          mode_line.reset();
-        }
-      }
+      if (l.mode_input_channel >= 0 && l.dac_kind == "comedi") pollModeLine(mode_line, out.utc_s);
     }
   }
 
@@ -599,29 +509,26 @@ struct Daemon::Impl {
     DaemonStatus s;
     s.utc_s = now();
     {
-      std::lock_guard lock(state_mutex);
-      s.mode = supervisor.mode();
-      s.altitude_m = input.altitude_m;
-      s.altitude_age_s = s.utc_s - input.altitude_utc_s;
-      s.altitude_reason = altitude_reason;
-      s.roll_deg = input.roll_deg;
-      s.pitch_v = output.pitch_v;
-      s.roll_v = output.roll_v;
-      s.pitch_failsafe = output.pitch_failsafe;
-      s.roll_failsafe = output.roll_failsafe;
-    }
-    s.target_altitude_m = settings().control.pitch.target_altitude_m;
-    {
-      std::lock_guard lock(dac_mutex);
-      s.dac_ok = sink != nullptr;
+      std::lock_guard lock(mutex);
+      if (session) {
+        const session::SessionState st = session->state();
+        s.mode = st.mode;
+        s.altitude_m = st.input.altitude_m;
+        s.altitude_age_s = s.utc_s - st.input.altitude_utc_s;
+        s.altitude_reason = st.altitude_reason;
+        s.roll_deg = st.input.roll_deg;
+        s.pitch_v = st.output.pitch_v;
+        s.roll_v = st.output.roll_v;
+        s.pitch_failsafe = st.output.pitch_failsafe;
+        s.roll_failsafe = st.output.roll_failsafe;
+        s.gps_state = st.gps.state;
+        s.gps_speed_mps = st.gps.has_fix ? st.gps_speed_mps : core::kNaN;
+        s.gps_fixes = st.gps_fixes;
+      }
+      s.dac_ok = dac_ok;
       s.dac = dac_text;
     }
-    {
-      std::lock_guard lock(gps_mutex);
-      s.gps_state = gps_state;
-      s.gps_speed_mps = gps_speed_mps;
-      s.gps_fixes = gps_fixes;
-    }
+    s.target_altitude_m = settings().control.pitch.target_altitude_m;
     s.down = down.status();
     s.forward = forward.status();
     if (recorder) {
@@ -636,7 +543,6 @@ struct Daemon::Impl {
 
 Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   impl_->options = std::move(options);
-  impl_->supervisor = control::Supervisor(impl_->settings().control);
   impl_->down.name = "down";
   impl_->forward.name = "forward";
   impl_->down.config = impl_->settings().live.down;
@@ -661,6 +567,11 @@ void Daemon::start() {
       throw std::runtime_error(e.what());
     }
   }
+  // The session: the downward frames' matcher on two threads when motion.threads says so.
+  m.session = std::make_unique<session::FlightSession>(
+      m.settings(), m.forward.enabled, gps::GroundSpeedEstimator({}, m.settings().speed),
+      loadCalibrationTable(m.settings()), makePartsExecutor(m.settings().motion.threads));
+  m.session->setListener(impl_.get());
   if (!m.options.record_dir.empty()) {
     const capture::VideoCodec codec =
         m.options.settings.live.record_codec == "ffv1" ? capture::VideoCodec::ffv1 : capture::VideoCodec::ffvhuff;
@@ -703,10 +614,7 @@ void Daemon::stop() noexcept {
     if (t.joinable()) t.join();
   }
   m.threads.clear();
-  {
-    std::lock_guard lock(m.dac_mutex);
-    if (m.sink) m.sink->close(m.now());  // neutral 2.5 V on both outputs
-  }
+  if (m.sink) m.sink->close(m.now());  // neutral 2.5 V on both outputs
   m.ctl.reset();
   if (m.recorder) {
     m.recorder->close();
@@ -729,7 +637,7 @@ DaemonStatus Daemon::status() const { return impl_->status(); }
 ViewState Daemon::view() const {
   ViewState v;
   {
-    std::lock_guard lock(impl_->view_mutex);
+    std::lock_guard lock(impl_->mutex);
     v = impl_->view;
   }
   v.status = impl_->status();
@@ -737,7 +645,7 @@ ViewState Daemon::view() const {
 }
 
 std::string Daemon::fatalError() const {
-  std::lock_guard lock(impl_->state_mutex);
+  std::lock_guard lock(impl_->mutex);
   return impl_->fatal;
 }
 

@@ -189,7 +189,7 @@ void Recorder::pushAltitude(int frame, const altitude::AltitudeSample& sample) {
   impl_->writeRow(impl_->live_altitude, "altitude.csv", kAltitudeHeader, row);
 }
 
-void Recorder::pushSkyline(const SkylineSample& sample) {
+void Recorder::pushSkyline(const session::SkylineSample& sample) {
   const std::string row = skylineRow(sample);
   std::lock_guard lock(impl_->mutex);
   impl_->writeRow(impl_->live_skyline, "skyline.csv", kSkylineHeader, row);

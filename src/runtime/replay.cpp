@@ -16,8 +16,8 @@
 #include "monoalt/capture/prefetch_source.hpp"
 #include "monoalt/core/statistics.hpp"
 #include "monoalt/core/time.hpp"
-#include "monoalt/runtime/downward_pipeline.hpp"
-#include "monoalt/runtime/forward_pipeline.hpp"
+#include "monoalt/runtime/parts_pool.hpp"
+#include "monoalt/session/flight_session.hpp"
 #include "monoalt/runtime/telemetry.hpp"
 #include "monoalt/runtime/truth.hpp"
 #include "monoalt/ui/overlay.hpp"
@@ -90,17 +90,15 @@ std::optional<capture::VideoFileWriter> openOverlayWriter(const std::string& pat
   return std::nullopt;
 }
 
-}  // namespace
 
-ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) {
-  const FlightBundle& bundle = options.bundle;
+/// The files a bundle must have; half of a forward camera is a broken bundle, not a missing one.
+void checkBundle(const FlightBundle& bundle) {
   if (!fs::is_directory(bundle.dir)) throw std::runtime_error(bundle.dir + ": no such flight bundle directory");
   for (const char* required : {"down.mkv", "down.csv", "gps.nmea"}) {
     if (!fs::exists(bundle.path(required))) {
       throw std::runtime_error(bundle.path(required) + ": missing from the flight bundle");
     }
   }
-  // The forward camera is optional, but half of it is a broken bundle, not a missing camera.
   const bool has_forward_video = fs::exists(bundle.path("forward.mkv"));
   const bool has_forward_csv = fs::exists(bundle.path("forward.csv"));
   if (has_forward_video != has_forward_csv) {
@@ -108,10 +106,11 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
                                  ? bundle.path("forward.mkv") + ": forward video without its frames CSV forward.csv"
                                  : bundle.path("forward.csv") + ": forward frames CSV without its video forward.mkv");
   }
-  fs::create_directories(options.out_dir);
+}
 
-  ReplaySummary summary;
-  const gps::NmeaLog log = gps::parseNmea(readWholeFile(bundle.path("gps.nmea"), "NMEA log"));
+/// The bundle's NMEA log, its bad sentences and a log without fixes reported as warnings.
+gps::NmeaLog readLog(const FlightBundle& bundle, ReplaySummary& summary) {
+  gps::NmeaLog log = gps::parseNmea(readWholeFile(bundle.path("gps.nmea"), "NMEA log"));
   summary.nmea = log.stats;
   summary.gps_fixes = log.fixes.size();
   if (log.stats.rejected() > 0) {
@@ -123,17 +122,19 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   if (log.fixes.empty()) {
     summary.warnings.push_back(bundle.path("gps.nmea") + ": no usable GPS fix: no altitude can be computed");
   }
+  return log;
+}
 
-  altitude::CalibrationTable calibration;
-  if (!settings.calibration_table_path.empty()) {
-    calibration = altitude::CalibrationTable::parseCsv(
-        readWholeFile(settings.calibration_table_path, "calibration table"), settings.calibration_table_path);
-  }
+/// Both camera streams, decoding ahead on their own threads.
+struct BundleStreams {
+  std::unique_ptr<StreamCursor> down;
+  std::unique_ptr<StreamCursor> forward;  ///< null: no forward camera in the bundle
+};
 
-  // Each stream decodes on its own thread, the pipelines run on this one, in time order. The
-  // downward pipeline reads only the luma, so its frames come as luma, converted on the decoding
-  // thread (the same grey it would take from the BGR frame); the overlay wants them in colour.
-  // The forward camera's skyline uses colour.
+BundleStreams openStreams(const FlightBundle& bundle, const ReplayOptions& options) {
+  // The downward pipeline reads only the luma, so its frames come as luma, converted on the
+  // decoding thread (the same grey it would take from the BGR frame); the overlay wants them in
+  // colour. The forward camera's skyline uses colour.
   capture::VideoReadOptions down_read;
   down_read.luma = !options.overlay;
   down_read.decoder_threads = options.decoder_threads;
@@ -142,213 +143,298 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   // Opening a video (FFmpeg probes it) and its first frames take tens of milliseconds: the forward
   // stream opens on another thread meanwhile, and both decode before either is waited for.
   std::future<std::unique_ptr<capture::VideoFileSource>> forward_video;
-  if (has_forward_video) {
+  if (fs::exists(bundle.path("forward.mkv"))) {
     forward_video = std::async(std::launch::async, [&] {
       return std::make_unique<capture::VideoFileSource>(bundle.path("forward.mkv"), bundle.path("forward.csv"),
                                                         forward_read);
     });
   }
-  StreamCursor down(
+  BundleStreams streams;
+  streams.down = std::make_unique<StreamCursor>(
       std::make_unique<capture::VideoFileSource>(bundle.path("down.mkv"), bundle.path("down.csv"), down_read));
-  std::optional<StreamCursor> forward;
-  if (forward_video.valid()) forward.emplace(forward_video.get());
-  down.advance();
-  if (forward) forward->advance();
-  summary.has_forward = forward.has_value();
-  CsvFile altitude_csv(options.out_dir + "/altitude.csv", kAltitudeHeader);
-  CsvFile control_csv(options.out_dir + "/control.csv", kControlHeader);
-  std::optional<CsvFile> skyline_csv;
-  if (forward) skyline_csv.emplace(options.out_dir + "/skyline.csv", kSkylineHeader);
+  if (forward_video.valid()) streams.forward = std::make_unique<StreamCursor>(forward_video.get());
+  streams.down->advance();
+  if (streams.forward) streams.forward->advance();
+  return streams;
+}
 
-  // The first frame tells the real image size; the camera keys may disagree (a bundle without
-  // flight.yaml, a config written for another camera).
+/// The camera keys with the size of the videos' first frames (a bundle without flight.yaml, a
+/// config written for another camera), each disagreement a warning.
+Settings effectiveSettings(const Settings& settings, const BundleStreams& streams, const FlightBundle& bundle,
+                           std::vector<std::string>& warnings) {
   Settings effective = settings;
-  if (down.has() &&
-      (down.frame().image.cols != settings.down.width || down.frame().image.rows != settings.down.height)) {
+  auto follow = [&](const StreamCursor* cursor, CameraSettings& camera, const char* video, const char* keys) {
+    if (cursor == nullptr || !cursor->has()) return;
+    const cv::Mat& image = cursor->frame().image;
+    if (image.cols == camera.width && image.rows == camera.height) return;
     std::ostringstream w;
-    w << bundle.path("down.mkv") << ": video is " << down.frame().image.cols << "x" << down.frame().image.rows
-      << " but down.width/height say " << settings.down.width << "x" << settings.down.height
-      << ": using the video's size";
-    summary.warnings.push_back(w.str());
-    effective.down.width = down.frame().image.cols;
-    effective.down.height = down.frame().image.rows;
-  }
-  if (forward && forward->has() &&
-      (forward->frame().image.cols != settings.forward.width || forward->frame().image.rows != settings.forward.height)) {
-    std::ostringstream w;
-    w << bundle.path("forward.mkv") << ": video is " << forward->frame().image.cols << "x"
-      << forward->frame().image.rows << " but forward.width/height say " << settings.forward.width << "x"
-      << settings.forward.height << ": using the video's size";
-    summary.warnings.push_back(w.str());
-    effective.forward.width = forward->frame().image.cols;
-    effective.forward.height = forward->frame().image.rows;
-  }
+    w << bundle.path(video) << ": video is " << image.cols << "x" << image.rows << " but " << keys << " say "
+      << camera.width << "x" << camera.height << ": using the video's size";
+    warnings.push_back(w.str());
+    camera.width = image.cols;
+    camera.height = image.rows;
+  };
+  follow(streams.down.get(), effective.down, "down.mkv", "down.width/height");
+  follow(streams.forward.get(), effective.forward, "forward.mkv", "forward.width/height");
   effective.finalise();  // an unset principal point follows the size
-  DownwardPipeline pipeline(effective, gps::GroundSpeedEstimator(log.fixes, settings.speed), std::move(calibration));
-  ForwardPipeline forward_pipeline(effective);
-  control::Supervisor supervisor(settings.control);
-  if (!options.manual_mode) supervisor.requestMode(control::Mode::automatic);
+  return effective;
+}
 
-  auto loadTruth = [&](const char* name) {
-    std::string warning;
-    std::optional<TruthTable> t = readTruthCsv(bundle.path(name), warning);
-    if (!warning.empty()) summary.warnings.push_back(warning);
-    return t;
-  };
-  const std::optional<TruthTable> truth = loadTruth("truth.csv");
-  const std::optional<TruthTable> forward_truth = forward ? loadTruth("forward_truth.csv") : std::nullopt;
-  summary.has_truth = truth.has_value();
-  summary.has_forward_truth = forward_truth.has_value();
-
-  std::optional<capture::VideoFileWriter> overlay;
-  if (options.overlay) {
-    const cv::Size size(effective.down.width + (forward ? effective.forward.width : 0),
-                        std::max(effective.down.height, forward ? effective.forward.height : 0));
-    overlay = openOverlayWriter(options.out_dir + "/overlay.mkv", size, summary.warnings);
+/// What replay writes as the session measures: the telemetry rows and a control tick per frame,
+/// the summary's statistics against the truth, the overlay video and the plot's series.
+class ReplayWriter final : public session::SessionListener {
+public:
+  ReplayWriter(session::FlightSession& session, const Settings& settings, const Settings& effective,
+               const ReplayOptions& options, bool has_forward, double t0, ReplaySummary& summary)
+      : session_(session),
+        effective_(effective),
+        options_(options),
+        summary_(summary),
+        has_forward_(has_forward),
+        vertical_(settings.attitude.control_height == AttitudeSettings::ControlHeight::vertical),
+        target_altitude_m_(settings.control.pitch.target_altitude_m),
+        t0_(t0),
+        altitude_csv_(options.out_dir + "/altitude.csv", kAltitudeHeader),
+        control_csv_(options.out_dir + "/control.csv", kControlHeader) {
+    const FlightBundle& bundle = options.bundle;
+    if (has_forward) skyline_csv_.emplace(options.out_dir + "/skyline.csv", kSkylineHeader);
+    truth_ = loadTruth(bundle.path("truth.csv"));
+    if (has_forward) forward_truth_ = loadTruth(bundle.path("forward_truth.csv"));
+    summary.has_truth = truth_.has_value();
+    summary.has_forward_truth = forward_truth_.has_value();
+    if (options.overlay) {
+      const cv::Size size(effective.down.width + (has_forward ? effective.forward.width : 0),
+                          std::max(effective.down.height, has_forward ? effective.forward.height : 0));
+      overlay_ = openOverlayWriter(options.out_dir + "/overlay.mkv", size, summary.warnings);
+    }
   }
-  cv::Mat forward_overlay;  // the latest forward frame with its skyline, shown beside each downward one
-  // A video that cannot be written (a full disk) is a warning: the telemetry goes on.
-  auto writeOverlay = [&](const cv::Mat& image) {
-    try {
-      overlay->write(image);
-    } catch (const capture::MediaWriteError& e) {
-      summary.warnings.push_back(std::string(e.what()) + ": overlay video stopped");
-      overlay.reset();
-    }
-  };
 
-  // Plot series, against time since the first downward frame.
-  const double t0 = down.has() ? down.frame().utc_s : (forward && forward->has() ? forward->frame().utc_s : 0.0);
-  std::vector<double> down_t, raw, filt, truth_alt, valid_alt, tick_t, pitch_v, roll_v;
-  std::vector<double> fwd_t, roll, roll_truth, all_roll;
-  std::vector<double> err_raw, err_filt, err_dir, err_speed, err_disp, err_roll, err_offset;
-  control::ControlInput input;
-  const bool vertical = settings.attitude.control_height == AttitudeSettings::ControlHeight::vertical;
-  const char* height_used = vertical ? "vertical" : "depth";
-  vision::AttitudeHistory attitude(settings.attitude.smoothing);
-  double last_tick_utc = -std::numeric_limits<double>::infinity();
-  const std::size_t frame_total = down.count() + (forward ? forward->count() : 0);
-  std::size_t frames_done = 0;
-  double first_utc = core::kNaN, last_utc = core::kNaN;
-
-  // Control ticks stay in time order: an altitude held back for the skyline is applied when the
-  // fixes it waited for have come in.
-  auto tick = [&](double utc_s) {
-    utc_s = std::max(utc_s, last_tick_utc);
-    last_tick_utc = utc_s;
-    input.utc_s = utc_s;
-    const control::ControlOutput out = supervisor.update(input);
-    control_csv.writeLine(controlRow(out, height_used));
-    ++summary.control_ticks;
-    tick_t.push_back(utc_s - t0);
-    pitch_v.push_back(out.pitch_v);
-    roll_v.push_back(out.roll_v);
-    return out;
-  };
-
-  auto processDown = [&](const core::Frame& frame) {
-    const altitude::AltitudeSample s = pipeline.process(frame, forward ? &attitude : nullptr);
-    altitude_csv.writeLine(altitudeRow(frame.index, s));
-    ++summary.frames;
-    if (frame.index > 0) ++summary.pairs;
-    if (std::isnan(first_utc)) first_utc = frame.utc_s;
-    last_utc = frame.utc_s;
-    if (s.valid) {
-      input.altitude_m = vertical ? s.height_m : s.altitude_m;
-      input.altitude_utc_s = s.utc_s;
-    }
+  void altitudeMeasured(const core::Frame& frame, const altitude::AltitudeSample& s,
+                        const vision::MotionField& motion) override {
+    altitude_csv_.writeLine(altitudeRow(frame.index, s));
+    ++summary_.frames;
+    if (frame.index > 0) ++summary_.pairs;
+    if (std::isnan(first_utc_)) first_utc_ = frame.utc_s;
+    last_utc_ = frame.utc_s;
     const control::ControlOutput out = tick(frame.utc_s);
-
-    down_t.push_back(frame.utc_s - t0);
-    raw.push_back(s.altitude_raw_m);
-    filt.push_back(s.altitude_m);
+    down_t_.push_back(frame.utc_s - t0_);
+    raw_.push_back(s.altitude_raw_m);
+    filt_.push_back(s.altitude_m);
     if (s.valid) {
-      ++summary.valid;
-      valid_alt.push_back(s.altitude_raw_m);
+      ++summary_.valid;
+      valid_alt_.push_back(s.altitude_raw_m);
     } else if (frame.index > 0) {
-      ++summary.invalid_reasons[s.reason.substr(0, s.reason.find(" ("))];
+      ++summary_.invalid_reasons[s.reason.substr(0, s.reason.find(" ("))];
     }
-    if (truth) {
-      const double h_true = truth->get(frame.index, "altitude_true_m");
-      truth_alt.push_back(h_true);
-      if (s.valid && std::isfinite(h_true)) {
-        err_raw.push_back(100.0 * std::abs(s.altitude_raw_m - h_true) / h_true);
-        err_filt.push_back(100.0 * std::abs(s.altitude_m - h_true) / h_true);
-        const double dir_true = truth->get(frame.index, "direction_true_deg");
-        if (std::isfinite(dir_true)) err_dir.push_back(vision::angularDistanceDeg(s.direction_deg, dir_true));
-        const double v_true = truth->get(frame.index, "speed_true_mps");
-        if (std::isfinite(v_true)) err_speed.push_back(100.0 * std::abs(s.speed_mps - v_true) / v_true);
-        const double d_true = truth->get(frame.index, "disparity_true_px");
-        if (std::isfinite(d_true)) err_disp.push_back(100.0 * std::abs(s.disparity_px - d_true) / d_true);
-      }
-    }
-    if (overlay) {
-      cv::Mat left = ui::toBgr(frame.image);
-      ui::drawMotionField(left, pipeline.motion(), vision::rowScale(effective.motion.field));
-      char text[200];
-      std::snprintf(text, sizeof text, "down %d  %s  alt %s m  pitch %.3f V  roll %.3f V", frame.index,
-                    control::modeName(out.mode), s.valid ? formatValue(s.altitude_m, 2).c_str() : "--", out.pitch_v,
-                    out.roll_v);
-      ui::drawLabel(left, text, {8, left.rows - 10}, cv::Scalar(255, 255, 255));
-      if (!forward) {
-        writeOverlay(left);
-      } else {
-        cv::Mat canvas(std::max(left.rows, effective.forward.height), left.cols + effective.forward.width, CV_8UC3,
-                       cv::Scalar::all(0));
-        left.copyTo(canvas(cv::Rect(0, 0, left.cols, left.rows)));
-        if (!forward_overlay.empty() && forward_overlay.cols == effective.forward.width &&
-            forward_overlay.rows <= canvas.rows) {
-          forward_overlay.copyTo(canvas(cv::Rect(left.cols, 0, forward_overlay.cols, forward_overlay.rows)));
-        }
-        writeOverlay(canvas);
-      }
-    }
-  };
+    if (truth_) scoreAltitude(frame.index, s);
+    if (overlay_) drawDown(frame, s, motion, out);
+  }
 
-  auto processForward = [&](const core::Frame& frame) {
-    const SkylineSample k = forward_pipeline.process(frame);
-    skyline_csv->writeLine(skylineRow(k));
-    ++summary.forward_frames;
+  void skylineMeasured(const core::Frame& frame, const session::SkylineSample& k) override {
+    skyline_csv_->writeLine(skylineRow(k));
+    ++summary_.forward_frames;
     const vision::SkylineResult& r = k.result;
     if (r.valid) {
-      ++summary.skyline_valid;
-      input.roll_deg = r.roll_deg;
-      input.roll_utc_s = k.field_utc_s;
-      attitude.add(*skylineAttitude(k, effective.forward.focal_length_px, settings.attitude.forward_mount_pitch_deg));
-      all_roll.push_back(r.roll_deg);
+      ++summary_.skyline_valid;
+      all_roll_.push_back(r.roll_deg);
     } else {
-      ++summary.skyline_invalid[k.unconfirmed ? "not confirmed by the frames before" : vision::skylineStatusName(r.status)];
+      ++summary_.skyline_invalid[k.unconfirmed ? "not confirmed by the frames before"
+                                               : vision::skylineStatusName(r.status)];
     }
     tick(frame.utc_s);
-    fwd_t.push_back(frame.utc_s - t0);
-    roll.push_back(r.valid ? r.roll_deg : core::kNaN);
-    if (forward_truth) {
-      const double roll_true = forward_truth->get(frame.index, "roll_true_deg");
-      roll_truth.push_back(roll_true);
-      if (r.valid && std::isfinite(roll_true)) err_roll.push_back(std::abs(r.roll_deg - roll_true));
-      const double offset_true = forward_truth->get(frame.index, "horizon_offset_true_px");
-      if (r.valid && std::isfinite(offset_true)) err_offset.push_back(std::abs(r.horizon_offset_px - offset_true));
+    fwd_t_.push_back(frame.utc_s - t0_);
+    roll_.push_back(r.valid ? r.roll_deg : core::kNaN);
+    if (forward_truth_) {
+      const double roll_true = forward_truth_->get(frame.index, "roll_true_deg");
+      roll_truth_.push_back(roll_true);
+      if (r.valid && std::isfinite(roll_true)) err_roll_.push_back(std::abs(r.roll_deg - roll_true));
+      const double offset_true = forward_truth_->get(frame.index, "horizon_offset_true_px");
+      if (r.valid && std::isfinite(offset_true)) err_offset_.push_back(std::abs(r.horizon_offset_px - offset_true));
     }
-    if (overlay) {
-      forward_overlay = ui::toBgr(frame.image);
-      ui::drawSkyline(forward_overlay, r, effective.forward.principal_point_px);
+    if (overlay_) {
+      forward_overlay_ = ui::toBgr(frame.image);
+      ui::drawSkyline(forward_overlay_, r, effective_.forward.principal_point_px);
     }
-  };
+  }
 
+  /// The overlay closed, the summary's statistics, the plot.
+  void finish() {
+    if (overlay_) {
+      try {
+        overlay_->finish();
+      } catch (const capture::MediaWriteError& e) {
+        summary_.warnings.push_back(e.what());
+      }
+    }
+    summary_.seconds = std::isfinite(first_utc_) ? last_utc_ - first_utc_ : 0.0;
+    if (!valid_alt_.empty()) {
+      std::sort(valid_alt_.begin(), valid_alt_.end());
+      summary_.altitude_median_m = core::sortedQuantile(valid_alt_, 0.5);
+      summary_.altitude_min_m = valid_alt_.front();
+      summary_.altitude_max_m = valid_alt_.back();
+    }
+    if (!all_roll_.empty()) {
+      std::sort(all_roll_.begin(), all_roll_.end());
+      summary_.roll_median_deg = core::sortedQuantile(all_roll_, 0.5);
+      summary_.roll_min_deg = all_roll_.front();
+      summary_.roll_max_deg = all_roll_.back();
+    }
+    summary_.altitude_raw_err_pct = errorStats(err_raw_);
+    summary_.altitude_filt_err_pct = errorStats(err_filt_);
+    summary_.direction_err_deg = errorStats(err_dir_);
+    summary_.speed_err_pct = errorStats(err_speed_);
+    summary_.disparity_err_pct = errorStats(err_disp_);
+    summary_.roll_err_deg = errorStats(err_roll_);
+    summary_.offset_err_px = errorStats(err_offset_);
+    if (options_.plot) writePlot();
+  }
+
+private:
+  std::optional<TruthTable> loadTruth(const std::string& path) {
+    std::string warning;
+    std::optional<TruthTable> t = readTruthCsv(path, warning);
+    if (!warning.empty()) summary_.warnings.push_back(warning);
+    return t;
+  }
+
+  /// A control tick per frame of either camera, at its time: the rows of control.csv.
+  control::ControlOutput tick(double utc_s) {
+    const control::ControlOutput out = session_.tick(utc_s);
+    control_csv_.writeLine(controlRow(out, vertical_ ? "vertical" : "depth"));
+    ++summary_.control_ticks;
+    tick_t_.push_back(out.utc_s - t0_);
+    pitch_v_.push_back(out.pitch_v);
+    roll_v_.push_back(out.roll_v);
+    return out;
+  }
+
+  void scoreAltitude(int frame, const altitude::AltitudeSample& s) {
+    const double h_true = truth_->get(frame, "altitude_true_m");
+    truth_alt_.push_back(h_true);
+    if (!s.valid || !std::isfinite(h_true)) return;
+    err_raw_.push_back(100.0 * std::abs(s.altitude_raw_m - h_true) / h_true);
+    err_filt_.push_back(100.0 * std::abs(s.altitude_m - h_true) / h_true);
+    const double dir_true = truth_->get(frame, "direction_true_deg");
+    if (std::isfinite(dir_true)) err_dir_.push_back(vision::angularDistanceDeg(s.direction_deg, dir_true));
+    const double v_true = truth_->get(frame, "speed_true_mps");
+    if (std::isfinite(v_true)) err_speed_.push_back(100.0 * std::abs(s.speed_mps - v_true) / v_true);
+    const double d_true = truth_->get(frame, "disparity_true_px");
+    if (std::isfinite(d_true)) err_disp_.push_back(100.0 * std::abs(s.disparity_px - d_true) / d_true);
+  }
+
+  /// The downward frame with its vectors, beside the latest forward frame with its skyline.
+  void drawDown(const core::Frame& frame, const altitude::AltitudeSample& s, const vision::MotionField& motion,
+                const control::ControlOutput& out) {
+    cv::Mat left = ui::toBgr(frame.image);
+    ui::drawMotionField(left, motion, vision::rowScale(effective_.motion.field));
+    char text[200];
+    std::snprintf(text, sizeof text, "down %d  %s  alt %s m  pitch %.3f V  roll %.3f V", frame.index,
+                  control::modeName(out.mode), s.valid ? formatValue(s.altitude_m, 2).c_str() : "--", out.pitch_v,
+                  out.roll_v);
+    ui::drawLabel(left, text, {8, left.rows - 10}, cv::Scalar(255, 255, 255));
+    if (!has_forward_) {
+      writeOverlay(left);
+      return;
+    }
+    cv::Mat canvas(std::max(left.rows, effective_.forward.height), left.cols + effective_.forward.width, CV_8UC3,
+                   cv::Scalar::all(0));
+    left.copyTo(canvas(cv::Rect(0, 0, left.cols, left.rows)));
+    if (!forward_overlay_.empty() && forward_overlay_.cols == effective_.forward.width &&
+        forward_overlay_.rows <= canvas.rows) {
+      forward_overlay_.copyTo(canvas(cv::Rect(left.cols, 0, forward_overlay_.cols, forward_overlay_.rows)));
+    }
+    writeOverlay(canvas);
+  }
+
+  /// A video that cannot be written (a full disk) is a warning: the telemetry goes on.
+  void writeOverlay(const cv::Mat& image) {
+    try {
+      overlay_->write(image);
+    } catch (const capture::MediaWriteError& e) {
+      summary_.warnings.push_back(std::string(e.what()) + ": overlay video stopped");
+      overlay_.reset();
+    }
+  }
+
+  void writePlot() const {
+    std::vector<ui::PlotSeries> series;
+    const std::vector<double> target(down_t_.size(), target_altitude_m_);
+    series.push_back({"target", down_t_, target, {170, 170, 170}, false});
+    if (truth_) series.push_back({"truth", down_t_, truth_alt_, {40, 160, 40}, false});
+    series.push_back({"raw (eq. 3)", down_t_, raw_, {200, 120, 30}, true});
+    series.push_back({"filtered", down_t_, filt_, {30, 30, 200}, false});
+    std::vector<ui::PlotPanel> panels{
+        {"Height above ground: " + options_.bundle.dir, "time (s)", "altitude (m)", series}};
+    if (has_forward_) {
+      std::vector<ui::PlotSeries> roll_series;
+      if (forward_truth_) roll_series.push_back({"truth", fwd_t_, roll_truth_, {40, 160, 40}, false});
+      roll_series.push_back({"skyline roll", fwd_t_, roll_, {200, 120, 30}, true});
+      panels.push_back({"Roll from the forward camera's skyline", "time (s)", "roll (deg)", roll_series});
+    }
+    panels.push_back({std::string("Control outputs (") + (options_.manual_mode ? "MANUAL" : "AUTO") + ")",
+                      "time (s)",
+                      "volts",
+                      {{"pitch (Table 1)", tick_t_, pitch_v_, {30, 30, 200}, false},
+                       {"roll", tick_t_, roll_v_, {200, 120, 30}, false}}});
+    ui::writePlot(options_.out_dir + "/altitude.png", panels);
+  }
+
+  session::FlightSession& session_;
+  const Settings& effective_;
+  const ReplayOptions& options_;
+  ReplaySummary& summary_;
+  bool has_forward_;
+  bool vertical_;
+  double target_altitude_m_;
+  double t0_;  ///< plot time origin: the first downward frame
+  CsvFile altitude_csv_, control_csv_;
+  std::optional<CsvFile> skyline_csv_;
+  std::optional<TruthTable> truth_, forward_truth_;
+  std::optional<capture::VideoFileWriter> overlay_;
+  cv::Mat forward_overlay_;  ///< the latest forward frame with its skyline, shown beside each downward one
+  double first_utc_ = core::kNaN, last_utc_ = core::kNaN;
+  std::vector<double> down_t_, raw_, filt_, truth_alt_, valid_alt_, tick_t_, pitch_v_, roll_v_;
+  std::vector<double> fwd_t_, roll_, roll_truth_, all_roll_;
+  std::vector<double> err_raw_, err_filt_, err_dir_, err_speed_, err_disp_, err_roll_, err_offset_;
+};
+
+}  // namespace
+
+ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) {
+  const FlightBundle& bundle = options.bundle;
+  checkBundle(bundle);
+  fs::create_directories(options.out_dir);
+  ReplaySummary summary;
+  const gps::NmeaLog log = readLog(bundle, summary);
+  altitude::CalibrationTable calibration = loadCalibrationTable(settings);
+  BundleStreams streams = openStreams(bundle, options);
+  StreamCursor& down = *streams.down;
+  StreamCursor* forward = streams.forward.get();
+  summary.has_forward = forward != nullptr;
+  const Settings effective = effectiveSettings(settings, streams, bundle, summary.warnings);
+
+  // The recorded log is known ahead: the speed at a pair's mid-time interpolates between the
+  // fixes around it.
+  session::FlightSession session(effective, forward != nullptr, gps::GroundSpeedEstimator(log.fixes, settings.speed),
+                                 std::move(calibration), makePartsExecutor(effective.motion.threads));
+  if (!options.manual_mode) session.assumeAuto();
+  const double t0 = down.has() ? down.frame().utc_s : (forward && forward->has() ? forward->frame().utc_s : 0.0);
+  ReplayWriter writer(session, settings, effective, options, forward != nullptr, t0, summary);
+  session.setListener(&writer);
+
+  const std::size_t frame_total = down.count() + (forward ? forward->count() : 0);
+  std::size_t frames_done = 0;
   try {
-    // Merge the two streams by time; at equal times the downward frame goes first. With attitude
-    // compensation a downward frame waits for the skyline fixes up to attitudeLag() after it.
-    const double lag = forward ? pipeline.attitudeLag() : 0.0;
+    // The streams merged by time (at equal times the downward frame first); the session holds a
+    // downward frame until the forward frames its attitude needs are in.
+    if (forward && !forward->has()) session.forwardEnded();
     while (down.has() || (forward && forward->has())) {
-      const bool take_forward =
-          forward && forward->has() &&
-          (!down.has() || (lag > 0.0 ? forward->frame().utc_s <= down.frame().utc_s + lag
-                                     : forward->frame().utc_s < down.frame().utc_s));
-      if (take_forward) {
-        processForward(forward->frame());
+      if (forward && forward->has() && (!down.has() || forward->frame().utc_s < down.frame().utc_s)) {
+        session.onForwardFrame(forward->frame());
         forward->advance();
+        if (!forward->has()) session.forwardEnded();
       } else {
-        processDown(down.frame());
+        session.onDownFrame(down.frame());
         down.advance();
       }
       ++frames_done;
@@ -357,54 +443,8 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   } catch (const capture::CaptureError& e) {
     summary.error = e.what();
   }
-  if (overlay) {
-    try {
-      overlay->finish();
-    } catch (const capture::MediaWriteError& e) {
-      summary.warnings.push_back(e.what());
-    }
-  }
-  summary.seconds = std::isfinite(first_utc) ? last_utc - first_utc : 0.0;
-  if (!valid_alt.empty()) {
-    std::sort(valid_alt.begin(), valid_alt.end());
-    summary.altitude_median_m = core::sortedQuantile(valid_alt, 0.5);
-    summary.altitude_min_m = valid_alt.front();
-    summary.altitude_max_m = valid_alt.back();
-  }
-  if (!all_roll.empty()) {
-    std::sort(all_roll.begin(), all_roll.end());
-    summary.roll_median_deg = core::sortedQuantile(all_roll, 0.5);
-    summary.roll_min_deg = all_roll.front();
-    summary.roll_max_deg = all_roll.back();
-  }
-  summary.altitude_raw_err_pct = errorStats(err_raw);
-  summary.altitude_filt_err_pct = errorStats(err_filt);
-  summary.direction_err_deg = errorStats(err_dir);
-  summary.speed_err_pct = errorStats(err_speed);
-  summary.disparity_err_pct = errorStats(err_disp);
-  summary.roll_err_deg = errorStats(err_roll);
-  summary.offset_err_px = errorStats(err_offset);
-
-  if (options.plot) {
-    std::vector<ui::PlotSeries> series;
-    const std::vector<double> target(down_t.size(), settings.control.pitch.target_altitude_m);
-    series.push_back({"target", down_t, target, {170, 170, 170}, false});
-    if (truth) series.push_back({"truth", down_t, truth_alt, {40, 160, 40}, false});
-    series.push_back({"raw (eq. 3)", down_t, raw, {200, 120, 30}, true});
-    series.push_back({"filtered", down_t, filt, {30, 30, 200}, false});
-    std::vector<ui::PlotPanel> panels{{"Height above ground: " + bundle.dir, "time (s)", "altitude (m)", series}};
-    if (forward) {
-      std::vector<ui::PlotSeries> roll_series;
-      if (forward_truth) roll_series.push_back({"truth", fwd_t, roll_truth, {40, 160, 40}, false});
-      roll_series.push_back({"skyline roll", fwd_t, roll, {200, 120, 30}, true});
-      panels.push_back({"Roll from the forward camera's skyline", "time (s)", "roll (deg)", roll_series});
-    }
-    panels.push_back({std::string("Control outputs (") + (options.manual_mode ? "MANUAL" : "AUTO") + ")", "time (s)",
-                      "volts",
-                      {{"pitch (Table 1)", tick_t, pitch_v, {30, 30, 200}, false},
-                       {"roll", tick_t, roll_v, {200, 120, 30}, false}}});
-    ui::writePlot(options.out_dir + "/altitude.png", panels);
-  }
+  session.finish();  // frames read before a fault are measured too
+  writer.finish();
   return summary;
 }
 

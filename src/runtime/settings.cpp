@@ -329,14 +329,14 @@ void flatten(const YAML::Node& node, const std::string& prefix, const std::strin
 
 }  // namespace
 
-void Settings::finalise() {
-  for (CameraSettings* cam : {&down, &forward}) {
-    if (!cam->principal_point_set) cam->principal_point_px = {(cam->width - 1) / 2.0, (cam->height - 1) / 2.0};
-  }
-  motion.field = {down.interlaced, down.field};
-  motion.principal_point_px = down.principal_point_px;
-  altitude.focal_length_px = down.focal_length_px;
-  altitude.principal_point_px = down.principal_point_px;
+altitude::CalibrationTable loadCalibrationTable(const Settings& settings) {
+  const std::string& path = settings.calibration_table_path;
+  if (path.empty()) return {};
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (!in) throw ConfigError(path + ": cannot read calibration table (down.calibration_table)");
+  return altitude::CalibrationTable::parseCsv(ss.str(), path);
 }
 
 void SettingsLoader::addYaml(const std::string& text, const std::string& source) {

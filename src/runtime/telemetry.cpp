@@ -74,7 +74,7 @@ std::string controlRow(const control::ControlOutput& c, const char* height_used)
   return r;
 }
 
-std::string skylineRow(const SkylineSample& s) {
+std::string skylineRow(const session::SkylineSample& s) {
   const bool valid = s.result.valid;
   std::string r = std::to_string(s.frame);
   cell(r, formatValue(s.utc_s, 6));

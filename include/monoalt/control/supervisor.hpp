@@ -37,6 +37,15 @@ struct ControlOutput {
   bool roll_failsafe = false;     ///< skyline older than skyline_timeout_s (in AUTO)
 };
 
+/// What AUTO needs besides a fresh altitude, as the edges report it (SPEC section 7).
+struct AutoPreconditions {
+  bool outputs_ok = true;       ///< the D/A outputs are open
+  std::string outputs;          ///< the D/A's description or its open error
+  bool gps_fix = true;          ///< the receiver reports a position fix
+  std::string gps_state;        ///< the GPS link's state ("lost", "silent", "no fix", ...)
+  std::string altitude_reason;  ///< why the last pair had no altitude ("" if it had one)
+};
+
 /// The outcome of a mode request.
 struct ModeChange {
   bool accepted = false;
@@ -49,6 +58,11 @@ public:
 
   /// AUTO is refused while `can_auto` is false (the caller passes the reason). MANUAL always works.
   ModeChange requestMode(Mode m, bool can_auto = true, const std::string& why_not = {});
+  /// The operator's request, judged here: AUTO needs D/A outputs, a GPS fix and an altitude no
+  /// older than altitude_timeout_s at in.utc_s (autoRefusal says why not). MANUAL always works.
+  ModeChange requestMode(Mode m, const ControlInput& in, const AutoPreconditions& p);
+  /// Why AUTO would be refused now, or "" if it would be accepted.
+  [[nodiscard]] std::string autoRefusal(const ControlInput& in, const AutoPreconditions& p) const;
   [[nodiscard]] Mode mode() const { return mode_; }
 
   /// One control tick. MANUAL: both neutral. AUTO: Table 1 / roll law, each output neutral

@@ -9,7 +9,7 @@
 
 #include "monoalt/control/supervisor.hpp"
 #include "monoalt/core/frame.hpp"
-#include "monoalt/runtime/forward_pipeline.hpp"
+#include "monoalt/session/forward_pipeline.hpp"
 #include "monoalt/runtime/settings.hpp"
 #include "monoalt/vision/motion_field.hpp"
 
@@ -64,7 +64,7 @@ struct ViewState {
   vision::MotionField motion;
   bool has_motion = false;
   int down_row_scale = 2;
-  SkylineSample skyline;
+  session::SkylineSample skyline;
   bool has_skyline = false;
   cv::Point2d forward_principal_point_px{319.5, 239.5};
   DaemonStatus status;

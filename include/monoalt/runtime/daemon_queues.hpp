@@ -29,10 +29,21 @@ public:
     changed_.notify_one();
   }
 
-  /// Waits for an item; nullopt once stop is requested.
+  /// The producer is done for good (end of a recording): pop() returns nullopt once it is empty.
+  void close() {
+    {
+      std::lock_guard lock(mutex_);
+      closed_ = true;
+    }
+    changed_.notify_all();
+  }
+
+  /// Waits for an item; nullopt once stop is requested, or closed and empty.
   std::optional<T> pop(const std::stop_token& stop) {
     std::unique_lock lock(mutex_);
-    if (!changed_.wait(lock, stop, [&] { return !queue_.empty(); })) return std::nullopt;
+    if (!changed_.wait(lock, stop, [&] { return !queue_.empty() || closed_; }) || queue_.empty()) {
+      return std::nullopt;
+    }
     T item = std::move(queue_.front());
     queue_.pop_front();
     return item;
@@ -53,6 +64,7 @@ private:
   std::condition_variable_any changed_;
   std::deque<T> queue_;
   std::uint64_t dropped_ = 0;
+  bool closed_ = false;
 };
 
 /// The newest value and a version that counts the stores, so a reader can tell it is new.

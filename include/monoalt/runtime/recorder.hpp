@@ -11,7 +11,7 @@
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/core/frame.hpp"
-#include "monoalt/runtime/forward_pipeline.hpp"
+#include "monoalt/session/forward_pipeline.hpp"
 
 namespace monoalt::runtime {
 
@@ -34,7 +34,7 @@ public:
   /// Appends the daemon's result for downward frame `frame` to live/altitude.csv (flushed).
   void pushAltitude(int frame, const altitude::AltitudeSample& sample);
   /// Appends the daemon's skyline result to live/skyline.csv (made on the first one, flushed).
-  void pushSkyline(const SkylineSample& sample);
+  void pushSkyline(const session::SkylineSample& sample);
   /// Writes out every queued frame and closes the files: nothing queued is lost. Idempotent.
   void close() noexcept;
   [[nodiscard]] std::uint64_t dropped(const std::string& stream) const;

@@ -6,7 +6,7 @@
 
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/control/supervisor.hpp"
-#include "monoalt/runtime/forward_pipeline.hpp"
+#include "monoalt/session/forward_pipeline.hpp"
 
 namespace monoalt::runtime {
 
@@ -40,6 +40,6 @@ inline constexpr const char* kSkylineHeader = "frame,utc,valid,roll_deg,horizon_
 std::string altitudeRow(int frame, const altitude::AltitudeSample& s);
 std::string controlRow(const control::ControlOutput& c, const char* height_used);
 /// roll and offset are `nan` when the skyline is invalid; the confidence is always written.
-std::string skylineRow(const SkylineSample& s);
+std::string skylineRow(const session::SkylineSample& s);
 
 }  // namespace monoalt::runtime

@@ -54,7 +54,7 @@ TEST(Recorder, WritesWhatTheDaemonComputedInReplaysColumnsOneRowPerResult) {
     rec.pushAltitude(2, b);
     // Nothing from the forward camera: no skyline file.
     EXPECT_FALSE(fs::exists(dir + "/live/skyline.csv"));
-    SkylineSample sky;
+    session::SkylineSample sky;
     sky.frame = 0;
     sky.utc_s = 1780000000.0;
     sky.result.valid = true;

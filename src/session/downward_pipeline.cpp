@@ -1,19 +1,14 @@
 // Downward pipeline: keeps the previous field and pairs each frame with it.
-#include "monoalt/runtime/downward_pipeline.hpp"
+#include "monoalt/session/downward_pipeline.hpp"
 
-#include <atomic>
 #include <cmath>
-#include <condition_variable>
-#include <exception>
-#include <mutex>
 #include <optional>
-#include <thread>
-#include <vector>
+#include <utility>
 
 #include "monoalt/core/time.hpp"
 #include "monoalt/vision/field.hpp"
 
-namespace monoalt::runtime {
+namespace monoalt::session {
 
 namespace {
 // How long a skyline fix or a measured rotation rate counts as recent knowledge of the attitude.
@@ -22,103 +17,15 @@ constexpr double kBlindMemory_s = 1.0;
 constexpr int kWorkingFixes = 10;
 }  // namespace
 
-/// threads - 1 worker threads that, with the caller, run the parts of one analyse() step.
-class DownwardPipeline::Workers {
-public:
-  explicit Workers(int threads) {
-    for (int k = 1; k < threads; ++k) threads_.emplace_back([this] { loop(); });
-  }
-  ~Workers() {
-    {
-      const std::lock_guard lock(mutex_);
-      stop_ = true;
-    }
-    wake_.notify_all();
-    for (std::thread& t : threads_) t.join();
-  }
-  Workers(const Workers&) = delete;
-  Workers& operator=(const Workers&) = delete;
-
-  void run(int parts, const std::function<void(int)>& work) {
-    {
-      const std::lock_guard lock(mutex_);
-      work_ = &work;
-      parts_ = parts;
-      next_ = 0;
-      finished_ = 0;
-      error_ = nullptr;
-      ++generation_;
-    }
-    wake_.notify_all();
-    take();
-    std::unique_lock lock(mutex_);
-    done_.wait(lock, [&] { return finished_ == parts_; });
-    work_ = nullptr;
-    if (error_) std::rethrow_exception(error_);
-  }
-
-private:
-  void loop() {
-    std::uint64_t seen = 0;
-    for (;;) {
-      {
-        std::unique_lock lock(mutex_);
-        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
-        if (stop_) return;
-        seen = generation_;
-      }
-      take();
-    }
-  }
-  /// Runs parts until none is left.
-  void take() {
-    for (;;) {
-      const std::function<void(int)>* work = nullptr;
-      int part = 0;
-      {
-        const std::lock_guard lock(mutex_);
-        if (work_ == nullptr || next_ >= parts_) return;
-        work = work_;
-        part = next_++;
-      }
-      std::exception_ptr error;
-      try {
-        (*work)(part);
-      } catch (...) {
-        error = std::current_exception();
-      }
-      const std::lock_guard lock(mutex_);
-      if (error && !error_) error_ = error;
-      if (++finished_ == parts_) done_.notify_all();
-    }
-  }
-
-  std::mutex mutex_;
-  std::condition_variable wake_, done_;
-  const std::function<void(int)>* work_ = nullptr;
-  int parts_ = 0, next_ = 0, finished_ = 0;
-  std::uint64_t generation_ = 0;
-  bool stop_ = false;
-  std::exception_ptr error_;
-  std::vector<std::thread> threads_;
-};
-
-DownwardPipeline::~DownwardPipeline() = default;
-
-DownwardPipeline::DownwardPipeline(const Settings& settings, gps::GroundSpeedEstimator speed,
-                                   altitude::CalibrationTable calibration)
-    : workers_(settings.motion.threads > 1 ? std::make_unique<Workers>(settings.motion.threads) : nullptr),
-      analyser_(settings.motion),
+DownwardPipeline::DownwardPipeline(const SessionSettings& settings, gps::GroundSpeedEstimator speed,
+                                   altitude::CalibrationTable calibration, vision::PartsExecutor executor)
+    : analyser_(settings.motion),
       estimator_(settings.altitude, std::move(calibration)),
       speed_(std::move(speed)),
       field_(settings.motion.field),
       attitude_(settings.attitude),
       camera_{settings.down.focal_length_px, settings.down.principal_point_px} {
-  if (workers_) {
-    Workers* workers = workers_.get();  // on the heap: stays put when the pipeline is moved
-    analyser_.setExecutor(settings.motion.threads,
-                          [workers](int parts, const std::function<void(int)>& work) { workers->run(parts, work); });
-  }
+  if (executor) analyser_.setExecutor(settings.motion.threads, std::move(executor));
 }
 
 double DownwardPipeline::attitudeLag() const {
@@ -194,4 +101,4 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
   return s;
 }
 
-}  // namespace monoalt::runtime
+}  // namespace monoalt::session

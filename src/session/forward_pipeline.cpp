@@ -1,5 +1,5 @@
 // Forward pipeline: one field of each forward frame, in colour where the camera gives colour.
-#include "monoalt/runtime/forward_pipeline.hpp"
+#include "monoalt/session/forward_pipeline.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace monoalt::runtime {
+namespace monoalt::session {
 
 std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px,
                                                    double mount_pitch_deg) {
@@ -20,7 +20,7 @@ std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, doubl
                                  mount_pitch_deg};
 }
 
-ForwardPipeline::ForwardPipeline(const Settings& settings) : gate_(settings.skyline_gate), params_(settings.skyline) {
+ForwardPipeline::ForwardPipeline(const SessionSettings& settings) : gate_(settings.skyline_gate), params_(settings.skyline) {
   field_.interlaced = settings.forward.interlaced;
   field_.field = settings.forward.field;
   params_.row_scale = vision::rowScale(field_);
@@ -75,4 +75,4 @@ SkylineSample ForwardPipeline::process(const core::Frame& frame) {
   return s;
 }
 
-}  // namespace monoalt::runtime
+}  // namespace monoalt::session

@@ -1,23 +1,22 @@
 // The downward pipeline joined for one stream of frames: field extraction, motion field,
-// GPS speed at the pair's mid-time, altitude. Used alike by replay and the daemon. No I/O.
+// GPS speed at the pair's mid-time, altitude. Owned by the FlightSession. No I/O, no threads.
 #pragma once
-
-#include <memory>
 
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/core/frame.hpp"
 #include "monoalt/gps/ground_speed.hpp"
-#include "monoalt/runtime/settings.hpp"
+#include "monoalt/session/settings.hpp"
 #include "monoalt/vision/motion_field.hpp"
 
-namespace monoalt::runtime {
+namespace monoalt::session {
 
 class DownwardPipeline {
 public:
-  /// With settings.motion.threads > 1 the blocks of a pair are split between that many threads
-  /// (the caller's and threads - 1 workers); the result is bit for bit that of one thread.
-  DownwardPipeline(const Settings& settings, gps::GroundSpeedEstimator speed, altitude::CalibrationTable calibration);
-  ~DownwardPipeline();
+  /// With settings.motion.threads > 1 and an `executor` (the caller's threads, e.g.
+  /// runtime::PartsPool), the blocks of a pair are split into that many parts; the result is bit
+  /// for bit that of one thread.
+  DownwardPipeline(const SessionSettings& settings, gps::GroundSpeedEstimator speed,
+                   altitude::CalibrationTable calibration, vision::PartsExecutor executor = {});
 
   /// One frame: pairs it with the previous one and returns the altitude sample (invalid for the
   /// first frame, a frame of another size, or a gap longer than max_pair_gap_s). With attitude
@@ -40,8 +39,6 @@ public:
   double max_pair_gap_s = 0.2;  ///< longer gaps (dropped frames) break the pair
 
 private:
-  class Workers;
-  std::unique_ptr<Workers> workers_;  ///< null with one thread
   vision::MotionAnalyser analyser_;
   altitude::AltitudeEstimator estimator_;
   gps::GroundSpeedEstimator speed_;
@@ -56,4 +53,4 @@ private:
   double previous_utc_s_ = core::kNaN;
 };
 
-}  // namespace monoalt::runtime
+}  // namespace monoalt::session

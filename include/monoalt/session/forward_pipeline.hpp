@@ -4,14 +4,14 @@
 #pragma once
 
 #include "monoalt/core/frame.hpp"
-#include "monoalt/runtime/settings.hpp"
+#include "monoalt/session/settings.hpp"
 #include "monoalt/vision/attitude.hpp"
 #include "monoalt/vision/skyline.hpp"
 
 #include <optional>
 #include <vector>
 
-namespace monoalt::runtime {
+namespace monoalt::session {
 
 /// One row of skyline.csv (SPEC section 8).
 struct SkylineSample {
@@ -31,7 +31,7 @@ std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, doubl
 
 class ForwardPipeline {
 public:
-  explicit ForwardPipeline(const Settings& settings);
+  explicit ForwardPipeline(const SessionSettings& settings);
 
   /// One forward frame (8UC3 BGR, 8UC1 grey or 8UC2 YUYV). A frame of another size than the
   /// forward camera keys say is still measured: the geometry follows the image.
@@ -52,4 +52,4 @@ private:
   cv::Mat colour_;  ///< YUYV input converted, reused
 };
 
-}  // namespace monoalt::runtime
+}  // namespace monoalt::session

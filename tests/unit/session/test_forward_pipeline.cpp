@@ -10,10 +10,10 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "monoalt/core/time.hpp"
-#include "monoalt/runtime/forward_pipeline.hpp"
+#include "monoalt/session/forward_pipeline.hpp"
 #include "monoalt/sim/forward_camera.hpp"
 
-namespace monoalt::runtime {
+namespace monoalt::session {
 namespace {
 
 /// BGR to YUYV 4:2:2 as a capture card delivers it (BT.601, studio swing), for the test's input.
@@ -43,7 +43,7 @@ TEST(ForwardPipeline, YuyvFramesAreMeasuredInColourLikeBgr) {
   sim::ForwardCameraParams cam;
   cam.interlaced = false;
   cam.noise_sigma = 0.0;
-  Settings settings;
+  SessionSettings settings;
   settings.skyline_gate.confirm_frames = 1;  // single frames here; persistence is tested below
   settings.finalise();
   ForwardPipeline pipeline(settings);
@@ -72,7 +72,7 @@ std::vector<SkylineSample> runLine(double roll_deg, double pitch_rate_deg_s, int
   // A slow sinusoid whose slope at t = 0 is the pitch rate.
   if (pitch_rate_deg_s != 0.0) a.pitch = {{pitch_rate_deg_s * 1000.0 / (2.0 * 3.14159265358979323846), 1000.0, 0.0}};
   const sim::ForwardCameraSimulator sim(sim::HorizonScene::line, sky, ground, cam, a);
-  Settings settings;
+  SessionSettings settings;
   settings.finalise();
   ForwardPipeline pipeline(settings);
   std::vector<SkylineSample> out;
@@ -96,7 +96,7 @@ TEST(ForwardPipeline, AHorizonCountsOnceItHasPersistedThreeFrames) {
 }
 
 TEST(ForwardPipeline, StampsTheFieldItMeasured) {
-  Settings settings;
+  SessionSettings settings;
   settings.finalise();
   EXPECT_EQ(ForwardPipeline(settings).fieldTime(10.0), 10.0);
   settings.forward.field = vision::FieldParity::bottom;
@@ -123,4 +123,4 @@ TEST(ForwardPipeline, SkylineAttitudeIsRollAndPitchFromTheOffset) {
 }
 
 }  // namespace
-}  // namespace monoalt::runtime
+}  // namespace monoalt::session

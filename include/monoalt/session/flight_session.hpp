@@ -1,0 +1,140 @@
+// One flight session: both pipelines, the attitude history, the GPS speed and the supervisor,
+// fed by events in time order. Replay and the live daemon drive the same session, so live
+// equals replay by construction. Pure and single-threaded: no I/O, clocks, threads or logging.
+#pragma once
+
+#include <deque>
+#include <string>
+#include <vector>
+
+#include "monoalt/altitude/calibration_table.hpp"
+#include "monoalt/control/supervisor.hpp"
+#include "monoalt/core/frame.hpp"
+#include "monoalt/core/gps_fix.hpp"
+#include "monoalt/gps/ground_speed.hpp"
+#include "monoalt/session/downward_pipeline.hpp"
+#include "monoalt/session/forward_pipeline.hpp"
+#include "monoalt/session/settings.hpp"
+#include "monoalt/vision/attitude.hpp"
+
+namespace monoalt::session {
+
+/// What the driver learns as frames are measured, in the order they are measured. A listener may
+/// call the session's tick(), requestMode() and the const queries, never its on*() events.
+class SessionListener {
+public:
+  virtual ~SessionListener() = default;
+  /// A downward frame was measured (after the forward frames it waited for, if any); `motion` is
+  /// its pair's motion field, valid during the call.
+  virtual void altitudeMeasured(const core::Frame& frame, const altitude::AltitudeSample& sample,
+                                const vision::MotionField& motion) = 0;
+  virtual void skylineMeasured(const core::Frame& frame, const SkylineSample& sample) = 0;
+};
+
+/// The GPS link as the edge sees it (gpsd connection, receiver fix); replay's log is always "fix".
+struct GpsLink {
+  bool has_fix = false;
+  std::string state = "connecting";  ///< "fix", "no fix", "silent", "lost", "connecting"
+  /// The source is connected and reporting: false (gpsd lost, or silent for longer than
+  /// gps.max_age_s) makes the speed unknown at once, so no pair is measured on the last fixes.
+  bool reporting = true;
+};
+
+/// The session's view of the inputs of the control laws, for status displays.
+struct SessionState {
+  control::ControlInput input;    ///< the latest altitude and roll, at the last tick's time
+  control::ControlOutput output;  ///< the last tick's output
+  control::Mode mode = control::Mode::manual;
+  std::string altitude_reason;    ///< why the last pair had no altitude ("" if it had one)
+  GpsLink gps;
+  std::size_t gps_fixes = 0;      ///< live fixes held for the speed model
+  double gps_speed_mps = core::kNaN;  ///< the receiver's speed in the newest of them
+  std::size_t held_frames = 0;    ///< downward frames waiting for the forward camera
+};
+
+/// How long a held downward frame may wait past attitudeLag() for the forward frame after it
+/// (a forward camera that stalls must not stall the altitude): tick() measures it then.
+inline constexpr double kMaxAttitudeHold_s = 0.1;
+
+/// GPS fixes the live speed model is built from. Longer than any test flight, so live and replay
+/// see the same fixes; on long flights the fused filter has long converged.
+inline constexpr double kGpsHistory_s = 120.0;
+
+/// The held-frame rule: a downward frame at `down_utc_s` is final once the forward stream has
+/// delivered a frame later than down_utc_s + lag_s (every skyline fix it may use is then in),
+/// or at `now_utc_s` kMaxAttitudeHold_s beyond that. lag_s = 0: never held.
+[[nodiscard]] bool downFrameReady(double down_utc_s, double lag_s, double latest_forward_utc_s, double now_utc_s);
+
+class FlightSession {
+public:
+  /// `has_forward`: a forward camera is part of the session (its frames may be late or missing).
+  /// `speed`: the GPS speed model to start with (replay: the whole recorded log; live: empty,
+  /// replaced by setSpeed as fixes come). `executor` splits the downward matcher (threads live
+  /// outside the session; see runtime::makePartsExecutor).
+  FlightSession(const SessionSettings& settings, bool has_forward, gps::GroundSpeedEstimator speed,
+                altitude::CalibrationTable calibration, vision::PartsExecutor executor = {});
+
+  void setListener(SessionListener* listener) { listener_ = listener; }
+
+  /// A downward frame: measured now, or held until the forward frames it needs are in.
+  void onDownFrame(const core::Frame& frame);
+  /// A forward frame: first measures the held downward frames it makes final, then its skyline.
+  void onForwardFrame(const core::Frame& frame);
+  /// The forward stream ended (end of a recording): held frames are measured, none is held again.
+  void forwardEnded();
+  /// A GPS fix as received (live): kept for the speed model, which is rebuilt from the last
+  /// kGpsHistory_s of fixes before the next pair is measured. Replay gives the whole recorded log
+  /// to the constructor instead and never calls this.
+  void onGpsFix(const core::GpsFix& fix);
+  void onGpsLink(const GpsLink& link);
+
+  /// Measures the held frames whose wait is over at `utc_s` (the live clock moves on even when
+  /// the forward camera does not).
+  void expire(double utc_s);
+  /// One control tick at `utc_s` (a tick before the last one counts at the last one's time).
+  control::ControlOutput tick(double utc_s);
+  /// Measures every held frame (end of the session).
+  void finish();
+
+  /// The operator's MANUAL/AUTO request at `utc_s`; AUTO is judged by the supervisor on the
+  /// latest altitude, the GPS link and the D/A state the edge gives.
+  control::ModeChange requestMode(control::Mode mode, double utc_s, bool outputs_ok, const std::string& outputs);
+  /// Replay: the control laws run as in AUTO from the start, whatever the preconditions.
+  void assumeAuto() { supervisor_.requestMode(control::Mode::automatic); }
+
+  [[nodiscard]] SessionState state() const;
+  [[nodiscard]] control::Mode mode() const { return supervisor_.mode(); }
+  [[nodiscard]] bool hasForward() const { return has_forward_; }
+  /// How long after a downward frame its attitude is final (0: downward frames are never held).
+  [[nodiscard]] double attitudeLag() const { return lag_s_; }
+  [[nodiscard]] const DownwardPipeline& downward() const { return down_; }
+  [[nodiscard]] const vision::AttitudeHistory& attitudeHistory() const { return attitude_; }
+
+private:
+  void measureDown(const core::Frame& frame);
+  /// Measures held frames in order while `ready` says so for the oldest.
+  template <typename Ready>
+  void releaseHeld(Ready ready);
+
+  SessionSettings settings_;
+  bool has_forward_;
+  bool forward_ended_ = false;
+  double lag_s_;
+  bool vertical_height_;
+  DownwardPipeline down_;
+  ForwardPipeline forward_;
+  vision::AttitudeHistory attitude_;
+  control::Supervisor supervisor_;
+  control::ControlInput input_;
+  control::ControlOutput output_;
+  std::string altitude_reason_;
+  GpsLink gps_;
+  std::vector<core::GpsFix> gps_history_;  ///< live fixes, the last kGpsHistory_s
+  bool speed_stale_ = false;               ///< gps_history_ changed since the model was built
+  double last_tick_utc_s_;
+  double latest_forward_utc_s_;
+  std::deque<core::Frame> held_;
+  SessionListener* listener_ = nullptr;
+};
+
+}  // namespace monoalt::session

@@ -1,0 +1,69 @@
+// The settings of a flight session: both cameras, the pipelines' parameters, the control laws.
+// Plain data with defaults in code; runtime::SettingsLoader fills it from YAML (SPEC section 8).
+#pragma once
+
+#include <string>
+
+#include "monoalt/altitude/estimator.hpp"
+#include "monoalt/control/supervisor.hpp"
+#include "monoalt/gps/ground_speed.hpp"
+#include "monoalt/vision/attitude.hpp"
+#include "monoalt/vision/motion_field.hpp"
+#include "monoalt/vision/skyline.hpp"
+
+namespace monoalt::session {
+
+struct CameraSettings {
+  int width = 640;
+  int height = 480;
+  bool interlaced = true;
+  vision::FieldParity field = vision::FieldParity::top;
+  double focal_length_px = 800.0;
+  bool principal_point_set = false;
+  cv::Point2d principal_point_px{319.5, 239.5};
+};
+
+/// A horizon is real only if it persists: a straight road edge or roof line on a view of the
+/// ground can look like one for a frame or two, but it moves with the ground, not like a horizon.
+struct SkylineGate {
+  int confirm_frames = 3;            ///< detections in a row before the skyline counts (1: every one)
+  double max_roll_step_deg = 5.0;    ///< per 1/29.97 s between consecutive detections (150 deg/s)
+  double max_offset_step_px = 6.0;   ///< per 1/29.97 s (0.7 degree of pitch at f = 500 px)
+  double max_abs_roll_deg = 60.0;    ///< beyond the flight envelope (+-45) is not a horizon
+};
+
+/// Attitude compensation of the downward motion (issue 6; beyond the paper).
+struct AttitudeSettings {
+  enum class Mode { skyline, off };
+  enum class ControlHeight { vertical, depth };
+  Mode mode = Mode::skyline;  ///< off: the paper's level-camera geometry, nothing removed
+  ControlHeight control_height = ControlHeight::vertical;
+  vision::AttitudeSmoothingParams smoothing;
+  vision::CompensationParams compensation;
+  /// A pair the skyline cannot give the attitude for has no altitude while the skyline worked
+  /// within the last second or the last rotation measured was faster than this; otherwise (the
+  /// skyline lost for longer) it is measured as level and flagged.
+  double max_rate_without_skyline_deg_s = 1.0;
+  /// Nose-up angle of the forward camera on the airframe: the horizon sits f tan(this) below the
+  /// image centre in level flight. Calibrate it on the ground (or in level flight).
+  double forward_mount_pitch_deg = 0.0;
+};
+
+/// What a FlightSession needs: everything but the devices of the live daemon.
+struct SessionSettings {
+  CameraSettings down;
+  CameraSettings forward{640, 480, true, vision::FieldParity::top, 500.0, false, {319.5, 239.5}};
+  vision::MotionParams motion;
+  vision::SkylineParams skyline;  ///< row geometry follows `forward` (ForwardPipeline)
+  AttitudeSettings attitude;
+  SkylineGate skyline_gate;
+  altitude::AltitudeParams altitude;
+  std::string calibration_table_path;  ///< empty: no calibration table
+  gps::GroundSpeedParams speed;
+  control::SupervisorParams control;
+
+  /// Copies the camera keys into the pipeline parameter structs (principal point default: centre).
+  void finalise();
+};
+
+}  // namespace monoalt::session

@@ -1,0 +1,143 @@
+// FlightSession: the order in which frames are measured, and the control inputs they give.
+#include "monoalt/session/flight_session.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <utility>
+
+namespace monoalt::session {
+
+bool downFrameReady(double down_utc_s, double lag_s, double latest_forward_utc_s, double now_utc_s) {
+  if (!(lag_s > 0.0)) return true;
+  // Every comparison with a NaN is false: no forward frame yet, or no clock, keeps it held.
+  return latest_forward_utc_s > down_utc_s + lag_s || now_utc_s >= down_utc_s + lag_s + kMaxAttitudeHold_s;
+}
+
+FlightSession::FlightSession(const SessionSettings& settings, bool has_forward, gps::GroundSpeedEstimator speed,
+                             altitude::CalibrationTable calibration, vision::PartsExecutor executor)
+    : settings_(settings),
+      has_forward_(has_forward),
+      vertical_height_(settings.attitude.control_height == AttitudeSettings::ControlHeight::vertical),
+      down_(settings, std::move(speed), std::move(calibration), std::move(executor)),
+      forward_(settings),
+      attitude_(settings.attitude.smoothing),
+      supervisor_(settings.control),
+      last_tick_utc_s_(-std::numeric_limits<double>::infinity()),
+      latest_forward_utc_s_(core::kNaN) {
+  // With attitude compensation a downward frame waits for the skyline fixes up to attitudeLag()
+  // after it; without a forward camera there is nothing to wait for.
+  lag_s_ = has_forward_ ? down_.attitudeLag() : 0.0;
+}
+
+void FlightSession::measureDown(const core::Frame& frame) {
+  if (speed_stale_) {
+    // A link that stopped reporting gives no speed at all: its last fixes are not current.
+    down_.setSpeed(gps::GroundSpeedEstimator(gps_.reporting ? gps_history_ : std::vector<core::GpsFix>{},
+                                             settings_.speed));
+    speed_stale_ = false;
+  }
+  const altitude::AltitudeSample s = down_.process(frame, has_forward_ ? &attitude_ : nullptr);
+  if (s.valid) {
+    input_.altitude_m = vertical_height_ ? s.height_m : s.altitude_m;
+    input_.altitude_utc_s = s.utc_s;
+    altitude_reason_.clear();
+  } else {
+    altitude_reason_ = s.reason;
+  }
+  if (listener_) listener_->altitudeMeasured(frame, s, down_.motion());
+}
+
+template <typename Ready>
+void FlightSession::releaseHeld(Ready ready) {
+  while (!held_.empty() && ready(held_.front())) {
+    // Out of the queue first: the listener may tick, and a frame is measured once.
+    const core::Frame frame = std::move(held_.front());
+    held_.pop_front();
+    measureDown(frame);
+  }
+}
+
+void FlightSession::onDownFrame(const core::Frame& frame) {
+  const double lag = forward_ended_ ? 0.0 : lag_s_;
+  if (held_.empty() && downFrameReady(frame.utc_s, lag, latest_forward_utc_s_, core::kNaN)) {
+    measureDown(frame);
+  } else {
+    held_.push_back(frame);  // behind older held frames: measured in time order
+  }
+}
+
+void FlightSession::onForwardFrame(const core::Frame& frame) {
+  latest_forward_utc_s_ = frame.utc_s;
+  releaseHeld([&](const core::Frame& d) { return downFrameReady(d.utc_s, lag_s_, frame.utc_s, core::kNaN); });
+  const SkylineSample k = forward_.process(frame);
+  if (k.result.valid) {
+    input_.roll_deg = k.result.roll_deg;
+    input_.roll_utc_s = k.field_utc_s;
+  }
+  if (const auto fix =
+          skylineAttitude(k, settings_.forward.focal_length_px, settings_.attitude.forward_mount_pitch_deg)) {
+    attitude_.add(*fix);
+  }
+  if (listener_) listener_->skylineMeasured(frame, k);
+}
+
+void FlightSession::forwardEnded() {
+  forward_ended_ = true;
+  finish();
+}
+
+void FlightSession::expire(double utc_s) {
+  releaseHeld([&](const core::Frame& d) { return downFrameReady(d.utc_s, lag_s_, latest_forward_utc_s_, utc_s); });
+}
+
+void FlightSession::finish() {
+  releaseHeld([](const core::Frame&) { return true; });
+}
+
+void FlightSession::onGpsLink(const GpsLink& link) {
+  if (link.reporting != gps_.reporting) speed_stale_ = true;
+  gps_ = link;
+}
+
+void FlightSession::onGpsFix(const core::GpsFix& fix) {
+  // A receiver may report one epoch twice (gpsd's TPV from GGA, then from RMC): the later wins.
+  if (!gps_history_.empty() && gps_history_.back().utc_s == fix.utc_s) {
+    gps_history_.back() = fix;
+  } else {
+    gps_history_.push_back(fix);
+  }
+  const double newest = gps_history_.back().utc_s;
+  std::erase_if(gps_history_, [&](const core::GpsFix& f) { return f.utc_s < newest - kGpsHistory_s; });
+  speed_stale_ = true;
+}
+
+control::ControlOutput FlightSession::tick(double utc_s) {
+  utc_s = std::max(utc_s, last_tick_utc_s_);
+  last_tick_utc_s_ = utc_s;
+  input_.utc_s = utc_s;
+  output_ = supervisor_.update(input_);
+  return output_;
+}
+
+control::ModeChange FlightSession::requestMode(control::Mode mode, double utc_s, bool outputs_ok,
+                                               const std::string& outputs) {
+  control::ControlInput in = input_;
+  in.utc_s = utc_s;
+  const control::AutoPreconditions p{outputs_ok, outputs, gps_.has_fix, gps_.state, altitude_reason_};
+  return supervisor_.requestMode(mode, in, p);
+}
+
+SessionState FlightSession::state() const {
+  SessionState s;
+  s.input = input_;
+  s.output = output_;
+  s.mode = supervisor_.mode();
+  s.altitude_reason = altitude_reason_;
+  s.gps = gps_;
+  s.gps_fixes = gps_history_.size();
+  s.gps_speed_mps = gps_history_.empty() ? core::kNaN : gps_history_.back().speed_mps;
+  s.held_frames = held_.size();
+  return s;
+}
+
+}  // namespace monoalt::session

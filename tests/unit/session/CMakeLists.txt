@@ -1,0 +1,2 @@
+monoalt_test(test_session SOURCES test_forward_pipeline.cpp test_flight_session.cpp
+  LIBS monoalt::session monoalt::sim opencv_imgcodecs LABELS unit)

@@ -1,0 +1,411 @@
+// FlightSession: the held-frame rule, AUTO refusals, failsafes, the blind-pair rule and MANUAL,
+// as table rows on a short simulated flight (both cameras on one body), no threads or gpsd.
+#include "monoalt/session/flight_session.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "monoalt/control/laws.hpp"
+#include "monoalt/core/time.hpp"
+#include "monoalt/gps/nmea.hpp"
+#include "monoalt/sim/flight.hpp"
+#include "monoalt/sim/forward_camera.hpp"
+
+namespace monoalt::session {
+namespace {
+
+constexpr double kStart_s = 1780000000.0;
+
+/// Both cameras of a 2.5 s level flight at 30 m, 10 m/s; each frame rendered once, when a test
+/// first needs it (ctest runs every test in its own process).
+class Flight {
+public:
+  Flight()
+      : texture_(cv::imread(std::string(MONOALT_DATA_DIR) + "/textures/aerial_island_town_1.jpg")),
+        sky_(cv::imread(std::string(MONOALT_DATA_DIR) + "/horizon/horizon_sea_island_1.jpg")),
+        down_sim_(texture_, {}, {}, downParams(), {}),
+        forward_sim_(sim::HorizonScene::line, sky_, texture_, forwardParams(), levelAttitude()),
+        down_(static_cast<std::size_t>(down_sim_.frameCount())),
+        forward_(static_cast<std::size_t>(forward_sim_.frameCount())),
+        fixes_(gps::parseNmea(down_sim_.nmeaLog()).fixes) {}
+
+  [[nodiscard]] std::size_t downCount() const { return down_.size(); }
+  [[nodiscard]] std::size_t forwardCount() const { return forward_.size(); }
+  const core::Frame& down(std::size_t k) {
+    if (down_[k].image.empty()) {
+      const int i = static_cast<int>(k);
+      down_[k] = {down_sim_.frameUtc(i), i, down_sim_.renderFrame(i)};
+    }
+    return down_[k];
+  }
+  const core::Frame& forward(std::size_t k) {
+    if (forward_[k].image.empty()) {
+      const int i = static_cast<int>(k);
+      forward_[k] = {forward_sim_.frameUtc(i), i, forward_sim_.renderFrame(i)};
+    }
+    return forward_[k];
+  }
+  [[nodiscard]] double forwardUtc(std::size_t k) const { return forward_sim_.frameUtc(static_cast<int>(k)); }
+  [[nodiscard]] double downUtc(std::size_t k) const { return down_sim_.frameUtc(static_cast<int>(k)); }
+  [[nodiscard]] const std::vector<core::GpsFix>& fixes() const { return fixes_; }
+
+private:
+  static sim::FlightParams downParams() {
+    sim::FlightParams p;
+    p.duration_s = 2.5;
+    p.start_utc_s = kStart_s;
+    return p;
+  }
+  static sim::ForwardCameraParams forwardParams() {
+    sim::ForwardCameraParams cam;
+    cam.start_utc_s = kStart_s + 0.0137;
+    cam.duration_s = 2.5;
+    return cam;
+  }
+  static sim::AttitudeProfile levelAttitude() {
+    sim::AttitudeProfile level;
+    level.start_utc_s = kStart_s;
+    return level;
+  }
+  cv::Mat texture_, sky_;
+  sim::FlightSimulator down_sim_;
+  sim::ForwardCameraSimulator forward_sim_;
+  std::vector<core::Frame> down_, forward_;
+  std::vector<core::GpsFix> fixes_;
+};
+
+Flight& flight() {
+  static Flight f;
+  return f;
+}
+
+/// "D3", "F7": an event of the recorder below (no operator+ on literals: GCC 12 warns wrongly).
+std::string event(char kind, std::size_t index) {
+  std::string e(1, kind);
+  e += std::to_string(index);
+  return e;
+}
+
+/// Records what the session measured, in order: "D<frame>" and "F<frame>".
+struct Recorder final : SessionListener {
+  std::vector<std::string> order;
+  std::vector<altitude::AltitudeSample> altitudes;
+  std::vector<SkylineSample> skylines;
+  void altitudeMeasured(const core::Frame& frame, const altitude::AltitudeSample& s,
+                        const vision::MotionField&) override {
+    order.push_back(event('D', static_cast<std::size_t>(frame.index)));
+    altitudes.push_back(s);
+  }
+  void skylineMeasured(const core::Frame& frame, const SkylineSample& s) override {
+    order.push_back(event('F', static_cast<std::size_t>(frame.index)));
+    skylines.push_back(s);
+  }
+};
+
+SessionSettings defaults() {
+  SessionSettings s;
+  s.finalise();
+  return s;
+}
+
+FlightSession makeSession(const SessionSettings& settings, bool has_forward, Recorder& rec) {
+  FlightSession session(settings, has_forward, gps::GroundSpeedEstimator(flight().fixes(), settings.speed), {});
+  session.setListener(&rec);
+  return session;
+}
+
+/// The two streams merged by time, as replay feeds them; `forward_frames` of them at most.
+void feedMerged(FlightSession& session, std::size_t down_frames, std::size_t forward_frames) {
+  Flight& f = flight();
+  std::size_t d = 0, k = 0;
+  while (d < down_frames || k < forward_frames) {
+    if (k < forward_frames && (d >= down_frames || f.forwardUtc(k) < f.downUtc(d))) {
+      session.onForwardFrame(f.forward(k++));
+    } else {
+      session.onDownFrame(f.down(d++));
+    }
+  }
+}
+
+TEST(DownFrameReady, RowsOfTheHeldFrameRule) {
+  const double nan = core::kNaN;
+  struct Row {
+    double lag_s, latest_forward_s, now_s;
+    bool ready;
+    const char* why;
+  };
+  const Row rows[] = {
+      {0.0, nan, nan, true, "no compensation: never held"},
+      {0.1, nan, nan, false, "no forward frame yet"},
+      {0.1, 10.05, nan, false, "forward frames not yet past the lag"},
+      {0.1, 10.1, nan, false, "a forward frame exactly at the lag may still be followed by one it needs"},
+      {0.1, 10.1001, nan, true, "a forward frame past the lag: every fix it can use is in"},
+      {0.1, 10.05, 10.1999, false, "the clock not yet past the longest hold"},
+      {0.1, 10.05, 10.2, true, "held for lag + kMaxAttitudeHold_s: measured without the late frames"},
+      {0.1, nan, 10.2, true, "a forward camera that never delivered does not stall the altitude"},
+  };
+  for (const Row& r : rows) {
+    EXPECT_EQ(downFrameReady(10.0, r.lag_s, r.latest_forward_s, r.now_s), r.ready) << r.why;
+  }
+}
+
+TEST(FlightSession, HoldsADownwardFrameUntilTheForwardFrameAfterItsLag) {
+  Flight& f = flight();
+  Recorder rec;
+  FlightSession session = makeSession(defaults(), true, rec);
+  ASSERT_GT(session.attitudeLag(), 0.0);
+  session.onDownFrame(f.down(0));
+  EXPECT_TRUE(rec.order.empty());
+  EXPECT_EQ(session.state().held_frames, 1U);
+  std::size_t k = 0;
+  while (f.forwardUtc(k) <= f.down(0).utc_s + session.attitudeLag()) session.onForwardFrame(f.forward(k++));
+  EXPECT_EQ(rec.order.size(), k) << "only skylines while the frame waits";
+  session.onForwardFrame(f.forward(k));
+  ASSERT_EQ(rec.order.size(), k + 2);
+  EXPECT_EQ(rec.order[k], "D0") << "measured before the forward frame that released it";
+  EXPECT_EQ(rec.order[k + 1], event('F', k));
+  EXPECT_EQ(session.state().held_frames, 0U);
+}
+
+TEST(FlightSession, HeldFramesAreMeasuredInTimeOrderAndEachOnce) {
+  Recorder rec;
+  FlightSession session = makeSession(defaults(), true, rec);
+  feedMerged(session, 30, 30);
+  session.finish();
+  std::vector<std::string> downs;
+  for (const std::string& e : rec.order) {
+    if (e[0] == 'D') downs.push_back(e);
+  }
+  ASSERT_EQ(downs.size(), 30U);
+  for (std::size_t i = 0; i < 30; ++i) EXPECT_EQ(downs[i], event('D', i));
+}
+
+TEST(FlightSession, AStalledForwardCameraDelaysTheAltitudeByTheLongestHoldOnly) {
+  Flight& f = flight();
+  Recorder rec;
+  FlightSession session = makeSession(defaults(), true, rec);
+  session.onDownFrame(f.down(0));
+  session.onDownFrame(f.down(1));
+  const double deadline = f.down(0).utc_s + session.attitudeLag() + kMaxAttitudeHold_s;
+  session.expire(deadline - 1e-3);
+  EXPECT_TRUE(rec.order.empty());
+  session.expire(deadline);
+  ASSERT_EQ(rec.order.size(), 1U);
+  EXPECT_EQ(rec.order[0], "D0");
+  session.expire(f.down(1).utc_s + session.attitudeLag() + kMaxAttitudeHold_s);
+  EXPECT_EQ(rec.order.size(), 2U);
+}
+
+TEST(FlightSession, NoHoldWithoutCompensationOrAfterTheForwardStreamEnded) {
+  Flight& f = flight();
+  SessionSettings off = defaults();
+  off.attitude.mode = AttitudeSettings::Mode::off;
+  Recorder rec_off;
+  FlightSession no_compensation = makeSession(off, true, rec_off);
+  EXPECT_EQ(no_compensation.attitudeLag(), 0.0);
+  no_compensation.onDownFrame(f.down(0));
+  EXPECT_EQ(rec_off.order.size(), 1U);
+
+  Recorder rec_none;
+  FlightSession no_forward = makeSession(defaults(), false, rec_none);
+  no_forward.onDownFrame(f.down(0));
+  EXPECT_EQ(rec_none.order.size(), 1U);
+
+  Recorder rec;
+  FlightSession ended = makeSession(defaults(), true, rec);
+  ended.onDownFrame(f.down(0));
+  EXPECT_TRUE(rec.order.empty());
+  ended.forwardEnded();
+  ended.onDownFrame(f.down(1));
+  EXPECT_EQ(rec.order, (std::vector<std::string>{"D0", "D1"}));
+}
+
+/// A session that has measured the first `frames` downward frames of the level flight (no
+/// forward camera), with its last valid altitude.
+struct Measured {
+  Recorder rec;
+  FlightSession session;
+  double altitude_utc_s = core::kNaN;
+  explicit Measured(int frames) : session(makeSession(defaults(), false, rec)) {
+    for (int k = 0; k < frames; ++k) session.onDownFrame(flight().down(static_cast<std::size_t>(k)));
+    for (const auto& s : rec.altitudes) {
+      if (s.valid) altitude_utc_s = s.utc_s;
+    }
+    session.onGpsLink({true, "fix"});
+  }
+};
+
+TEST(FlightSession, AutoIsRefusedWithTheReasonUntilEveryPreconditionHolds) {
+  Measured m(20);
+  ASSERT_TRUE(std::isfinite(m.altitude_utc_s)) << "the flight must give altitudes";
+  const double t = m.altitude_utc_s;
+  struct Row {
+    bool dac_ok;
+    GpsLink gps;
+    double request_utc_s;
+    const char* reason;  ///< "" = accepted
+  };
+  const Row rows[] = {
+      {false, {true, "fix"}, t, "no D/A outputs (/dev/comedi0: no such device)"},
+      {true, {false, "lost"}, t, "no GPS fix (gps lost)"},
+      {true, {false, "no fix"}, t, "no GPS fix (gps no fix)"},
+      {false, {false, "lost"}, t, "no D/A outputs (/dev/comedi0: no such device)"},
+      {true, {true, "fix"}, t + 0.6, "no valid altitude"},
+      {true, {true, "fix"}, t + 0.5, ""},
+      {true, {true, "fix"}, t, ""},
+  };
+  for (const Row& r : rows) {
+    m.session.onGpsLink(r.gps);
+    const control::ModeChange c =
+        m.session.requestMode(control::Mode::automatic, r.request_utc_s, r.dac_ok, "/dev/comedi0: no such device");
+    EXPECT_EQ(c.accepted, std::string(r.reason).empty()) << r.reason;
+    EXPECT_EQ(c.reason, r.reason);
+    EXPECT_EQ(m.session.mode(), c.accepted ? control::Mode::automatic : control::Mode::manual);
+    m.session.requestMode(control::Mode::manual, r.request_utc_s, true, "");
+  }
+}
+
+TEST(FlightSession, AutoRefusalNamesWhyTheLastPairHadNoAltitude) {
+  Recorder rec;
+  FlightSession session = makeSession(defaults(), false, rec);
+  session.onGpsLink({true, "fix"});
+  session.onDownFrame(flight().down(0));
+  const control::ModeChange c = session.requestMode(control::Mode::automatic, flight().down(0).utc_s, true, "csv");
+  EXPECT_FALSE(c.accepted);
+  EXPECT_EQ(c.reason, "no valid altitude (first frame)");
+}
+
+TEST(FlightSession, FailsafesHoldEachOutputNeutralPastHalfASecond) {
+  Measured m(20);
+  const double t = m.altitude_utc_s;
+  ASSERT_TRUE(m.session.requestMode(control::Mode::automatic, t, true, "csv").accepted);
+  const double altitude_m = m.session.state().input.altitude_m;
+  struct Row {
+    double age_s;
+    bool pitch_failsafe;
+  };
+  for (const Row r : {Row{0.0, false}, Row{0.25, false}, Row{0.5, false}, Row{0.5001, true}, Row{3.0, true}}) {
+    const control::ControlOutput out = m.session.tick(t + r.age_s);
+    EXPECT_EQ(out.pitch_failsafe, r.pitch_failsafe) << r.age_s;
+    EXPECT_EQ(out.pitch_v, r.pitch_failsafe ? control::kNeutral_v
+                                            : control::pitchVoltage(altitude_m, defaults().control.pitch))
+        << r.age_s;
+    // No forward camera: no roll at all, so the roll output is always held neutral in AUTO.
+    EXPECT_TRUE(out.roll_failsafe);
+    EXPECT_EQ(out.roll_v, control::kNeutral_v);
+  }
+}
+
+TEST(FlightSession, RollFollowsTheSkylineAndFailsSafeHalfASecondAfterIt) {
+  Recorder rec;
+  FlightSession session = makeSession(defaults(), true, rec);
+  feedMerged(session, 0, 10);
+  double roll_utc = core::kNaN;
+  for (const auto& k : rec.skylines) {
+    if (k.result.valid) roll_utc = k.field_utc_s;
+  }
+  ASSERT_TRUE(std::isfinite(roll_utc)) << "the line scene's skyline must be found";
+  session.assumeAuto();
+  EXPECT_FALSE(session.tick(roll_utc + 0.5).roll_failsafe);
+  EXPECT_TRUE(session.tick(roll_utc + 0.5001).roll_failsafe);
+}
+
+TEST(FlightSession, ManualIsAcceptedFromAnyStateAndNeutralisesBothOutputs) {
+  Measured m(20);
+  const double t = m.altitude_utc_s;
+  struct Row {
+    bool dac_ok;
+    GpsLink gps;
+    double utc_s;
+  };
+  for (const Row& r : {Row{true, {true, "fix"}, t}, Row{false, {true, "fix"}, t + 0.1},
+                       Row{true, {false, "lost"}, t + 0.2}, Row{false, {false, "silent"}, t + 5.0}}) {
+    m.session.assumeAuto();
+    m.session.onGpsLink(r.gps);
+    const control::ModeChange c = m.session.requestMode(control::Mode::manual, r.utc_s, r.dac_ok, "x");
+    EXPECT_TRUE(c.accepted);
+    EXPECT_TRUE(c.reason.empty());
+    const control::ControlOutput out = m.session.tick(r.utc_s);
+    EXPECT_EQ(out.mode, control::Mode::manual);
+    EXPECT_EQ(out.pitch_v, control::kNeutral_v);
+    EXPECT_EQ(out.roll_v, control::kNeutral_v);
+  }
+}
+
+TEST(FlightSession, PairsRightAfterTheSkylineIsLostHaveNoAltitude) {
+  // The skyline works for the first 1.2 s, then the forward view goes blank (fog, a covered
+  // lens): a rotation taken for translation would be a wrong altitude, so the pairs just after
+  // the loss are withheld; once the skyline has been gone for long, pairs are measured as level.
+  Flight& f = flight();
+  Recorder rec;
+  FlightSession session = makeSession(defaults(), true, rec);
+  const double lost_utc = kStart_s + 1.2;
+  const cv::Mat blank(480, 640, CV_8UC3, cv::Scalar::all(128));
+  std::size_t d = 0, k = 0;
+  while (d < f.downCount() || k < f.forwardCount()) {
+    if (k < f.forwardCount() && (d >= f.downCount() || f.forwardUtc(k) < f.downUtc(d))) {
+      const double utc = f.forwardUtc(k);
+      // Past the loss the frame is blank: not rendered at all.
+      session.onForwardFrame(utc >= lost_utc ? core::Frame{utc, static_cast<int>(k), blank} : f.forward(k));
+      ++k;
+    } else {
+      session.onDownFrame(f.down(d++));
+    }
+  }
+  session.finish();
+  int withheld = 0, level_after = 0, valid_before = 0;
+  for (const auto& s : rec.altitudes) {
+    if (s.utc_s < kStart_s + 0.3) continue;  // the first pairs wait for the skyline to confirm
+    if (s.utc_s < lost_utc - 0.2) {
+      valid_before += s.valid && s.attitude_known;
+    } else if (s.utc_s > lost_utc && s.utc_s < lost_utc + 0.5) {
+      EXPECT_FALSE(s.valid) << s.utc_s - lost_utc;
+      EXPECT_EQ(s.reason, "no skyline attitude for the pair") << s.utc_s - lost_utc;
+      ++withheld;
+    } else if (s.utc_s > lost_utc + 1.0) {
+      EXPECT_TRUE(s.valid) << s.reason;
+      EXPECT_FALSE(s.attitude_known);
+      ++level_after;
+    }
+  }
+  EXPECT_GT(valid_before, 15);
+  EXPECT_GT(withheld, 10);
+  EXPECT_GT(level_after, 5);
+}
+
+TEST(FlightSession, LiveFixesGiveTheSpeedAndALostLinkStopsTheAltitudeAtOnce) {
+  // Live: no log ahead, the fixes come one by one; the speed model follows them. A gpsd that is
+  // lost (or silent) makes the speed unknown at once: the last fixes are not current.
+  Flight& f = flight();
+  Recorder rec;
+  FlightSession session(defaults(), false, gps::GroundSpeedEstimator({}, defaults().speed), {});
+  session.setListener(&rec);
+  session.onGpsLink({true, "fix", true});
+  std::size_t next_fix = 0;
+  auto feedUpTo = [&](std::size_t frame) {
+    // Fixes reach the session up to the frame's time, as from a receiver.
+    while (next_fix < f.fixes().size() && f.fixes()[next_fix].utc_s <= f.downUtc(frame)) {
+      session.onGpsFix(f.fixes()[next_fix++]);
+    }
+    session.onDownFrame(f.down(frame));
+  };
+  for (std::size_t k = 0; k < 12; ++k) feedUpTo(k);
+  ASSERT_TRUE(rec.altitudes.back().valid) << rec.altitudes.back().reason;
+  EXPECT_GT(session.state().gps_fixes, 0U);
+  session.onGpsLink({false, "lost", false});
+  feedUpTo(12);
+  EXPECT_FALSE(rec.altitudes.back().valid);
+  EXPECT_EQ(rec.altitudes.back().reason.rfind("gps", 0), 0U) << rec.altitudes.back().reason;
+  EXPECT_EQ(session.requestMode(control::Mode::automatic, f.downUtc(12), true, "csv").reason, "no GPS fix (gps lost)");
+  session.onGpsLink({true, "fix", true});
+  feedUpTo(13);
+  EXPECT_TRUE(rec.altitudes.back().valid) << rec.altitudes.back().reason;
+}
+
+}  // namespace
+}  // namespace monoalt::session
