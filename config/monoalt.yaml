@@ -30,9 +30,12 @@ down:                          # downward camera and the altitude pipeline (SPEC
   estimate_yaw: true           # with compensation, yaw from the curl of the vectors (the horizon cannot see it)
   attitude_window_s: 0.1       # skyline fixes within this of a field are smoothed, s, [0.02, 1]; the
                                #   altitude waits this long for the later fixes
-  max_rate_without_skyline_deg_s: 1.0  # a pair without skyline attitude has no altitude while the skyline
-                               #   worked within 1 s or the last rotation was faster than this; else it is
-                               #   measured as level (flagged attitude 0): fog, night, lens covered
+  attitude_wait: frame         # frame (default): a frame waits for the forward field covering its second
+                               #   field (~33 ms) | window: for the fixes attitude_window_s after it
+  without_skyline: level       # level (default): a pair the skyline gives no attitude for is measured as
+                               #   level, yaw removed, flagged attitude 0 | withhold: no altitude (see below)
+  max_rate_without_skyline_deg_s: 1.0  # withhold only: a pair without skyline attitude has no altitude while
+                               #   the skyline worked within 1 s or the last rotation was faster than this
   control_height: vertical     # vertical (default: depth x cos tilt) | depth (along the optical axis): for the pitch law
   trust_rule: adaptive         # adaptive (default) | paper (SAD_min > 1024*epsilon, SAD_2 gap < 1024*alpha)
   epsilon: 5                   # paper rule (a), grey levels per pixel, [0, 255]
@@ -62,6 +65,8 @@ forward:                       # forward camera (skyline -> roll law, attitude c
   max_offset_step_px: 6.0      # largest horizon offset change between consecutive frames, px, (0, 500]
   mount_pitch_deg: 0.0         # nose-up angle of the camera on the airframe, [-45, 45]: the level horizon is
                                #   f tan(this) below the image centre; calibrate on the ground
+  level_time_s: 60.0           # the skyline's pitch averaged over this long is the level position, s,
+                               #   [0, 3600]: a tree line or ridge off the centre is not pitch; 0: mount only
 
 gps:
   speed_source: fused          # fused (Kalman filter, default) | geodesic (the paper) | receiver

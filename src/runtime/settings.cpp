@@ -151,10 +151,30 @@ const std::vector<KeySpec>& registry() {
                    s.attitude.smoothing.half_window_s = toDouble(n, 0.02, 1.0);
                    s.attitude.smoothing.max_gap_s = std::max(0.12, s.attitude.smoothing.half_window_s);
                  }});
+    k.push_back({"down.attitude_wait",
+                 "frame|window, frame: a downward frame waits for the forward field that covers its second "
+                 "field (one forward frame, ~33 ms); window: for the skyline fixes down.attitude_window_s after it",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.attitude.wait = toEnum<AttitudeSettings::Wait>(
+                       n, {{"frame", AttitudeSettings::Wait::frame}, {"window", AttitudeSettings::Wait::window}});
+                 }});
+    k.push_back({"down.without_skyline",
+                 "level|withhold, level: a pair the skyline gives no attitude for is measured as level (yaw "
+                 "removed, flagged attitude 0); withhold: no altitude while the skyline worked within 1 s or "
+                 "the last rotation was faster than down.max_rate_without_skyline_deg_s",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.attitude.without_skyline = toEnum<AttitudeSettings::WithoutSkyline>(
+                       n, {{"level", AttitudeSettings::WithoutSkyline::level},
+                           {"withhold", AttitudeSettings::WithoutSkyline::withhold}});
+                 }});
+    k.push_back({"forward.level_time_s",
+                 "number [0, 3600], 60: the skyline's pitch averaged over this long is the level-flight position "
+                 "(a terrain skyline or the mounting, not pitch); 0: forward.mount_pitch_deg alone",
+                 [](const YAML::Node& n, Settings& s) { s.attitude.level_time_s = toDouble(n, 0.0, 3600.0); }});
     k.push_back({"down.max_rate_without_skyline_deg_s",
-                 "number [0, 100], 1.0: a pair without skyline attitude has no altitude while the skyline worked "
-                 "within 1 s or the last rotation measured was faster than this; else it is measured as level "
-                 "(flagged attitude 0)",
+                 "number [0, 100], 1.0: with down.without_skyline: withhold, a pair without skyline attitude has "
+                 "no altitude while the skyline worked within 1 s or the last rotation measured was faster than "
+                 "this; else it is measured as level (flagged attitude 0)",
                  [](const YAML::Node& n, Settings& s) {
                    s.attitude.max_rate_without_skyline_deg_s = toDouble(n, 0.0, 100.0);
                  }});

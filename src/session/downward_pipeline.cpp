@@ -29,7 +29,9 @@ DownwardPipeline::DownwardPipeline(const SessionSettings& settings, gps::GroundS
 }
 
 double DownwardPipeline::attitudeLag() const {
-  return attitude_.mode == AttitudeSettings::Mode::skyline ? attitude_.smoothing.half_window_s : 0.0;
+  if (attitude_.mode != AttitudeSettings::Mode::skyline) return 0.0;
+  // The fix that covers the second field: the first forward field after it.
+  return attitude_.wait == AttitudeSettings::Wait::window ? attitude_.smoothing.half_window_s : fieldTime(0.0);
 }
 
 double DownwardPipeline::fieldTime(double frame_utc_s) const {
@@ -67,18 +69,20 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
                                                         attitude_.compensation);
       if (!known) a1.reset();
     }
-    // No skyline attitude for this pair although a forward camera is there. Around a pair the
-    // skyline did cover (the stream's first frames, a dropout) or after a fast rotation, a
-    // rotation taken for translation would be a wrong altitude, worse than none. With the
-    // skyline lost for longer (fog, night, lens covered) the pair is measured as level, flagged.
+    // No skyline attitude for this pair although a forward camera is there (its first frames, a
+    // dropout, fog). By default the pair is measured as level (yaw removed), never worse than no
+    // compensation at all. The rule before issue 13 (`withhold`) gave it no altitude around a
+    // pair the skyline did cover or after a fast rotation.
     const bool blind = attitude != nullptr && attitude_.mode == AttitudeSettings::Mode::skyline && !a1;
-    const bool was_turning = t - last_rate_utc_s_ <= kBlindMemory_s &&
-                             !(last_rate_deg_s_ <= attitude_.max_rate_without_skyline_deg_s);
-    if (blind && (was_turning || attitude->fixesNear(t, kBlindMemory_s) >= kWorkingFixes)) {
-      s = estimator_.noPair(frame.utc_s, "no skyline attitude for the pair");
-      std::swap(previous_, current_);
-      previous_utc_s_ = t;
-      return s;
+    if (blind && attitude_.without_skyline == AttitudeSettings::WithoutSkyline::withhold) {
+      const bool was_turning = t - last_rate_utc_s_ <= kBlindMemory_s &&
+                               !(last_rate_deg_s_ <= attitude_.max_rate_without_skyline_deg_s);
+      if (was_turning || attitude->fixesNear(t, kBlindMemory_s) >= kWorkingFixes) {
+        s = estimator_.noPair(frame.utc_s, "no skyline attitude for the pair");
+        std::swap(previous_, current_);
+        previous_utc_s_ = t;
+        return s;
+      }
     }
     if (a1) {
       const double dt = t - previous_utc_s_;
@@ -86,6 +90,9 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
                                   std::abs(compensation_result_.pitch_change_deg)) / dt;
       last_rate_utc_s_ = t;
     }
+    // The tilt of the geometry is measured from the level-flight position of the skyline; the
+    // rotation removed above is a difference, untouched by it.
+    if (a1) a1->pitch_deg -= level_pitch_deg_;
     s = estimator_.update(motion, previous_utc_s_, t, speed, a1 ? &*a1 : nullptr);
     s.utc_s = frame.utc_s;
     if (attitude_.mode == AttitudeSettings::Mode::skyline) {

@@ -2,15 +2,39 @@
 #include "monoalt/session/flight_session.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <utility>
 
 namespace monoalt::session {
 
 bool downFrameReady(double down_utc_s, double lag_s, double latest_forward_utc_s, double now_utc_s) {
-  if (!(lag_s > 0.0)) return true;
   // Every comparison with a NaN is false: no forward frame yet, or no clock, keeps it held.
   return latest_forward_utc_s > down_utc_s + lag_s || now_utc_s >= down_utc_s + lag_s + kMaxAttitudeHold_s;
+}
+
+namespace {
+
+/// The fit of the attitude history for the session's wait: a pair measured at the first forward
+/// field after it can only have one fix after its middle.
+vision::AttitudeSmoothingParams smoothingFor(const AttitudeSettings& a) {
+  vision::AttitudeSmoothingParams p = a.smoothing;
+  if (a.wait == AttitudeSettings::Wait::frame) p.min_fixes_after = 1;
+  return p;
+}
+
+}  // namespace
+
+double LevelReference::level(double utc_s, double pitch_deg) {
+  if (!(time_s_ > 0.0)) return 0.0;
+  // The mean of every fix so far until they span time_s, an exponential average after that: a
+  // short flight's level is its mean pitch, not its first fix.
+  ++count_;
+  const double since = std::isfinite(utc_s_) && utc_s > utc_s_ ? utc_s - utc_s_ : 0.0;
+  const double gain = std::max(1.0 / static_cast<double>(count_), 1.0 - std::exp(-since / time_s_));
+  level_deg_ = count_ == 1 ? pitch_deg : level_deg_ + gain * (pitch_deg - level_deg_);
+  if (!std::isfinite(utc_s_) || utc_s > utc_s_) utc_s_ = utc_s;
+  return level_deg_;
 }
 
 FlightSession::FlightSession(const SessionSettings& settings, bool has_forward, gps::GroundSpeedEstimator speed,
@@ -20,13 +44,15 @@ FlightSession::FlightSession(const SessionSettings& settings, bool has_forward, 
       vertical_height_(settings.attitude.control_height == AttitudeSettings::ControlHeight::vertical),
       down_(settings, std::move(speed), std::move(calibration), std::move(executor)),
       forward_(settings),
-      attitude_(settings.attitude.smoothing),
+      attitude_(smoothingFor(settings.attitude)),
+      level_(settings.attitude.level_time_s),
       supervisor_(settings.control),
       last_tick_utc_s_(-std::numeric_limits<double>::infinity()),
       latest_forward_utc_s_(core::kNaN) {
   // With attitude compensation a downward frame waits for the skyline fixes up to attitudeLag()
   // after it; without a forward camera there is nothing to wait for.
-  lag_s_ = has_forward_ ? down_.attitudeLag() : 0.0;
+  holds_ = has_forward_ && down_.waitsForAttitude();
+  lag_s_ = holds_ ? down_.attitudeLag() : 0.0;
 }
 
 void FlightSession::measureDown(const core::Frame& frame) {
@@ -58,8 +84,8 @@ void FlightSession::releaseHeld(Ready ready) {
 }
 
 void FlightSession::onDownFrame(const core::Frame& frame) {
-  const double lag = forward_ended_ ? 0.0 : lag_s_;
-  if (held_.empty() && downFrameReady(frame.utc_s, lag, latest_forward_utc_s_, core::kNaN)) {
+  if (held_.empty() &&
+      (!holds_ || forward_ended_ || downFrameReady(frame.utc_s, lag_s_, latest_forward_utc_s_, core::kNaN))) {
     measureDown(frame);
   } else {
     held_.push_back(frame);  // behind older held frames: measured in time order
@@ -68,17 +94,20 @@ void FlightSession::onDownFrame(const core::Frame& frame) {
 
 void FlightSession::onForwardFrame(const core::Frame& frame) {
   latest_forward_utc_s_ = frame.utc_s;
-  releaseHeld([&](const core::Frame& d) { return downFrameReady(d.utc_s, lag_s_, frame.utc_s, core::kNaN); });
   const SkylineSample k = forward_.process(frame);
   if (k.result.valid) {
     input_.roll_deg = k.result.roll_deg;
     input_.roll_utc_s = k.field_utc_s;
   }
-  if (const auto fix =
-          skylineAttitude(k, settings_.forward.focal_length_px, settings_.attitude.forward_mount_pitch_deg)) {
+  if (const auto fix = skylineAttitude(k, settings_.forward.focal_length_px, settings_.attitude.forward_mount_pitch_deg)) {
+    // The learned level: a skyline that is not the true horizon (a tree line, a ridge) sits off
+    // the centre for good, and that offset must not tilt the geometry.
+    down_.setLevelPitch(level_.level(fix->utc_s, fix->pitch_deg));
     attitude_.add(*fix);
   }
   if (listener_) listener_->skylineMeasured(frame, k);
+  // Then the held downward frames this frame makes final: its own fix may be the one they need.
+  releaseHeld([&](const core::Frame& d) { return downFrameReady(d.utc_s, lag_s_, frame.utc_s, core::kNaN); });
 }
 
 void FlightSession::forwardEnded() {

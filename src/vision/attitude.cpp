@@ -95,7 +95,7 @@ std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_
     roll.push_back(f.roll_deg);
     pitch.push_back(f.pitch_deg);
   }
-  if (!before || !after || left < 2 || right < 2) return std::nullopt;
+  if (!before || !after || left < 2 || right < params_.min_fixes_after || left + right < 4) return std::nullopt;
   const cv::Vec3d r = localFit(dt, roll), p = localFit(dt, pitch);
   Attitude a0, a1;
   a0.roll_deg = evaluate(r, t0_s - tm);

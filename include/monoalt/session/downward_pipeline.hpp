@@ -24,12 +24,18 @@ public:
   /// or no fix near them: roll and pitch are not removed, yaw still is, and the sample says so).
   altitude::AltitudeSample process(const core::Frame& frame, const vision::AttitudeHistory* attitude = nullptr);
 
+  /// The skyline pitch of level flight (a terrain skyline or the mounting): subtracted from the
+  /// attitude's pitch for the tilted geometry only.
+  void setLevelPitch(double level_pitch_deg) { level_pitch_deg_ = level_pitch_deg; }
+
   /// Replaces the GPS speed source (the daemon's fixes grow as gpsd delivers them).
   void setSpeed(gps::GroundSpeedEstimator speed) { speed_ = std::move(speed); }
 
-  /// How long after a frame's time the skyline history must reach before process() is final
-  /// for it (0 without compensation): replay and the daemon hold the frame until then.
+  /// With attitude compensation, process() is final for a frame once the skyline history holds
+  /// a fix later than the frame's time plus this (its second field's time, or the fit's
+  /// half-window with AttitudeSettings::Wait::window): the FlightSession holds the frame until then.
   [[nodiscard]] double attitudeLag() const;
+  [[nodiscard]] bool waitsForAttitude() const { return attitude_.mode == AttitudeSettings::Mode::skyline; }
   [[nodiscard]] const vision::CompensationResult& compensation() const { return compensation_result_; }
 
   /// The last pair's motion field, after attitude compensation when it is on.
@@ -47,6 +53,7 @@ private:
   vision::DownwardCamera camera_;
   vision::CompensationResult compensation_result_;
   vision::MotionField motion_;
+  double level_pitch_deg_ = 0.0;
   double last_rate_deg_s_ = core::kNaN;  ///< largest roll/pitch rate of the last pair with skyline attitude
   double last_rate_utc_s_ = core::kNaN;
   cv::Mat previous_, current_;

@@ -52,18 +52,35 @@ struct SessionState {
   std::size_t held_frames = 0;    ///< downward frames waiting for the forward camera
 };
 
-/// How long a held downward frame may wait past attitudeLag() for the forward frame after it
-/// (a forward camera that stalls must not stall the altitude): tick() measures it then.
-inline constexpr double kMaxAttitudeHold_s = 0.1;
+/// How long a held downward frame may wait past attitudeLag() for the forward frame after it:
+/// one forward frame period and a little (a forward camera that stalls must not stall the
+/// altitude); expire() measures it then.
+inline constexpr double kMaxAttitudeHold_s = 0.035;
 
 /// GPS fixes the live speed model is built from. Longer than any test flight, so live and replay
 /// see the same fixes; on long flights the fused filter has long converged.
 inline constexpr double kGpsHistory_s = 120.0;
 
-/// The held-frame rule: a downward frame at `down_utc_s` is final once the forward stream has
+/// The held-frame rule, for a session that holds downward frames (attitude compensation with a
+/// forward camera): a downward frame at `down_utc_s` is final once the forward stream has
 /// delivered a frame later than down_utc_s + lag_s (every skyline fix it may use is then in),
-/// or at `now_utc_s` kMaxAttitudeHold_s beyond that. lag_s = 0: never held.
+/// or at `now_utc_s` kMaxAttitudeHold_s beyond that.
 [[nodiscard]] bool downFrameReady(double down_utc_s, double lag_s, double latest_forward_utc_s, double now_utc_s);
+
+/// The level-flight position of the skyline's pitch: the mean of the fixes so far, an
+/// exponential average over `time_s` once they span it.
+class LevelReference {
+public:
+  explicit LevelReference(double time_s) : time_s_(time_s) {}
+  /// The level after a fix at `pitch_deg` (0 when learning is off).
+  double level(double utc_s, double pitch_deg);
+
+private:
+  double time_s_;
+  double level_deg_ = core::kNaN;
+  double utc_s_ = core::kNaN;  ///< of the latest fix
+  std::size_t count_ = 0;
+};
 
 class FlightSession {
 public:
@@ -78,7 +95,7 @@ public:
 
   /// A downward frame: measured now, or held until the forward frames it needs are in.
   void onDownFrame(const core::Frame& frame);
-  /// A forward frame: first measures the held downward frames it makes final, then its skyline.
+  /// A forward frame: its skyline, then the held downward frames it makes final.
   void onForwardFrame(const core::Frame& frame);
   /// The forward stream ended (end of a recording): held frames are measured, none is held again.
   void forwardEnded();
@@ -105,7 +122,8 @@ public:
   [[nodiscard]] SessionState state() const;
   [[nodiscard]] control::Mode mode() const { return supervisor_.mode(); }
   [[nodiscard]] bool hasForward() const { return has_forward_; }
-  /// How long after a downward frame its attitude is final (0: downward frames are never held).
+  /// Whether downward frames wait for the forward camera, and for how long after their time.
+  [[nodiscard]] bool holdsDownFrames() const { return holds_; }
   [[nodiscard]] double attitudeLag() const { return lag_s_; }
   [[nodiscard]] const DownwardPipeline& downward() const { return down_; }
   [[nodiscard]] const vision::AttitudeHistory& attitudeHistory() const { return attitude_; }
@@ -119,11 +137,13 @@ private:
   SessionSettings settings_;
   bool has_forward_;
   bool forward_ended_ = false;
-  double lag_s_;
+  bool holds_ = false;
+  double lag_s_ = 0.0;
   bool vertical_height_;
   DownwardPipeline down_;
   ForwardPipeline forward_;
   vision::AttitudeHistory attitude_;
+  LevelReference level_;
   control::Supervisor supervisor_;
   control::ControlInput input_;
   control::ControlOutput output_;

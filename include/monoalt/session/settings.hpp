@@ -32,21 +32,33 @@ struct SkylineGate {
   double max_abs_roll_deg = 60.0;    ///< beyond the flight envelope (+-45) is not a horizon
 };
 
-/// Attitude compensation of the downward motion (issue 6; beyond the paper).
+/// Attitude compensation of the downward motion (issues 6 and 13; beyond the paper).
 struct AttitudeSettings {
   enum class Mode { skyline, off };
   enum class ControlHeight { vertical, depth };
+  /// How long a downward frame waits for the forward camera: `frame` until the forward field
+  /// that covers its second field time (one forward frame, ~33 ms); `window` until the skyline
+  /// fixes half_window_s after it (0.1 s, the fit centred on the pair).
+  enum class Wait { frame, window };
+  /// A pair whose rotation the skyline cannot give: `level` measures it with the rotation the
+  /// visual gyro gives, else as for a level camera (yaw still removed); `withhold` gives it no
+  /// altitude while the skyline worked within the last second or the last rotation measured was
+  /// faster than max_rate_without_skyline_deg_s (the rule before issue 13).
+  enum class WithoutSkyline { level, withhold };
   Mode mode = Mode::skyline;  ///< off: the paper's level-camera geometry, nothing removed
   ControlHeight control_height = ControlHeight::vertical;
+  Wait wait = Wait::frame;
+  WithoutSkyline without_skyline = WithoutSkyline::level;
   vision::AttitudeSmoothingParams smoothing;
   vision::CompensationParams compensation;
-  /// A pair the skyline cannot give the attitude for has no altitude while the skyline worked
-  /// within the last second or the last rotation measured was faster than this; otherwise (the
-  /// skyline lost for longer) it is measured as level and flagged.
-  double max_rate_without_skyline_deg_s = 1.0;
+  double max_rate_without_skyline_deg_s = 1.0;  ///< WithoutSkyline::withhold only
   /// Nose-up angle of the forward camera on the airframe: the horizon sits f tan(this) below the
   /// image centre in level flight. Calibrate it on the ground (or in level flight).
   double forward_mount_pitch_deg = 0.0;
+  /// The skyline's pitch averaged over this long (exponentially) is the level-flight position:
+  /// a constant offset is a terrain skyline or the mounting, not pitch, so it never tilts the
+  /// geometry. 0: no learning, the level is forward_mount_pitch_deg alone.
+  double level_time_s = 60.0;
 };
 
 /// What a FlightSession needs: everything but the devices of the live daemon.

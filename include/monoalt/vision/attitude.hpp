@@ -49,6 +49,9 @@ struct AttitudeSmoothingParams {
   double half_window_s = 0.1;
   double max_gap_s = 0.12;  ///< no fix this close on either side of the query time: no attitude
   double keep_s = 2.0;      ///< history kept
+  /// Fixes after the pair's middle the fit needs: 2 for a fit centred on the pair, 1 to measure a
+  /// pair as soon as the first fix after its second field is in (the fit then leans on the past).
+  int min_fixes_after = 2;
 };
 
 /// Skyline attitudes over time, queried at the downward fields' exposure times (the cameras are

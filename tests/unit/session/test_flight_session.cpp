@@ -140,14 +140,16 @@ TEST(DownFrameReady, RowsOfTheHeldFrameRule) {
     const char* why;
   };
   const Row rows[] = {
-      {0.0, nan, nan, true, "no compensation: never held"},
-      {0.1, nan, nan, false, "no forward frame yet"},
-      {0.1, 10.05, nan, false, "forward frames not yet past the lag"},
+      {0.0, nan, nan, false, "no forward frame yet"},
+      {0.0, 10.0, nan, false, "a forward frame at the frame's own time is not after it"},
+      {0.0, 10.0001, nan, true, "the forward field after the frame's (top) field is in"},
+      {0.0167, 10.01, nan, false, "a bottom field waits for the forward field after it"},
+      {0.1, 10.05, nan, false, "window wait: forward frames not yet past the window"},
       {0.1, 10.1, nan, false, "a forward frame exactly at the lag may still be followed by one it needs"},
       {0.1, 10.1001, nan, true, "a forward frame past the lag: every fix it can use is in"},
-      {0.1, 10.05, 10.1999, false, "the clock not yet past the longest hold"},
-      {0.1, 10.05, 10.2, true, "held for lag + kMaxAttitudeHold_s: measured without the late frames"},
-      {0.1, nan, 10.2, true, "a forward camera that never delivered does not stall the altitude"},
+      {0.0, 9.99, 10.0349, false, "the clock not yet past the longest hold"},
+      {0.0, 9.99, 10.035, true, "held for lag + kMaxAttitudeHold_s: measured without the late frame"},
+      {0.0, nan, 10.035, true, "a forward camera that never delivered does not stall the altitude"},
   };
   for (const Row& r : rows) {
     EXPECT_EQ(downFrameReady(10.0, r.lag_s, r.latest_forward_s, r.now_s), r.ready) << r.why;
@@ -157,8 +159,11 @@ TEST(DownFrameReady, RowsOfTheHeldFrameRule) {
 TEST(FlightSession, HoldsADownwardFrameUntilTheForwardFrameAfterItsLag) {
   Flight& f = flight();
   Recorder rec;
-  FlightSession session = makeSession(defaults(), true, rec);
-  ASSERT_GT(session.attitudeLag(), 0.0);
+  SessionSettings window = defaults();
+  window.attitude.wait = AttitudeSettings::Wait::window;
+  FlightSession session = makeSession(window, true, rec);
+  EXPECT_TRUE(session.holdsDownFrames());
+  EXPECT_EQ(session.attitudeLag(), window.attitude.smoothing.half_window_s);
   session.onDownFrame(f.down(0));
   EXPECT_TRUE(rec.order.empty());
   EXPECT_EQ(session.state().held_frames, 1U);
@@ -167,8 +172,8 @@ TEST(FlightSession, HoldsADownwardFrameUntilTheForwardFrameAfterItsLag) {
   EXPECT_EQ(rec.order.size(), k) << "only skylines while the frame waits";
   session.onForwardFrame(f.forward(k));
   ASSERT_EQ(rec.order.size(), k + 2);
-  EXPECT_EQ(rec.order[k], "D0") << "measured before the forward frame that released it";
-  EXPECT_EQ(rec.order[k + 1], event('F', k));
+  EXPECT_EQ(rec.order[k], event('F', k));
+  EXPECT_EQ(rec.order[k + 1], "D0") << "measured right after the forward frame whose fix it needs";
   EXPECT_EQ(session.state().held_frames, 0U);
 }
 
@@ -207,7 +212,7 @@ TEST(FlightSession, NoHoldWithoutCompensationOrAfterTheForwardStreamEnded) {
   off.attitude.mode = AttitudeSettings::Mode::off;
   Recorder rec_off;
   FlightSession no_compensation = makeSession(off, true, rec_off);
-  EXPECT_EQ(no_compensation.attitudeLag(), 0.0);
+  EXPECT_FALSE(no_compensation.holdsDownFrames());
   no_compensation.onDownFrame(f.down(0));
   EXPECT_EQ(rec_off.order.size(), 1U);
 
@@ -337,14 +342,11 @@ TEST(FlightSession, ManualIsAcceptedFromAnyStateAndNeutralisesBothOutputs) {
   }
 }
 
-TEST(FlightSession, PairsRightAfterTheSkylineIsLostHaveNoAltitude) {
-  // The skyline works for the first 1.2 s, then the forward view goes blank (fog, a covered
-  // lens): a rotation taken for translation would be a wrong altitude, so the pairs just after
-  // the loss are withheld; once the skyline has been gone for long, pairs are measured as level.
+/// The level flight with the forward view blank (fog, a covered lens) from 1.2 s on.
+std::vector<altitude::AltitudeSample> flySkylineLost(const SessionSettings& settings, double lost_utc) {
   Flight& f = flight();
   Recorder rec;
-  FlightSession session = makeSession(defaults(), true, rec);
-  const double lost_utc = kStart_s + 1.2;
+  FlightSession session = makeSession(settings, true, rec);
   const cv::Mat blank(480, 640, CV_8UC3, cv::Scalar::all(128));
   std::size_t d = 0, k = 0;
   while (d < f.downCount() || k < f.forwardCount()) {
@@ -358,8 +360,18 @@ TEST(FlightSession, PairsRightAfterTheSkylineIsLostHaveNoAltitude) {
     }
   }
   session.finish();
+  return rec.altitudes;
+}
+
+TEST(FlightSession, WithholdPolicyGivesNoAltitudeRightAfterTheSkylineIsLost) {
+  // down.without_skyline: withhold (the rule before issue 13): a rotation taken for translation
+  // would be a wrong altitude, so the pairs just after the loss are withheld; once the skyline
+  // has been gone for long, pairs are measured as level.
+  SessionSettings withhold = defaults();
+  withhold.attitude.without_skyline = AttitudeSettings::WithoutSkyline::withhold;
+  const double lost_utc = kStart_s + 1.2;
   int withheld = 0, level_after = 0, valid_before = 0;
-  for (const auto& s : rec.altitudes) {
+  for (const auto& s : flySkylineLost(withhold, lost_utc)) {
     if (s.utc_s < kStart_s + 0.3) continue;  // the first pairs wait for the skyline to confirm
     if (s.utc_s < lost_utc - 0.2) {
       valid_before += s.valid && s.attitude_known;
@@ -376,6 +388,25 @@ TEST(FlightSession, PairsRightAfterTheSkylineIsLostHaveNoAltitude) {
   EXPECT_GT(valid_before, 15);
   EXPECT_GT(withheld, 10);
   EXPECT_GT(level_after, 5);
+}
+
+TEST(FlightSession, ByDefaultPairsWithoutSkylineAreMeasuredAsLevelNotWithheld) {
+  // The altitude never pays for the forward camera (issue 13): every pair after the loss has an
+  // altitude, flagged as measured without the skyline's attitude.
+  const double lost_utc = kStart_s + 1.2;
+  int before = 0, after = 0;
+  for (const auto& s : flySkylineLost(defaults(), lost_utc)) {
+    if (s.utc_s < kStart_s + 0.3) continue;
+    EXPECT_TRUE(s.valid) << s.utc_s - lost_utc << ": " << s.reason;
+    if (s.utc_s < lost_utc - 0.1) {
+      before += s.attitude_known;
+    } else if (s.utc_s > lost_utc + 0.1) {
+      EXPECT_FALSE(s.attitude_known) << s.utc_s - lost_utc;
+      ++after;
+    }
+  }
+  EXPECT_GT(before, 20) << "the skyline's attitude entered the pairs before the loss";
+  EXPECT_GT(after, 30);
 }
 
 TEST(FlightSession, LiveFixesGiveTheSpeedAndALostLinkStopsTheAltitudeAtOnce) {
