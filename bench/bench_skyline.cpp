@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "monoalt/core/units.hpp"
 #include "monoalt/vision/skyline.hpp"
 
 namespace {
@@ -34,7 +35,7 @@ const std::vector<cv::Mat>& frames() {
       const double k = (std::min({cx, photo.cols - cx, cy, photo.rows - cy}) - 2.0) / 400.0;
       cv::Mat scaled;
       cv::resize(photo, scaled, {}, 1.0 / k, 1.0 / k, cv::INTER_AREA);
-      const double t = 15.0 * 3.14159265358979323846 / 180.0, c = std::cos(t), s = std::sin(t);
+      const double t = 15.0 * core::kPi / 180.0, c = std::cos(t), s = std::sin(t);
       const cv::Matx23d view_to_photo(c, -s, cx / k - (c * 319.5 - s * 239.5), s, c, cy / k - (s * 319.5 + c * 239.5));
       cv::Mat view;
       cv::warpAffine(scaled, view, view_to_photo, {640, 480}, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,

@@ -4,11 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include <Eigen/Dense>
 
 #include "monoalt/core/statistics.hpp"
+#include "monoalt/core/units.hpp"
 
 namespace monoalt::altitude {
 namespace {
@@ -43,7 +43,7 @@ void accumulateNormal(const std::vector<double>& design, const std::vector<doubl
 }  // namespace
 
 double alongTrackPx(double u_px, double v_px, double direction_deg) {
-  const double t = direction_deg * std::numbers::pi / 180.0;
+  const double t = direction_deg * core::kPi / 180.0;
   return u_px * std::cos(t) - v_px * std::sin(t);
 }
 

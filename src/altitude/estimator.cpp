@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "monoalt/core/units.hpp"
+
 namespace monoalt::altitude {
 
 AltitudeEstimator::AltitudeEstimator(AltitudeParams params, CalibrationTable calibration)
@@ -18,8 +20,6 @@ AltitudeSample AltitudeEstimator::noPair(double utc_s, const std::string& reason
 
 namespace {
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-
 /// For a camera at `attitude` moving horizontally along the image direction `direction_deg`:
 /// the fraction of the baseline that lies in the image plane (the rest moves along the optical
 /// axis and shifts nothing at the centre), and the cosine of the optical axis' tilt.
@@ -30,7 +30,7 @@ struct TiltGeometry {
 
 TiltGeometry tiltGeometry(const vision::Attitude& attitude, double direction_deg) {
   const cv::Matx33d c = vision::downwardCameraToWorld(attitude);  // columns: image x, image y, axis
-  const double th = direction_deg * kDegToRad;
+  const double th = direction_deg * core::kDegToRad;
   const cv::Vec3d x_axis(c(0, 0), c(1, 0), c(2, 0)), y_axis(c(0, 1), c(1, 1), c(2, 1));
   // The horizontal track h whose image, (x_axis . h, y_axis . h), points along (cos th, -sin th).
   const cv::Vec3d g = -std::sin(th) * x_axis - std::cos(th) * y_axis;

@@ -5,7 +5,6 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -14,11 +13,11 @@
 #include <GeographicLib/Geodesic.hpp>
 #include <GeographicLib/LocalCartesian.hpp>
 
+#include "monoalt/core/units.hpp"
+
 namespace monoalt::gps {
 namespace {
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
-constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 // Fix times are microsecond-exact values near 1.7e9 s, where a double's step is 0.24 us.
 constexpr double kTimeEps_s = 1e-6;
 // A fused filter that has not seen a measurement for this long starts again from the next fix.
@@ -29,12 +28,6 @@ constexpr double kMinSpeedForSpeedOnly_mps = 1.0;
 
 using Vec2 = Eigen::Vector2d;
 using Mat2 = Eigen::Matrix2d;
-
-double wrap360(double deg) {
-  double r = std::fmod(deg, 360.0);
-  if (r < 0.0) r += 360.0;
-  return r >= 360.0 ? 0.0 : r;
-}
 
 bool positioned(const core::GpsFix& f) {
   return f.has_position && std::isfinite(f.lat_deg) && std::isfinite(f.lon_deg);
@@ -64,7 +57,7 @@ void geodesicSpeeds(const std::vector<core::GpsFix>& fixes, double window_s, std
     geod.Inverse(oldest.lat_deg, oldest.lon_deg, newest.lat_deg, newest.lon_deg, s12_m, azi1_deg, azi2_deg);
     // The azimuth at the newest fix is the track being flown now.
     speed[with_position[p]] = s12_m / (newest.utc_s - oldest.utc_s);
-    course[with_position[p]] = s12_m > 0.0 ? wrap360(azi2_deg) : core::kNaN;
+    course[with_position[p]] = s12_m > 0.0 ? core::wrap360(azi2_deg) : core::kNaN;
   }
 }
 
@@ -137,7 +130,7 @@ public:
         r_pos_min_(std::max(p.position_sigma_min_m, 1e-4) * std::max(p.position_sigma_min_m, 1e-4)),
         adapt_(p.adapt_position_sigma),
         sigma_speed_(std::max(p.speed_sigma_mps, 1e-4)),
-        sigma_course_rad_(std::max(p.course_sigma_deg, 0.0) * kDegToRad),
+        sigma_course_rad_(std::max(p.course_sigma_deg, 0.0) * core::kDegToRad),
         drift_var_(std::max(p.drift_rate_sigma_mps, 0.0) * std::max(p.drift_rate_sigma_mps, 0.0)),
         drift_time_s_(std::max(p.drift_rate_time_s, 1e-3)) {}
 
@@ -372,7 +365,7 @@ private:
   /// The receiver's speed and course as a velocity in the plane, with its covariance: tight
   /// along the track, and across it as tight as the course (never tighter than the speed).
   std::pair<Vec2, Mat2> receiverVelocity(const core::GpsFix& f, const Mat2& m) const {
-    const double c = f.course_deg * kDegToRad;
+    const double c = f.course_deg * core::kDegToRad;
     const Vec2 along{std::sin(c), std::cos(c)};
     const Vec2 across{std::cos(c), -std::sin(c)};
     const double sigma_across = std::hypot(f.speed_mps * sigma_course_rad_, sigma_speed_);
@@ -386,7 +379,7 @@ private:
     const Vec2 v_local = rotationAt(f).transpose() * velocity();
     const double speed = v_local.norm();
     const double course =
-        speed > 0.0 ? wrap360(std::atan2(v_local.x(), v_local.y()) * kRadToDeg) : core::kNaN;
+        speed > 0.0 ? core::wrap360(std::atan2(v_local.x(), v_local.y()) * core::kRadToDeg) : core::kNaN;
     return {speed, course};
   }
 
@@ -438,7 +431,7 @@ GroundSpeedEstimator::GroundSpeedEstimator(std::vector<core::GpsFix> fixes, Grou
       for (std::size_t i = 0; i < fixes_.size(); ++i) {
         if (!hasSpeed(fixes_[i])) continue;
         speed_mps_[i] = fixes_[i].speed_mps;
-        course_deg_[i] = std::isfinite(fixes_[i].course_deg) ? wrap360(fixes_[i].course_deg) : core::kNaN;
+        course_deg_[i] = std::isfinite(fixes_[i].course_deg) ? core::wrap360(fixes_[i].course_deg) : core::kNaN;
       }
       break;
     case SpeedSource::fused: {
@@ -493,7 +486,7 @@ SpeedSample GroundSpeedEstimator::speedAt(double utc_s) const {
     const double c1 = course_deg_[i1];
     if (std::isfinite(c0) && std::isfinite(c1)) {
       const double arc = std::remainder(c1 - c0, 360.0);  // shortest way round, in [-180, 180]
-      out.course_deg = wrap360(c0 + w * arc);
+      out.course_deg = core::wrap360(c0 + w * arc);
     }
   }
   out.valid = true;

@@ -5,22 +5,22 @@
 
 #include "splitmix.hpp"
 
+#include "monoalt/core/units.hpp"
+
 namespace monoalt::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegToRad = kPi / 180.0;
 constexpr std::uint64_t kAttitudeSalt = 0x666f72776172645fULL;
 
 double sumAt(double t, const std::vector<Sinusoid>& parts) {
   double v = 0.0;
-  for (const Sinusoid& s : parts) v += s.amplitude_deg * std::sin(2.0 * kPi * t / s.period_s + s.phase_rad);
+  for (const Sinusoid& s : parts) v += s.amplitude_deg * std::sin(2.0 * core::kPi * t / s.period_s + s.phase_rad);
   return v;
 }
 
 double phase(std::uint64_t h, int slot) {
-  return 2.0 * kPi * static_cast<double>((h >> (16 * slot)) & 0xffff) / 65536.0;
+  return 2.0 * core::kPi * static_cast<double>((h >> (16 * slot)) & 0xffff) / 65536.0;
 }
 
 std::vector<Sinusoid> axis(double amplitude_deg, double period_s, double main_phase, double gust_period_ratio,
@@ -47,13 +47,13 @@ AttitudeProfile makeAttitudeProfile(double start_utc_s, double roll_amplitude_de
   a.start_utc_s = start_utc_s;
   const std::uint64_t h = splitmix64(seed ^ kAttitudeSalt);
   a.roll = axis(roll_amplitude_deg, roll_period_s, 0.0, 0.31, phase(h, 0));
-  a.pitch = axis(pitch_amplitude_deg, pitch_period_s, 0.5 * kPi, 0.37, phase(h, 1));
+  a.pitch = axis(pitch_amplitude_deg, pitch_period_s, 0.5 * core::kPi, 0.37, phase(h, 1));
   a.yaw = axis(yaw_amplitude_deg, yaw_period_s, phase(h, 2), 0.29, phase(h, 3));
   return a;
 }
 
 BodyAxes bodyAxes(double heading_deg, double roll_deg, double pitch_deg) {
-  const double psi = heading_deg * kDegToRad, th = pitch_deg * kDegToRad, ph = roll_deg * kDegToRad;
+  const double psi = heading_deg * core::kDegToRad, th = pitch_deg * core::kDegToRad, ph = roll_deg * core::kDegToRad;
   const cv::Vec3d up(0.0, 0.0, 1.0);
   const cv::Vec3d f0(std::sin(psi), std::cos(psi), 0.0), r0(std::cos(psi), -std::sin(psi), 0.0), d0 = -up;
   // Nose up: the nose rises towards up and the belly turns forward.

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <numbers>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -17,13 +16,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/core/time.hpp"
+#include "monoalt/core/units.hpp"
 #include "splitmix.hpp"
 
 namespace monoalt::sim {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
-constexpr double kDegToRad = kPi / 180.0;
 constexpr double kMpsPerKnot = 1852.0 / 3600.0;
 // Hills are rendered from depths solved on this grid (image pixels) and interpolated
 // bilinearly: the terrain's curvature over 4 px moves a pixel by ~1e-3 px, and solving every
@@ -45,19 +43,12 @@ public:
   double normal() {
     const double u1 = 1.0 - uniform();  // (0, 1]: log stays finite
     const double u2 = uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * core::kPi * u2);
   }
 
 private:
   std::mt19937_64 gen_;
 };
-
-double wrapDeg360(double deg) {
-  double r = std::fmod(deg, 360.0);
-  if (r < 0.0) r += 360.0;
-  if (r >= 360.0) r -= 360.0;
-  return r;
-}
 
 // Index into [0, n) of the texture mirrored without repeating the edge pixel (OpenCV's
 // BORDER_REFLECT_101), for any integer: the ground is the photo tiled by reflections.
@@ -128,7 +119,7 @@ std::string nmeaAngle(double deg, int deg_digits) {
 
 // Course with 2 decimals in [0, 360): 359.996 must read 0.00, not 360.00.
 double courseCentiDeg(double course_deg) {
-  return static_cast<double>(std::llround(wrapDeg360(course_deg) * 100.0) % 36000) / 100.0;
+  return static_cast<double>(std::llround(core::wrap360(course_deg) * 100.0) % 36000) / 100.0;
 }
 
 // One axis of the slowly wandering GPS position error.
@@ -139,7 +130,7 @@ struct Drift {
   std::array<Component, 3> components{};
   [[nodiscard]] double at(double t_s) const {
     double sum = 0.0;
-    for (const auto& c : components) sum += c.amp_m * std::sin(2.0 * kPi * t_s / c.period_s + c.phase_rad);
+    for (const auto& c : components) sum += c.amp_m * std::sin(2.0 * core::kPi * t_s / c.period_s + c.phase_rad);
     return sum;
   }
 };
@@ -150,7 +141,7 @@ Drift makeDrift(Rng& rng, double sigma_m, double min_period_s) {
   const double amp_m = sigma_m * std::sqrt(2.0 / 3.0);
   for (auto& c : d.components) {
     c.period_s = min_period_s * std::pow(5.0, rng.uniform());  // log-uniform in [min, 5 min]
-    c.phase_rad = rng.uniform(0.0, 2.0 * kPi);
+    c.phase_rad = rng.uniform(0.0, 2.0 * core::kPi);
     c.amp_m = amp_m;
   }
   return d;
@@ -169,10 +160,10 @@ Terrain::Terrain(TerrainParams params) : params_(params) {
     // The first wave is the dominant one at exactly wavelength_m; the others within +-30% keep
     // the maximum slope (sum of amp * 2 pi / lambda) below ~0.45 for the default 4 m / 80 m.
     const double lambda_m = params_.wavelength_m * (i == 0 ? 1.0 : rng.uniform(0.7, 1.4));
-    const double dir_rad = rng.uniform(0.0, 2.0 * kPi);
-    const double k = 2.0 * kPi / lambda_m;
+    const double dir_rad = rng.uniform(0.0, 2.0 * core::kPi);
+    const double k = 2.0 * core::kPi / lambda_m;
     const double w = i == 0 ? 1.0 : rng.uniform(0.4, 0.9);
-    waves_.push_back({k * std::sin(dir_rad), k * std::cos(dir_rad), rng.uniform(0.0, 2.0 * kPi), w});
+    waves_.push_back({k * std::sin(dir_rad), k * std::cos(dir_rad), rng.uniform(0.0, 2.0 * core::kPi), w});
     weight_sum += w;
   }
   // Weights to amplitudes summing to amplitude_m: the peak, reached where the phases line up.
@@ -225,13 +216,13 @@ struct FlightSimulator::Impl {
 
   [[nodiscard]] double speed(double tau_s) const {
     if (wobble_period_s <= 0.0) return flight.speed_mps;
-    return flight.speed_mps + wobble_mps * std::sin(2.0 * kPi * tau_s / wobble_period_s);
+    return flight.speed_mps + wobble_mps * std::sin(2.0 * core::kPi * tau_s / wobble_period_s);
   }
   /// Integral of speed() from 0 to tau, in closed form.
   [[nodiscard]] double alongTrack(double tau_s) const {
     double x = flight.speed_mps * tau_s;
     if (wobble_period_s > 0.0) {
-      const double w = 2.0 * kPi / wobble_period_s;
+      const double w = 2.0 * core::kPi / wobble_period_s;
       x += wobble_mps / w * (1.0 - std::cos(w * tau_s));
     }
     return x;
@@ -421,7 +412,7 @@ FlightSimulator::FlightSimulator(const cv::Mat& texture_bgr, TerrainParams terra
   if (!(gps.rate_hz > 0.0)) throw std::invalid_argument("flight simulator: gps rate_hz must be > 0");
 
   auto impl = std::make_shared<Impl>(Terrain(terrain), camera, flight, gps);
-  const double track = (flight.heading_deg + flight.crab_deg) * kDegToRad;
+  const double track = (flight.heading_deg + flight.crab_deg) * core::kDegToRad;
   impl->track_dir = {std::sin(track), std::cos(track)};
   impl->level = flight.attitude.level();
   impl->level_axes = bodyAxes(flight.heading_deg, 0.0, 0.0);
@@ -509,7 +500,7 @@ TruthRow FlightSimulator::truth(int k) const {
                        s.camera.cy_px - s.camera.focal_length_px * x.dot(o.forward) / z);
   };
   const cv::Point2d shift = project(om, ground - cameraAt(t0)) - project(om, ground - cameraAt(t1));
-  row.direction_true_deg = wrapDeg360(std::atan2(-shift.y, shift.x) / kDegToRad);
+  row.direction_true_deg = core::wrap360(std::atan2(-shift.y, shift.x) / core::kDegToRad);
   row.disparity_true_px = std::hypot(shift.x, shift.y);
   const AttitudeProfile& a = s.flight.attitude;
   const double u0 = s.flight.start_utc_s + t0, u1 = s.flight.start_utc_s + t1, um = s.flight.start_utc_s + tm;
@@ -591,7 +582,7 @@ std::vector<core::GpsFix> FlightSimulator::trueFixes() const {
     s.local.Reverse(p.x, p.y, s.flight.altitude_m, fix.lat_deg, fix.lon_deg, fix.alt_msl_m);
     fix.has_position = true;
     fix.speed_mps = s.speed(tau_s);
-    fix.course_deg = wrapDeg360(s.flight.heading_deg + s.flight.crab_deg);
+    fix.course_deg = core::wrap360(s.flight.heading_deg + s.flight.crab_deg);
     fix.quality = 1;
     fix.satellites = 10;
     fix.hdop = 0.9;

@@ -8,14 +8,13 @@
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/core/time.hpp"
+#include "monoalt/core/units.hpp"
 #include "splitmix.hpp"
 
 namespace monoalt::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegToRad = kPi / 180.0;
 constexpr std::uint64_t kForwardSalt = 0x666f72776172645fULL;
 // Largest pitch the photo scene leaves room for (the view shifts by f * tan(pitch)).
 constexpr double kPhotoPitchMargin_deg = 8.0;
@@ -58,7 +57,7 @@ ForwardCameraSimulator::ForwardCameraSimulator(HorizonScene scene, const cv::Mat
     throw std::invalid_argument("forward camera: needs width, height >= 16 and focal_length_px, frame_rate_hz > 0");
   // The view reaches this far from its centre at any roll, plus the pitch shift.
   const double reach = std::hypot(0.5 * camera.width, 0.5 * camera.height) +
-                       camera.focal_length_px * std::tan(kPhotoPitchMargin_deg * kDegToRad) + 4.0;
+                       camera.focal_length_px * std::tan(kPhotoPitchMargin_deg * core::kDegToRad) + 4.0;
   if (scene == HorizonScene::photo) {
     const double cx = 0.5 * photo.cols, cy = std::clamp(camera.photo_centre_row, 0.0, 1.0) * photo.rows;
     const double room = std::min({cx, photo.cols - cx, cy, photo.rows - cy});
@@ -84,8 +83,8 @@ int ForwardCameraSimulator::frameCount() const {
 double ForwardCameraSimulator::frameUtc(int k) const { return camera_.start_utc_s + k / camera_.frame_rate_hz; }
 
 cv::Mat ForwardCameraSimulator::renderView(double utc_s) const {
-  const double roll = attitude_.rollAt(utc_s) * kDegToRad;
-  const double shift = camera_.focal_length_px * std::tan(attitude_.pitchAt(utc_s) * kDegToRad);
+  const double roll = attitude_.rollAt(utc_s) * core::kDegToRad;
+  const double shift = camera_.focal_length_px * std::tan(attitude_.pitchAt(utc_s) * core::kDegToRad);
   const double c = std::cos(roll), s = std::sin(roll);
   const double cx = (camera_.width - 1) / 2.0, cy = (camera_.height - 1) / 2.0;
   // View pixel -> level scene: rotate by -roll about the centre, then undo the pitch shift.
@@ -146,7 +145,7 @@ ForwardTruthRow ForwardCameraSimulator::truth(int k) const {
   r.utc_s = frameUtc(k);
   r.roll_true_deg = attitude_.rollAt(r.utc_s);
   if (scene_ == HorizonScene::line) {
-    r.horizon_offset_true_px = camera_.focal_length_px * std::tan(attitude_.pitchAt(r.utc_s) * kDegToRad);
+    r.horizon_offset_true_px = camera_.focal_length_px * std::tan(attitude_.pitchAt(r.utc_s) * core::kDegToRad);
   }
   return r;
 }

@@ -6,11 +6,9 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace monoalt::ui {
+#include "monoalt/core/units.hpp"
 
-namespace {
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-}
+namespace monoalt::ui {
 
 cv::Mat toBgr(const cv::Mat& frame) {
   cv::Mat bgr;
@@ -40,7 +38,7 @@ void drawSkyline(cv::Mat& bgr, const vision::SkylineResult& r, cv::Point2d centr
     return;
   }
   // The line is {p : (p - c) . n = offset} with n = (sin roll, cos roll), SPEC sections 2 and 4.
-  const double t = r.roll_deg * kDegToRad;
+  const double t = r.roll_deg * core::kDegToRad;
   const cv::Point2d n(std::sin(t), std::cos(t)), along(std::cos(t), -std::sin(t));
   const cv::Point2d foot = centre + r.horizon_offset_px * n;
   const double reach = 2.0 * (bgr.cols + bgr.rows);

@@ -5,15 +5,15 @@
 #include <cmath>
 #include <vector>
 
+#include "monoalt/core/units.hpp"
+
 namespace monoalt::vision {
 
 namespace {
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-
 /// Body (x nose, y right wing, z belly) to level world (north, east, down): yaw, pitch, roll.
 cv::Matx33d bodyToWorld(const Attitude& a) {
-  const double r = a.roll_deg * kDegToRad, p = a.pitch_deg * kDegToRad, y = a.yaw_deg * kDegToRad;
+  const double r = a.roll_deg * core::kDegToRad, p = a.pitch_deg * core::kDegToRad, y = a.yaw_deg * core::kDegToRad;
   const cv::Matx33d rx(1, 0, 0, 0, std::cos(r), -std::sin(r), 0, std::sin(r), std::cos(r));
   const cv::Matx33d ry(std::cos(p), 0, std::sin(p), 0, 1, 0, -std::sin(p), 0, std::cos(p));
   const cv::Matx33d rz(std::cos(y), -std::sin(y), 0, std::sin(y), std::cos(y), 0, 0, 0, 1);
@@ -163,7 +163,7 @@ CompensationResult compensateRotation(MotionField& field, const Attitude* previo
       if (!d.valid) {
         for (const MotionVector& v : vectors) angles.push_back(vectorAngleDeg(v.u_px, v.v_px));
       }
-      const double theta = (d.valid ? d.direction_deg : median(angles)) * kDegToRad;
+      const double theta = (d.valid ? d.direction_deg : median(angles)) * core::kDegToRad;
       const cv::Point2d across(std::sin(theta), std::cos(theta));  // unit, perpendicular to (cos, -sin)
       std::vector<double> r(n), j(n);
       for (std::size_t k = 0; k < n; ++k) {

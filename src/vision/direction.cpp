@@ -2,27 +2,30 @@
 #include "monoalt/vision/direction.hpp"
 
 #include <cmath>
-#include <numbers>
 #include <utility>
+
+#include "monoalt/core/units.hpp"
 
 namespace monoalt::vision {
 namespace {
 
-constexpr double kDeg = 180.0 / std::numbers::pi;
-
-double wrap360(double a) {
-  a = std::fmod(a, 360.0);
+// The angle of (x, y) in degrees: atan2's [-180, 180] moved up into [0, 360]. Not core::wrap360:
+// an angle a hair below 0 (within 2.8e-14 degree) gives 360.0 here, 0 there. The bins (an int
+// mod 360) and the sectors (at most 7) take 360.0 in, and this file's angles have always had it,
+// so it is kept: the directions and sector counts stay what they were.
+double angleDeg360(double y, double x) {
+  const double a = std::atan2(y, x) * core::kRadToDeg;
   return a < 0.0 ? a + 360.0 : a;
 }
 
 }  // namespace
 
 double angularDistanceDeg(double a_deg, double b_deg) {
-  const double d = wrap360(a_deg - b_deg);
+  const double d = core::wrap360(a_deg - b_deg);
   return d > 180.0 ? 360.0 - d : d;
 }
 
-double vectorAngleDeg(double u_px, double v_px) { return wrap360(std::atan2(-v_px, u_px) * kDeg); }
+double vectorAngleDeg(double u_px, double v_px) { return angleDeg360(-v_px, u_px); }
 
 DirectionResult findDirection(const std::vector<MotionVector>& vectors, cv::Point2d principal_point_px,
                               const DirectionParams& params) {
@@ -81,7 +84,7 @@ void findDirection(const std::vector<MotionVector>& vectors, cv::Point2d princip
   // the middle of the plateau, not its first bin, which would sit 2 degrees low.
   int run = 1;
   while (run < 360 && sums[static_cast<std::size_t>((best_bin + run) % 360)] == best_sum) ++run;
-  r.theta_max_deg = wrap360(best_bin + (run - 1) / 2.0 + 0.5);
+  r.theta_max_deg = core::wrap360(best_bin + (run - 1) / 2.0 + 0.5);
   double sx = 0.0, sy = 0.0;
   for (std::size_t i = 0; i < vectors.size(); ++i) {
     const double angle = angles[i];
@@ -89,13 +92,13 @@ void findDirection(const std::vector<MotionVector>& vectors, cv::Point2d princip
     if (angularDistanceDeg(angle, r.theta_max_deg) > params.tolerance_deg) continue;
     r.is_direction_vector[i] = true;
     ++r.direction_blocks;
-    sx += std::cos(angle / kDeg);
-    sy += std::sin(angle / kDeg);
+    sx += std::cos(angle / core::kRadToDeg);
+    sy += std::sin(angle / core::kRadToDeg);
     const cv::Point2d c = vectors[i].centre_px;
-    const double phi = wrap360(std::atan2(-(c.y - principal_point_px.y), c.x - principal_point_px.x) * kDeg);
+    const double phi = angleDeg360(-(c.y - principal_point_px.y), c.x - principal_point_px.x);
     ++r.sector_counts[static_cast<std::size_t>(std::min(7, static_cast<int>(phi / 45.0)))];
   }
-  r.direction_deg = r.direction_blocks > 0 ? wrap360(std::atan2(sy, sx) * kDeg) : 0.0;
+  r.direction_deg = r.direction_blocks > 0 ? angleDeg360(sy, sx) : 0.0;
   for (int c : r.sector_counts) r.valid_sectors += c >= params.min_vectors_per_sector ? 1 : 0;
   r.valid = r.valid_sectors >= params.min_valid_sectors;
 }

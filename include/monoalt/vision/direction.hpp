@@ -24,7 +24,8 @@ struct MotionVector {
   cv::Point2d centre_px;
 };
 
-/// theta = atan2(-v, u) in [0, 360) degrees (SPEC section 2).
+/// theta = atan2(-v, u) in [0, 360) degrees (SPEC section 2); 360.0 only within 2.8e-14 degree
+/// below the u axis (see direction.cpp).
 double vectorAngleDeg(double u_px, double v_px);
 /// The smaller angle between two directions, in [0, 180] degrees.
 double angularDistanceDeg(double a_deg, double b_deg);

@@ -11,6 +11,7 @@
 
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/core/time.hpp"
+#include "monoalt/core/units.hpp"
 #include "monoalt/sim/flight.hpp"
 #include "monoalt/vision/attitude.hpp"
 #include "monoalt/vision/field.hpp"
@@ -19,7 +20,6 @@
 namespace monoalt::vision {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 const cv::Mat& farm() {
   static const cv::Mat img = cv::imread(std::string(MONOALT_DATA_DIR) + "/textures/aerial_farm_road_nir_1.jpg");
@@ -38,7 +38,7 @@ sim::FlightSimulator hovering(double roll_rate, double pitch_rate, double yaw_ra
   f.attitude.roll_bias_deg = roll0;
   f.attitude.pitch_bias_deg = pitch0;
   // Slow sinusoids whose slope at the start is the rate: linear over the 0.2 s flown.
-  auto ramp = [](double rate) { return std::vector<sim::Sinusoid>{{rate * 1000.0 / (2.0 * kPi), 1000.0, 0.0}}; };
+  auto ramp = [](double rate) { return std::vector<sim::Sinusoid>{{rate * 1000.0 / (2.0 * core::kPi), 1000.0, 0.0}}; };
   if (roll_rate != 0.0) f.attitude.roll = ramp(roll_rate);
   if (pitch_rate != 0.0) f.attitude.pitch = ramp(pitch_rate);
   if (yaw_rate != 0.0) f.attitude.yaw = ramp(yaw_rate);
@@ -66,9 +66,9 @@ TEST(RotatePixel, AgreesWithTheSimulatorsOwnGeometry) {
   // Roll right moves the scene (and the nadir point) right; nose up moves it down the image.
   const DownwardCamera cam{800.0, {319.5, 239.5}};
   const cv::Point2d nadir_rolled = rotatePixel({0, 0, 0}, {5, 0, 0}, {319.5, 239.5}, cam);
-  EXPECT_NEAR(nadir_rolled.x - 319.5, 800.0 * std::tan(5.0 * kPi / 180.0), 1e-6);
+  EXPECT_NEAR(nadir_rolled.x - 319.5, 800.0 * std::tan(5.0 * core::kPi / 180.0), 1e-6);
   const cv::Point2d nadir_pitched = rotatePixel({0, 0, 0}, {0, 4, 0}, {319.5, 239.5}, cam);
-  EXPECT_NEAR(nadir_pitched.y - 239.5, 800.0 * std::tan(4.0 * kPi / 180.0), 1e-6);
+  EXPECT_NEAR(nadir_pitched.y - 239.5, 800.0 * std::tan(4.0 * core::kPi / 180.0), 1e-6);
 }
 
 struct PairMotion {
@@ -234,7 +234,7 @@ TEST(TiltedCamera, AltitudeIsTheDepthAlongTheAxisAndHeightIsVertical) {
   altitude::AltitudeEstimator tilted(params, {});
   const Attitude nose_down{0.0, -10.0, 0.0};
   const altitude::AltitudeSample s1 = tilted.update(field, 0.0, 1001.0 / 30000.0, speed, &nose_down);
-  const double c10 = std::cos(10.0 * kPi / 180.0);
+  const double c10 = std::cos(10.0 * core::kPi / 180.0);
   EXPECT_NEAR(s1.altitude_raw_m, 30.0 * c10, 1e-9);
   EXPECT_NEAR(s1.height_m, s1.altitude_m * c10, 1e-9);
   EXPECT_TRUE(s1.attitude_known);

@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 
 #include "monoalt/core/time.hpp"
+#include "monoalt/core/units.hpp"
 #include "monoalt/gps/ground_speed.hpp"
 #include "monoalt/gps/nmea.hpp"
 #include "monoalt/sim/flight.hpp"
@@ -72,10 +73,10 @@ Flight flyGeodesic(double course0_deg, double rate_hz, double duration_s,
     f.quality = 1;
     f.lat_deg = lat;
     f.lon_deg = lon;
-    const double azi = std::fmod(azi2 + 360.0, 360.0);
+    const double azi = core::wrap360(azi2);
     if (receiver) {
       f.speed_mps = speed_mps(t) + noise.speed_mps * gauss(rng);
-      f.course_deg = std::fmod(azi + noise.course_deg * gauss(rng) + 360.0, 360.0);
+      f.course_deg = core::wrap360(azi + noise.course_deg * gauss(rng));
     }
     out.fixes.push_back(f);
     out.true_speed_mps.push_back(speed_mps(t));
@@ -421,7 +422,7 @@ sim::FlightSimulator simulatedFlight(double speed_mps, std::uint64_t seed, doubl
   flight.speed_mps = speed_mps;
   flight.duration_s = duration_s;
   flight.seed = seed;
-  flight.heading_deg = std::fmod(47.0 * static_cast<double>(seed), 360.0);
+  flight.heading_deg = core::wrap360(47.0 * static_cast<double>(seed));
   flight.crab_deg = 5.0 * static_cast<double>(seed % 5) - 10.0;
   return sim::FlightSimulator(texture, {}, {}, flight, {});
 }

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "monoalt/core/time.hpp"
+#include "monoalt/core/units.hpp"
 #include "monoalt/session/forward_pipeline.hpp"
 #include "monoalt/sim/forward_camera.hpp"
 
@@ -70,7 +71,7 @@ std::vector<SkylineSample> runLine(double roll_deg, double pitch_rate_deg_s, int
   sim::AttitudeProfile a;
   a.roll_bias_deg = roll_deg;
   // A slow sinusoid whose slope at t = 0 is the pitch rate.
-  if (pitch_rate_deg_s != 0.0) a.pitch = {{pitch_rate_deg_s * 1000.0 / (2.0 * 3.14159265358979323846), 1000.0, 0.0}};
+  if (pitch_rate_deg_s != 0.0) a.pitch = {{pitch_rate_deg_s * 1000.0 / (2.0 * core::kPi), 1000.0, 0.0}};
   const sim::ForwardCameraSimulator sim(sim::HorizonScene::line, sky, ground, cam, a);
   SessionSettings settings;
   settings.finalise();
@@ -112,7 +113,7 @@ TEST(ForwardPipeline, SkylineAttitudeIsRollAndPitchFromTheOffset) {
   s.field_utc_s = 5.0;
   s.result.valid = true;
   s.result.roll_deg = 3.0;
-  s.result.horizon_offset_px = 500.0 * std::tan(2.0 * 3.14159265358979323846 / 180.0);  // nose up 2 deg
+  s.result.horizon_offset_px = 500.0 * std::tan(2.0 * core::kPi / 180.0);  // nose up 2 deg
   const auto fix = skylineAttitude(s, 500.0);
   ASSERT_TRUE(fix.has_value());
   EXPECT_EQ(fix->utc_s, 5.0);

@@ -3,7 +3,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -12,13 +11,13 @@
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/core/time.hpp"
+#include "monoalt/core/units.hpp"
 #include "monoalt/gps/nmea.hpp"
 #include "support/test_data.hpp"
 
 namespace monoalt::sim {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 // Half-scale photos with twice the ground sample keep the real ground scale at a quarter of
 // the texture work.
 constexpr double kTextureScale = 0.5;
@@ -88,8 +87,8 @@ cv::Point2d phasePlaneShift(const cv::Mat& prev, const cv::Mat& cur) {
       const double im = pb[1] * pa[0] - pb[0] * pa[1];
       const double w = std::hypot(re, im);
       const double phi = std::atan2(im, re);
-      const double gx = -2.0 * kPi * fx;
-      const double gy = -2.0 * kPi * fy;
+      const double gx = -2.0 * core::kPi * fx;
+      const double gy = -2.0 * core::kPi * fy;
       sxx += w * gx * gx;
       sxy += w * gx * gy;
       syy += w * gy * gy;
@@ -132,12 +131,11 @@ cv::Point2d motionVector(const cv::Mat& prev_bgr, const cv::Mat& cur_bgr, cv::Re
 }
 
 double thetaDeg(cv::Point2d uv) {
-  double t = std::atan2(-uv.y, uv.x) * 180.0 / kPi;
-  return t < 0 ? t + 360.0 : t;
+  return core::wrap360(std::atan2(-uv.y, uv.x) * 180.0 / core::kPi);
 }
 
 cv::Point2d expectedUv(const TruthRow& t) {
-  const double th = t.direction_true_deg * kPi / 180.0;
+  const double th = t.direction_true_deg * core::kPi / 180.0;
   return {t.disparity_true_px * std::cos(th), -t.disparity_true_px * std::sin(th)};
 }
 
@@ -189,7 +187,7 @@ TEST(FlightSimulator, TrajectoryIsCentredAndFollowsTrack) {
   const cv::Point2d mid = sim.positionAt(t0 + 0.5 * s.flight.duration_s);
   EXPECT_NEAR(mid.x, 0.0, 1e-6);
   EXPECT_NEAR(mid.y, 0.0, 1e-6);
-  EXPECT_NEAR(sim.speedAt(t0 + 0.5), 10.0 + 1.5 * std::sin(2.0 * kPi * 0.5 / 2.0), 1e-9);
+  EXPECT_NEAR(sim.speedAt(t0 + 0.5), 10.0 + 1.5 * std::sin(2.0 * core::kPi * 0.5 / 2.0), 1e-9);
 
   // Displacement along the track (40 deg from north) by the integral of the speed, here by
   // Simpson's rule.
@@ -201,7 +199,7 @@ TEST(FlightSimulator, TrajectoryIsCentredAndFollowsTrack) {
   integral *= (tb - ta) / (3.0 * n);
   const cv::Point2d d = sim.positionAt(tb) - sim.positionAt(ta);
   EXPECT_NEAR(std::hypot(d.x, d.y), integral, 1e-6);
-  EXPECT_NEAR(std::atan2(d.x, d.y) * 180.0 / kPi, 40.0, 1e-9);
+  EXPECT_NEAR(std::atan2(d.x, d.y) * 180.0 / core::kPi, 40.0, 1e-9);
 }
 
 // Flat ground at 30 m, 10 m/s, f = 800, crab 15: the measured image shift between frames is
@@ -477,11 +475,12 @@ double nmeaDeg(const std::string& v, const std::string& hemi, int deg_digits) {
 cv::Point2d toLocal(double lat, double lon, const FlightParams& f, double h) {
   constexpr double a = 6378137.0;
   constexpr double e2 = 6.69437999014e-3;
-  const double phi = f.origin_lat_deg * kPi / 180.0;
+  const double phi = f.origin_lat_deg * core::kPi / 180.0;
   const double w = 1.0 - e2 * std::sin(phi) * std::sin(phi);
   const double m = a * (1.0 - e2) / std::pow(w, 1.5) + h;
   const double n = a / std::sqrt(w) + h;
-  return {(lon - f.origin_lon_deg) * kPi / 180.0 * n * std::cos(phi), (lat - f.origin_lat_deg) * kPi / 180.0 * m};
+  return {(lon - f.origin_lon_deg) * core::kPi / 180.0 * n * std::cos(phi),
+          (lat - f.origin_lat_deg) * core::kPi / 180.0 * m};
 }
 
 struct Rmc {

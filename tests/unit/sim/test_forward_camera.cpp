@@ -5,12 +5,12 @@
 #include <cmath>
 
 #include "monoalt/core/time.hpp"
+#include "monoalt/core/units.hpp"
 #include "monoalt/sim/forward_camera.hpp"
 
 namespace monoalt::sim {
 namespace {
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
 ForwardCameraSimulator uniformLineScene(double roll_deg, double pitch_deg, bool interlaced,
                                         double roll_rate_deg_s = 0.0) {
@@ -27,7 +27,7 @@ ForwardCameraSimulator uniformLineScene(double roll_deg, double pitch_deg, bool 
   a.roll_bias_deg = roll_deg;
   a.pitch_bias_deg = pitch_deg;
   // A slow sinusoid whose slope at t = start is roll_rate: roll(t) ~ bias + rate * (t - start).
-  if (roll_rate_deg_s != 0.0) a.roll = {{roll_rate_deg_s * 1000.0 / (2.0 * 3.14159265358979323846), 1000.0, 0.0}};
+  if (roll_rate_deg_s != 0.0) a.roll = {{roll_rate_deg_s * 1000.0 / (2.0 * core::kPi), 1000.0, 0.0}};
   return ForwardCameraSimulator(HorizonScene::line, sky, ground, cam, a);
 }
 
@@ -40,13 +40,13 @@ double crossingRow(const cv::Mat& img, int x) {
 }
 
 double expectedRow(double roll_deg, double offset_px, double x) {
-  const double r = roll_deg * kDegToRad;
+  const double r = roll_deg * core::kDegToRad;
   return 239.5 + (offset_px - (x - 319.5) * std::sin(r)) / std::cos(r);
 }
 
 TEST(ForwardCamera, LevelLineSitsAtFTanPitchBelowTheCentre) {
   const ForwardCameraSimulator sim = uniformLineScene(0.0, 3.0, false);
-  const double offset = 500.0 * std::tan(3.0 * kDegToRad);  // nose up: horizon below the centre
+  const double offset = 500.0 * std::tan(3.0 * core::kDegToRad);  // nose up: horizon below the centre
   EXPECT_NEAR(sim.truth(0).horizon_offset_true_px, offset, 1e-9);
   EXPECT_NEAR(sim.truth(0).roll_true_deg, 0.0, 1e-12);
   const cv::Mat img = sim.renderAt(sim.frameUtc(0));

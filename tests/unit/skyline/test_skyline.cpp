@@ -11,12 +11,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "monoalt/core/units.hpp"
 #include "monoalt/vision/skyline.hpp"
 
 namespace monoalt::vision {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 /// A photo downscaled so that a 640x480 view of radius 400 px about `centre_y_frac` fits at any roll.
 struct RotatableScene {
@@ -39,7 +39,7 @@ RotatableScene loadScene(const std::string& name, double centre_y_frac) {
 /// The 640x480 view rotated so that its content turns by `roll_deg` counter-clockwise on screen:
 /// the right side goes up, which is what a positive roll (right wing down) does to the horizon.
 cv::Mat rotatedView(const RotatableScene& s, double roll_deg) {
-  const double t = roll_deg * kPi / 180.0, c = std::cos(t), sn = std::sin(t);
+  const double t = roll_deg * core::kPi / 180.0, c = std::cos(t), sn = std::sin(t);
   const cv::Matx23d view_to_photo(c, -sn, s.centre.x - (c * 319.5 - sn * 239.5), sn, c,
                                   s.centre.y - (sn * 319.5 + c * 239.5));
   cv::Mat out;
@@ -119,7 +119,7 @@ cv::Mat knownScene(double roll_deg, double offset_px) {
   cv::Mat sky, ground;
   cv::resize(sky_photo(cv::Rect(0, 0, 1000, 750)), sky, {640, 480}, 0, 0, cv::INTER_AREA);
   cv::resize(ground_photo(cv::Rect(1200, 900, 1200, 900)), ground, {640, 480}, 0, 0, cv::INTER_AREA);
-  const double t = roll_deg * kPi / 180.0, sp = std::sin(t), cp = std::cos(t);
+  const double t = roll_deg * core::kPi / 180.0, sp = std::sin(t), cp = std::cos(t);
   cv::Mat out(480, 640, CV_8UC3);
   for (int y = 0; y < 480; ++y) {
     for (int x = 0; x < 640; ++x) {
@@ -169,7 +169,7 @@ TEST(Skyline, KnownLineIsRecoveredOnOddSizedImages) {
     ASSERT_FALSE(full.empty());
     const cv::Mat crop = full(cv::Rect(0, 0, row.cols, row.rows));
     // The same line about the crop's centre.
-    const double t = row.roll_deg * kPi / 180.0;
+    const double t = row.roll_deg * core::kPi / 180.0;
     const double cx = 0.5 * (row.cols - 1), cy = 0.5 * (row.rows - 1);
     const double offset = row.offset_px + (319.5 - cx) * std::sin(t) + (239.5 - cy) * std::cos(t);
     for (int channels : {3, 1}) {
@@ -243,7 +243,7 @@ TEST(Skyline, SunAndSaturatedCloudsDoNotMoveTheLine) {
       const SkylineResult clear = detectSkyline(view, SkylineParams{}, ws);
       ASSERT_TRUE(clear.valid) << file;
       // A point 150 px up the line's normal from the centre is sky in both scenes.
-      const double t = clear.roll_deg * kPi / 180.0;
+      const double t = clear.roll_deg * core::kPi / 180.0;
       const cv::Point up(static_cast<int>(319.5 - 150.0 * std::sin(t)), static_cast<int>(239.5 - 150.0 * std::cos(t)));
       cv::circle(view, up, 70, cv::Scalar::all(235), cv::FILLED, cv::LINE_AA);  // glare
       cv::circle(view, up, 28, cv::Scalar::all(255), cv::FILLED, cv::LINE_AA);  // sun disc

@@ -5,10 +5,10 @@
 
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 
 #include <opencv2/core.hpp>
 
+#include "monoalt/core/units.hpp"
 #include "monoalt/vision/direction.hpp"
 #include "monoalt/vision/field.hpp"
 #include "monoalt/vision/motion_field.hpp"
@@ -22,19 +22,18 @@ using monoalt::test::vision::SubpixelSource;
 using monoalt::test::vision::withNoise;
 using monoalt::test::vision::wrapDeg180;
 
-constexpr double kRad = std::numbers::pi / 180.0;
 const cv::Point2d kCentre{319.5, 239.5};
 
 /// A vector of magnitude `mag` px along `angle_deg` (SPEC angles: theta = atan2(-v, u)).
 MotionVector along(double angle_deg, double mag, cv::Point2d centre) {
-  return {mag * std::cos(angle_deg * kRad), -mag * std::sin(angle_deg * kRad), centre};
+  return {mag * std::cos(angle_deg * core::kDegToRad), -mag * std::sin(angle_deg * core::kDegToRad), centre};
 }
 
 /// A block centre in sector `s` (polar angle 45 s + 22.5 degrees about kCentre, y up), at
 /// radius r, nudged by `k` (at most +-15 degrees) so that vectors in one sector do not share a
 /// centre.
 cv::Point2d inSector(int s, double r, int k = 0) {
-  const double phi = (45.0 * s + 22.5 + 1.5 * (k % 21 - 10) * (k > 0 ? 1 : 0)) * kRad;
+  const double phi = (45.0 * s + 22.5 + 1.5 * (k % 21 - 10) * (k > 0 ? 1 : 0)) * core::kDegToRad;
   r += 5.0 * k;
   return {kCentre.x + r * std::cos(phi), kCentre.y - r * std::sin(phi)};
 }
@@ -43,10 +42,10 @@ cv::Point2d inSector(int s, double r, int k = 0) {
 double circularMean(const std::vector<double>& deg) {
   double sx = 0.0, sy = 0.0;
   for (double a : deg) {
-    sx += std::cos(a * kRad);
-    sy += std::sin(a * kRad);
+    sx += std::cos(a * core::kDegToRad);
+    sy += std::sin(a * core::kDegToRad);
   }
-  const double m = std::atan2(sy, sx) / kRad;
+  const double m = std::atan2(sy, sx) / core::kDegToRad;
   return m < 0.0 ? m + 360.0 : m;
 }
 
@@ -59,7 +58,7 @@ TEST(Direction, AngleConvention) {
   EXPECT_NEAR(vectorAngleDeg(3.0, -3.0), 45.0, 1e-12);
   EXPECT_NEAR(vectorAngleDeg(-3.0, 3.0), 225.0, 1e-12);
   // Pushed 18 degrees right by wind (the paper's 72).
-  EXPECT_NEAR(vectorAngleDeg(std::cos(72 * kRad), -std::sin(72 * kRad)), 72.0, 1e-12);
+  EXPECT_NEAR(vectorAngleDeg(std::cos(72 * core::kDegToRad), -std::sin(72 * core::kDegToRad)), 72.0, 1e-12);
   // Just below the x axis wraps to just under 360, never negative.
   const double a = vectorAngleDeg(1.0, 1e-9);
   EXPECT_GE(a, 0.0);
@@ -209,8 +208,8 @@ struct FramePair {
 };
 FramePair movedFrames(const SubpixelSource& src, double angle_deg, double mag_px, std::uint64_t seed) {
   const int f = src.factor();
-  const int a = static_cast<int>(std::lround(-mag_px * std::cos(angle_deg * kRad) * f));
-  const int b = static_cast<int>(std::lround(mag_px * std::sin(angle_deg * kRad) * f));
+  const int a = static_cast<int>(std::lround(-mag_px * std::cos(angle_deg * core::kDegToRad) * f));
+  const int b = static_cast<int>(std::lround(mag_px * std::sin(angle_deg * core::kDegToRad) * f));
   const ShiftedPair p = src.pair(60, 60, 640, 480, a, b);
   return {withNoise(p.previous, 1.0, seed), withNoise(p.current, 1.0, seed + 1), p.dx, p.dy};
 }

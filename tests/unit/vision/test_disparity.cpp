@@ -4,11 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include <opencv2/core.hpp>
 
 #include "monoalt/altitude/disparity.hpp"
+#include "monoalt/core/units.hpp"
 #include "monoalt/vision/motion_field.hpp"
 
 namespace monoalt::altitude {
@@ -17,7 +17,6 @@ namespace {
 using vision::BlockMotion;
 using vision::MotionField;
 
-constexpr double kRad = std::numbers::pi / 180.0;
 const cv::Point2d kCentre{319.5, 239.5};
 
 /// A motion field of direction vectors, one per field block (7 x 20, frame-pixel centres), with
@@ -34,8 +33,8 @@ MotionField fieldOf(double direction_deg, Magnitude mag) {
       b.centre_px = {bx * 32 + 15.5, (by * 32 + 15.5) * 2.0};
       b.status = vision::BlockStatus::trusted;
       const double m = mag(b.centre_px.x, b.centre_px.y, static_cast<int>(f.blocks.size()));
-      b.u_px = m * std::cos(direction_deg * kRad);
-      b.v_px = -m * std::sin(direction_deg * kRad);
+      b.u_px = m * std::cos(direction_deg * core::kDegToRad);
+      b.v_px = -m * std::sin(direction_deg * core::kDegToRad);
       b.direction_vector = true;
       f.blocks.push_back(b);
     }
@@ -46,7 +45,7 @@ MotionField fieldOf(double direction_deg, Magnitude mag) {
 
 TEST(Disparity, AlongTrackIsTheProjectionOnTheTrack) {
   for (double theta : {0.0, 72.0, 90.0, 135.0, 250.0, 359.0}) {
-    const double u = 7.5 * std::cos(theta * kRad), v = -7.5 * std::sin(theta * kRad);
+    const double u = 7.5 * std::cos(theta * core::kDegToRad), v = -7.5 * std::sin(theta * core::kDegToRad);
     EXPECT_NEAR(alongTrackPx(u, v, theta), 7.5, 1e-12) << theta;
     EXPECT_NEAR(alongTrackPx(u, v, theta + 180.0), -7.5, 1e-12) << theta;
     EXPECT_NEAR(alongTrackPx(-v, u, theta), 0.0, 1e-12) << theta;  // perpendicular: no along-track part
