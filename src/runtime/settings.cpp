@@ -3,12 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <functional>
 #include <map>
 #include <sstream>
 
 #include <yaml-cpp/yaml.h>
+
+#include "monoalt/runtime/text_file.hpp"
 
 namespace monoalt::runtime {
 namespace {
@@ -327,16 +328,22 @@ void flatten(const YAML::Node& node, const std::string& prefix, const std::strin
   }
 }
 
+// readTextFile's error as a ConfigError, which the commands report as a configuration problem.
+std::string readConfigText(const std::string& path, const std::string& what) {
+  try {
+    return readTextFile(path, what);
+  } catch (const std::runtime_error& e) {
+    throw ConfigError(e.what());
+  }
+}
+
 }  // namespace
 
 altitude::CalibrationTable loadCalibrationTable(const Settings& settings) {
   const std::string& path = settings.calibration_table_path;
   if (path.empty()) return {};
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (!in) throw ConfigError(path + ": cannot read calibration table (down.calibration_table)");
-  return altitude::CalibrationTable::parseCsv(ss.str(), path);
+  return altitude::CalibrationTable::parseCsv(readConfigText(path, "calibration table (down.calibration_table)"),
+                                              path);
 }
 
 void SettingsLoader::addYaml(const std::string& text, const std::string& source) {
@@ -351,13 +358,7 @@ void SettingsLoader::addYaml(const std::string& text, const std::string& source)
   flatten(root, "", source, entries_);
 }
 
-void SettingsLoader::addFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path + ": cannot read config file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  addYaml(ss.str(), path);
-}
+void SettingsLoader::addFile(const std::string& path) { addYaml(readConfigText(path, "config file"), path); }
 
 void SettingsLoader::addOverride(const std::string& assignment) {
   const auto eq = assignment.find('=');

@@ -3,9 +3,12 @@
 
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
+#include <filesystem>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
+
+#include "monoalt/runtime/text_file.hpp"
 
 namespace monoalt::runtime {
 namespace {
@@ -33,8 +36,15 @@ double TruthTable::get(int frame, const std::string& column) const {
 }
 
 std::optional<TruthTable> readTruthCsv(const std::string& path, std::string& warning) {
-  std::ifstream in(path);
-  if (!in) return std::nullopt;
+  if (!std::filesystem::exists(path)) return std::nullopt;
+  std::string text;
+  try {
+    text = readTextFile(path, "truth file");
+  } catch (const std::runtime_error& e) {
+    warning = std::string(e.what()) + ", truth ignored";
+    return std::nullopt;
+  }
+  std::istringstream in(text);
   std::string line;
   if (!std::getline(in, line)) {
     warning = path + ": empty truth file ignored";

@@ -638,6 +638,13 @@ TEST(SettingsSyntax, MissingFileNamesPath) {
   EXPECT_TRUE(contains(msg, path)) << msg;
 }
 
+TEST(SettingsSyntax, MissingCalibrationTableNamesPathAndKey) {
+  Settings s;
+  s.calibration_table_path = (scratchDir() / "nope.csv").string();
+  const std::string msg = configErrorOf([&] { (void)loadCalibrationTable(s); });
+  EXPECT_EQ(msg, s.calibration_table_path + ": cannot read calibration table (down.calibration_table)");
+}
+
 TEST(SettingsSyntax, SetWithoutEqualsRejected) {
   for (const char* bad : {"down.focal_length_px", "down.focal_length_px:812", "", "=812"}) {
     SCOPED_TRACE(bad);

@@ -311,6 +311,16 @@ TEST(TruthCsv, MissingFileIsNotFatal) {
   // Real flights have no truth.csv; replay passes the path unconditionally, so this is silent.
   std::string warning;
   EXPECT_FALSE(readTruthCsv((scratchDir() / "truth.csv").string(), warning).has_value());
+  EXPECT_TRUE(warning.empty()) << warning;
+}
+
+TEST(TruthCsv, UnreadableFileIsWarningNamingFile) {
+  // There but unreadable (here a directory) is a problem worth a warning, not a flight without truth.
+  const fs::path path = scratchDir() / "truth.csv";
+  fs::create_directories(path);
+  std::string warning;
+  EXPECT_FALSE(readTruthCsv(path.string(), warning).has_value());
+  EXPECT_EQ(warning, path.string() + ": cannot read truth file, truth ignored");
 }
 
 TEST(TruthCsv, HeaderOnlyGivesEmptyTable) {
