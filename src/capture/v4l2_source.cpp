@@ -228,6 +228,4 @@ std::string V4l2Source::describe() const {
   return "v4l2:" + impl_->p.device + " (" + impl_->card + ", " + fieldOrderName(impl_->field_order) + ")";
 }
 
-FieldOrder V4l2Source::fieldOrder() const { return impl_->field_order; }
-
 }  // namespace monoalt::capture

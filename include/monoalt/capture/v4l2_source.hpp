@@ -37,7 +37,6 @@ public:
   /// Waits up to frame_timeout_s; throws CaptureError on a timeout or a driver error.
   bool next(core::Frame& frame) override;
   [[nodiscard]] std::string describe() const override;
-  [[nodiscard]] FieldOrder fieldOrder() const;
 
 private:
   struct Impl;

@@ -16,7 +16,6 @@ namespace monoalt::runtime {
 struct FlightBundle {
   std::string dir;
   [[nodiscard]] std::string path(const std::string& name) const { return dir + "/" + name; }
-  [[nodiscard]] std::string flightYaml() const { return path("flight.yaml"); }
 };
 
 struct ReplayOptions {
