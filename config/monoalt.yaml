@@ -111,7 +111,7 @@ record:                        # what `monoalt run --record DIR` writes (a fligh
   codec: ffvhuff               # ffvhuff | ffv1, both lossless (replay sees the daemon's very pixels).
                                # ffvhuff keeps the daemon under 100 MB; ffv1 files are about 0.7x the
                                # size but FFmpeg 5.1's FFV1 encoder holds ~48 MB per camera
-                               # (docs/performance.md, "Memory while recording")
+                               # (docs/performance_history.md, "Memory while recording")
   # --- end live daemon ---
 
 failsafe:

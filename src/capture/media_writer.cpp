@@ -125,7 +125,7 @@ VideoFileWriter::VideoFileWriter(const std::string& path, VideoCodec kind, doubl
   } else if (kind == VideoCodec::ffvhuff) {
     // Packed rgb24 (swscale only reorders the bytes: lossless) with HuffYUV's green-decorrelated
     // left prediction is the smallest of its RGB layouts here; bgra and planar gbrp came out 23-27 %
-    // larger on a simulated flight (docs/performance.md, "Memory while recording").
+    // larger on a simulated flight (docs/performance_history.md, "Memory while recording").
     codec_format = colour ? AV_PIX_FMT_RGB24 : AV_PIX_FMT_GRAY8;
   } else if (kind == VideoCodec::mjpeg) {
     codec_format = AV_PIX_FMT_YUVJ420P;

@@ -1,6 +1,6 @@
 // Video and image files written with FFmpeg directly (FFV1, FFVHuff, H.264, MJPEG in Matroska; PNG): what
 // cv::VideoWriter and cv::imwrite did, without mapping OpenCV's videoio and imgcodecs and the
-// hundreds of libraries they pull in (docs/performance.md, issue 5).
+// hundreds of libraries they pull in (docs/performance_history.md, issue 5).
 #pragma once
 
 #include <memory>

@@ -1,6 +1,7 @@
 // What only OpenCV's imgcodecs and highgui give, behind a small interface in a module of its own
 // (libmonoalt_cvgui.so, beside the monoalt binary), loaded on first use: replay and the headless
-// daemon never map those modules and the ~250 libraries they pull in (docs/performance.md).
+// daemon never map those modules and the ~250 libraries they pull in (docs/performance_history.md,
+// "OpenCV's imgcodecs, videoio and highgui out of the process").
 #pragma once
 
 #include <string>
