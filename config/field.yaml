@@ -1,5 +1,7 @@
 # Field configuration of the ground station: `monoalt run --config config/field.yaml`.
-# Only what differs from the built-in defaults (config/monoalt.yaml documents every key).
+# The keys to check for this station. Their values are the built-in defaults except the capture
+# devices (the udev names of docs/99-monoalt-capture.rules) and the log file; config/monoalt.yaml
+# documents every key. (tests/unit/runtime/test_config_files.cpp holds the file to this.)
 # Check before each flight: docs/operator_guide.md, "Pre-flight checks".
 
 down:                          # downward camera (altitude)

@@ -56,6 +56,7 @@ forward:                       # forward camera (skyline -> roll law, attitude c
   interlaced: true
   field: top
   focal_length_px: 500.0
+  # principal_point_px: [319.5, 239.5]
   confirm_frames: 3            # skyline detections in a row before one counts, [1, 30]: a road edge on a view
                                #   of the ground moves with the ground, a horizon does not
   max_roll_step_deg: 5.0       # largest roll change between consecutive confirmed detections, (0, 90]
@@ -96,6 +97,8 @@ capture:                       # one V4L2 capture card per camera, or a recorded
     device: /dev/video1
     input: 0
     pixel_format: YUYV
+    # video: FLIGHT/forward.mkv
+    # frames_csv: FLIGHT/forward.csv
 
 dac:
   kind: comedi                 # comedi | csv (every sample to csv_path: utc,mode,pitch_v,roll_v)
