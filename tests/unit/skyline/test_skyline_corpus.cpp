@@ -1,0 +1,261 @@
+// The forward test corpus (issue 13 item 6) through the raw skyline detector and the gated
+// ForwardPipeline: prints today's table, asserts issue 13's targets where they hold and today's
+// figures as a ratchet elsewhere. MONOALT_CORPUS_DUMP=DIR writes failing frames as PNG.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "support/forward_corpus.hpp"
+
+namespace monoalt::test {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+/// The line (roll, offset) drawn across a 640x480 frame.
+void drawLine(cv::Mat& image, double roll_deg, double offset_px, const cv::Scalar& colour) {
+  const double t = roll_deg * kPi / 180.0;
+  const cv::Point2d foot(319.5 + offset_px * std::sin(t), 239.5 + offset_px * std::cos(t));
+  const cv::Point2d along(std::cos(t), -std::sin(t));
+  cv::line(image, foot - 800.0 * along, foot + 800.0 * along, colour, 1, cv::LINE_AA);
+}
+
+/// Writes frames whose line is false, and frames with a horizon the detector missed, as PNG: the
+/// detected line red, the truth green (on photos the truth roll through the detected foot point,
+/// their offset being unknown); at most two of each kind per sequence.
+class Dumper {
+public:
+  Dumper() {
+    if (const char* dir = std::getenv("MONOALT_CORPUS_DUMP")) dir_ = dir;
+  }
+  [[nodiscard]] bool on() const { return !dir_.empty(); }
+  void operator()(const CorpusSequence& s, const CorpusFrame& f, const FrameOutcome& raw, const FrameOutcome& gated) {
+    const bool wrong = isFalseLine(raw) || isFalseLine(gated);
+    const bool missed = f.horizon_visible && !raw.valid;
+    if (!wrong && !missed) return;
+    int& n = written_[s.name + (wrong ? "/false" : "/missed")];
+    if (n >= 2) return;
+    ++n;
+    cv::Mat out = f.image.clone();
+    if (f.horizon_visible) {
+      const double truth_offset = std::isfinite(f.offset_true_px) ? f.offset_true_px : raw.offset_px;
+      drawLine(out, f.roll_true_deg, truth_offset, {0, 255, 0});
+    }
+    if (raw.valid) drawLine(out, raw.roll_deg, raw.offset_px, {0, 0, 255});
+    char label[200];
+    std::snprintf(label, sizeof label, "%s f%d truth %.1f | raw %s %.1f deg %.0f px c%.2f | gated %s", s.name.c_str(),
+                  f.index, f.roll_true_deg, raw.valid ? "valid" : vision::skylineStatusName(raw.status), raw.roll_deg,
+                  raw.offset_px, raw.confidence, gated.valid ? "valid" : (gated.unconfirmed ? "unconfirmed" : "-"));
+    cv::putText(out, label, {4, 14}, cv::FONT_HERSHEY_PLAIN, 0.8, {0, 0, 0}, 3);
+    cv::putText(out, label, {4, 14}, cv::FONT_HERSHEY_PLAIN, 0.8, {255, 255, 255}, 1);
+    std::string file = s.name + (wrong ? "_false_" : "_missed_") + std::to_string(f.index) + ".png";
+    for (char& c : file)
+      if (c == '/') c = '_';
+    cv::imwrite(dir_ + "/" + file, out);
+  }
+
+private:
+  std::string dir_;
+  std::map<std::string, int> written_;
+};
+
+class SkylineCorpus : public ::testing::Test {
+protected:
+  static void SetUpTestSuite() {
+    cv::setNumThreads(1);  // one core, as the issue's time budget is counted
+    corpus_ = new std::vector<CorpusSequence>(forwardCorpus());
+    Dumper dump;
+    runtime::Settings settings;
+    settings.finalise();
+    runs_ = new std::vector<SequenceRun>(
+        dump.on() ? runCorpus(*corpus_, settings,
+                              [&dump](const CorpusSequence& s, const CorpusFrame& f, const FrameOutcome& r,
+                                      const FrameOutcome& g) { dump(s, f, r, g); })
+                  : runCorpus(*corpus_, settings));
+    for (const CorpusRow& r : corpusRows(*runs_)) (*rows_)[r.name] = r;
+  }
+  static void TearDownTestSuite() {
+    delete runs_;
+    delete corpus_;
+    runs_ = nullptr;
+    corpus_ = nullptr;
+  }
+  static const CorpusRow& row(const std::string& name) {
+    const auto it = rows_->find(name);
+    if (it == rows_->end()) throw std::runtime_error("no corpus row " + name);
+    return it->second;
+  }
+
+  static std::vector<CorpusSequence>* corpus_;
+  static std::vector<SequenceRun>* runs_;
+  static std::map<std::string, CorpusRow>* rows_;
+};
+std::vector<CorpusSequence>* SkylineCorpus::corpus_ = nullptr;
+std::vector<SequenceRun>* SkylineCorpus::runs_ = nullptr;
+std::map<std::string, CorpusRow>* SkylineCorpus::rows_ = new std::map<std::string, CorpusRow>;
+
+TEST_F(SkylineCorpus, PrintsTheTable) {
+  std::printf("forward corpus: %zu sequences\n", runs_->size());
+  for (const CorpusPhoto& p : corpusPhotos())
+    if (p.has_horizon) std::printf("  %-24s own tilt %+.2f deg\n", p.name, p.tilt_deg);
+  std::printf("%s", formatCorpusTable(corpusRows(*runs_)).c_str());
+  double detect_s = 0.0, pipeline_s = 0.0;
+  int frames = 0;
+  for (const SequenceRun& r : *runs_) {
+    detect_s += r.detect_s;
+    pipeline_s += r.pipeline_s;
+    frames += static_cast<int>(r.raw.size());
+  }
+  std::printf("%d frames: detector %.3f ms a field, pipeline %.3f ms a frame (mean)\n", frames,
+              1e3 * detect_s / frames, 1e3 * pipeline_s / frames);
+  EXPECT_GT(frames, 0);
+}
+
+
+/// What a table row must show on one side (raw detector or gated pipeline). The issue's targets:
+/// found on >= 90 % of the frames with a visible horizon, roll error median <= 0.3 degree and
+/// p95 <= 1 degree, no valid line where no horizon is visible. Where a row meets one today it is
+/// asserted; where not, today's figure is a ratchet (TODO(issue 13) beside it gives both).
+/// "Found" counts right lines only (valid, not false): refusing a false line never fails it.
+/// Roll error bounds are not asserted where false lines make the figure (kFree): the false-line
+/// count bounds those rows, and fewer false lines must not be able to fail them.
+struct SideBound {
+  int right;           ///< kTarget: >= 90 % of the visible frames; else at least this many right lines
+  int false_lines;     ///< at most (0 = the target)
+  double median_deg;   ///< |roll error| median at most (0.3 = the target), or kFree
+  double p95_deg;      ///< ... p95 (1.0 = the target), or kFree
+};
+constexpr int kTarget = -1;
+constexpr double kFree = std::numeric_limits<double>::infinity();
+constexpr SideBound kMet{kTarget, 0, 0.3, 1.0};        ///< every target holds
+constexpr SideBound kBlind{kTarget, 0, kFree, kFree};  ///< no horizon: no valid line (the rest is moot)
+struct RowBound {
+  const char* row;
+  SideBound raw, gated;
+};
+
+// Today's figures (2 s a sequence at 29.97 Hz, seed 13; print them with
+// build/tests/unit/skyline/test_skyline_corpus). A change of the detector that improves a row
+// tightens its bound here; one that makes a row worse fails.
+const RowBound kBounds[] = {
+    // TODO(issue 13): target no false line, median <= 0.3 degree (raw); target >= 90 % found, no
+    // false line, median <= 0.3 (gated); today 11 / 3 false (the line under the rocks of the
+    // island's shore), median 0.317 / 0.316, gated 212 of 240 right.
+    {"photo sea_island", {kTarget, 11, 0.32, 1.0}, {212, 3, 0.32, 1.0}},
+    {"line sea_island", kMet, kMet},
+    {"sky only", kBlind, kBlind},
+    // TODO(issue 13): target >= 90 % found, no false line; today 3 / 0 right, 8 / 1 false (the
+    // ridge's chord, 7-10 degrees off level).
+    {"photo mountains_meadow", {3, 8, kFree, kFree}, {0, 1, kFree, kFree}},
+    {"line mountains_meadow", kMet, kMet},
+    // TODO(issue 13): target >= 90 % found, no false line; today 73 / 61 right, 167 / 145 false
+    // (a line 2.3 degrees off, under the hills on the right).
+    {"photo plain_storm", {73, 167, kFree, kFree}, {61, 145, kFree, kFree}},
+    {"line plain_storm", kMet, kMet},
+    {"photo lake_pier_dusk", kMet, kMet},
+    {"line lake_pier_dusk", kMet, kMet},
+    // TODO(issue 13): no false line (the dune crest is not the horizon); today 205 / 128 false.
+    {"photo desert_dunes", {0, 205, kFree, kFree}, {0, 128, kFree, kFree}},
+    {"line desert_dunes", kMet, kMet},
+    // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 8 / 4 false (grass stalks).
+    {"photo sea_dune_grass", {0, 8, kFree, kFree}, {0, 4, kFree, kFree}},
+    {"line sea_dune_grass", kMet, kMet},
+    // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 143 / 68 false (a cable).
+    {"photo beach_bridge_cables", {0, 143, kFree, kFree}, {0, 68, kFree, kFree}},
+    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 123 / 111 right
+    // of 180, 56 / 44 false (the cables in the sky), p95 65 degrees.
+    {"line beach_bridge_cables", {123, 56, 0.3, kFree}, {111, 44, 0.3, kFree}},
+    // TODO(issue 13): target >= 90 % found; today 31 / 8 of 240 (the rest refused as dark).
+    {"photo earth_limb_orbit", {31, 0, 0.3, 1.0}, {8, 0, 0.3, 1.0}},
+    {"line earth_limb_orbit", kMet, kMet},
+    {"ground aerial_city_tilted_haze", kBlind, kBlind},
+    {"line aerial_city_tilted_haze", kMet, kMet},
+    {"ground textures", kBlind, kBlind},
+    // TODO(issue 13): target >= 90 % found, no false line, median <= 0.3, p95 <= 1 degree; today
+    // 537 / 505 right of 1200, 391 / 277 false, median 0.99 / 0.34, p95 7.6 / 7.6 degrees.
+    {"TOTAL plain photos", {537, 391, kFree, kFree}, {505, 277, kFree, kFree}},
+    // TODO(issue 13): no false line; today 56 / 44 (all on the bridge cables' sky).
+    {"TOTAL line composites", {kTarget, 56, 0.3, 1.0}, {kTarget, 44, 0.3, 1.0}},
+    {"TOTAL no horizon", kBlind, kBlind},
+    // TODO(issue 13): target >= 90 % found, no false line; today 31 / 8 right of 720, 151 / 72 false.
+    {"TOTAL hard photos", {31, 151, kFree, kFree}, {8, 72, kFree, kFree}},
+    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2131 / 2016 right
+    // of 3540, 598 / 393 false, p95 28 / 9.3 degrees.
+    {"TOTAL all with a horizon", {2131, 598, 0.3, kFree}, {2016, 393, 0.3, kFree}},
+};
+
+void expectSide(const std::string& what, const CorpusScore& s, const SideBound& b) {
+  const int right = s.found - (s.false_lines - s.valid_blind);
+  if (b.right == kTarget) {
+    if (s.visible > 0) {
+      EXPECT_GE(right, 0.9 * s.visible) << what << ": right lines on >= 90 % of visible frames";
+    }
+  } else {
+    EXPECT_GE(right, b.right) << what << ": right lines (ratchet)";
+  }
+  EXPECT_LE(s.false_lines, b.false_lines) << what << ": false lines";
+  if (s.found > 0) {
+    EXPECT_LE(s.roll_median_deg, b.median_deg) << what << ": roll error median";
+    EXPECT_LE(s.roll_p95_deg, b.p95_deg) << what << ": roll error p95";
+  }
+}
+
+TEST_F(SkylineCorpus, MeetsTheTargetsWhereItDoesAndNeverGetsWorse) {
+  std::size_t checked = 0;
+  for (const RowBound& b : kBounds) {
+    const CorpusRow& r = row(b.row);
+    expectSide(std::string(b.row) + " (raw)", r.raw, b.raw);
+    expectSide(std::string(b.row) + " (gated)", r.gated, b.gated);
+    ++checked;
+  }
+  // Every row of the table is bounded: a new group must be given its bounds.
+  EXPECT_EQ(checked, rows_->size());
+}
+
+TEST_F(SkylineCorpus, NoValidLineWhereNoHorizonIsVisible) {
+  for (const SequenceRun& run : *runs_) {
+    if (run.sequence->horizon_visible) continue;
+    int raw = 0, gated = 0;
+    for (std::size_t k = 0; k < run.raw.size(); ++k) {
+      raw += run.raw[k].valid;
+      gated += run.gated[k].valid;
+    }
+    EXPECT_EQ(raw, 0) << run.sequence->name;
+    EXPECT_EQ(gated, 0) << run.sequence->name;
+  }
+}
+
+// The two runs see the same field: the pipeline's line is the detector's, and the gate only ever
+// withholds one (after a jump or for the first frames), never makes one.
+TEST_F(SkylineCorpus, TheGateOnlyWithholdsTheDetectorsLines) {
+  for (const SequenceRun& run : *runs_) {
+    ASSERT_EQ(run.raw.size(), run.gated.size());
+    int withheld = 0;
+    for (std::size_t k = 0; k < run.raw.size(); ++k) {
+      const FrameOutcome& r = run.raw[k];
+      const FrameOutcome& g = run.gated[k];
+      EXPECT_EQ(r.valid, g.valid || g.unconfirmed) << run.sequence->name << " frame " << k;
+      EXPECT_EQ(r.roll_deg, g.roll_deg) << run.sequence->name << " frame " << k;
+      EXPECT_EQ(r.offset_px, g.offset_px) << run.sequence->name << " frame " << k;
+      withheld += g.unconfirmed;
+    }
+    // confirm_frames = 3: the first two lines of a sequence are withheld.
+    const bool found_first = run.raw.size() > 2 && run.raw[0].valid && run.raw[1].valid;
+    if (found_first) {
+      EXPECT_GE(withheld, 2) << run.sequence->name;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace monoalt::test
