@@ -17,6 +17,6 @@ target_compile_definitions(bench_stages PRIVATE MONOALT_DATA_DIR="${PROJECT_SOUR
 # benchmark builds without the test suite): time per frame beside availability and false lines.
 add_executable(bench_skyline_corpus bench_skyline_corpus.cpp ${PROJECT_SOURCE_DIR}/tests/support/forward_corpus.cpp)
 target_include_directories(bench_skyline_corpus PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(bench_skyline_corpus PRIVATE monoalt::runtime monoalt::sim benchmark::benchmark opencv_imgcodecs
+target_link_libraries(bench_skyline_corpus PRIVATE monoalt::session monoalt::sim benchmark::benchmark opencv_imgcodecs
   monoalt_warnings)
 target_compile_definitions(bench_skyline_corpus PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

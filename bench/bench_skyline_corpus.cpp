@@ -35,7 +35,7 @@ void report(benchmark::State& state, const test::CorpusRow& row, const std::stri
 void BM_SkylineCorpus(benchmark::State& state) {
   cv::setNumThreads(1);
   const std::vector<test::CorpusSequence> corpus = test::forwardCorpus();
-  runtime::Settings settings;
+  session::SessionSettings settings;
   settings.finalise();
   std::vector<test::CorpusRow> rows;
   double detect_s = 0.0, pipeline_s = 0.0;

@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <mutex>

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <future>
 #include <limits>
 #include <optional>
@@ -17,6 +16,7 @@
 #include "monoalt/core/statistics.hpp"
 #include "monoalt/core/time.hpp"
 #include "monoalt/runtime/parts_pool.hpp"
+#include "monoalt/runtime/text_file.hpp"
 #include "monoalt/session/flight_session.hpp"
 #include "monoalt/runtime/telemetry.hpp"
 #include "monoalt/runtime/truth.hpp"
@@ -26,18 +26,6 @@
 
 namespace monoalt::runtime {
 namespace fs = std::filesystem;
-
-namespace {
-
-std::string readWholeFile(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot read " + what);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-}  // namespace
 
 ErrorStats errorStats(std::vector<double> v) {
   ErrorStats s;
@@ -110,7 +98,7 @@ void checkBundle(const FlightBundle& bundle) {
 
 /// The bundle's NMEA log, its bad sentences and a log without fixes reported as warnings.
 gps::NmeaLog readLog(const FlightBundle& bundle, ReplaySummary& summary) {
-  gps::NmeaLog log = gps::parseNmea(readWholeFile(bundle.path("gps.nmea"), "NMEA log"));
+  gps::NmeaLog log = gps::parseNmea(readTextFile(bundle.path("gps.nmea"), "NMEA log"));
   summary.nmea = log.stats;
   summary.gps_fixes = log.fixes.size();
   if (log.stats.rejected() > 0) {

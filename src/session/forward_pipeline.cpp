@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "monoalt/core/time.hpp"
+#include "monoalt/core/units.hpp"
 #include "monoalt/vision/field.hpp"
 
 #include <opencv2/imgproc.hpp>
@@ -14,9 +15,8 @@ namespace monoalt::session {
 std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px,
                                                    double mount_pitch_deg) {
   if (!s.result.valid) return std::nullopt;
-  constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
   return vision::AttitudeFix{s.field_utc_s, s.result.roll_deg,
-                             std::atan(s.result.horizon_offset_px / forward_focal_length_px) * kRadToDeg -
+                             std::atan(s.result.horizon_offset_px / forward_focal_length_px) * core::kRadToDeg -
                                  mount_pitch_deg};
 }
 

@@ -6,10 +6,12 @@
 
 #include <opencv2/core.hpp>
 
+#include "monoalt/core/units.hpp"
+
 namespace monoalt::vision::skyline_detail {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegPerRad = 180.0 / kPi;
+using core::kPi;
+constexpr double kDegPerRad = core::kRadToDeg;
 constexpr int kCellPx = 4;           // fine grid cell, full-frame px
 constexpr double kHoughRhoPx = 4.0;  // accumulator offset bin
 constexpr int kMaxCandidates = 16;

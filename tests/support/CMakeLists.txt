@@ -9,6 +9,6 @@ target_compile_definitions(monoalt_test_support PRIVATE MONOALT_DATA_DIR="${MONO
 # run through the raw skyline detector and the ForwardPipeline, scored against their truth.
 add_library(monoalt_forward_corpus STATIC forward_corpus.cpp)
 target_include_directories(monoalt_forward_corpus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(monoalt_forward_corpus PUBLIC monoalt::runtime monoalt::sim opencv_imgcodecs
+target_link_libraries(monoalt_forward_corpus PUBLIC monoalt::session monoalt::sim opencv_imgcodecs
   PRIVATE monoalt_warnings)
 target_compile_definitions(monoalt_forward_corpus PRIVATE MONOALT_DATA_DIR="${MONOALT_DATA_DIR}")

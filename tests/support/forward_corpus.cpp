@@ -15,7 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/core/frame.hpp"
-#include "monoalt/runtime/forward_pipeline.hpp"
+#include "monoalt/session/forward_pipeline.hpp"
 
 namespace monoalt::test {
 
@@ -319,7 +319,7 @@ CorpusScore scoreOutcomes(const std::vector<FrameOutcome>& outcomes) {
   return s;
 }
 
-std::vector<SequenceRun> runCorpus(const std::vector<CorpusSequence>& corpus, const runtime::Settings& settings,
+std::vector<SequenceRun> runCorpus(const std::vector<CorpusSequence>& corpus, const session::SessionSettings& settings,
                                    const FrameHook& on_frame) {
   using Clock = std::chrono::steady_clock;
   std::vector<SequenceRun> runs;
@@ -327,7 +327,7 @@ std::vector<SequenceRun> runCorpus(const std::vector<CorpusSequence>& corpus, co
     SequenceRun run;
     run.sequence = &seq;
     const CorpusRenderer renderer(seq);
-    runtime::ForwardPipeline pipeline(settings);
+    session::ForwardPipeline pipeline(settings);
     const vision::SkylineParams params = pipeline.params();
     vision::SkylineWorkspace workspace;
     for (int k = 0; k < renderer.frameCount(); ++k) {
@@ -341,7 +341,7 @@ std::vector<SequenceRun> runCorpus(const std::vector<CorpusSequence>& corpus, co
       const auto t0 = Clock::now();
       const vision::SkylineResult raw = vision::detectSkyline(field, params, workspace);
       const auto t1 = Clock::now();
-      const runtime::SkylineSample gated = pipeline.process(core::Frame{f.utc_s, k, f.image});
+      const session::SkylineSample gated = pipeline.process(core::Frame{f.utc_s, k, f.image});
       const auto t2 = Clock::now();
       run.detect_s += std::chrono::duration<double>(t1 - t0).count();
       run.pipeline_s += std::chrono::duration<double>(t2 - t1).count();

@@ -11,7 +11,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "monoalt/runtime/settings.hpp"
+#include "monoalt/session/settings.hpp"
 #include "monoalt/sim/forward_camera.hpp"
 #include "monoalt/vision/skyline.hpp"
 
@@ -129,11 +129,11 @@ struct SequenceRun {
 };
 
 /// Runs every sequence, frames in order: the raw detector (vision::detectSkyline on the field the
-/// pipeline takes, with its parameters) and a fresh runtime::ForwardPipeline per sequence (so its
+/// pipeline takes, with its parameters) and a fresh session::ForwardPipeline per sequence (so its
 /// persistence gate acts). `on_frame` (optional) sees each frame and both outcomes.
 using FrameHook = std::function<void(const CorpusSequence&, const CorpusFrame&, const FrameOutcome& raw,
                                      const FrameOutcome& gated)>;
-std::vector<SequenceRun> runCorpus(const std::vector<CorpusSequence>& corpus, const runtime::Settings& settings,
+std::vector<SequenceRun> runCorpus(const std::vector<CorpusSequence>& corpus, const session::SessionSettings& settings,
                                    const FrameHook& on_frame = {});
 
 /// A table row: a name and the sequences summed into it.

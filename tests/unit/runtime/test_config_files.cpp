@@ -86,6 +86,8 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["down.attitude_window_s"] =
       text(s.attitude.smoothing.half_window_s) + " gap " + text(s.attitude.smoothing.max_gap_s);
   v["down.max_rate_without_skyline_deg_s"] = text(s.attitude.max_rate_without_skyline_deg_s);
+  v["down.attitude_wait"] = text(s.attitude.wait);
+  v["down.without_skyline"] = text(s.attitude.without_skyline);
   v["down.control_height"] = text(s.attitude.control_height);
   v["down.trust_rule"] = text(s.motion.trust.rule);
   v["down.epsilon"] = text(s.motion.trust.epsilon);
@@ -103,6 +105,7 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["forward.max_roll_step_deg"] = text(s.skyline_gate.max_roll_step_deg);
   v["forward.max_offset_step_px"] = text(s.skyline_gate.max_offset_step_px);
   v["forward.mount_pitch_deg"] = text(s.attitude.forward_mount_pitch_deg);
+  v["forward.level_time_s"] = text(s.attitude.level_time_s);
   v["gps.speed_source"] = text(s.speed.source);
   v["gps.window_s"] = text(s.speed.window_s);
   v["gps.accel_noise_mps2"] = text(s.speed.accel_noise_mps2);

@@ -75,7 +75,7 @@ protected:
     cv::setNumThreads(1);  // one core, as the time budget is counted
     corpus_ = new std::vector<CorpusSequence>(forwardCorpus());
     Dumper dump;
-    runtime::Settings settings;
+    session::SessionSettings settings;
     settings.finalise();
     runs_ = new std::vector<SequenceRun>(
         dump.on() ? runCorpus(*corpus_, settings,
