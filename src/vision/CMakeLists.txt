@@ -1,5 +1,5 @@
 monoalt_module(vision SOURCES field.cpp feature_blocks.cpp feature_kernels.cpp block_matcher.cpp sad_kernels.cpp subpixel.cpp trust.cpp
-  direction.cpp motion_field.cpp smoothing.cpp lk_kernels.cpp skyline.cpp attitude.cpp
+  direction.cpp motion_field.cpp smoothing.cpp lk_kernels.cpp skyline.cpp attitude.cpp visual_gyro.cpp gyro_kernels.cpp
   PUBLIC_DEPS monoalt::core monoalt_opencv_core
   PRIVATE_DEPS hwy::hwy)
 # The *_kernels.cpp files and smoothing.cpp re-include themselves once per SIMD target (Highway foreach_target).
