@@ -12,3 +12,9 @@ add_executable(bench_stages bench_stages.cpp)
 target_link_libraries(bench_stages PRIVATE monoalt::vision monoalt::altitude benchmark::benchmark opencv_imgcodecs
   monoalt_warnings)
 target_compile_definitions(bench_stages PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+add_executable(bench_gyro bench_gyro.cpp)
+target_link_libraries(bench_gyro PRIVATE monoalt::vision monoalt::sim benchmark::benchmark opencv_imgcodecs
+  opencv_video monoalt_warnings)
+target_include_directories(bench_gyro PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(bench_gyro PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
