@@ -20,3 +20,9 @@ target_include_directories(bench_skyline_corpus PRIVATE ${PROJECT_SOURCE_DIR}/te
 target_link_libraries(bench_skyline_corpus PRIVATE monoalt::session monoalt::sim benchmark::benchmark opencv_imgcodecs
   monoalt_warnings)
 target_compile_definitions(bench_skyline_corpus PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+add_executable(bench_gyro bench_gyro.cpp)
+target_link_libraries(bench_gyro PRIVATE monoalt::vision monoalt::sim benchmark::benchmark opencv_imgcodecs
+  opencv_video monoalt_warnings)
+target_include_directories(bench_gyro PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(bench_gyro PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
