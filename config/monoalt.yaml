@@ -32,6 +32,8 @@ down:                          # downward camera and the altitude pipeline (SPEC
                                #   altitude waits this long for the later fixes
   attitude_wait: frame         # frame (default): a frame waits for the forward field covering its second
                                #   field (~33 ms) | window: for the fixes attitude_window_s after it
+  rotation_source: gyro        # gyro (default): the rotation between fields from the forward visual gyro,
+                               #   the skyline where the gyro fails | skyline: the skyline first
   without_skyline: level       # level (default): a pair the skyline gives no attitude for is measured as
                                #   level, yaw removed, flagged attitude 0 | withhold: no altitude (see below)
   max_rate_without_skyline_deg_s: 1.0  # withhold only: a pair without skyline attitude has no altitude while
@@ -66,6 +68,7 @@ forward:                       # forward camera (skyline -> roll law, attitude c
   max_offset_step_px: 6.0      # largest horizon offset change between consecutive frames, px, (0, 500]
   mount_pitch_deg: 0.0         # nose-up angle of the camera on the airframe, [-45, 45]: the level horizon is
                                #   f tan(this) below the image centre; calibrate on the ground
+  gyro: true                   # the visual gyro (rotation between forward fields, any textured view)
   level_time_s: 60.0           # the skyline's pitch averaged over this long is the level position, s,
                                #   [0, 3600]: a tree line or ridge off the centre is not pitch; 0: mount only
 

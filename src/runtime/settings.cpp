@@ -143,6 +143,17 @@ const std::vector<KeySpec>& registry() {
                    s.attitude.mode = toEnum<AttitudeSettings::Mode>(
                        n, {{"skyline", AttitudeSettings::Mode::skyline}, {"off", AttitudeSettings::Mode::off}});
                  }});
+    k.push_back({"down.rotation_source",
+                 "gyro|skyline, gyro: the rotation between two downward fields from the forward visual gyro, "
+                 "the skyline's fixes where it fails; skyline: the skyline first, the gyro where it is missing",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.attitude.rotation_source = toEnum<AttitudeSettings::RotationSource>(
+                       n, {{"skyline", AttitudeSettings::RotationSource::skyline},
+                           {"gyro", AttitudeSettings::RotationSource::gyro}});
+                 }});
+    k.push_back({"forward.gyro", "bool, true: run the visual gyro (the rotation between forward fields) on every "
+                                 "forward field",
+                 [](const YAML::Node& n, Settings& s) { s.attitude.gyro = toBool(n); }});
     k.push_back({"down.estimate_yaw", "bool, true: with attitude compensation, estimate yaw from the vectors' curl",
                  [](const YAML::Node& n, Settings& s) { s.attitude.compensation.estimate_yaw = toBool(n); }});
     k.push_back({"down.attitude_window_s",

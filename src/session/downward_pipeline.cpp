@@ -39,7 +39,8 @@ double DownwardPipeline::fieldTime(double frame_utc_s) const {
   return frame_utc_s + (vision::rowOffset(field_) == 1 ? core::kNtscFieldPeriod_s : 0.0);
 }
 
-altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, const vision::AttitudeHistory* attitude) {
+altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, const vision::AttitudeHistory* attitude,
+                                                  const vision::AttitudeHistory* gyro) {
   vision::extractField(frame.image, field_, current_);
   const double t = fieldTime(frame.utc_s);
   altitude::AltitudeSample s;
@@ -54,7 +55,11 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
     motion_ = analyser_.analyse(previous_, current_);
     vision::MotionField& motion = motion_;
     const gps::SpeedSample speed = speed_.speedAt(0.5 * (previous_utc_s_ + t));
+    // The skyline's roll and pitch at the two field times (absolute: they enter the geometry);
+    // the rotation between the fields from it or from the gyro's track (relative: only the
+    // rotation is removed, the geometry stays level).
     std::optional<vision::Attitude> a0, a1;
+    std::optional<std::pair<vision::Attitude, vision::Attitude>> rotation;
     compensation_result_ = {};
     if (attitude_.mode == AttitudeSettings::Mode::skyline) {
       if (attitude) {
@@ -63,17 +68,34 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
           a1 = both->second;
         }
       }
-      const bool known = a0 && a1;
-      compensation_result_ = vision::compensateRotation(motion, known ? &*a0 : nullptr, known ? &*a1 : nullptr,
-                                                        camera_, analyser_.params().direction,
-                                                        attitude_.compensation);
-      if (!known) a1.reset();
+      std::optional<std::pair<vision::Attitude, vision::Attitude>> turned;
+      if (gyro) {
+        if (const auto both = gyro->between(previous_utc_s_, t)) {
+          vision::Attitude r0;
+          r0.roll_deg = both->first.roll_deg - both->second.roll_deg;
+          r0.pitch_deg = both->first.pitch_deg - both->second.pitch_deg;
+          // At the skyline's attitude where it has one: the homography depends on it a little.
+          vision::Attitude r1 = a1 ? *a1 : vision::Attitude{};
+          r0.roll_deg += r1.roll_deg;
+          r0.pitch_deg += r1.pitch_deg;
+          turned = std::make_pair(r0, r1);
+        }
+      }
+      const bool gyro_first = attitude_.rotation_source == AttitudeSettings::RotationSource::gyro;
+      if (a0 && a1 && !(gyro_first && turned)) {
+        rotation = std::make_pair(*a0, *a1);
+      } else if (turned) {
+        rotation = turned;
+      }
+      compensation_result_ = vision::compensateRotation(motion, rotation ? &rotation->first : nullptr,
+                                                        rotation ? &rotation->second : nullptr, camera_,
+                                                        analyser_.params().direction, attitude_.compensation);
     }
     // No skyline attitude for this pair although a forward camera is there (its first frames, a
     // dropout, fog). By default the pair is measured as level (yaw removed), never worse than no
     // compensation at all. The rule before issue 13 (`withhold`) gave it no altitude around a
     // pair the skyline did cover or after a fast rotation.
-    const bool blind = attitude != nullptr && attitude_.mode == AttitudeSettings::Mode::skyline && !a1;
+    const bool blind = attitude != nullptr && attitude_.mode == AttitudeSettings::Mode::skyline && !rotation;
     if (blind && attitude_.without_skyline == AttitudeSettings::WithoutSkyline::withhold) {
       const bool was_turning = t - last_rate_utc_s_ <= kBlindMemory_s &&
                                !(last_rate_deg_s_ <= attitude_.max_rate_without_skyline_deg_s);

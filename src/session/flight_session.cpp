@@ -45,6 +45,7 @@ FlightSession::FlightSession(const SessionSettings& settings, bool has_forward, 
       down_(settings, std::move(speed), std::move(calibration), std::move(executor)),
       forward_(settings),
       attitude_(smoothingFor(settings.attitude)),
+      gyro_history_(smoothingFor(settings.attitude)),
       level_(settings.attitude.level_time_s),
       supervisor_(settings.control),
       last_tick_utc_s_(-std::numeric_limits<double>::infinity()),
@@ -62,7 +63,8 @@ void FlightSession::measureDown(const core::Frame& frame) {
                                              settings_.speed));
     speed_stale_ = false;
   }
-  const altitude::AltitudeSample s = down_.process(frame, has_forward_ ? &attitude_ : nullptr);
+  const altitude::AltitudeSample s =
+      down_.process(frame, has_forward_ ? &attitude_ : nullptr, has_forward_ ? &gyro_history_ : nullptr);
   if (s.valid) {
     input_.altitude_m = vertical_height_ ? s.height_m : s.altitude_m;
     input_.altitude_utc_s = s.utc_s;
@@ -105,9 +107,35 @@ void FlightSession::onForwardFrame(const core::Frame& frame) {
     down_.setLevelPitch(level_.level(fix->utc_s, fix->pitch_deg));
     attitude_.add(*fix);
   }
+  addGyro(k);
   if (listener_) listener_->skylineMeasured(frame, k);
   // Then the held downward frames this frame makes final: its own fix may be the one they need.
   releaseHeld([&](const core::Frame& d) { return downFrameReady(d.utc_s, lag_s_, frame.utc_s, core::kNaN); });
+}
+
+void FlightSession::addGyro(const SkylineSample& k) {
+  const vision::GyroResult& g = k.gyro;
+  if (!g.roll_pitch_valid) {
+    // A gap in the gyro's track: the next valid rotation starts a new one (the fit of a pair
+    // never spans a gap).
+    gyro_history_ = vision::AttitudeHistory(attitude_.params());
+    gyro_track_ = {};
+    gyro_track_utc_s_ = core::kNaN;
+    return;
+  }
+  if (!(g.previous_utc_s == gyro_track_utc_s_)) {
+    gyro_history_ = vision::AttitudeHistory(attitude_.params());
+    gyro_track_ = {};
+    gyro_history_.add({g.previous_utc_s, 0.0, 0.0});
+  }
+  // The body-axis rotation as Euler-angle changes at the attitude the skyline last gave (level
+  // without one): what the compensation's homography is built from.
+  const double roll = std::isfinite(input_.roll_deg) ? input_.roll_deg : 0.0;
+  const vision::EulerChange e = vision::eulerChange(roll, 0.0, g.rotation);
+  gyro_track_.roll_deg += e.roll_deg;
+  gyro_track_.pitch_deg += e.pitch_deg;
+  gyro_track_utc_s_ = k.field_utc_s;
+  gyro_history_.add({k.field_utc_s, gyro_track_.roll_deg, gyro_track_.pitch_deg});
 }
 
 void FlightSession::forwardEnded() {

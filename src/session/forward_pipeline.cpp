@@ -20,9 +20,26 @@ std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, doubl
                                  mount_pitch_deg};
 }
 
-ForwardPipeline::ForwardPipeline(const SessionSettings& settings) : gate_(settings.skyline_gate), params_(settings.skyline) {
-  field_.interlaced = settings.forward.interlaced;
-  field_.field = settings.forward.field;
+namespace {
+
+vision::GyroParams gyroParams(const SessionSettings& settings, const vision::FieldParams& field) {
+  vision::GyroParams g = settings.gyro;
+  g.focal_length_px = settings.forward.focal_length_px;
+  g.principal_x_px = settings.forward.principal_point_px.x;
+  g.principal_y_px = settings.forward.principal_point_px.y;
+  g.row_scale = vision::rowScale(field);
+  g.row_offset_px = vision::rowOffset(field);
+  return g;
+}
+
+}  // namespace
+
+ForwardPipeline::ForwardPipeline(const SessionSettings& settings)
+    : field_{settings.forward.interlaced, settings.forward.field},
+      gate_(settings.skyline_gate),
+      params_(settings.skyline),
+      gyro_on_(settings.attitude.gyro),
+      gyro_(gyroParams(settings, field_)) {
   params_.row_scale = vision::rowScale(field_);
   params_.row_offset_px = vision::rowOffset(field_);
 }
@@ -43,13 +60,19 @@ SkylineSample ForwardPipeline::process(const core::Frame& frame) {
   const cv::Mat view = field ? cv::Mat(image.rows / 2, image.cols, image.type(), const_cast<uchar*>(image.ptr(offset)),
                                        2 * image.step[0])
                              : image;
-  if (image.type() == CV_8UC2) {
-    // YUYV from a capture card: colour is there, and the sky test needs it (blueness), so the
-    // field is converted to BGR rather than reduced to its luma.
-    cv::cvtColor(view, colour_, cv::COLOR_YUV2BGR_YUYV);
-    s.result = vision::detectSkyline(colour_, params_, workspace_);
-  } else {
-    s.result = vision::detectSkyline(view, params_, workspace_);
+  // YUYV from a capture card: colour is there, and the sky test needs it (blueness), so the
+  // field is converted to BGR rather than reduced to its luma.
+  if (image.type() == CV_8UC2) cv::cvtColor(view, colour_, cv::COLOR_YUV2BGR_YUYV);
+  const cv::Mat& input = image.type() == CV_8UC2 ? colour_ : view;
+  s.result = vision::detectSkyline(input, params_, workspace_);
+  if (gyro_on_) {
+    // The horizon the gyro weights the near ground below: the last confirmed skyline, else level.
+    vision::GyroHint hint;
+    if (!recent_.empty() && static_cast<int>(recent_.size()) >= gate_.confirm_frames) {
+      hint.horizon_roll_deg = recent_.back().roll_deg;
+      hint.horizon_offset_px = recent_.back().offset_px;
+    }
+    s.gyro = gyro_.update(input, s.field_utc_s, hint);
   }
   // Persistence: consecutive plausible detections that move like a horizon, not like the ground.
   const vision::SkylineResult& r = s.result;

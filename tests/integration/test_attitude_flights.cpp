@@ -1,6 +1,8 @@
-// Attitude compensation end to end (issue 6): simulated flights with a gentle attitude motion
-// (roll +-3, pitch +-1.7, yaw +-0.9 degrees) seen by both cameras, replayed with compensation on
-// and off in one run, against the simulator's truth.
+// Attitude compensation end to end (issues 6 and 13): simulated flights with a gentle attitude
+// motion (roll +-3, pitch +-1.7, yaw +-0.9 degrees) seen by both cameras, replayed with
+// compensation on and off in one run, against the simulator's truth. The forward view is a known
+// horizon line, or a landscape photograph whose skyline is no straight horizon (a mountain
+// ridge) or hardly visible (a hazy oblique city): there the visual gyro carries the rotation.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -45,6 +47,8 @@ struct Flight {
   const char* terrain;
   const char* texture;
   double altitude_m;
+  const char* horizon = "horizon_sea_island_1.jpg";
+  const char* scene = "line";
 };
 
 class AttitudeFlights : public ::testing::TestWithParam<Flight> {};
@@ -55,11 +59,12 @@ TEST_P(AttitudeFlights, CompensationMeetsTheIssueBounds) {
   const std::string bundle = dir + "/flight";
   char args[1024];
   std::snprintf(args, sizeof args,
-                "simulate --quiet --texture '%s' --horizon '%s' --forward-scene line --out '%s' --duration 4 "
+                "simulate --quiet --texture '%s' --horizon '%s' --forward-scene %s --out '%s' --duration 4 "
                 "--terrain %s --altitude %g --speed 10 --roll-amplitude 2.5 --roll-period 6 --pitch-amplitude 1.4 "
                 "--pitch-period 8 --yaw-amplitude 0.75 --yaw-period 10 --seed 11",
                 dataPath(std::string("textures/") + f.texture).c_str(),
-                dataPath("horizon/horizon_sea_island_1.jpg").c_str(), bundle.c_str(), f.terrain, f.altitude_m);
+                dataPath(std::string("horizon/") + f.horizon).c_str(), f.scene, bundle.c_str(), f.terrain,
+                f.altitude_m);
   ASSERT_EQ(runMonoalt(args).exit_code, 0);
   for (const char* mode : {"skyline", "off"}) {
     const CommandResult r = runMonoalt("replay --quiet --no-plot '" + bundle + "' --out '" + dir + "/" + mode +
@@ -86,7 +91,8 @@ TEST_P(AttitudeFlights, CompensationMeetsTheIssueBounds) {
   auto truth = readCsvColumns(bundle + "/truth.csv");
   std::vector<double> roll_err, pitch_err, yaw_err;
   for (std::size_t i = 1; i < alt["frame"].size(); ++i) {
-    if (alt["attitude"][i] != 1.0) continue;
+    // Every pair whose roll and pitch change was removed (from the gyro or the skyline).
+    if (!std::isfinite(alt["roll_rate_deg_s"][i])) continue;
     roll_err.push_back(std::abs(alt["roll_rate_deg_s"][i] - truth["roll_rate_true_deg_s"][i]));
     pitch_err.push_back(std::abs(alt["pitch_rate_deg_s"][i] - truth["pitch_rate_true_deg_s"][i]));
     yaw_err.push_back(std::abs(alt["yaw_rate_deg_s"][i] - truth["yaw_rate_true_deg_s"][i]));
@@ -107,7 +113,11 @@ TEST_P(AttitudeFlights, CompensationMeetsTheIssueBounds) {
 
 INSTANTIATE_TEST_SUITE_P(Gentle, AttitudeFlights,
                          ::testing::Values(Flight{"flat30_roads", "flat", "aerial_construction_roads_1.jpg", 30},
-                                           Flight{"hills30_farm", "hills", "aerial_farm_road_nir_1.jpg", 30}),
+                                           Flight{"hills30_farm", "hills", "aerial_farm_road_nir_1.jpg", 30},
+                                           Flight{"ridge30_farm", "hills", "aerial_farm_road_nir_1.jpg", 30,
+                                                  "horizon_mountains_meadow_1.jpg", "photo"},
+                                           Flight{"haze40_roads", "flat", "aerial_construction_roads_1.jpg", 40,
+                                                  "horizon_aerial_city_tilted_haze_1.jpg", "photo"}),
                          [](const ::testing::TestParamInfo<Flight>& p) { return std::string(p.param.name); });
 
 }  // namespace

@@ -20,9 +20,12 @@ public:
 
   /// One frame: pairs it with the previous one and returns the altitude sample (invalid for the
   /// first frame, a frame of another size, or a gap longer than max_pair_gap_s). With attitude
-  /// compensation on, `attitude` gives the skyline's roll and pitch at the two field times (null,
-  /// or no fix near them: roll and pitch are not removed, yaw still is, and the sample says so).
-  altitude::AltitudeSample process(const core::Frame& frame, const vision::AttitudeHistory* attitude = nullptr);
+  /// compensation on, `attitude` gives the skyline's roll and pitch at the two field times and
+  /// `gyro` the visual gyro's track; the rotation between the fields comes from one of them
+  /// (AttitudeSettings::rotation_source first), the tilted geometry from the skyline only. Neither
+  /// near the pair: roll and pitch are not removed, yaw still is, and the sample says so.
+  altitude::AltitudeSample process(const core::Frame& frame, const vision::AttitudeHistory* attitude = nullptr,
+                                   const vision::AttitudeHistory* gyro = nullptr);
 
   /// The skyline pitch of level flight (a terrain skyline or the mounting): subtracted from the
   /// attitude's pitch for the tilted geometry only.

@@ -130,6 +130,7 @@ public:
 
 private:
   void measureDown(const core::Frame& frame);
+  void addGyro(const SkylineSample& k);
   /// Measures held frames in order while `ready` says so for the oldest.
   template <typename Ready>
   void releaseHeld(Ready ready);
@@ -143,6 +144,10 @@ private:
   DownwardPipeline down_;
   ForwardPipeline forward_;
   vision::AttitudeHistory attitude_;
+  /// The visual gyro's rotations summed since its last gap, as roll and pitch fixes.
+  vision::AttitudeHistory gyro_history_;
+  vision::Attitude gyro_track_;
+  double gyro_track_utc_s_ = core::kNaN;
   LevelReference level_;
   control::Supervisor supervisor_;
   control::ControlInput input_;

@@ -7,6 +7,7 @@
 #include "monoalt/session/settings.hpp"
 #include "monoalt/vision/attitude.hpp"
 #include "monoalt/vision/skyline.hpp"
+#include "monoalt/vision/visual_gyro.hpp"
 
 #include <optional>
 #include <vector>
@@ -21,6 +22,8 @@ struct SkylineSample {
   vision::SkylineResult result;
   /// The detector found a line but the previous frames do not confirm it (result.valid is false).
   bool unconfirmed = false;
+  /// The visual gyro: the rotation since the previous forward field (invalid when it is off).
+  vision::GyroResult gyro;
 };
 
 /// The aircraft's roll and pitch from a valid skyline (the forward camera looks along the nose:
@@ -49,6 +52,8 @@ private:
   std::vector<Recent> recent_;  ///< the last plausible detections in a row, oldest first
   vision::SkylineParams params_;
   vision::SkylineWorkspace workspace_;
+  bool gyro_on_;
+  vision::VisualGyro gyro_;
   cv::Mat colour_;  ///< YUYV input converted, reused
 };
 

@@ -10,6 +10,7 @@
 #include "monoalt/vision/attitude.hpp"
 #include "monoalt/vision/motion_field.hpp"
 #include "monoalt/vision/skyline.hpp"
+#include "monoalt/vision/visual_gyro.hpp"
 
 namespace monoalt::session {
 
@@ -45,10 +46,15 @@ struct AttitudeSettings {
   /// altitude while the skyline worked within the last second or the last rotation measured was
   /// faster than max_rate_without_skyline_deg_s (the rule before issue 13).
   enum class WithoutSkyline { level, withhold };
+  /// Where the rotation between two downward fields comes from first: the skyline's fixes, or
+  /// the visual gyro's track; the other is the fallback.
+  enum class RotationSource { skyline, gyro };
   Mode mode = Mode::skyline;  ///< off: the paper's level-camera geometry, nothing removed
   ControlHeight control_height = ControlHeight::vertical;
   Wait wait = Wait::frame;
   WithoutSkyline without_skyline = WithoutSkyline::level;
+  RotationSource rotation_source = RotationSource::gyro;
+  bool gyro = true;  ///< run the visual gyro on every forward field
   vision::AttitudeSmoothingParams smoothing;
   vision::CompensationParams compensation;
   double max_rate_without_skyline_deg_s = 1.0;  ///< WithoutSkyline::withhold only
@@ -67,6 +73,7 @@ struct SessionSettings {
   CameraSettings forward{640, 480, true, vision::FieldParity::top, 500.0, false, {319.5, 239.5}};
   vision::MotionParams motion;
   vision::SkylineParams skyline;  ///< row geometry follows `forward` (ForwardPipeline)
+  vision::GyroParams gyro;        ///< the forward camera's geometry follows `forward`
   AttitudeSettings attitude;
   SkylineGate skyline_gate;
   altitude::AltitudeParams altitude;

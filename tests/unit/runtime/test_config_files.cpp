@@ -88,6 +88,8 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["down.max_rate_without_skyline_deg_s"] = text(s.attitude.max_rate_without_skyline_deg_s);
   v["down.attitude_wait"] = text(s.attitude.wait);
   v["down.without_skyline"] = text(s.attitude.without_skyline);
+  v["down.rotation_source"] = text(s.attitude.rotation_source);
+  v["forward.gyro"] = text(s.attitude.gyro);
   v["down.control_height"] = text(s.attitude.control_height);
   v["down.trust_rule"] = text(s.motion.trust.rule);
   v["down.epsilon"] = text(s.motion.trust.epsilon);
