@@ -18,8 +18,8 @@
 #include <spdlog/spdlog.h>
 
 #include "monoalt/capture/media_writer.hpp"
+#include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/capture/realtime_source.hpp"
-#include "monoalt/capture/v4l2_source.hpp"
 #include "monoalt/core/statistics.hpp"
 #include "monoalt/dac/analog_sink.hpp"
 #include "monoalt/gpsd/gpsd_client.hpp"
@@ -85,7 +85,7 @@ private:
 struct StreamState {
   std::string name;
   bool enabled = false;
-  Settings::StreamCapture config;
+  capture::CaptureConfig config;
   DropOldestQueue<TimedFrame> queue{kFrameQueueDepth};
   std::mutex mutex;
   std::string source = "none";
@@ -266,19 +266,8 @@ struct Daemon::Impl final : session::SessionListener {
 
   // ---- capture -----------------------------------------------------------------------------
   std::unique_ptr<capture::FrameSource> openSource(StreamState& st, const std::stop_token& stop) {
-    const auto& c = st.config;
-    if (c.source == "file") {
-      return std::make_unique<capture::RealtimeFileSource>(c.video, c.frames_csv, playback, stop);
-    }
-    capture::V4l2Params p;
-    p.device = c.device;
-    p.input = c.input;
-    const CameraSettings& cam = st.name == "down" ? settings().down : settings().forward;
-    p.width = cam.width;
-    p.height = cam.height;
-    p.pixel_format = c.pixel_format == "GREY" ? capture::PixelFormat::grey : capture::PixelFormat::yuyv;
-    auto src = std::make_unique<capture::V4l2Source>(p);
-    spdlog::info("{}: {}", st.name, src->describe());
+    auto src = capture::openFrameSource(st.config, playback, stop);
+    if (st.config.kind == capture::SourceKind::v4l2) spdlog::info("{}: {}", st.name, src->describe());
     return src;
   }
 
@@ -544,10 +533,11 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   impl_->options = std::move(options);
   impl_->down.name = "down";
   impl_->forward.name = "forward";
-  impl_->down.config = impl_->settings().live.down;
-  impl_->forward.config = impl_->settings().live.forward;
-  impl_->down.enabled = impl_->down.config.source != "none";
-  impl_->forward.enabled = impl_->forward.config.source != "none";
+  const Settings& s = impl_->settings();
+  impl_->down.config = captureConfig(s.live.down, s.down);
+  impl_->forward.config = captureConfig(s.live.forward, s.forward);
+  impl_->down.enabled = impl_->down.config.kind != capture::SourceKind::none;
+  impl_->forward.enabled = impl_->forward.config.kind != capture::SourceKind::none;
 }
 
 Daemon::~Daemon() { stop(); }
@@ -559,7 +549,7 @@ void Daemon::start() {
   if (m.started.exchange(true)) return;
   // File sources play on the recorded time line, from the first downward frame on.
   for (StreamState* st : {&m.down, &m.forward}) {
-    if (!st->enabled || st->config.source != "file" || m.playback) continue;
+    if (!st->enabled || st->config.kind != capture::SourceKind::file || m.playback) continue;
     try {
       m.playback = std::make_shared<capture::PlaybackClock>(capture::readFramesCsv(st->config.frames_csv).front());
     } catch (const capture::CaptureError& e) {

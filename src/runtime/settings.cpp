@@ -291,7 +291,9 @@ const std::vector<KeySpec>& registry() {
       const auto stream = member;
       k.push_back({p + ".source", "v4l2|file|none, v4l2: capture card, recorded video played in real time, or no camera",
                    [stream](const YAML::Node& n, Settings& s) {
-                     (s.live.*stream).source = toEnum<std::string>(n, {{"v4l2", "v4l2"}, {"file", "file"}, {"none", "none"}});
+                     (s.live.*stream).source = toEnum<capture::SourceKind>(n, {{"v4l2", capture::SourceKind::v4l2},
+                                                                              {"file", capture::SourceKind::file},
+                                                                              {"none", capture::SourceKind::none}});
                    }});
       k.push_back({p + ".device", "path, /dev/video0 (down) / /dev/video1 (forward): V4L2 device",
                    [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).device = toString(n); }});
@@ -299,7 +301,8 @@ const std::vector<KeySpec>& registry() {
                    [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).input = toInt(n, 0, 255); }});
       k.push_back({p + ".pixel_format", "YUYV|GREY, YUYV: V4L2 pixel format",
                    [stream](const YAML::Node& n, Settings& s) {
-                     (s.live.*stream).pixel_format = toEnum<std::string>(n, {{"YUYV", "YUYV"}, {"GREY", "GREY"}});
+                     (s.live.*stream).pixel_format = toEnum<capture::PixelFormat>(
+                         n, {{"YUYV", capture::PixelFormat::yuyv}, {"GREY", capture::PixelFormat::grey}});
                    }});
       k.push_back({p + ".video", "path: file source video (down.mkv)",
                    [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).video = toString(n); }});
@@ -421,6 +424,19 @@ Settings SettingsLoader::load() const {
   }
   s.finalise();
   return s;
+}
+
+capture::CaptureConfig captureConfig(const Settings::StreamCapture& stream, const CameraSettings& camera) {
+  capture::CaptureConfig c;
+  c.kind = stream.source;
+  c.device = stream.device;
+  c.input = stream.input;
+  c.pixel_format = stream.pixel_format;
+  c.width = camera.width;
+  c.height = camera.height;
+  c.video = stream.video;
+  c.frames_csv = stream.frames_csv;
+  return c;
 }
 
 std::vector<std::string> knownKeys() {

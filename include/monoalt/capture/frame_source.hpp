@@ -1,5 +1,5 @@
 // FrameSource: one small interface per camera stream; backends are a video file with its frames
-// CSV (replay, file-backed live runs) and, later, a V4L2 device.
+// CSV (replay, file-backed live runs) and a V4L2 device (open_frame_source.hpp picks one).
 #pragma once
 
 #include <memory>
@@ -16,6 +16,10 @@ class CaptureError : public std::runtime_error {
 public:
   using std::runtime_error::runtime_error;
 };
+
+/// What a capture card delivers: 8UC2 YUYV (colour, the forward camera's sky test needs it) or
+/// 8UC1 grey.
+enum class PixelFormat { yuyv, grey };
 
 class FrameSource {
 public:

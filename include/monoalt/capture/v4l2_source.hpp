@@ -9,8 +9,6 @@
 
 namespace monoalt::capture {
 
-enum class PixelFormat { yuyv, grey };
-
 struct V4l2Params {
   std::string device = "/dev/video0";
   int input = 0;                ///< VIDIOC_S_INPUT (composite 0, S-video 1 on most cards)

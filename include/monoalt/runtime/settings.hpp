@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "monoalt/altitude/calibration_table.hpp"
+#include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/session/settings.hpp"
 
 namespace monoalt::runtime {
@@ -28,16 +29,16 @@ struct Settings : session::SessionSettings {
   int gps_port = 2947;
   // --- live daemon (issue 4): capture.*, dac.*, control.socket, control.mode_input_channel, log.file ---
   struct StreamCapture {
-    std::string source = "v4l2";   ///< v4l2 | file | none
+    capture::SourceKind source = capture::SourceKind::v4l2;
     std::string device;            ///< v4l2: /dev/videoN
     int input = 0;                 ///< v4l2: VIDIOC_S_INPUT index
-    std::string pixel_format = "YUYV";  ///< v4l2: YUYV | GREY
+    capture::PixelFormat pixel_format = capture::PixelFormat::yuyv;  ///< v4l2
     std::string video;             ///< file: video path
     std::string frames_csv;        ///< file: frames CSV path
   };
   struct LiveSettings {
-    StreamCapture down{"v4l2", "/dev/video0", 0, "YUYV", "", ""};
-    StreamCapture forward{"v4l2", "/dev/video1", 0, "YUYV", "", ""};
+    StreamCapture down{capture::SourceKind::v4l2, "/dev/video0", 0, capture::PixelFormat::yuyv, "", ""};
+    StreamCapture forward{capture::SourceKind::v4l2, "/dev/video1", 0, capture::PixelFormat::yuyv, "", ""};
     std::string dac_kind = "comedi";   ///< comedi | csv
     std::string dac_device = "/dev/comedi0";
     int pitch_channel = 0;
@@ -80,6 +81,9 @@ private:
 /// The calibration table of `down.calibration_table` (empty: none). Throws ConfigError (cannot
 /// read) or the table's own one-line error naming the file and line.
 altitude::CalibrationTable loadCalibrationTable(const Settings& settings);
+
+/// The camera stream `capture.down.*` (or forward) opens, at the size of `down.*` (or forward).
+capture::CaptureConfig captureConfig(const Settings::StreamCapture& stream, const CameraSettings& camera);
 
 /// Every known key with its default and documentation, for `monoalt config --list` and docs.
 std::vector<std::string> knownKeys();

@@ -1,11 +1,13 @@
 // Capture backends: V4L2 error paths on a machine without capture cards (a clear message naming
-// the device), and real-time playback of a recorded flight at its recorded rate.
+// the device), real-time playback of a recorded flight at its recorded rate, and the factory that
+// picks one from a CaptureConfig.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <fstream>
 #include <thread>
 
+#include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/capture/realtime_source.hpp"
 #include "monoalt/capture/v4l2_source.hpp"
 #include "support/process.hpp"
@@ -103,6 +105,62 @@ TEST(RealtimeFileSource, AMissingVideoNamesTheFile) {
   } catch (const CaptureError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/down.mkv"), std::string::npos) << e.what();
   }
+}
+
+std::string factoryError(const CaptureConfig& config, std::shared_ptr<const PlaybackClock> clock = nullptr) {
+  try {
+    (void)openFrameSource(config, std::move(clock));
+  } catch (const CaptureError& e) {
+    return e.what();
+  }
+  return {};
+}
+
+TEST(OpenFrameSource, AV4l2ConfigOpensTheCardItNames) {
+  CaptureConfig c;
+  c.device = "/dev/video99";
+  c.pixel_format = PixelFormat::grey;
+  const std::string what = factoryError(c);
+  expectOneLineNaming(what, "/dev/video99");
+  EXPECT_NE(what.find("no such capture device"), std::string::npos) << what;
+}
+
+TEST(OpenFrameSource, AFileConfigPlaysTheVideoOnTheClockWithItsRecordedUtc) {
+  CaptureConfig c;
+  c.kind = SourceKind::file;
+  c.device = "/dev/video99";  // not used by a file source
+  c.video = test::dataPath("sample_flight/down.mkv");
+  c.frames_csv = test::dataPath("sample_flight/down.csv");
+  const std::vector<double> utc = readFramesCsv(c.frames_csv);
+  std::stop_source stop;
+  auto source = openFrameSource(c, std::make_shared<PlaybackClock>(utc.back()), stop.get_token());
+  EXPECT_EQ(source->describe(), "file:" + c.video + " (real time)");
+  core::Frame frame;
+  ASSERT_TRUE(source->next(frame));
+  EXPECT_EQ(frame.index, 0);
+  EXPECT_EQ(frame.utc_s, utc.front());
+  stop.request_stop();  // the clock is past every frame; stopping ends the stream at once
+  EXPECT_FALSE(source->next(frame));
+}
+
+TEST(OpenFrameSource, AFileWithoutAClockOrAMissingVideoIsOneLineNamingIt) {
+  CaptureConfig c;
+  c.kind = SourceKind::file;
+  c.video = "/nonexistent/down.mkv";
+  c.frames_csv = test::dataPath("sample_flight/down.csv");
+  std::string what = factoryError(c);
+  EXPECT_NE(what.find("/nonexistent/down.mkv"), std::string::npos) << what;
+  EXPECT_NE(what.find("playback clock"), std::string::npos) << what;
+  EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  what = factoryError(c, std::make_shared<PlaybackClock>(0.0));
+  EXPECT_NE(what.find("/nonexistent/down.mkv"), std::string::npos) << what;
+  EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+}
+
+TEST(OpenFrameSource, NoneOpensNothing) {
+  CaptureConfig c;
+  c.kind = SourceKind::none;
+  EXPECT_NE(factoryError(c).find("none"), std::string::npos);
 }
 
 }  // namespace

@@ -389,6 +389,10 @@ const std::vector<EnumKey>& enumKeys() {
       {"down.filter", {"none", "median5", "kalman"}},
       {"gps.speed_source", {"fused", "geodesic", "receiver"}},
       {"record.codec", {"ffvhuff", "ffv1"}},
+      {"capture.down.source", {"v4l2", "file", "none"}},
+      {"capture.forward.source", {"v4l2", "file", "none"}},
+      {"capture.down.pixel_format", {"YUYV", "GREY"}},
+      {"capture.forward.pixel_format", {"YUYV", "GREY"}},
   };
   return keys;
 }
@@ -721,8 +725,52 @@ control:
   socket: /run/monoalt.sock
 )",
             "live.yaml");
-  ASSERT_NO_THROW((void)l.load());
+  Settings s;
+  ASSERT_NO_THROW(s = l.load());
   EXPECT_TRUE(l.warnings().empty()) << l.warnings().front();
+  EXPECT_EQ(s.live.down.source, capture::SourceKind::v4l2);
+  EXPECT_EQ(s.live.down.pixel_format, capture::PixelFormat::grey);
+  EXPECT_EQ(s.live.down.input, 1);
+  EXPECT_EQ(s.live.forward.source, capture::SourceKind::file);
+  EXPECT_EQ(s.live.forward.pixel_format, capture::PixelFormat::yuyv);
+  EXPECT_EQ(s.live.forward.video, "f.mkv");
+}
+
+TEST(SettingsLive, CaptureDefaultsAreBothCardsInYuyv) {
+  const Settings s = SettingsLoader().load();
+  for (const auto* stream : {&s.live.down, &s.live.forward}) {
+    EXPECT_EQ(stream->source, capture::SourceKind::v4l2);
+    EXPECT_EQ(stream->pixel_format, capture::PixelFormat::yuyv);
+    EXPECT_EQ(stream->input, 0);
+  }
+  EXPECT_EQ(s.live.down.device, "/dev/video0");
+  EXPECT_EQ(s.live.forward.device, "/dev/video1");
+}
+
+TEST(SettingsLive, CaptureConfigTakesTheStreamsKeysAndTheCamerasSize) {
+  SettingsLoader l;
+  l.addOverride("capture.forward.source=file");
+  l.addOverride("capture.forward.video=/b/forward.mkv");
+  l.addOverride("capture.forward.frames_csv=/b/forward.csv");
+  l.addOverride("capture.down.device=/dev/video4");
+  l.addOverride("capture.down.input=2");
+  l.addOverride("capture.down.pixel_format=GREY");
+  l.addOverride("down.width=720");
+  l.addOverride("down.height=576");
+  const Settings s = l.load();
+  const capture::CaptureConfig down = captureConfig(s.live.down, s.down);
+  EXPECT_EQ(down.kind, capture::SourceKind::v4l2);
+  EXPECT_EQ(down.device, "/dev/video4");
+  EXPECT_EQ(down.input, 2);
+  EXPECT_EQ(down.pixel_format, capture::PixelFormat::grey);
+  EXPECT_EQ(down.width, 720);
+  EXPECT_EQ(down.height, 576);
+  const capture::CaptureConfig forward = captureConfig(s.live.forward, s.forward);
+  EXPECT_EQ(forward.kind, capture::SourceKind::file);
+  EXPECT_EQ(forward.video, "/b/forward.mkv");
+  EXPECT_EQ(forward.frames_csv, "/b/forward.csv");
+  EXPECT_EQ(forward.width, 640);
+  EXPECT_EQ(forward.height, 480);
 }
 
 // ---------------------------------------------------------------------------------------------
