@@ -21,7 +21,7 @@
 #include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/capture/realtime_source.hpp"
 #include "monoalt/core/statistics.hpp"
-#include "monoalt/dac/analog_sink.hpp"
+#include "monoalt/dac/open_analog_sink.hpp"
 #include "monoalt/gpsd/gpsd_client.hpp"
 #include "monoalt/runtime/control_socket.hpp"
 #include "monoalt/runtime/daemon_queues.hpp"
@@ -171,6 +171,7 @@ struct Daemon::Impl final : session::SessionListener {
   DaemonOptions options;
   const Settings& settings() const { return options.settings; }
   std::shared_ptr<capture::PlaybackClock> playback;  // file sources: the session runs on recorded time
+  dac::DacConfig dac_config;
   Alarms alarms;
   StreamState down, forward;
   std::unique_ptr<Recorder> recorder;
@@ -239,15 +240,8 @@ struct Daemon::Impl final : session::SessionListener {
 
   // ---- D/A (control thread) ----------------------------------------------------------------
   void openDac() {
-    const Settings::LiveSettings& l = settings().live;
     try {
-      std::unique_ptr<dac::AnalogSink> s;
-      if (l.dac_kind == "csv") {
-        if (l.dac_csv_path.empty()) throw dac::DacError("dac.csv_path: required with dac.kind: csv");
-        s = std::make_unique<dac::CsvAnalogSink>(l.dac_csv_path);
-      } else {
-        s = std::make_unique<dac::ComediAnalogSink>(dac::ComediParams{l.dac_device, l.pitch_channel, l.roll_channel});
-      }
+      std::unique_ptr<dac::AnalogSink> s = dac::openAnalogSink(dac_config);
       s->write(now(), control::Mode::manual, control::kNeutral_v, control::kNeutral_v);
       setDac(true, s->describe());
       sink = std::move(s);
@@ -434,11 +428,10 @@ struct Daemon::Impl final : session::SessionListener {
     Clock::time_point next_retry = Clock::now();
   };
   void pollModeLine(ModeLine& m, double utc_s) {
-    const Settings::LiveSettings& l = settings().live;
     try {
       if (!m.line && Clock::now() >= m.next_retry) {
         m.next_retry = Clock::now() + std::chrono::seconds(1);
-        m.line = std::make_unique<dac::ComediDigitalInput>(l.dac_device, l.mode_input_channel);
+        m.line = dac::openModeInput(dac_config);
         m.level = m.line->read();
         alarms.clear("mode switch", utc_s);
       }
@@ -454,7 +447,6 @@ struct Daemon::Impl final : session::SessionListener {
   }
 
   void controlLoop(const std::stop_token& stop) {
-    const Settings::LiveSettings& l = settings().live;
     ModeLine mode_line;
     auto next_dac_retry = Clock::now();
     while (!stop.stop_requested()) {
@@ -478,7 +470,7 @@ struct Daemon::Impl final : session::SessionListener {
       }
       const auto written = Clock::now();
       for (auto& [st, arrival] : consumed) st->latency(1e3 * seconds(written - arrival));
-      if (l.mode_input_channel >= 0 && l.dac_kind == "comedi") pollModeLine(mode_line, out.utc_s);
+      if (dac_config.hasModeInput()) pollModeLine(mode_line, out.utc_s);
     }
   }
 
@@ -536,6 +528,7 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   const Settings& s = impl_->settings();
   impl_->down.config = captureConfig(s.live.down, s.down);
   impl_->forward.config = captureConfig(s.live.forward, s.forward);
+  impl_->dac_config = dacConfig(s);
   impl_->down.enabled = impl_->down.config.kind != capture::SourceKind::none;
   impl_->forward.enabled = impl_->forward.config.kind != capture::SourceKind::none;
 }

@@ -311,7 +311,7 @@ const std::vector<KeySpec>& registry() {
     }
     k.push_back({"dac.kind", "comedi|csv, comedi: D/A card or a CSV file of every sample",
                  [](const YAML::Node& n, Settings& s) {
-                   s.live.dac_kind = toEnum<std::string>(n, {{"comedi", "comedi"}, {"csv", "csv"}});
+                   s.live.dac_kind = toEnum<dac::DacKind>(n, {{"comedi", dac::DacKind::comedi}, {"csv", dac::DacKind::csv}});
                  }});
     k.push_back({"dac.device", "path, /dev/comedi0: comedi device",
                  [](const YAML::Node& n, Settings& s) { s.live.dac_device = toString(n); }});
@@ -436,6 +436,18 @@ capture::CaptureConfig captureConfig(const Settings::StreamCapture& stream, cons
   c.height = camera.height;
   c.video = stream.video;
   c.frames_csv = stream.frames_csv;
+  return c;
+}
+
+dac::DacConfig dacConfig(const Settings& settings) {
+  const Settings::LiveSettings& l = settings.live;
+  dac::DacConfig c;
+  c.kind = l.dac_kind;
+  c.device = l.dac_device;
+  c.pitch_channel = l.pitch_channel;
+  c.roll_channel = l.roll_channel;
+  c.csv_path = l.dac_csv_path;
+  c.mode_input_channel = l.mode_input_channel;
   return c;
 }
 

@@ -8,6 +8,7 @@
 
 #include "monoalt/altitude/calibration_table.hpp"
 #include "monoalt/capture/open_frame_source.hpp"
+#include "monoalt/dac/open_analog_sink.hpp"
 #include "monoalt/session/settings.hpp"
 
 namespace monoalt::runtime {
@@ -39,7 +40,7 @@ struct Settings : session::SessionSettings {
   struct LiveSettings {
     StreamCapture down{capture::SourceKind::v4l2, "/dev/video0", 0, capture::PixelFormat::yuyv, "", ""};
     StreamCapture forward{capture::SourceKind::v4l2, "/dev/video1", 0, capture::PixelFormat::yuyv, "", ""};
-    std::string dac_kind = "comedi";   ///< comedi | csv
+    dac::DacKind dac_kind = dac::DacKind::comedi;
     std::string dac_device = "/dev/comedi0";
     int pitch_channel = 0;
     int roll_channel = 1;
@@ -84,6 +85,9 @@ altitude::CalibrationTable loadCalibrationTable(const Settings& settings);
 
 /// The camera stream `capture.down.*` (or forward) opens, at the size of `down.*` (or forward).
 capture::CaptureConfig captureConfig(const Settings::StreamCapture& stream, const CameraSettings& camera);
+
+/// The D/A `dac.*` opens, with the mode switch line of `control.mode_input_channel`.
+dac::DacConfig dacConfig(const Settings& settings);
 
 /// Every known key with its default and documentation, for `monoalt config --list` and docs.
 std::vector<std::string> knownKeys();

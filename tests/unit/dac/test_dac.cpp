@@ -1,5 +1,5 @@
-// D/A sinks: clamping to the legal range, neutral on close, the CSV format, and comedi's error
-// paths on a machine without a card.
+// D/A sinks: clamping to the legal range, neutral on close, the CSV format, comedi's error paths
+// on a machine without a card, and the factory that picks a sink from a DacConfig.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "monoalt/dac/analog_sink.hpp"
+#include "monoalt/dac/open_analog_sink.hpp"
 #include "support/process.hpp"
 #include "support/test_data.hpp"
 
@@ -108,6 +109,62 @@ TEST(ComediAnalogSink, ANonComediFileIsRefusedWithItsName) {
 TEST(ComediDigitalInput, MissingDeviceGivesOneLineNamingIt) {
   try {
     ComediDigitalInput in("/dev/comedi99", 0);
+    FAIL() << "expected DacError";
+  } catch (const DacError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("/dev/comedi99: ", 0), 0U) << e.what();
+  }
+}
+
+std::string factoryError(const DacConfig& c) {
+  try {
+    (void)openAnalogSink(c);
+  } catch (const DacError& e) {
+    return e.what();
+  }
+  return {};
+}
+
+TEST(OpenAnalogSink, ACsvConfigWritesItsFile) {
+  const std::string dir = test::scratchDir("dac_factory_csv");
+  DacConfig c;
+  c.kind = DacKind::csv;
+  c.device = "/dev/comedi99";  // not used by a CSV sink
+  c.csv_path = dir + "/dac.csv";
+  auto sink = openAnalogSink(c);
+  EXPECT_EQ(sink->describe(), "csv:" + c.csv_path);
+  sink->write(1.0, Mode::automatic, 3.0, 2.0);
+  sink.reset();
+  auto cols = test::readCsvColumns(c.csv_path);
+  ASSERT_EQ(cols["pitch_v"].size(), 2U);  // the write, then neutral on close
+  EXPECT_DOUBLE_EQ(cols["pitch_v"][0], 3.0);
+}
+
+TEST(OpenAnalogSink, ACsvConfigWithoutAPathSaysWhichKeyIsMissing) {
+  DacConfig c;
+  c.kind = DacKind::csv;
+  EXPECT_EQ(factoryError(c), "dac.csv_path: required with dac.kind: csv");
+}
+
+TEST(OpenAnalogSink, AComediConfigOpensTheCardItNames) {
+  DacConfig c;
+  c.device = "/dev/comedi99";
+  EXPECT_EQ(factoryError(c), comediError({"/dev/comedi99", 0, 1}));
+  EXPECT_EQ(factoryError(c).rfind("/dev/comedi99: no such comedi device", 0), 0U) << factoryError(c);
+}
+
+TEST(OpenModeInput, OnlyAComediCardWithALineHasOne) {
+  DacConfig c;
+  c.device = "/dev/comedi99";
+  EXPECT_FALSE(c.hasModeInput());
+  EXPECT_EQ(openModeInput(c), nullptr);
+  c.kind = DacKind::csv;
+  c.mode_input_channel = 3;
+  EXPECT_FALSE(c.hasModeInput());
+  EXPECT_EQ(openModeInput(c), nullptr);
+  c.kind = DacKind::comedi;
+  ASSERT_TRUE(c.hasModeInput());
+  try {
+    (void)openModeInput(c);
     FAIL() << "expected DacError";
   } catch (const DacError& e) {
     EXPECT_EQ(std::string(e.what()).rfind("/dev/comedi99: ", 0), 0U) << e.what();

@@ -393,6 +393,7 @@ const std::vector<EnumKey>& enumKeys() {
       {"capture.forward.source", {"v4l2", "file", "none"}},
       {"capture.down.pixel_format", {"YUYV", "GREY"}},
       {"capture.forward.pixel_format", {"YUYV", "GREY"}},
+      {"dac.kind", {"comedi", "csv"}},
   };
   return keys;
 }
@@ -745,6 +746,31 @@ TEST(SettingsLive, CaptureDefaultsAreBothCardsInYuyv) {
   }
   EXPECT_EQ(s.live.down.device, "/dev/video0");
   EXPECT_EQ(s.live.forward.device, "/dev/video1");
+}
+
+TEST(SettingsLive, DacConfigTakesTheDacKeysAndTheModeInputLine) {
+  const dac::DacConfig defaults = dacConfig(SettingsLoader().load());
+  EXPECT_EQ(defaults.kind, dac::DacKind::comedi);
+  EXPECT_EQ(defaults.device, "/dev/comedi0");
+  EXPECT_EQ(defaults.pitch_channel, 0);
+  EXPECT_EQ(defaults.roll_channel, 1);
+  EXPECT_EQ(defaults.mode_input_channel, -1);
+  EXPECT_FALSE(defaults.hasModeInput());
+  SettingsLoader l;
+  l.addOverride("dac.kind=csv");
+  l.addOverride("dac.csv_path=/tmp/dac.csv");
+  l.addOverride("dac.device=/dev/comedi3");
+  l.addOverride("dac.pitch_channel=4");
+  l.addOverride("dac.roll_channel=5");
+  l.addOverride("control.mode_input_channel=2");
+  const dac::DacConfig c = dacConfig(l.load());
+  EXPECT_EQ(c.kind, dac::DacKind::csv);
+  EXPECT_EQ(c.csv_path, "/tmp/dac.csv");
+  EXPECT_EQ(c.device, "/dev/comedi3");
+  EXPECT_EQ(c.pitch_channel, 4);
+  EXPECT_EQ(c.roll_channel, 5);
+  EXPECT_EQ(c.mode_input_channel, 2);
+  EXPECT_FALSE(c.hasModeInput());  // a CSV D/A has no switch line
 }
 
 TEST(SettingsLive, CaptureConfigTakesTheStreamsKeysAndTheCamerasSize) {
