@@ -555,9 +555,7 @@ void Daemon::start() {
       loadCalibrationTable(m.settings()), makePartsExecutor(m.settings().motion.threads));
   m.session->setListener(impl_.get());
   if (!m.options.record_dir.empty()) {
-    const capture::VideoCodec codec =
-        m.options.settings.live.record_codec == "ffv1" ? capture::VideoCodec::ffv1 : capture::VideoCodec::ffvhuff;
-    m.recorder = std::make_unique<Recorder>(m.options.record_dir, m.options.flight_yaml_text, codec);
+    m.recorder = std::make_unique<Recorder>(m.options.record_dir, m.options.flight_yaml_text, m.settings().live.record_codec);
   }
   m.ctl = std::make_unique<ControlSocketServer>(expandSocketPath(m.settings().live.socket),
                                                 [this](const std::string& r) { return impl_->handleCtl(r); });

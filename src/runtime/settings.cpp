@@ -331,7 +331,8 @@ const std::vector<KeySpec>& registry() {
                  "ffvhuff|ffv1, ffvhuff: lossless codec of the videos --record writes; ffvhuff keeps the daemon "
                  "under 100 MB (FFmpeg 5.1's FFV1 encoder holds ~48 MB per camera), its files are ~1.5x FFV1's",
                  [](const YAML::Node& n, Settings& s) {
-                   s.live.record_codec = toEnum<std::string>(n, {{"ffvhuff", "ffvhuff"}, {"ffv1", "ffv1"}});
+                   s.live.record_codec = toEnum<capture::VideoCodec>(
+                       n, {{"ffvhuff", capture::VideoCodec::ffvhuff}, {"ffv1", capture::VideoCodec::ffv1}});
                  }});
     // --- end live daemon ---
     return k;

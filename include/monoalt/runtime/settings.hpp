@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "monoalt/altitude/calibration_table.hpp"
+#include "monoalt/capture/media_writer.hpp"
 #include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/dac/open_analog_sink.hpp"
 #include "monoalt/session/settings.hpp"
@@ -48,7 +49,7 @@ struct Settings : session::SessionSettings {
     std::string socket = "$XDG_RUNTIME_DIR/monoalt.sock";
     int mode_input_channel = -1;       ///< comedi digital input line for AUTO (-1: none)
     std::string log_file;              ///< rotating log file ("" = console only)
-    std::string record_codec = "ffvhuff";  ///< ffvhuff | ffv1: the lossless codec of --record's videos
+    capture::VideoCodec record_codec = capture::VideoCodec::ffvhuff;  ///< ffvhuff | ffv1: --record's lossless codec
   };
   LiveSettings live;
   // --- end live daemon ---

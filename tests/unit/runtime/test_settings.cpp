@@ -430,10 +430,10 @@ TEST(SettingsEnums, BadValueInFileNamesFileAndKey) {
 }
 
 TEST(SettingsEnums, RecordCodecDefaultsToFfvhuffAndRefusesLossyCodecs) {
-  EXPECT_EQ(SettingsLoader().load().live.record_codec, "ffvhuff");
+  EXPECT_EQ(SettingsLoader().load().live.record_codec, capture::VideoCodec::ffvhuff);
   SettingsLoader l;
   l.addOverride("record.codec=ffv1");
-  EXPECT_EQ(l.load().live.record_codec, "ffv1");
+  EXPECT_EQ(l.load().live.record_codec, capture::VideoCodec::ffv1);
   const std::string msg = overrideError("record.codec=h264");
   expectOneLine(msg);
   EXPECT_TRUE(contains(msg, "'record.codec'")) << msg;
