@@ -630,6 +630,7 @@ NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
     // Integer microseconds first, one division last: the double is the nearest to the exact time.
     e.fix.utc_s = static_cast<double>(utc_us) / static_cast<double>(kUsPerS);
     log.fixes.push_back(e.fix);
+    log.fix_lines.push_back(e.first_line);
   }
 
   std::merge(line_issues.begin(), line_issues.end(), order_issues.begin(), order_issues.end(),

@@ -99,9 +99,9 @@ bool GpsdClient::connected() const { return impl_->open; }
 
 std::string GpsdClient::describe() const { return "gpsd://" + impl_->p.host + ":" + std::to_string(impl_->p.port); }
 
-GpsdPoll GpsdClient::poll(double timeout_s) {
+GpsPoll GpsdClient::poll(double timeout_s) {
   Impl& m = *impl_;
-  GpsdPoll out;
+  GpsPoll out;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::microseconds(static_cast<long>(timeout_s * 1e6));
   if (!m.open) {
     out.error = m.connect();

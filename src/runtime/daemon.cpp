@@ -358,7 +358,7 @@ struct Daemon::Impl final : session::SessionListener {
     gpsd::GpsdClient client({settings().gps_host, settings().gps_port, 0.5});
     auto last_fix = Clock::now();
     while (!stop.stop_requested()) {
-      const gpsd::GpsdPoll p = client.poll(0.05);
+      const gpsd::GpsPoll p = client.poll(0.05);
       if (recorder) {
         for (const auto& s : p.nmea) recorder->pushNmea(s);
       }

@@ -33,6 +33,7 @@ struct NmeaIssue {
 
 struct NmeaLog {
   std::vector<core::GpsFix> fixes;  ///< one per epoch, strictly increasing utc_s
+  std::vector<std::size_t> fix_lines;  ///< per fix, the 1-based line of its epoch's first GGA/RMC
   NmeaStats stats;
   std::vector<NmeaIssue> issues;    ///< the first issues (at most max_issues), for error messages
 };

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "monoalt/core/gps_fix.hpp"
+#include "monoalt/gpsd/gps_source.hpp"
 
 namespace monoalt::gpsd {
 
@@ -16,29 +17,18 @@ struct GpsdParams {
   double reconnect_s = 1.0;  ///< wait between connection attempts
 };
 
-/// What one poll brought.
-struct GpsdPoll {
-  /// Fix updates, in arrival order. gpsd sends a TPV per sentence, so one epoch (one utc_s)
-  /// arrives several times, each time more complete: a fix with the same utc_s as the previous
-  /// one replaces it. The last TPV of an epoch carries what the NMEA reader makes of it.
-  std::vector<core::GpsFix> fixes;
-  std::vector<std::string> nmea;  ///< raw sentences as received, without line ending
-  bool connected = false;         ///< connected to gpsd after this poll
-  std::string error;              ///< a connection problem in this poll (one line, names host:port)
-};
-
-class GpsdClient {
+/// gpsd's reports as a GpsSource: one TPV per sentence (see GpsPoll::fixes), connected after the
+/// poll when the link to gpsd is up.
+class GpsdClient final : public GpsSource {
 public:
   explicit GpsdClient(GpsdParams params);
-  ~GpsdClient();
-  GpsdClient(const GpsdClient&) = delete;
-  GpsdClient& operator=(const GpsdClient&) = delete;
+  ~GpsdClient() override;
 
   /// Connects if needed (at most every reconnect_s) and reads whatever arrives within
-  /// `timeout_s`. Never throws for gpsd faults: they come back in GpsdPoll::error.
-  GpsdPoll poll(double timeout_s);
-  [[nodiscard]] bool connected() const;
-  [[nodiscard]] std::string describe() const;  ///< "gpsd://host:port"
+  /// `timeout_s`. Never throws for gpsd faults: they come back in GpsPoll::error.
+  GpsPoll poll(double timeout_s) override;
+  [[nodiscard]] bool connected() const override;
+  [[nodiscard]] std::string describe() const override;  ///< "gpsd://host:port"
 
 private:
   struct Impl;

@@ -452,6 +452,7 @@ TEST(NmeaDecode, EpochsMergeAndGgaPositionWins) {
   EXPECT_DOUBLE_EQ(log.fixes[0].course_deg, 46.0);
   EXPECT_DOUBLE_EQ(log.fixes[1].lat_deg, 48.0 + 7.2 / 60.0);
   EXPECT_DOUBLE_EQ(log.fixes[1].speed_mps, 10.0 * kKnot_mps);
+  EXPECT_EQ(log.fix_lines, (std::vector<std::size_t>{1, 5}));  // each epoch's first sentence
 }
 
 TEST(NmeaDecode, VtgBeforeAnyEpochAndLegacyVtg) {
@@ -510,6 +511,7 @@ TEST(NmeaDates, TimeGoingBackwardsOrRepeatingIsSkipped) {
   ASSERT_EQ(log.fixes.size(), 4u);
   for (std::size_t i = 1; i < log.fixes.size(); ++i) EXPECT_GT(log.fixes[i].utc_s, log.fixes[i - 1].utc_s);
   EXPECT_EQ(microseconds(log.fixes[3].utc_s), microseconds(utcOf(2020, 1, 1, 10, 0, 3)));
+  EXPECT_EQ(log.fix_lines, (std::vector<std::size_t>{1, 3, 5, 8}));  // skipped epochs have none
   EXPECT_EQ(log.stats.time_backwards, 2u);
   EXPECT_EQ(log.stats.used, 8u - 2u);
   ASSERT_EQ(log.issues.size(), 2u);

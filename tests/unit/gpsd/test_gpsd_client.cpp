@@ -39,7 +39,7 @@ Received serveAndCollect(const std::string& log, double cycle_s, double last_epo
   bool was_connected = false;
   bool stopped = false;
   while (std::chrono::steady_clock::now() < deadline) {
-    GpsdPoll p = client.poll(0.05);
+    GpsPoll p = client.poll(0.05);
     for (const auto& f : p.fixes) mergeFix(r.epochs, f);
     r.nmea.insert(r.nmea.end(), p.nmea.begin(), p.nmea.end());
     if (!p.fixes.empty()) last_news = std::chrono::steady_clock::now();
@@ -125,7 +125,7 @@ INSTANTIATE_TEST_SUITE_P(Logs, GpsdClientTest,
 TEST(GpsdClient, NoGpsdGivesAnErrorNamingHostAndPortAndNeverThrows) {
   const int port = test::freeLoopbackPort();
   GpsdClient client({"127.0.0.1", port, 0.05});
-  const GpsdPoll p = client.poll(0.1);
+  const GpsPoll p = client.poll(0.1);
   EXPECT_FALSE(p.connected);
   EXPECT_NE(p.error.find("127.0.0.1:" + std::to_string(port)), std::string::npos) << p.error;
   EXPECT_EQ(p.error.find('\n'), std::string::npos);
