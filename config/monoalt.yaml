@@ -77,8 +77,12 @@ gps:
   speed_sigma_mps: 0.05        # fused: receiver speed-over-ground sigma, m/s
   max_age_s: 1.0               # an older GPS speed is stale: no altitude, s, (0, 60]
   min_speed_mps: 3.0           # no altitude below this ground speed, m/s, [0, 100]
+  source: gpsd                 # gpsd | nmea_log (live daemon): a running gpsd, or the NMEA log below, each
+                               #   epoch handed out when its time comes on the session clock (the recorded
+                               #   time with --from-bundle; with capture cards the log is in the past)
   host: localhost              # gpsd (live daemon)
   port: 2947                   # [1, 65535]
+  # nmea_log: FLIGHT/gps.nmea  # source: nmea_log (--from-bundle sets the bundle's gps.nmea)
 
 control:
   target_altitude_m: 30.0      # height above ground to hold, m, [1, 1000]

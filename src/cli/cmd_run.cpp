@@ -92,8 +92,10 @@ int runDaemon(const RunArgs& a) {
     }
     if (!a.config.empty()) loader.addFile(a.config);
     if (!a.from_bundle.empty()) {
-      // --from-bundle: both cameras play the bundle's videos (a missing forward video: no forward camera).
+      // --from-bundle: both cameras play the bundle's videos (a missing forward video: no forward
+      // camera), and its NMEA log is the one gps.source: nmea_log plays.
       const std::string b = a.from_bundle;
+      loader.addOverride("gps.nmea_log=" + b + "/gps.nmea");
       loader.addOverride("capture.down.source=file");
       loader.addOverride("capture.down.video=" + b + "/down.mkv");
       loader.addOverride("capture.down.frames_csv=" + b + "/down.csv");
@@ -173,7 +175,8 @@ void addRun(CLI::App& app, Commands& commands) {
   CLI::App* sub = app.add_subcommand("run", "The live daemon: capture, altitude, skyline, control, D/A");
   sub->add_option("--config", args->config, "YAML config (e.g. config/field.yaml)");
   sub->add_option("--from-bundle", args->from_bundle,
-                  "Play a flight bundle's videos in real time as the cameras (no capture cards needed)");
+                  "Play a flight bundle's videos in real time as the cameras (no capture cards needed); "
+                  "with --set gps.source=nmea_log its NMEA log as the GPS (no gpsd needed)");
   sub->add_option("--record", args->record, "Record the session as a flight bundle in this new directory");
   sub->add_option("--set", args->sets, "KEY=VALUE override, e.g. --set dac.kind=csv")->take_all()->allow_extra_args(false);
   sub->add_option("--socket", args->socket, "Control socket (overrides control.socket)");

@@ -22,7 +22,7 @@
 #include "monoalt/capture/realtime_source.hpp"
 #include "monoalt/core/statistics.hpp"
 #include "monoalt/dac/open_analog_sink.hpp"
-#include "monoalt/gpsd/gpsd_client.hpp"
+#include "monoalt/gpsd/gps_source.hpp"
 #include "monoalt/runtime/control_socket.hpp"
 #include "monoalt/runtime/daemon_queues.hpp"
 #include "monoalt/runtime/parts_pool.hpp"
@@ -175,6 +175,7 @@ struct Daemon::Impl final : session::SessionListener {
   Alarms alarms;
   StreamState down, forward;
   std::unique_ptr<Recorder> recorder;
+  std::unique_ptr<gpsd::GpsSource> gps_source;  ///< opened by start(), then the gps thread's alone
   std::unique_ptr<ControlSocketServer> ctl;
   std::stop_source stopper;
   std::vector<std::jthread> threads;
@@ -196,6 +197,12 @@ struct Daemon::Impl final : session::SessionListener {
   std::unique_ptr<dac::AnalogSink> sink;
 
   double now() const { return playback ? playback->nowUtc() : systemUtc(); }
+
+  /// An NMEA log plays on the session clock, so its fixes and the frames share one time line.
+  gpsd::LogClock sessionClock() const {
+    return {[this] { return now(); },
+            [](double s) { std::this_thread::sleep_for(std::chrono::duration<double>(std::max(0.0, s))); }};
+  }
 
   void fail(const std::string& what) {
     std::lock_guard lock(mutex);
@@ -355,16 +362,16 @@ struct Daemon::Impl final : session::SessionListener {
 
   // ---- GPS -----------------------------------------------------------------------------------
   void gpsLoop(const std::stop_token& stop) {
-    gpsd::GpsdClient client({settings().gps_host, settings().gps_port, 0.5});
     auto last_fix = Clock::now();
     while (!stop.stop_requested()) {
-      const gpsd::GpsPoll p = client.poll(0.05);
+      const gpsd::GpsPoll p = gps_source->poll(0.05);
       if (recorder) {
         for (const auto& s : p.nmea) recorder->pushNmea(s);
       }
       const double t = now();
       if (!p.fixes.empty()) last_fix = Clock::now();
-      // Silence or a lost gpsd: the fixes stop, so the speed goes stale (SPEC section 3).
+      // Silence (a quiet receiver, the end of a log) or a lost gpsd: the fixes stop, so the speed
+      // goes stale (SPEC section 3).
       const bool silent = p.connected && seconds(Clock::now() - last_fix) > settings().speed.max_age_s;
       session::GpsLink link;
       {
@@ -381,7 +388,7 @@ struct Daemon::Impl final : session::SessionListener {
       }
       if (!p.error.empty()) alarms.raise("gps", p.error + "; reconnecting", t);
       if (silent) {
-        alarms.raise("gps", "no report from " + client.describe() + " for more than " +
+        alarms.raise("gps", "no report from " + gps_source->describe() + " for more than " +
                                 fmt3(settings().speed.max_age_s) + " s (gps.max_age_s): no altitude",
                      t);
       } else if (p.connected && !p.fixes.empty()) {
@@ -549,6 +556,16 @@ void Daemon::start() {
       throw std::runtime_error(e.what());
     }
   }
+  // The GPS: a log that cannot be read is a configuration error, as a frames CSV is above.
+  try {
+    m.gps_source = gpsd::openGpsSource(gpsConfig(m.settings()), m.sessionClock());
+  } catch (const gpsd::GpsSourceError& e) {
+    throw std::runtime_error(e.what());
+  }
+  if (m.settings().gps_source == gpsd::GpsSourceKind::nmea_log && !m.playback) {
+    spdlog::warn("gps.source: nmea_log on the system clock (no file capture source): the log's fixes are in the "
+                 "past, they all come at once");
+  }
   // The session: the downward frames' matcher on two threads when motion.threads says so.
   m.session = std::make_unique<session::FlightSession>(
       m.settings(), m.forward.enabled, gps::GroundSpeedEstimator({}, m.settings().speed),
@@ -572,7 +589,7 @@ void Daemon::start() {
     };
   };
   m.threads.emplace_back(guarded("control", [this](std::stop_token st) { impl_->controlLoop(st); }), stop);
-  m.threads.emplace_back(guarded("gpsd", [this](std::stop_token st) { impl_->gpsLoop(st); }), stop);
+  m.threads.emplace_back(guarded("gps", [this](std::stop_token st) { impl_->gpsLoop(st); }), stop);
   if (m.down.enabled) {
     m.threads.emplace_back(guarded("down pipeline", [this](std::stop_token st) { impl_->downLoop(st); }), stop);
     m.threads.emplace_back(guarded("down capture", [this](std::stop_token st) { impl_->captureLoop(impl_->down, st); }), stop);
@@ -594,6 +611,7 @@ void Daemon::stop() noexcept {
     if (t.joinable()) t.join();
   }
   m.threads.clear();
+  m.gps_source.reset();  // a gpsd client leaves gpsd (WATCH_DISABLE) when the daemon stops
   if (m.sink) m.sink->close(m.now());  // neutral 2.5 V on both outputs
   m.ctl.reset();
   if (m.recorder) {

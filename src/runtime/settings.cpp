@@ -268,6 +268,16 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) { s.speed.max_age_s = toDouble(n, 1e-3, 60); }});
     k.push_back({"gps.min_speed_mps", "number [0, 100], 3.0: no altitude below this ground speed",
                  [](const YAML::Node& n, Settings& s) { s.altitude.min_speed_mps = toDouble(n, 0, 100); }});
+    k.push_back({"gps.source",
+                 "gpsd|nmea_log, gpsd: where the live daemon's fixes come from, a running gpsd or the NMEA log "
+                 "gps.nmea_log, each epoch handed out when its time comes on the session clock (--from-bundle: "
+                 "the recorded time)",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.gps_source = toEnum<gpsd::GpsSourceKind>(
+                       n, {{"gpsd", gpsd::GpsSourceKind::gpsd}, {"nmea_log", gpsd::GpsSourceKind::nmea_log}});
+                 }});
+    k.push_back({"gps.nmea_log", "path, empty (--from-bundle: the bundle's gps.nmea): the log of gps.source: nmea_log",
+                 [](const YAML::Node& n, Settings& s) { s.gps_nmea_log = toString(n); }});
     k.push_back({"gps.host", "string, localhost: gpsd host (live)",
                  [](const YAML::Node& n, Settings& s) { s.gps_host = toString(n); }});
     k.push_back({"gps.port", "int [1, 65535], 2947: gpsd port (live)",
@@ -449,6 +459,16 @@ dac::DacConfig dacConfig(const Settings& settings) {
   c.roll_channel = l.roll_channel;
   c.csv_path = l.dac_csv_path;
   c.mode_input_channel = l.mode_input_channel;
+  return c;
+}
+
+gpsd::GpsConfig gpsConfig(const Settings& settings) {
+  gpsd::GpsConfig c;
+  c.kind = settings.gps_source;
+  c.host = settings.gps_host;
+  c.port = settings.gps_port;
+  c.reconnect_s = 0.5;  // the daemon's retry (operator guide: "reconnects every 0.5 s")
+  c.nmea_log = settings.gps_nmea_log;
   return c;
 }
 

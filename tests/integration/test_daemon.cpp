@@ -404,6 +404,57 @@ TEST(Daemon, RefusesAutoWithoutGpsFix) {
   }
 }
 
+std::vector<std::string> textLines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    out.push_back(line);
+  }
+  return out;
+}
+
+TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {
+  const std::string flight = flightBundle();
+  const std::string dir = scratchDir("daemon_nmea_log");
+  const std::string socket = dir + "/ctl.sock", rec = dir + "/rec", log = dir + "/run.log";
+  // gps.host points where no gpsd listens: the fixes can only come from the log.
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket,
+                       "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log",
+                       "--set", "gps.host=127.0.0.1", "--set", "gps.port=" + std::to_string(freeLoopbackPort())},
+                      log);
+  const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
+    return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
+  });
+  ASSERT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
+  // The log's fixes are on the frames' time line from the first frame on: AUTO is granted as soon
+  // as a pair has an altitude (a loaded machine may need a few more frames for that).
+  CommandResult go = ctl(socket, "auto");
+  for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
+    std::this_thread::sleep_for(200ms);
+    go = ctl(socket, "auto");
+  }
+  EXPECT_EQ(go.output, "OK AUTO\n") << readFile(log);
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+  EXPECT_EQ(text.find("cannot connect"), std::string::npos) << text;
+  // The recording's gps.nmea is the log's sentences from its start, in order, as far as it played.
+  const std::vector<std::string> recorded = textLines(readFile(rec + "/gps.nmea"));
+  const std::vector<std::string> original = textLines(readFile(flight + "/gps.nmea"));
+  ASSERT_GT(recorded.size(), 30U);  // the second before the first frame alone is 10 epochs of 3
+  ASSERT_LE(recorded.size(), original.size());
+  for (std::size_t i = 0; i < recorded.size(); ++i) ASSERT_EQ(recorded[i], original[i]) << "line " << i + 1;
+}
+
+TEST(Daemon, AnUnreadableNmeaLogIsAOneLineErrorAtStart) {
+  const std::string dir = scratchDir("daemon_bad_nmea_log");
+  const CommandResult r = runMonoalt("run --headless --socket '" + dir + "/ctl.sock' --set dac.kind=csv --set dac.csv_path='" +
+                                     dir + "/dac.csv' --set gps.source=nmea_log --set gps.nmea_log=/nonexistent/gps.nmea");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("/nonexistent/gps.nmea: cannot read NMEA log"), std::string::npos) << r.output;
+}
+
 TEST(Daemon, BadConfigValueIsOneLineNamingTheKey) {
   const CommandResult r = runMonoalt("run --headless --set dac.kind=serial");
   EXPECT_EQ(r.exit_code, 2);

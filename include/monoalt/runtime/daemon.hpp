@@ -1,5 +1,5 @@
 // The live GCS daemon (`monoalt run`): one thread per capture card, one per pipeline, one for
-// gpsd, one control loop and the ctl socket; the same pure pipelines and supervisor as replay.
+// the GPS, one control loop and the ctl socket; the same pure pipelines and supervisor as replay.
 #pragma once
 
 #include <cstdint>

@@ -10,6 +10,7 @@
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/dac/open_analog_sink.hpp"
+#include "monoalt/gpsd/gps_source.hpp"
 #include "monoalt/session/settings.hpp"
 
 namespace monoalt::runtime {
@@ -27,8 +28,10 @@ using session::SkylineGate;
 /// Every setting: the session's, and the live daemon's devices.
 struct Settings : session::SessionSettings {
   // Live-only keys (validated and kept for the daemon).
+  gpsd::GpsSourceKind gps_source = gpsd::GpsSourceKind::gpsd;
   std::string gps_host = "localhost";
   int gps_port = 2947;
+  std::string gps_nmea_log;  ///< gps.source: nmea_log: the log played on the session clock
   // --- live daemon (issue 4): capture.*, dac.*, control.socket, control.mode_input_channel, log.file ---
   struct StreamCapture {
     capture::SourceKind source = capture::SourceKind::v4l2;
@@ -89,6 +92,9 @@ capture::CaptureConfig captureConfig(const Settings::StreamCapture& stream, cons
 
 /// The D/A `dac.*` opens, with the mode switch line of `control.mode_input_channel`.
 dac::DacConfig dacConfig(const Settings& settings);
+
+/// The GPS `gps.source` opens (gpsd at gps.host:gps.port, or the log gps.nmea_log).
+gpsd::GpsConfig gpsConfig(const Settings& settings);
 
 /// Every known key with its default and documentation, for `monoalt config --list` and docs.
 std::vector<std::string> knownKeys();

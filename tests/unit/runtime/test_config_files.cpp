@@ -113,8 +113,10 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["gps.speed_sigma_mps"] = text(s.speed.speed_sigma_mps);
   v["gps.max_age_s"] = text(s.speed.max_age_s);
   v["gps.min_speed_mps"] = text(s.altitude.min_speed_mps);
+  v["gps.source"] = text(s.gps_source);
   v["gps.host"] = text(s.gps_host);
   v["gps.port"] = text(s.gps_port);
+  v["gps.nmea_log"] = text(s.gps_nmea_log);
   v["control.target_altitude_m"] = text(s.control.pitch.target_altitude_m);
   v["control.roll_gain_v_per_deg"] = text(s.control.roll.gain_v_per_deg);
   v["control.pitch_invert"] = text(s.control.pitch.invert);

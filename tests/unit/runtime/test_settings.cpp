@@ -394,6 +394,7 @@ const std::vector<EnumKey>& enumKeys() {
       {"capture.down.pixel_format", {"YUYV", "GREY"}},
       {"capture.forward.pixel_format", {"YUYV", "GREY"}},
       {"dac.kind", {"comedi", "csv"}},
+      {"gps.source", {"gpsd", "nmea_log"}},
   };
   return keys;
 }
@@ -771,6 +772,23 @@ TEST(SettingsLive, DacConfigTakesTheDacKeysAndTheModeInputLine) {
   EXPECT_EQ(c.roll_channel, 5);
   EXPECT_EQ(c.mode_input_channel, 2);
   EXPECT_FALSE(c.hasModeInput());  // a CSV D/A has no switch line
+}
+
+TEST(SettingsLive, GpsConfigIsGpsdByDefaultOrTheNmeaLog) {
+  const gpsd::GpsConfig defaults = gpsConfig(SettingsLoader().load());
+  EXPECT_EQ(defaults.kind, gpsd::GpsSourceKind::gpsd);
+  EXPECT_EQ(defaults.host, "localhost");
+  EXPECT_EQ(defaults.port, 2947);
+  EXPECT_EQ(defaults.reconnect_s, 0.5);
+  EXPECT_EQ(defaults.nmea_log, "");
+  SettingsLoader l;
+  l.addYaml("gps:\n  source: nmea_log\n  nmea_log: /b/gps.nmea\n  port: 3000\n", "gps.yaml");
+  const gpsd::GpsConfig c = gpsConfig(l.load());
+  EXPECT_TRUE(l.warnings().empty());
+  EXPECT_EQ(c.kind, gpsd::GpsSourceKind::nmea_log);
+  EXPECT_EQ(c.nmea_log, "/b/gps.nmea");
+  EXPECT_EQ(c.port, 3000);
+  EXPECT_TRUE(contains(overrideError("gps.nmea_log=[a, b]"), "'gps.nmea_log': expected a string"));
 }
 
 TEST(SettingsLive, CaptureConfigTakesTheStreamsKeysAndTheCamerasSize) {
