@@ -18,11 +18,11 @@
 #include <spdlog/spdlog.h>
 
 #include "monoalt/capture/media_writer.hpp"
+#include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/capture/realtime_source.hpp"
-#include "monoalt/capture/v4l2_source.hpp"
 #include "monoalt/core/statistics.hpp"
-#include "monoalt/dac/analog_sink.hpp"
-#include "monoalt/gpsd/gpsd_client.hpp"
+#include "monoalt/dac/open_analog_sink.hpp"
+#include "monoalt/gpsd/gps_source.hpp"
 #include "monoalt/runtime/control_socket.hpp"
 #include "monoalt/runtime/daemon_queues.hpp"
 #include "monoalt/runtime/parts_pool.hpp"
@@ -85,7 +85,7 @@ private:
 struct StreamState {
   std::string name;
   bool enabled = false;
-  Settings::StreamCapture config;
+  capture::CaptureConfig config;
   DropOldestQueue<TimedFrame> queue{kFrameQueueDepth};
   std::mutex mutex;
   std::string source = "none";
@@ -171,9 +171,11 @@ struct Daemon::Impl final : session::SessionListener {
   DaemonOptions options;
   const Settings& settings() const { return options.settings; }
   std::shared_ptr<capture::PlaybackClock> playback;  // file sources: the session runs on recorded time
+  dac::DacConfig dac_config;
   Alarms alarms;
   StreamState down, forward;
   std::unique_ptr<Recorder> recorder;
+  std::unique_ptr<gpsd::GpsSource> gps_source;  ///< opened by start(), then the gps thread's alone
   std::unique_ptr<ControlSocketServer> ctl;
   std::stop_source stopper;
   std::vector<std::jthread> threads;
@@ -195,6 +197,12 @@ struct Daemon::Impl final : session::SessionListener {
   std::unique_ptr<dac::AnalogSink> sink;
 
   double now() const { return playback ? playback->nowUtc() : systemUtc(); }
+
+  /// An NMEA log plays on the session clock, so its fixes and the frames share one time line.
+  gpsd::LogClock sessionClock() const {
+    return {[this] { return now(); },
+            [](double s) { std::this_thread::sleep_for(std::chrono::duration<double>(std::max(0.0, s))); }};
+  }
 
   void fail(const std::string& what) {
     std::lock_guard lock(mutex);
@@ -239,15 +247,8 @@ struct Daemon::Impl final : session::SessionListener {
 
   // ---- D/A (control thread) ----------------------------------------------------------------
   void openDac() {
-    const Settings::LiveSettings& l = settings().live;
     try {
-      std::unique_ptr<dac::AnalogSink> s;
-      if (l.dac_kind == "csv") {
-        if (l.dac_csv_path.empty()) throw dac::DacError("dac.csv_path: required with dac.kind: csv");
-        s = std::make_unique<dac::CsvAnalogSink>(l.dac_csv_path);
-      } else {
-        s = std::make_unique<dac::ComediAnalogSink>(dac::ComediParams{l.dac_device, l.pitch_channel, l.roll_channel});
-      }
+      std::unique_ptr<dac::AnalogSink> s = dac::openAnalogSink(dac_config);
       s->write(now(), control::Mode::manual, control::kNeutral_v, control::kNeutral_v);
       setDac(true, s->describe());
       sink = std::move(s);
@@ -266,19 +267,8 @@ struct Daemon::Impl final : session::SessionListener {
 
   // ---- capture -----------------------------------------------------------------------------
   std::unique_ptr<capture::FrameSource> openSource(StreamState& st, const std::stop_token& stop) {
-    const auto& c = st.config;
-    if (c.source == "file") {
-      return std::make_unique<capture::RealtimeFileSource>(c.video, c.frames_csv, playback, stop);
-    }
-    capture::V4l2Params p;
-    p.device = c.device;
-    p.input = c.input;
-    const CameraSettings& cam = st.name == "down" ? settings().down : settings().forward;
-    p.width = cam.width;
-    p.height = cam.height;
-    p.pixel_format = c.pixel_format == "GREY" ? capture::PixelFormat::grey : capture::PixelFormat::yuyv;
-    auto src = std::make_unique<capture::V4l2Source>(p);
-    spdlog::info("{}: {}", st.name, src->describe());
+    auto src = capture::openFrameSource(st.config, playback, stop);
+    if (st.config.kind == capture::SourceKind::v4l2) spdlog::info("{}: {}", st.name, src->describe());
     return src;
   }
 
@@ -372,16 +362,16 @@ struct Daemon::Impl final : session::SessionListener {
 
   // ---- GPS -----------------------------------------------------------------------------------
   void gpsLoop(const std::stop_token& stop) {
-    gpsd::GpsdClient client({settings().gps_host, settings().gps_port, 0.5});
     auto last_fix = Clock::now();
     while (!stop.stop_requested()) {
-      const gpsd::GpsdPoll p = client.poll(0.05);
+      const gpsd::GpsPoll p = gps_source->poll(0.05);
       if (recorder) {
         for (const auto& s : p.nmea) recorder->pushNmea(s);
       }
       const double t = now();
       if (!p.fixes.empty()) last_fix = Clock::now();
-      // Silence or a lost gpsd: the fixes stop, so the speed goes stale (SPEC section 3).
+      // Silence (a quiet receiver, the end of a log) or a lost gpsd: the fixes stop, so the speed
+      // goes stale (SPEC section 3).
       const bool silent = p.connected && seconds(Clock::now() - last_fix) > settings().speed.max_age_s;
       session::GpsLink link;
       {
@@ -398,7 +388,7 @@ struct Daemon::Impl final : session::SessionListener {
       }
       if (!p.error.empty()) alarms.raise("gps", p.error + "; reconnecting", t);
       if (silent) {
-        alarms.raise("gps", "no report from " + client.describe() + " for more than " +
+        alarms.raise("gps", "no report from " + gps_source->describe() + " for more than " +
                                 fmt3(settings().speed.max_age_s) + " s (gps.max_age_s): no altitude",
                      t);
       } else if (p.connected && !p.fixes.empty()) {
@@ -445,11 +435,10 @@ struct Daemon::Impl final : session::SessionListener {
     Clock::time_point next_retry = Clock::now();
   };
   void pollModeLine(ModeLine& m, double utc_s) {
-    const Settings::LiveSettings& l = settings().live;
     try {
       if (!m.line && Clock::now() >= m.next_retry) {
         m.next_retry = Clock::now() + std::chrono::seconds(1);
-        m.line = std::make_unique<dac::ComediDigitalInput>(l.dac_device, l.mode_input_channel);
+        m.line = dac::openModeInput(dac_config);
         m.level = m.line->read();
         alarms.clear("mode switch", utc_s);
       }
@@ -465,7 +454,6 @@ struct Daemon::Impl final : session::SessionListener {
   }
 
   void controlLoop(const std::stop_token& stop) {
-    const Settings::LiveSettings& l = settings().live;
     ModeLine mode_line;
     auto next_dac_retry = Clock::now();
     while (!stop.stop_requested()) {
@@ -489,7 +477,7 @@ struct Daemon::Impl final : session::SessionListener {
       }
       const auto written = Clock::now();
       for (auto& [st, arrival] : consumed) st->latency(1e3 * seconds(written - arrival));
-      if (l.mode_input_channel >= 0 && l.dac_kind == "comedi") pollModeLine(mode_line, out.utc_s);
+      if (dac_config.hasModeInput()) pollModeLine(mode_line, out.utc_s);
     }
   }
 
@@ -544,10 +532,12 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   impl_->options = std::move(options);
   impl_->down.name = "down";
   impl_->forward.name = "forward";
-  impl_->down.config = impl_->settings().live.down;
-  impl_->forward.config = impl_->settings().live.forward;
-  impl_->down.enabled = impl_->down.config.source != "none";
-  impl_->forward.enabled = impl_->forward.config.source != "none";
+  const Settings& s = impl_->settings();
+  impl_->down.config = captureConfig(s.live.down, s.down);
+  impl_->forward.config = captureConfig(s.live.forward, s.forward);
+  impl_->dac_config = dacConfig(s);
+  impl_->down.enabled = impl_->down.config.kind != capture::SourceKind::none;
+  impl_->forward.enabled = impl_->forward.config.kind != capture::SourceKind::none;
 }
 
 Daemon::~Daemon() { stop(); }
@@ -559,12 +549,22 @@ void Daemon::start() {
   if (m.started.exchange(true)) return;
   // File sources play on the recorded time line, from the first downward frame on.
   for (StreamState* st : {&m.down, &m.forward}) {
-    if (!st->enabled || st->config.source != "file" || m.playback) continue;
+    if (!st->enabled || st->config.kind != capture::SourceKind::file || m.playback) continue;
     try {
       m.playback = std::make_shared<capture::PlaybackClock>(capture::readFramesCsv(st->config.frames_csv).front());
     } catch (const capture::CaptureError& e) {
       throw std::runtime_error(e.what());
     }
+  }
+  // The GPS: a log that cannot be read is a configuration error, as a frames CSV is above.
+  try {
+    m.gps_source = gpsd::openGpsSource(gpsConfig(m.settings()), m.sessionClock());
+  } catch (const gpsd::GpsSourceError& e) {
+    throw std::runtime_error(e.what());
+  }
+  if (m.settings().gps_source == gpsd::GpsSourceKind::nmea_log && !m.playback) {
+    spdlog::warn("gps.source: nmea_log on the system clock (no file capture source): the log's fixes are in the "
+                 "past, they all come at once");
   }
   // The session: the downward frames' matcher on two threads when motion.threads says so.
   m.session = std::make_unique<session::FlightSession>(
@@ -572,9 +572,7 @@ void Daemon::start() {
       loadCalibrationTable(m.settings()), makePartsExecutor(m.settings().motion.threads));
   m.session->setListener(impl_.get());
   if (!m.options.record_dir.empty()) {
-    const capture::VideoCodec codec =
-        m.options.settings.live.record_codec == "ffv1" ? capture::VideoCodec::ffv1 : capture::VideoCodec::ffvhuff;
-    m.recorder = std::make_unique<Recorder>(m.options.record_dir, m.options.flight_yaml_text, codec);
+    m.recorder = std::make_unique<Recorder>(m.options.record_dir, m.options.flight_yaml_text, m.settings().live.record_codec);
   }
   m.ctl = std::make_unique<ControlSocketServer>(expandSocketPath(m.settings().live.socket),
                                                 [this](const std::string& r) { return impl_->handleCtl(r); });
@@ -591,7 +589,7 @@ void Daemon::start() {
     };
   };
   m.threads.emplace_back(guarded("control", [this](std::stop_token st) { impl_->controlLoop(st); }), stop);
-  m.threads.emplace_back(guarded("gpsd", [this](std::stop_token st) { impl_->gpsLoop(st); }), stop);
+  m.threads.emplace_back(guarded("gps", [this](std::stop_token st) { impl_->gpsLoop(st); }), stop);
   if (m.down.enabled) {
     m.threads.emplace_back(guarded("down pipeline", [this](std::stop_token st) { impl_->downLoop(st); }), stop);
     m.threads.emplace_back(guarded("down capture", [this](std::stop_token st) { impl_->captureLoop(impl_->down, st); }), stop);
@@ -613,6 +611,7 @@ void Daemon::stop() noexcept {
     if (t.joinable()) t.join();
   }
   m.threads.clear();
+  m.gps_source.reset();  // a gpsd client leaves gpsd (WATCH_DISABLE) when the daemon stops
   if (m.sink) m.sink->close(m.now());  // neutral 2.5 V on both outputs
   m.ctl.reset();
   if (m.recorder) {

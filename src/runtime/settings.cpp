@@ -279,6 +279,16 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) { s.speed.max_age_s = toDouble(n, 1e-3, 60); }});
     k.push_back({"gps.min_speed_mps", "number [0, 100], 3.0: no altitude below this ground speed",
                  [](const YAML::Node& n, Settings& s) { s.altitude.min_speed_mps = toDouble(n, 0, 100); }});
+    k.push_back({"gps.source",
+                 "gpsd|nmea_log, gpsd: where the live daemon's fixes come from, a running gpsd or the NMEA log "
+                 "gps.nmea_log, each epoch handed out when its time comes on the session clock (--from-bundle: "
+                 "the recorded time)",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.gps_source = toEnum<gpsd::GpsSourceKind>(
+                       n, {{"gpsd", gpsd::GpsSourceKind::gpsd}, {"nmea_log", gpsd::GpsSourceKind::nmea_log}});
+                 }});
+    k.push_back({"gps.nmea_log", "path, empty (--from-bundle: the bundle's gps.nmea): the log of gps.source: nmea_log",
+                 [](const YAML::Node& n, Settings& s) { s.gps_nmea_log = toString(n); }});
     k.push_back({"gps.host", "string, localhost: gpsd host (live)",
                  [](const YAML::Node& n, Settings& s) { s.gps_host = toString(n); }});
     k.push_back({"gps.port", "int [1, 65535], 2947: gpsd port (live)",
@@ -302,7 +312,9 @@ const std::vector<KeySpec>& registry() {
       const auto stream = member;
       k.push_back({p + ".source", "v4l2|file|none, v4l2: capture card, recorded video played in real time, or no camera",
                    [stream](const YAML::Node& n, Settings& s) {
-                     (s.live.*stream).source = toEnum<std::string>(n, {{"v4l2", "v4l2"}, {"file", "file"}, {"none", "none"}});
+                     (s.live.*stream).source = toEnum<capture::SourceKind>(n, {{"v4l2", capture::SourceKind::v4l2},
+                                                                              {"file", capture::SourceKind::file},
+                                                                              {"none", capture::SourceKind::none}});
                    }});
       k.push_back({p + ".device", "path, /dev/video0 (down) / /dev/video1 (forward): V4L2 device",
                    [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).device = toString(n); }});
@@ -310,7 +322,8 @@ const std::vector<KeySpec>& registry() {
                    [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).input = toInt(n, 0, 255); }});
       k.push_back({p + ".pixel_format", "YUYV|GREY, YUYV: V4L2 pixel format",
                    [stream](const YAML::Node& n, Settings& s) {
-                     (s.live.*stream).pixel_format = toEnum<std::string>(n, {{"YUYV", "YUYV"}, {"GREY", "GREY"}});
+                     (s.live.*stream).pixel_format = toEnum<capture::PixelFormat>(
+                         n, {{"YUYV", capture::PixelFormat::yuyv}, {"GREY", capture::PixelFormat::grey}});
                    }});
       k.push_back({p + ".video", "path: file source video (down.mkv)",
                    [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).video = toString(n); }});
@@ -319,7 +332,7 @@ const std::vector<KeySpec>& registry() {
     }
     k.push_back({"dac.kind", "comedi|csv, comedi: D/A card or a CSV file of every sample",
                  [](const YAML::Node& n, Settings& s) {
-                   s.live.dac_kind = toEnum<std::string>(n, {{"comedi", "comedi"}, {"csv", "csv"}});
+                   s.live.dac_kind = toEnum<dac::DacKind>(n, {{"comedi", dac::DacKind::comedi}, {"csv", dac::DacKind::csv}});
                  }});
     k.push_back({"dac.device", "path, /dev/comedi0: comedi device",
                  [](const YAML::Node& n, Settings& s) { s.live.dac_device = toString(n); }});
@@ -339,7 +352,8 @@ const std::vector<KeySpec>& registry() {
                  "ffvhuff|ffv1, ffvhuff: lossless codec of the videos --record writes; ffvhuff keeps the daemon "
                  "under 100 MB (FFmpeg 5.1's FFV1 encoder holds ~48 MB per camera), its files are ~1.5x FFV1's",
                  [](const YAML::Node& n, Settings& s) {
-                   s.live.record_codec = toEnum<std::string>(n, {{"ffvhuff", "ffvhuff"}, {"ffv1", "ffv1"}});
+                   s.live.record_codec = toEnum<capture::VideoCodec>(
+                       n, {{"ffvhuff", capture::VideoCodec::ffvhuff}, {"ffv1", capture::VideoCodec::ffv1}});
                  }});
     // --- end live daemon ---
     return k;
@@ -432,6 +446,41 @@ Settings SettingsLoader::load() const {
   }
   s.finalise();
   return s;
+}
+
+capture::CaptureConfig captureConfig(const Settings::StreamCapture& stream, const CameraSettings& camera) {
+  capture::CaptureConfig c;
+  c.kind = stream.source;
+  c.device = stream.device;
+  c.input = stream.input;
+  c.pixel_format = stream.pixel_format;
+  c.width = camera.width;
+  c.height = camera.height;
+  c.video = stream.video;
+  c.frames_csv = stream.frames_csv;
+  return c;
+}
+
+dac::DacConfig dacConfig(const Settings& settings) {
+  const Settings::LiveSettings& l = settings.live;
+  dac::DacConfig c;
+  c.kind = l.dac_kind;
+  c.device = l.dac_device;
+  c.pitch_channel = l.pitch_channel;
+  c.roll_channel = l.roll_channel;
+  c.csv_path = l.dac_csv_path;
+  c.mode_input_channel = l.mode_input_channel;
+  return c;
+}
+
+gpsd::GpsConfig gpsConfig(const Settings& settings) {
+  gpsd::GpsConfig c;
+  c.kind = settings.gps_source;
+  c.host = settings.gps_host;
+  c.port = settings.gps_port;
+  c.reconnect_s = 0.5;  // the daemon's retry (operator guide: "reconnects every 0.5 s")
+  c.nmea_log = settings.gps_nmea_log;
+  return c;
 }
 
 std::vector<std::string> knownKeys() {

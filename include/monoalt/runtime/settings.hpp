@@ -7,6 +7,10 @@
 #include <vector>
 
 #include "monoalt/altitude/calibration_table.hpp"
+#include "monoalt/capture/media_writer.hpp"
+#include "monoalt/capture/open_frame_source.hpp"
+#include "monoalt/dac/open_analog_sink.hpp"
+#include "monoalt/gpsd/gps_source.hpp"
 #include "monoalt/session/settings.hpp"
 
 namespace monoalt::runtime {
@@ -24,21 +28,23 @@ using session::SkylineGate;
 /// Every setting: the session's, and the live daemon's devices.
 struct Settings : session::SessionSettings {
   // Live-only keys (validated and kept for the daemon).
+  gpsd::GpsSourceKind gps_source = gpsd::GpsSourceKind::gpsd;
   std::string gps_host = "localhost";
   int gps_port = 2947;
+  std::string gps_nmea_log;  ///< gps.source: nmea_log: the log played on the session clock
   // --- live daemon (issue 4): capture.*, dac.*, control.socket, control.mode_input_channel, log.file ---
   struct StreamCapture {
-    std::string source = "v4l2";   ///< v4l2 | file | none
+    capture::SourceKind source = capture::SourceKind::v4l2;
     std::string device;            ///< v4l2: /dev/videoN
     int input = 0;                 ///< v4l2: VIDIOC_S_INPUT index
-    std::string pixel_format = "YUYV";  ///< v4l2: YUYV | GREY
+    capture::PixelFormat pixel_format = capture::PixelFormat::yuyv;  ///< v4l2
     std::string video;             ///< file: video path
     std::string frames_csv;        ///< file: frames CSV path
   };
   struct LiveSettings {
-    StreamCapture down{"v4l2", "/dev/video0", 0, "YUYV", "", ""};
-    StreamCapture forward{"v4l2", "/dev/video1", 0, "YUYV", "", ""};
-    std::string dac_kind = "comedi";   ///< comedi | csv
+    StreamCapture down{capture::SourceKind::v4l2, "/dev/video0", 0, capture::PixelFormat::yuyv, "", ""};
+    StreamCapture forward{capture::SourceKind::v4l2, "/dev/video1", 0, capture::PixelFormat::yuyv, "", ""};
+    dac::DacKind dac_kind = dac::DacKind::comedi;
     std::string dac_device = "/dev/comedi0";
     int pitch_channel = 0;
     int roll_channel = 1;
@@ -46,7 +52,7 @@ struct Settings : session::SessionSettings {
     std::string socket = "$XDG_RUNTIME_DIR/monoalt.sock";
     int mode_input_channel = -1;       ///< comedi digital input line for AUTO (-1: none)
     std::string log_file;              ///< rotating log file ("" = console only)
-    std::string record_codec = "ffvhuff";  ///< ffvhuff | ffv1: the lossless codec of --record's videos
+    capture::VideoCodec record_codec = capture::VideoCodec::ffvhuff;  ///< ffvhuff | ffv1: --record's lossless codec
   };
   LiveSettings live;
   // --- end live daemon ---
@@ -80,6 +86,15 @@ private:
 /// The calibration table of `down.calibration_table` (empty: none). Throws ConfigError (cannot
 /// read) or the table's own one-line error naming the file and line.
 altitude::CalibrationTable loadCalibrationTable(const Settings& settings);
+
+/// The camera stream `capture.down.*` (or forward) opens, at the size of `down.*` (or forward).
+capture::CaptureConfig captureConfig(const Settings::StreamCapture& stream, const CameraSettings& camera);
+
+/// The D/A `dac.*` opens, with the mode switch line of `control.mode_input_channel`.
+dac::DacConfig dacConfig(const Settings& settings);
+
+/// The GPS `gps.source` opens (gpsd at gps.host:gps.port, or the log gps.nmea_log).
+gpsd::GpsConfig gpsConfig(const Settings& settings);
 
 /// Every known key with its default and documentation, for `monoalt config --list` and docs.
 std::vector<std::string> knownKeys();

@@ -389,6 +389,12 @@ const std::vector<EnumKey>& enumKeys() {
       {"down.filter", {"none", "median5", "kalman"}},
       {"gps.speed_source", {"fused", "geodesic", "receiver"}},
       {"record.codec", {"ffvhuff", "ffv1"}},
+      {"capture.down.source", {"v4l2", "file", "none"}},
+      {"capture.forward.source", {"v4l2", "file", "none"}},
+      {"capture.down.pixel_format", {"YUYV", "GREY"}},
+      {"capture.forward.pixel_format", {"YUYV", "GREY"}},
+      {"dac.kind", {"comedi", "csv"}},
+      {"gps.source", {"gpsd", "nmea_log"}},
   };
   return keys;
 }
@@ -425,10 +431,10 @@ TEST(SettingsEnums, BadValueInFileNamesFileAndKey) {
 }
 
 TEST(SettingsEnums, RecordCodecDefaultsToFfvhuffAndRefusesLossyCodecs) {
-  EXPECT_EQ(SettingsLoader().load().live.record_codec, "ffvhuff");
+  EXPECT_EQ(SettingsLoader().load().live.record_codec, capture::VideoCodec::ffvhuff);
   SettingsLoader l;
   l.addOverride("record.codec=ffv1");
-  EXPECT_EQ(l.load().live.record_codec, "ffv1");
+  EXPECT_EQ(l.load().live.record_codec, capture::VideoCodec::ffv1);
   const std::string msg = overrideError("record.codec=h264");
   expectOneLine(msg);
   EXPECT_TRUE(contains(msg, "'record.codec'")) << msg;
@@ -721,8 +727,94 @@ control:
   socket: /run/monoalt.sock
 )",
             "live.yaml");
-  ASSERT_NO_THROW((void)l.load());
+  Settings s;
+  ASSERT_NO_THROW(s = l.load());
   EXPECT_TRUE(l.warnings().empty()) << l.warnings().front();
+  EXPECT_EQ(s.live.down.source, capture::SourceKind::v4l2);
+  EXPECT_EQ(s.live.down.pixel_format, capture::PixelFormat::grey);
+  EXPECT_EQ(s.live.down.input, 1);
+  EXPECT_EQ(s.live.forward.source, capture::SourceKind::file);
+  EXPECT_EQ(s.live.forward.pixel_format, capture::PixelFormat::yuyv);
+  EXPECT_EQ(s.live.forward.video, "f.mkv");
+}
+
+TEST(SettingsLive, CaptureDefaultsAreBothCardsInYuyv) {
+  const Settings s = SettingsLoader().load();
+  for (const auto* stream : {&s.live.down, &s.live.forward}) {
+    EXPECT_EQ(stream->source, capture::SourceKind::v4l2);
+    EXPECT_EQ(stream->pixel_format, capture::PixelFormat::yuyv);
+    EXPECT_EQ(stream->input, 0);
+  }
+  EXPECT_EQ(s.live.down.device, "/dev/video0");
+  EXPECT_EQ(s.live.forward.device, "/dev/video1");
+}
+
+TEST(SettingsLive, DacConfigTakesTheDacKeysAndTheModeInputLine) {
+  const dac::DacConfig defaults = dacConfig(SettingsLoader().load());
+  EXPECT_EQ(defaults.kind, dac::DacKind::comedi);
+  EXPECT_EQ(defaults.device, "/dev/comedi0");
+  EXPECT_EQ(defaults.pitch_channel, 0);
+  EXPECT_EQ(defaults.roll_channel, 1);
+  EXPECT_EQ(defaults.mode_input_channel, -1);
+  EXPECT_FALSE(defaults.hasModeInput());
+  SettingsLoader l;
+  l.addOverride("dac.kind=csv");
+  l.addOverride("dac.csv_path=/tmp/dac.csv");
+  l.addOverride("dac.device=/dev/comedi3");
+  l.addOverride("dac.pitch_channel=4");
+  l.addOverride("dac.roll_channel=5");
+  l.addOverride("control.mode_input_channel=2");
+  const dac::DacConfig c = dacConfig(l.load());
+  EXPECT_EQ(c.kind, dac::DacKind::csv);
+  EXPECT_EQ(c.csv_path, "/tmp/dac.csv");
+  EXPECT_EQ(c.device, "/dev/comedi3");
+  EXPECT_EQ(c.pitch_channel, 4);
+  EXPECT_EQ(c.roll_channel, 5);
+  EXPECT_EQ(c.mode_input_channel, 2);
+  EXPECT_FALSE(c.hasModeInput());  // a CSV D/A has no switch line
+}
+
+TEST(SettingsLive, GpsConfigIsGpsdByDefaultOrTheNmeaLog) {
+  const gpsd::GpsConfig defaults = gpsConfig(SettingsLoader().load());
+  EXPECT_EQ(defaults.kind, gpsd::GpsSourceKind::gpsd);
+  EXPECT_EQ(defaults.host, "localhost");
+  EXPECT_EQ(defaults.port, 2947);
+  EXPECT_EQ(defaults.reconnect_s, 0.5);
+  EXPECT_EQ(defaults.nmea_log, "");
+  SettingsLoader l;
+  l.addYaml("gps:\n  source: nmea_log\n  nmea_log: /b/gps.nmea\n  port: 3000\n", "gps.yaml");
+  const gpsd::GpsConfig c = gpsConfig(l.load());
+  EXPECT_TRUE(l.warnings().empty());
+  EXPECT_EQ(c.kind, gpsd::GpsSourceKind::nmea_log);
+  EXPECT_EQ(c.nmea_log, "/b/gps.nmea");
+  EXPECT_EQ(c.port, 3000);
+  EXPECT_TRUE(contains(overrideError("gps.nmea_log=[a, b]"), "'gps.nmea_log': expected a string"));
+}
+
+TEST(SettingsLive, CaptureConfigTakesTheStreamsKeysAndTheCamerasSize) {
+  SettingsLoader l;
+  l.addOverride("capture.forward.source=file");
+  l.addOverride("capture.forward.video=/b/forward.mkv");
+  l.addOverride("capture.forward.frames_csv=/b/forward.csv");
+  l.addOverride("capture.down.device=/dev/video4");
+  l.addOverride("capture.down.input=2");
+  l.addOverride("capture.down.pixel_format=GREY");
+  l.addOverride("down.width=720");
+  l.addOverride("down.height=576");
+  const Settings s = l.load();
+  const capture::CaptureConfig down = captureConfig(s.live.down, s.down);
+  EXPECT_EQ(down.kind, capture::SourceKind::v4l2);
+  EXPECT_EQ(down.device, "/dev/video4");
+  EXPECT_EQ(down.input, 2);
+  EXPECT_EQ(down.pixel_format, capture::PixelFormat::grey);
+  EXPECT_EQ(down.width, 720);
+  EXPECT_EQ(down.height, 576);
+  const capture::CaptureConfig forward = captureConfig(s.live.forward, s.forward);
+  EXPECT_EQ(forward.kind, capture::SourceKind::file);
+  EXPECT_EQ(forward.video, "/b/forward.mkv");
+  EXPECT_EQ(forward.frames_csv, "/b/forward.csv");
+  EXPECT_EQ(forward.width, 640);
+  EXPECT_EQ(forward.height, 480);
 }
 
 // ---------------------------------------------------------------------------------------------
