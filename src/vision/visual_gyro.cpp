@@ -346,6 +346,9 @@ struct Alignment {
   int iterations = 0;
   RotationInformation info;  ///< of the finest level's last step
   double sigma2 = 0.0;       ///< weighted residual variance of that step
+  /// Points inside at that step, whose residuals the scratch buffers still hold (-1: none): the
+  /// last step moved the view by less than the tolerance, so they serve the diagnosis as they are.
+  int finest_inside = -1;
 };
 
 /// Inverse-compositional alignment of the previous field's points onto the current pyramid, from
@@ -379,6 +382,7 @@ Alignment align(const GyroParams& p, const VisualGyro::Field& previous, const Vi
       const int inside = detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(),
                                                pts.t.data(), n, scratch.warped.data(), scratch.residuals.data(),
                                                scratch.inside.data());
+      if (is_finest) a.finest_inside = inside;
       if (inside < 8) break;
       const double sigma =
           std::max(robustSigma(scratch.residuals, scratch.inside, n, 128, scratch.histogram), p.min_residual_scale);
@@ -443,11 +447,15 @@ Diagnosis diagnose(const GyroParams& p, const VisualGyro::Field& previous, const
   const VisualGyro::Points& pts = previous.points[finest];
   const VisualGyro::Level& lev = current.levels[finest];
   const int n = pts.n;
-  scratch.resize(pts.padded());
-  const detail::GyroWarp warp = levelWarp(lev, a.q, f, c.x, c.y, a.gain, a.offset);
-  d.points_in_view = detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(),
-                                           pts.t.data(), n, scratch.warped.data(), scratch.residuals.data(),
-                                           scratch.inside.data());
+  if (a.finest_inside >= 0) {
+    d.points_in_view = a.finest_inside;
+  } else {
+    scratch.resize(pts.padded());
+    const detail::GyroWarp warp = levelWarp(lev, a.q, f, c.x, c.y, a.gain, a.offset);
+    d.points_in_view = detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(),
+                                             pts.t.data(), n, scratch.warped.data(), scratch.residuals.data(),
+                                             scratch.inside.data());
+  }
   d.residual_sigma =
       std::max(robustSigma(scratch.residuals, scratch.inside, n, 1024, scratch.histogram), p.min_residual_scale);
   const double cut = p.tukey_c * d.residual_sigma;

@@ -55,7 +55,7 @@ struct GyroParams {
   // Points (on the previous field): the pixel of strongest gradient in each cell, cells of 4 px by
   // cell_height_px at level 0, 16x16 px at levels 2 and 3, 32x32 at level 4.
   double cell_height_px = 8.0;  ///< rounded to whole input rows, 1 to 8 of them
-  double min_gradient = 3.0;  ///< weakest central-difference gradient kept, grey levels per level pixel
+  double min_gradient = 2.0;  ///< weakest central-difference gradient kept, grey levels per level pixel
 
   // Near ground (parallax): the weight is 1 up to near_ground_start_px below the hint's horizon
   // line, falls linearly to 0 at near_ground_end_px. At 30 m and 20 m/s the ground 100 px below

@@ -11,12 +11,14 @@
 #include <string>
 #include <vector>
 
+#include <hwy/targets.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/sim/forward_camera.hpp"
 #include "monoalt/vision/visual_gyro.hpp"
 #include "support/gyro_scenes.hpp"
+#include "unit/vision/target_mock.hpp"
 
 namespace monoalt::vision {
 namespace {
@@ -463,6 +465,42 @@ TEST(VisualGyro, EulerChangeFollowsTheSimulatorsAxes) {
     EXPECT_NEAR(e.pitch_deg, a1.pitch_deg - a0.pitch_deg, 1e-9);
     EXPECT_NEAR(e.yaw_deg, a1.yaw_deg - a0.yaw_deg, 1e-9);
   }
+}
+
+// The kernels give the same values on every SIMD target (integer pyramid sums, float steps in one
+// order, sums over a fixed 16-lane width): so does the gyro, down to the last bit.
+TEST(VisualGyro, EverySimdTargetGivesTheSameResult) {
+  std::vector<Pair> pairs;
+  g::Rand rnd{29};
+  pairs.push_back(randomPair(world("horizon_sea_island_1.jpg", 0.55), rnd, 1.0, 9000, false));
+  pairs.push_back(randomPair(world("horizon_plain_storm_1.jpg", 0.55), rnd, 1.0, 9001));
+  pairs.push_back(randomPair(world("horizon_aerial_city_tilted_haze_1.jpg", 0.45), rnd, 1.0, 9002));
+  std::vector<GyroResult> reference;
+  std::string checked;
+  for (const std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
+    const monoalt::test::vision::TargetMock mock(target);
+    checked += std::string(" ") + hwy::TargetName(target);
+    SCOPED_TRACE(std::string("target ") + hwy::TargetName(target));
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+      const GyroResult r = measurePair(pairs[k].f0, pairs[k].f1, fieldParams());
+      ASSERT_TRUE(r.valid);
+      if (reference.size() <= k) {
+        reference.push_back(r);
+        continue;
+      }
+      const GyroResult& e = reference[k];
+      EXPECT_EQ(r.roll_change_deg, e.roll_change_deg);
+      EXPECT_EQ(r.pitch_change_deg, e.pitch_change_deg);
+      EXPECT_EQ(r.yaw_change_deg, e.yaw_change_deg);
+      EXPECT_EQ(r.sigma_yaw_deg, e.sigma_yaw_deg);
+      EXPECT_EQ(r.correlation, e.correlation);
+      EXPECT_EQ(r.gain, e.gain);
+      EXPECT_EQ(r.points, e.points);
+      EXPECT_EQ(r.inliers, e.inliers);
+      EXPECT_EQ(r.iterations, e.iterations);
+    }
+  }
+  std::printf("  same result on targets:%s\n", checked.c_str());
 }
 
 TEST(VisualGyro, BadInput) {
