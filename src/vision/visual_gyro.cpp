@@ -303,6 +303,46 @@ double robustSigma(const std::vector<float>& residual, const std::vector<float>&
   return 1.4826 * 32.0;
 }
 
+/// Eigen-decomposition of a symmetric 3x3 matrix by cyclic Jacobi rotations (cv::eigen allocates):
+/// values descending, vectors as rows in the same order.
+void symmetricEigen(cv::Matx33d a, cv::Matx31d& values, cv::Matx33d& vectors) {
+  cv::Matx33d v = cv::Matx33d::eye();
+  for (int sweep = 0; sweep < 30; ++sweep) {
+    const double off = a(0, 1) * a(0, 1) + a(0, 2) * a(0, 2) + a(1, 2) * a(1, 2);
+    const double diag = a(0, 0) * a(0, 0) + a(1, 1) * a(1, 1) + a(2, 2) * a(2, 2);
+    if (off <= 1e-30 * diag || off == 0.0) break;
+    for (int p = 0; p < 2; ++p)
+      for (int q = p + 1; q < 3; ++q) {
+        if (a(p, q) == 0.0) continue;
+        const double theta = 0.5 * (a(q, q) - a(p, p)) / a(p, q);
+        const double t = (theta >= 0.0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1.0));
+        const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
+        for (int k = 0; k < 3; ++k) {  // a <- J^T a J, v <- v J
+          const double akp = a(k, p), akq = a(k, q);
+          a(k, p) = c * akp - s * akq;
+          a(k, q) = s * akp + c * akq;
+        }
+        for (int k = 0; k < 3; ++k) {
+          const double apk = a(p, k), aqk = a(q, k);
+          a(p, k) = c * apk - s * aqk;
+          a(q, k) = s * apk + c * aqk;
+        }
+        for (int k = 0; k < 3; ++k) {
+          const double vkp = v(k, p), vkq = v(k, q);
+          v(k, p) = c * vkp - s * vkq;
+          v(k, q) = s * vkp + c * vkq;
+        }
+      }
+  }
+  std::array<int, 3> order{0, 1, 2};
+  std::sort(order.begin(), order.end(), [&](int i, int j) { return a(i, i) > a(j, j); });
+  for (int r = 0; r < 3; ++r) {
+    const int k = order[static_cast<std::size_t>(r)];
+    values(r) = a(k, k);
+    for (int c = 0; c < 3; ++c) vectors(r, c) = v(c, k);
+  }
+}
+
 /// The rotation's part of the normal equations with the brightness parameters solved out (the
 /// Schur complement: the information on the rotation whatever gain and offset do), its eigen-
 /// decomposition, and how many of its directions the view constrains.
@@ -332,7 +372,7 @@ RotationInformation rotationInformation(const std::array<double, kMaxParams * kM
     }
   }
   info.schur = a;
-  cv::eigen(a, info.values, info.vectors);
+  symmetricEigen(a, info.values, info.vectors);
   for (int k = 0; k < 3; ++k)
     if (info.values(k) > min_ratio * info.values(0) && info.values(k) > 0.0) info.strong = k + 1;
   return info;

@@ -202,6 +202,35 @@ TEST(VisualGyro, FieldsOfEitherParityAndWholeFrames) {
   }
 }
 
+// Sizes that are no multiple of the vector width or of two (the kernels' tails, odd rows).
+TEST(VisualGyro, AnyImageSize) {
+  g::Camera cam;
+  cam.width = 651;
+  cam.height = 487;
+  const cv::Mat photo = loadPhoto("horizon_sea_island_1.jpg");
+  ASSERT_FALSE(photo.empty());
+  const g::PhotoWorld w = g::makePhotoWorld(photo, 0.55, cam);
+  g::Rand rnd{31};
+  Errors e;
+  for (int k = 0; k < 4; ++k) {
+    const g::ViewAttitude a0{rnd.uniform(-10, 10), rnd.uniform(-4, 4), rnd.uniform(-3, 3)};
+    const g::ViewAttitude a1{a0.roll_deg + rnd.uniform(-1, 1), a0.pitch_deg + rnd.uniform(-1, 1),
+                             a0.yaw_deg + rnd.uniform(-1, 1)};
+    cv::Mat f0, f1;
+    cv::cvtColor(g::field(g::degrade(g::renderView(w, a0, cam), 0.7, 2.0, 9100 + 2 * k), 0), f0, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(g::field(g::degrade(g::renderView(w, a1, cam), 0.7, 2.0, 9101 + 2 * k), 0), f1, cv::COLOR_BGR2GRAY);
+    ASSERT_EQ(f0.rows, 243);
+    // The field's principal point: the frame's centre, (650 / 2, 486 / 2) in full-frame pixels.
+    GyroParams params = fieldParams();
+    params.principal_x_px = 0.5 * (cam.width - 1);
+    params.principal_y_px = 0.5 * (cam.height - 1);
+    e.add(measurePair(f0, f1, params), g::trueIncrement(a0, a1));
+  }
+  e.print("651x487 frames");
+  EXPECT_EQ(e.valid, 4);
+  EXPECT_LT(e.worstP95(), 0.006);
+}
+
 // A ground plane 10 m below, flown over at 30 m/s (1 m between the fields), seen below the
 // distant mountains, nose 1-4 degrees down: its image moves with the translation by up to ~9 px
 // at the bottom of the view, where a rotation of 0.01 degree is 0.09 px.
