@@ -219,7 +219,8 @@ void VisualGyro::selectPoints(Field& f, const GyroHint& hint) {
   const GyroParams& p = params_;
   const cv::Point2d c = principalPoint(p, f.cols, f.rows);
   const double cx = c.x, cy = c.y;
-  const double r = hint.horizon_roll_deg * kDegToRad;
+  const double r = std::isfinite(hint.horizon_roll_deg) ? hint.horizon_roll_deg * kDegToRad : 0.0;
+  const double offset = std::isfinite(hint.horizon_offset_px) ? hint.horizon_offset_px : 0.0;
   const double sin_r = std::sin(r), cos_r = std::cos(r);
   const auto thr2 = static_cast<float>(p.min_gradient * p.min_gradient);
   f.points.resize(f.levels.size());
@@ -239,7 +240,7 @@ void VisualGyro::selectPoints(Field& f, const GyroHint& hint) {
     for (int y0 = 1; y0 + ch <= lev.height - 1; y0 += ch) {
       // A cell row wholly beyond the near-ground cut-off holds no point.
       const double dy_top = lev.sy * y0 + lev.oy - cy;
-      if (dy_top * cos_r - reach_x * std::abs(sin_r) - hint.horizon_offset_px >= p.near_ground_end_px) continue;
+      if (dy_top * cos_r - reach_x * std::abs(sin_r) - offset >= p.near_ground_end_px) continue;
       const float* rows[8 + 2];
       for (int k = 0; k < ch + 2; ++k) rows[k] = lev.row(y0 - 1 + k);
       found += detail::gyroCellMaxima(rows, ch, cw, lev.width, thr2, y0, cand_x_.data() + found, cand_y_.data() + found);
@@ -248,7 +249,7 @@ void VisualGyro::selectPoints(Field& f, const GyroHint& hint) {
         static_cast<float>(lev.sx), static_cast<float>(lev.ox - cx), static_cast<float>(lev.sy),
         static_cast<float>(lev.oy - cy), static_cast<float>(1.0 / lev.sx), static_cast<float>(1.0 / lev.sy),
         static_cast<float>(1.0 / p.focal_length_px), static_cast<float>(sin_r), static_cast<float>(cos_r),
-        static_cast<float>(hint.horizon_offset_px), static_cast<float>(p.near_ground_start_px),
+        static_cast<float>(offset), static_cast<float>(p.near_ground_start_px),
         static_cast<float>(p.near_ground_end_px)};
     pts.reserve(found);
     pts.n = detail::gyroBuildPoints(lev.row(0), lev.image.step1(), cand_x_.data(), cand_y_.data(), found, geometry,

@@ -61,15 +61,17 @@ struct PhotoWorld {
 };
 
 /// `centre_y_frac`: the photo row (fraction of its height) seen straight ahead when level. The
-/// photo's focal length is the largest that keeps the view inside it at +-12 degrees of roll and
-/// +-6 of pitch and yaw (so the view is a crop of the photo, never upscaled beyond that).
-inline PhotoWorld makePhotoWorld(const cv::Mat& photo, double centre_y_frac, const Camera& cam = {}) {
+/// photo's focal length is the largest that keeps the view inside it at +-max_roll_deg of roll and
+/// +-6 degrees of pitch and yaw (beyond, the photo is mirrored at its border).
+inline PhotoWorld makePhotoWorld(const cv::Mat& photo, double centre_y_frac, const Camera& cam = {},
+                                 double max_roll_deg = 12.0) {
   PhotoWorld w;
   const double cx = 0.5 * photo.cols, cy = centre_y_frac * photo.rows;
   const double half_w = std::min(cx, photo.cols - cx), half_h = std::min(cy, photo.rows - cy);
   const double tx = 0.5 * cam.width / cam.focal_px, ty = 0.5 * cam.height / cam.focal_px;
   const double reach_x = std::tan(std::atan(std::hypot(tx, ty)) + 6.0 * kDeg);
-  const double reach_y = std::tan(std::atan(ty * std::cos(12.0 * kDeg) + tx * std::sin(12.0 * kDeg)) + 6.0 * kDeg);
+  const double reach_y =
+      std::tan(std::atan(ty * std::cos(max_roll_deg * kDeg) + tx * std::sin(max_roll_deg * kDeg)) + 6.0 * kDeg);
   const double photo_focal = std::min(half_w / reach_x, half_h / reach_y);
   const double scale = cam.supersample * cam.focal_px / photo_focal;
   cv::resize(photo, w.image, {}, scale, scale, scale < 1.0 ? cv::INTER_AREA : cv::INTER_CUBIC);

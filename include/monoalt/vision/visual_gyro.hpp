@@ -58,14 +58,15 @@ struct GyroParams {
   double min_gradient = 2.0;  ///< weakest central-difference gradient kept, grey levels per level pixel
 
   // Near ground (parallax): the weight is 1 up to near_ground_start_px below the hint's horizon
-  // line, falls linearly to 0 at near_ground_end_px. At 30 m and 20 m/s the ground 100 px below
-  // the horizon moves about 0.45 px a frame with the translation, 0.05 degree of pitch.
-  double near_ground_start_px = 20.0;
-  double near_ground_end_px = 100.0;
+  // line, falls linearly to 0 at near_ground_end_px. At 30 m and 20 m/s (0.67 m a frame) ground
+  // 60 px below the horizon moves 0.16 px a frame with the translation (0.02 degree of pitch),
+  // 100 px below 0.45 px; Tukey's weights reject most of what is left.
+  double near_ground_start_px = 0.0;
+  double near_ground_end_px = 60.0;
 
   // Solve.
   int max_iterations = 10;           ///< Gauss-Newton steps per level, at most
-  double convergence_deg = 0.0005;   ///< the finest level ends when a step turns the view by less than this
+  double convergence_deg = 0.001;    ///< the finest level ends when a step turns the view by less than this
   double coarse_convergence_level_px = 0.05;  ///< ... a coarser one when it moves its pixels by less than this
   double tukey_c = 4.685;            ///< Tukey's constant at the finest level, in robust sigmas of the residual
   /// Huber's constant on the coarser levels: there a point still off by pixels (an edge seen only
@@ -104,7 +105,10 @@ enum class GyroStatus {
 };
 const char* gyroStatusName(GyroStatus s);
 
-/// Per-field hint: where the horizon probably is (from a verified skyline, or level flight).
+/// Per-field hint: where the horizon probably is (from a verified skyline, or the attitude kept
+/// by integrating the gyro; default: level flight). It places the near-ground weight of this
+/// field's points, which serve when the next field is measured against this one. Non-finite
+/// values count as 0.
 struct GyroHint {
   double horizon_roll_deg = 0.0;   ///< the line's roll (positive: its right end higher)
   double horizon_offset_px = 0.0;  ///< signed distance below the principal point (SkylineResult's convention)

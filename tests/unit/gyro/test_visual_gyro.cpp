@@ -261,15 +261,18 @@ TEST(VisualGyro, NearGroundWithParallaxIsWeightedOut) {
   }
   // Banked 30 degrees: the level line through the centre no longer separates sky from ground;
   // the horizon's roll and offset as a hint (from the skyline) put the weight's line right.
+  const cv::Mat photo = loadPhoto("horizon_mountains_meadow_1.jpg");
+  const g::PhotoWorld wide = g::makePhotoWorld(photo, 0.3, {}, 34.0);  // the view stays inside the photo
   for (int k = 0; k < 6; ++k) {
-    Pair p = randomPair(w, rnd, 1.0, 3100 + k, true, &ground, 30.0, 2.0);
+    Pair p = randomPair(wide, rnd, 1.0, 3100 + k, true, &ground, 30.0, 2.0);
     const double bank = k % 2 ? 30.0 : -30.0;
     p.a0.roll_deg += bank;
     p.a1.roll_deg += bank;
-    cv::cvtColor(g::field(g::degrade(g::renderView(w, p.a0, {}, &ground, 0.0), 0.7, 2.0, 7000 + 2 * k), 0), p.f0,
+    cv::cvtColor(g::field(g::degrade(g::renderView(wide, p.a0, {}, &ground, 0.0), 0.7, 2.0, 7000 + 2 * k), 0), p.f0,
                  cv::COLOR_BGR2GRAY);
-    cv::cvtColor(g::field(g::degrade(g::renderView(w, p.a1, {}, &ground, 30.0 * kFrame_s), 0.7, 2.0, 7001 + 2 * k), 0),
-                 p.f1, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(
+        g::field(g::degrade(g::renderView(wide, p.a1, {}, &ground, 30.0 * kFrame_s), 0.7, 2.0, 7001 + 2 * k), 0),
+        p.f1, cv::COLOR_BGR2GRAY);
     p.truth = g::trueIncrement(p.a0, p.a1);
     GyroHint hint;
     hint.horizon_roll_deg = p.a0.roll_deg;
@@ -283,11 +286,11 @@ TEST(VisualGyro, NearGroundWithParallaxIsWeightedOut) {
   banked_true_hint.print("bank, horizon hint");
   EXPECT_EQ(weighted.valid, 8);
   EXPECT_LT(weighted.worstMedian(), 0.003);
-  EXPECT_LT(weighted.worstP95(), 0.012);
+  EXPECT_LT(weighted.worstP95(), 0.008);
   // The weighting is what does it: without, pairs are lost or worse.
   EXPECT_TRUE(unweighted.valid < weighted.valid || unweighted.worstP95() > 1.5 * weighted.worstP95());
   EXPECT_EQ(banked_true_hint.valid, 6);
-  EXPECT_LT(banked_true_hint.worstP95(), 0.012);
+  EXPECT_LT(banked_true_hint.worstP95(), 0.007);
   EXPECT_LT(banked_level_hint.worstP95(), 0.03);
 }
 
