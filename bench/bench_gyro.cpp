@@ -31,14 +31,15 @@ namespace g = monoalt::test::gyro;
 constexpr double kFocal_px = 500.0;
 constexpr double kCx = 319.5, kCy = 239.5;
 constexpr double kFieldInterval_s = 1.0 / 30.0;
-/// Rows more than this below the centre are near ground for the OpenCV methods too (the gyro's
-/// default near_ground_end_px).
-constexpr double kNearGround_px = 100.0;
+/// Rows more than this below the centre are near ground for the OpenCV methods too (where the
+/// gyro's near-ground weight reaches 0 by default).
+const double kNearGround_px = vision::GyroParams{}.near_ground_end_px;
 
 struct Pair {
   cv::Mat grey0, grey1, bgr0, bgr1;  ///< top fields, 640x240
   cv::Mat half0, half1;              ///< grey at half width (320x240, square 2x2-px cells)
   g::ViewAttitude truth;
+  const char* label = "";
 };
 
 const std::vector<Pair>& pairs() {
@@ -62,6 +63,7 @@ const std::vector<Pair>& pairs() {
         cv::resize(p.grey0, p.half0, {320, 240}, 0, 0, cv::INTER_AREA);
         cv::resize(p.grey1, p.half1, {320, 240}, 0, 0, cv::INTER_AREA);
         p.truth = g::trueIncrement(a0, a1);
+        p.label = pc.label;
         out.push_back(std::move(p));
       }
     }
@@ -105,11 +107,20 @@ double threadSeconds() {
 
 using Method = std::function<std::optional<cv::Matx33d>(const Pair&)>;
 
+/// Why the gyro refused pairs, for the table.
+std::map<std::string, int>& gyroRefusals() {
+  static std::map<std::string, int> refusals;
+  return refusals;
+}
+
 std::optional<cv::Matx33d> gyroMethod(const Pair& p, bool bgr, vision::VisualGyro& gyro) {
   gyro.reset();
   gyro.update(bgr ? p.bgr0 : p.grey0, 100.0);
   const vision::GyroResult r = gyro.update(bgr ? p.bgr1 : p.grey1, 100.0 + kFieldInterval_s);
-  if (!r.valid) return std::nullopt;
+  if (!r.valid) {
+    ++gyroRefusals()[std::string(vision::gyroStatusName(r.status)) + " (" + p.label + ")"];
+    return std::nullopt;
+  }
   return r.rotation;
 }
 
@@ -269,8 +280,10 @@ const Accuracy& accuracyOnce(const std::string& name, const Method& m) {
   static std::map<std::string, Accuracy> done;
   auto it = done.find(name);
   if (it == done.end()) {
+    gyroRefusals().clear();
     it = done.emplace(name, measure(m)).first;
     printRow(name.c_str(), it->second);
+    for (const auto& [why, count] : gyroRefusals()) std::fprintf(stderr, "|   not valid: %d x %s\n", count, why.c_str());
   }
   return it->second;
 }

@@ -600,6 +600,7 @@ GyroResult VisualGyro::update(const cv::Mat& field, double utc_s, const GyroHint
   res.sigma_pitch_deg = d.sigma_deg[0];
   res.sigma_yaw_deg = d.sigma_deg[1];
   res.sigma_roll_deg = d.sigma_deg[2];
+  res.information_ratio = a.info.values(0) > 0.0 ? std::max(a.info.values(2), 0.0) / a.info.values(0) : 0.0;
   const double inlier_fraction = d.points_in_view > 0 ? static_cast<double>(d.inliers) / d.points_in_view : 0.0;
   if (inlier_fraction < p.min_inlier_fraction || d.correlation < p.min_correlation) return refuse(GyroStatus::poor_fit);
   const bool all_constrained = a.info.strong == 3 && d.sigma_deg[0] <= p.max_sigma_deg &&

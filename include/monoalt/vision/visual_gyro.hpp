@@ -132,6 +132,9 @@ struct GyroResult {
   double previous_utc_s = 0.0;
   // Diagnostics.
   double sigma_roll_deg = 0.0, sigma_pitch_deg = 0.0, sigma_yaw_deg = 0.0;  ///< 1 sigma, from the fit
+  /// Least over most information on the rotation (eigenvalues): under min_information_ratio, a
+  /// direction is not constrained.
+  double information_ratio = 0.0;
   double residual_sigma = 0.0;  ///< robust sigma of the photometric residual, grey levels
   double correlation = 0.0;     ///< weighted NCC of the registered intensities, inliers
   double gain = 1.0, offset = 0.0;  ///< brightness change: current ~ gain * previous + offset
