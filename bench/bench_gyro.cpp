@@ -5,9 +5,9 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <map>
 #include <optional>
@@ -283,7 +283,8 @@ const Accuracy& accuracyOnce(const std::string& name, const Method& m) {
     gyroRefusals().clear();
     it = done.emplace(name, measure(m)).first;
     printRow(name.c_str(), it->second);
-    for (const auto& [why, count] : gyroRefusals()) std::fprintf(stderr, "|   not valid: %d x %s\n", count, why.c_str());
+    for (const auto& [why, count] : gyroRefusals())
+      std::fprintf(stderr, "|   not valid: %d x %s\n", count, why.c_str());
   }
   return it->second;
 }
@@ -341,20 +342,20 @@ void BM_GyroFieldGreyNoPrevious(benchmark::State& state) {
 BENCHMARK(BM_GyroFieldGreyNoPrevious)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 void BM_EccHomography(benchmark::State& state) {
-  runOpenCv(state, [](const Pair& p) { return eccMethod(p, cv::MOTION_HOMOGRAPHY, 3); },
-            "findTransformECC homography, 3 levels");
+  runOpenCv(
+      state, [](const Pair& p) { return eccMethod(p, cv::MOTION_HOMOGRAPHY, 3); },
+      "findTransformECC homography, 3 levels");
 }
 BENCHMARK(BM_EccHomography)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(48);
 
 void BM_EccEuclidean(benchmark::State& state) {
-  runOpenCv(state, [](const Pair& p) { return eccMethod(p, cv::MOTION_EUCLIDEAN, 3); },
-            "findTransformECC euclidean, 3 levels");
+  runOpenCv(
+      state, [](const Pair& p) { return eccMethod(p, cv::MOTION_EUCLIDEAN, 3); },
+      "findTransformECC euclidean, 3 levels");
 }
 BENCHMARK(BM_EccEuclidean)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(48);
 
-void BM_KltRansac(benchmark::State& state) {
-  runOpenCv(state, kltMethod, "GFTT + PyrLK + rotation RANSAC");
-}
+void BM_KltRansac(benchmark::State& state) { runOpenCv(state, kltMethod, "GFTT + PyrLK + rotation RANSAC"); }
 BENCHMARK(BM_KltRansac)->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -105,7 +105,6 @@ void HalveBothImpl(const float* in0, const float* in1, int out_width, float* out
   for (; x < out_width; ++x) out[x] = ((in0[2 * x] + in0[2 * x + 1]) + (in1[2 * x] + in1[2 * x + 1])) * 0.25f;
 }
 
-/// g^2 at column x of cell row r (rows[r + 1]), as the scalar code computes it.
 /// (2 g)^2 at column x of cell row r (rows[r + 1]), as the vector code computes it.
 HWY_INLINE float gradient2(const float* const* rows, int r, int x) {
   const float gx = rows[r + 1][x + 1] - rows[r + 1][x - 1];
@@ -136,8 +135,8 @@ int CellMaximaImpl(const float* const* rows, int cell_rows, int cell_width, int 
       std::uint32_t bits;
       std::memcpy(&bits, &best, sizeof bits);
       const auto lane = static_cast<std::uint32_t>(x - x0);
-      const std::uint32_t coded = (bits & ~static_cast<std::uint32_t>(cell_width - 1)) |
-                                  (static_cast<std::uint32_t>(cell_width - 1) - lane);
+      const std::uint32_t coded =
+          (bits & ~static_cast<std::uint32_t>(cell_width - 1)) | (static_cast<std::uint32_t>(cell_width - 1) - lane);
       if (coded > best_code) {
         best_code = coded;
         bx = x;
@@ -181,8 +180,7 @@ int CellMaximaImpl(const float* const* rows, int cell_rows, int cell_width, int 
     const auto coded = hn::Or(hn::And(hn::BitCast(di, best), keep), code);
     auto group = hn::Max(coded, hn::Shuffle2301(coded));
     if (cell_width == 4) group = hn::Max(group, hn::Shuffle1032(group));
-    const auto chosen =
-        hn::And(hn::Eq(coded, group), hn::RebindMask(di, hn::Ge(hn::BitCast(df, coded), thr)));
+    const auto chosen = hn::And(hn::Eq(coded, group), hn::RebindMask(di, hn::Ge(hn::BitCast(df, coded), thr)));
     // Compress in registers, then a whole-vector store: a compressing store to memory is slow on
     // some CPUs (microcoded on AMD Zen 4), and the outputs have a vector's room to spare.
     hn::StoreU(hn::Compress(best_row, chosen), di, out_y + count);
@@ -211,10 +209,12 @@ int BuildPointsImpl(const float* image, std::size_t stride, const std::int32_t* 
     const auto yi = hn::IfThenElse(real, hn::LoadU(di, ys + i), one_i);
     const auto idx = hn::Add(hn::Mul(yi, vstride), xi);
     const auto mid = hn::GatherIndex(df, image, idx);
-    const auto gx = hn::Mul(hn::Sub(hn::GatherIndex(df, image, hn::Add(idx, one_i)),
-                                    hn::GatherIndex(df, image, hn::Sub(idx, one_i))), half);
-    const auto gy = hn::Mul(hn::Sub(hn::GatherIndex(df, image, hn::Add(idx, vstride)),
-                                    hn::GatherIndex(df, image, hn::Sub(idx, vstride))), half);
+    const auto gx = hn::Mul(
+        hn::Sub(hn::GatherIndex(df, image, hn::Add(idx, one_i)), hn::GatherIndex(df, image, hn::Sub(idx, one_i))),
+        half);
+    const auto gy = hn::Mul(
+        hn::Sub(hn::GatherIndex(df, image, hn::Add(idx, vstride)), hn::GatherIndex(df, image, hn::Sub(idx, vstride))),
+        half);
     const auto dx = hn::Add(hn::Mul(sx, hn::ConvertTo(df, xi)), ox);  // ox, oy: level offset - principal point
     const auto dy = hn::Add(hn::Mul(sy, hn::ConvertTo(df, yi)), oy);
     const auto below = hn::Sub(hn::Add(hn::Mul(dx, sin_r), hn::Mul(dy, cos_r)), offset);
@@ -258,8 +258,9 @@ int ResidualsImpl(const GyroWarp& w, const float* image, std::size_t stride, con
     const auto x = hn::Div(hn::Add(hn::Add(hn::Mul(m0, pu), hn::Mul(m1, pv)), m2), z);
     const auto y = hn::Div(hn::Add(hn::Add(hn::Mul(m3, pu), hn::Mul(m4, pv)), m5), z);
     const auto real = hn::Lt(hn::Add(hn::Iota(di, 0), hn::Set(di, i)), hn::Set(di, n));
-    const auto in = hn::And(hn::And(hn::And(hn::Ge(x, zero), hn::Ge(y, zero)), hn::And(hn::Lt(x, xmax), hn::Lt(y, ymax))),
-                            hn::RebindMask(df, real));
+    const auto in =
+        hn::And(hn::And(hn::And(hn::Ge(x, zero), hn::Ge(y, zero)), hn::And(hn::Lt(x, xmax), hn::Lt(y, ymax))),
+                hn::RebindMask(df, real));
     const auto xs = hn::IfThenElseZero(in, x), ys = hn::IfThenElseZero(in, y);
     const auto xi = hn::ConvertTo(di, xs), yi = hn::ConvertTo(di, ys);  // truncation = floor: both >= 0
     const auto fx = hn::Sub(xs, hn::ConvertTo(df, xi)), fy = hn::Sub(ys, hn::ConvertTo(df, yi));
@@ -347,7 +348,9 @@ void gyroSmoothRow(const std::uint8_t* const* rows, int taps, int width, std::ui
   HWY_DYNAMIC_DISPATCH(SmoothRowImpl)(rows, taps, width, tmp, out);
 }
 
-void gyroHalveWidth(const float* in, int out_width, float* out) { HWY_DYNAMIC_DISPATCH(HalveWidthImpl)(in, out_width, out); }
+void gyroHalveWidth(const float* in, int out_width, float* out) {
+  HWY_DYNAMIC_DISPATCH(HalveWidthImpl)(in, out_width, out);
+}
 
 void gyroHalveBoth(const float* in0, const float* in1, int out_width, float* out) {
   HWY_DYNAMIC_DISPATCH(HalveBothImpl)(in0, in1, out_width, out);

@@ -92,14 +92,22 @@ bool solveCholesky(std::array<double, kMaxParams * kMaxParams> h, int n, std::ar
 
 const char* gyroStatusName(GyroStatus s) {
   switch (s) {
-    case GyroStatus::ok: return "ok";
-    case GyroStatus::bad_input: return "bad_input";
-    case GyroStatus::no_previous: return "no_previous";
-    case GyroStatus::dark: return "dark";
-    case GyroStatus::textureless: return "textureless";
-    case GyroStatus::degenerate: return "degenerate";
-    case GyroStatus::diverged: return "diverged";
-    case GyroStatus::poor_fit: return "poor_fit";
+    case GyroStatus::ok:
+      return "ok";
+    case GyroStatus::bad_input:
+      return "bad_input";
+    case GyroStatus::no_previous:
+      return "no_previous";
+    case GyroStatus::dark:
+      return "dark";
+    case GyroStatus::textureless:
+      return "textureless";
+    case GyroStatus::degenerate:
+      return "degenerate";
+    case GyroStatus::diverged:
+      return "diverged";
+    case GyroStatus::poor_fit:
+      return "poor_fit";
   }
   return "unknown";
 }
@@ -126,8 +134,7 @@ void VisualGyro::Points::reserve(int capacity) {
 
 void VisualGyro::Points::pad() {
   // Whole blocks: zero-weight points after the last (the kernels read them, their sums add 0).
-  for (auto* a : {&u, &v, &t, &jx, &jy, &jz, &w})
-    std::fill(a->begin() + n, a->begin() + padded(), 0.0f);
+  for (auto* a : {&u, &v, &t, &jx, &jy, &jz, &w}) std::fill(a->begin() + n, a->begin() + padded(), 0.0f);
 }
 
 VisualGyro::VisualGyro(GyroParams params) : params_(params) {}
@@ -243,18 +250,25 @@ void VisualGyro::selectPoints(Field& f, const GyroHint& hint) {
       if (dy_top * cos_r - reach_x * std::abs(sin_r) - offset >= p.near_ground_end_px) continue;
       const float* rows[8 + 2];
       for (int k = 0; k < ch + 2; ++k) rows[k] = lev.row(y0 - 1 + k);
-      found += detail::gyroCellMaxima(rows, ch, cw, lev.width, thr2, y0, cand_x_.data() + found, cand_y_.data() + found);
+      found +=
+          detail::gyroCellMaxima(rows, ch, cw, lev.width, thr2, y0, cand_x_.data() + found, cand_y_.data() + found);
     }
-    const detail::GyroPointGeometry geometry{
-        static_cast<float>(lev.sx), static_cast<float>(lev.ox - cx), static_cast<float>(lev.sy),
-        static_cast<float>(lev.oy - cy), static_cast<float>(1.0 / lev.sx), static_cast<float>(1.0 / lev.sy),
-        static_cast<float>(1.0 / p.focal_length_px), static_cast<float>(sin_r), static_cast<float>(cos_r),
-        static_cast<float>(offset), static_cast<float>(p.near_ground_start_px),
-        static_cast<float>(p.near_ground_end_px)};
+    const detail::GyroPointGeometry geometry{static_cast<float>(lev.sx),
+                                             static_cast<float>(lev.ox - cx),
+                                             static_cast<float>(lev.sy),
+                                             static_cast<float>(lev.oy - cy),
+                                             static_cast<float>(1.0 / lev.sx),
+                                             static_cast<float>(1.0 / lev.sy),
+                                             static_cast<float>(1.0 / p.focal_length_px),
+                                             static_cast<float>(sin_r),
+                                             static_cast<float>(cos_r),
+                                             static_cast<float>(offset),
+                                             static_cast<float>(p.near_ground_start_px),
+                                             static_cast<float>(p.near_ground_end_px)};
     pts.reserve(found);
-    pts.n = detail::gyroBuildPoints(lev.row(0), lev.image.step1(), cand_x_.data(), cand_y_.data(), found, geometry,
-                                    {pts.u.data(), pts.v.data(), pts.t.data(), pts.jx.data(), pts.jy.data(),
-                                     pts.jz.data(), pts.w.data()});
+    pts.n = detail::gyroBuildPoints(
+        lev.row(0), lev.image.step1(), cand_x_.data(), cand_y_.data(), found, geometry,
+        {pts.u.data(), pts.v.data(), pts.t.data(), pts.jx.data(), pts.jy.data(), pts.jz.data(), pts.w.data()});
     pts.pad();
   }
 }
@@ -420,9 +434,9 @@ Alignment align(const GyroParams& p, const VisualGyro::Field& previous, const Vi
     for (int it = 0; it < p.max_iterations; ++it) {
       ++a.iterations;
       const detail::GyroWarp warp = levelWarp(lev, a.q, f, c.x, c.y, a.gain, a.offset);
-      const int inside = detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(),
-                                               pts.t.data(), n, scratch.warped.data(), scratch.residuals.data(),
-                                               scratch.inside.data());
+      const int inside =
+          detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(), pts.t.data(), n,
+                                scratch.warped.data(), scratch.residuals.data(), scratch.inside.data());
       if (is_finest) a.finest_inside = inside;
       if (inside < 8) break;
       const double sigma =
@@ -441,7 +455,7 @@ Alignment align(const GyroParams& p, const VisualGyro::Field& previous, const Vi
       // Damping on the rotation keeps the steps of a weakly constrained axis sane; an axis the
       // view does not constrain at all (yaw over a straight horizon) is held where it is.
       const double trace = h[0] + h[n_params + 1] + h[2 * n_params + 2];
-      std::array<double, kMaxParams * kMaxParams> hd = h;
+      std::array<double, kMaxParams* kMaxParams> hd = h;
       for (int j = 0; j < 3; ++j) hd[j * n_params + j] += p.damping * trace;
       std::array<double, kMaxParams> delta{};
       if (!solveCholesky(hd, n_params, g, delta)) break;
@@ -493,9 +507,9 @@ Diagnosis diagnose(const GyroParams& p, const VisualGyro::Field& previous, const
   } else {
     scratch.resize(pts.padded());
     const detail::GyroWarp warp = levelWarp(lev, a.q, f, c.x, c.y, a.gain, a.offset);
-    d.points_in_view = detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(),
-                                             pts.t.data(), n, scratch.warped.data(), scratch.residuals.data(),
-                                             scratch.inside.data());
+    d.points_in_view =
+        detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(), pts.t.data(), n,
+                              scratch.warped.data(), scratch.residuals.data(), scratch.inside.data());
   }
   d.residual_sigma =
       std::max(robustSigma(scratch.residuals, scratch.inside, n, 1024, scratch.histogram), p.min_residual_scale);
@@ -608,8 +622,8 @@ GyroResult VisualGyro::update(const cv::Mat& field, double utc_s, const GyroHint
   if (!all_constrained) {
     // Roll and pitch still count when what the view leaves open is (nearly) a pure yaw.
     const bool open_is_yaw = a.info.strong == 3 || (a.info.strong == 2 && std::abs(a.info.vectors(2, 1)) >= 0.9);
-    res.roll_pitch_valid = open_is_yaw && d.sigma_constrained_deg[0] <= p.max_sigma_deg &&
-                           d.sigma_constrained_deg[2] <= p.max_sigma_deg;
+    res.roll_pitch_valid =
+        open_is_yaw && d.sigma_constrained_deg[0] <= p.max_sigma_deg && d.sigma_constrained_deg[2] <= p.max_sigma_deg;
     return refuse(GyroStatus::degenerate);
   }
   res.valid = true;

@@ -30,8 +30,8 @@ struct ViewAttitude {
 /// wing), y (belly), z (nose), from the simulator's body axes (yaw = heading).
 inline cv::Matx33d cameraToWorld(const ViewAttitude& a) {
   const sim::BodyAxes b = sim::bodyAxes(a.yaw_deg, a.roll_deg, a.pitch_deg);
-  return {b.right[0], b.down[0], b.forward[0], b.right[1], b.down[1], b.forward[1],
-          b.right[2], b.down[2], b.forward[2]};
+  return {b.right[0],   b.down[0],  b.forward[0], b.right[1],  b.down[1],
+          b.forward[1], b.right[2], b.down[2],    b.forward[2]};
 }
 
 /// The truth a gyro should report between two views: the rotation vector of R0^T R1 in camera
@@ -146,8 +146,8 @@ inline cv::Mat renderView(const PhotoWorld& world, const ViewAttitude& a, const 
         // Footprint of one pixel on the ground, in texture pixels: pick the mip level (trilinear).
         const double sin_graze = -d[2] / std::sqrt(d.dot(d));
         const double footprint = range * pixel_angle / std::max(sin_graze, 1e-3) / ground->m_per_px;
-        const double lod = std::clamp(std::log2(std::max(footprint, 1.0)), 0.0,
-                                      static_cast<double>(ground->mips.size() - 1) - 1e-6);
+        const double lod =
+            std::clamp(std::log2(std::max(footprint, 1.0)), 0.0, static_cast<double>(ground->mips.size() - 1) - 1e-6);
         const int l0 = static_cast<int>(lod);
         const double fl = lod - l0;
         const cv::Mat& base = ground->mips[0];

@@ -55,7 +55,7 @@ struct GyroParams {
   // Points (on the previous field): the pixel of strongest gradient in each cell, cells of 4 px by
   // cell_height_px at level 0, 16x16 px at levels 2 and 3, 32x32 at level 4.
   double cell_height_px = 8.0;  ///< rounded to whole input rows, 1 to 8 of them
-  double min_gradient = 2.0;  ///< weakest central-difference gradient kept, grey levels per level pixel
+  double min_gradient = 2.0;    ///< weakest central-difference gradient kept, grey levels per level pixel
 
   // Near ground (parallax): the weight is 1 up to near_ground_start_px below the hint's horizon
   // line, falls linearly to 0 at near_ground_end_px. At 30 m and 20 m/s (0.67 m a frame) ground
@@ -65,10 +65,10 @@ struct GyroParams {
   double near_ground_end_px = 60.0;
 
   // Solve.
-  int max_iterations = 10;           ///< Gauss-Newton steps per level, at most
-  double convergence_deg = 0.001;    ///< the finest level ends when a step turns the view by less than this
+  int max_iterations = 10;                    ///< Gauss-Newton steps per level, at most
+  double convergence_deg = 0.001;             ///< the finest level ends when a step turns the view by less than this
   double coarse_convergence_level_px = 0.05;  ///< ... a coarser one when it moves its pixels by less than this
-  double tukey_c = 4.685;            ///< Tukey's constant at the finest level, in robust sigmas of the residual
+  double tukey_c = 4.685;  ///< Tukey's constant at the finest level, in robust sigmas of the residual
   /// Huber's constant on the coarser levels: there a point still off by pixels (an edge seen only
   /// by a few points: yaw over a level horizon) must keep pulling, not be rejected.
   double huber_c = 1.345;
@@ -79,9 +79,9 @@ struct GyroParams {
   /// A direction of rotation whose information is under this fraction of the best constrained
   /// one's is not constrained by the view (a straight horizon: 0.0005; the landscapes: 0.012 and up).
   double min_information_ratio = 0.003;
-  double min_residual_scale = 1.5;   ///< floor of the robust sigma, grey levels (noise-free scenes)
-  bool photometric = true;           ///< estimate a brightness gain and offset (auto exposure)
-  bool predict = true;               ///< start from the previous rate times the interval
+  double min_residual_scale = 1.5;  ///< floor of the robust sigma, grey levels (noise-free scenes)
+  bool photometric = true;          ///< estimate a brightness gain and offset (auto exposure)
+  bool predict = true;              ///< start from the previous rate times the interval
 
   // Validity.
   int min_points = 150;              ///< fewer points at the finest level: textureless (or dark)
@@ -135,15 +135,15 @@ struct GyroResult {
   /// Least over most information on the rotation (eigenvalues): under min_information_ratio, a
   /// direction is not constrained.
   double information_ratio = 0.0;
-  double residual_sigma = 0.0;  ///< robust sigma of the photometric residual, grey levels
-  double correlation = 0.0;     ///< weighted NCC of the registered intensities, inliers
+  double residual_sigma = 0.0;      ///< robust sigma of the photometric residual, grey levels
+  double correlation = 0.0;         ///< weighted NCC of the registered intensities, inliers
   double gain = 1.0, offset = 0.0;  ///< brightness change: current ~ gain * previous + offset
-  int points = 0;               ///< points of the previous field at the finest level
-  int points_in_view = 0;       ///< ... that fell inside the current field
-  int inliers = 0;              ///< ... within Tukey's scale
-  int iterations = 0;           ///< Gauss-Newton steps, all levels
-  double confidence = 0.0;      ///< 0..1: inlier fraction x correlation, 0 when not valid
-  double mean_grey = 0.0;       ///< of the current field
+  int points = 0;                   ///< points of the previous field at the finest level
+  int points_in_view = 0;           ///< ... that fell inside the current field
+  int inliers = 0;                  ///< ... within Tukey's scale
+  int iterations = 0;               ///< Gauss-Newton steps, all levels
+  double confidence = 0.0;          ///< 0..1: inlier fraction x correlation, 0 when not valid
+  double mean_grey = 0.0;           ///< of the current field
 };
 
 /// Euler-angle changes (yaw-pitch-roll, SPEC section 2) of an aircraft at `roll_deg`, `pitch_deg`
@@ -156,7 +156,7 @@ EulerChange eulerChange(double roll_deg, double pitch_deg, const cv::Matx33d& ro
 /// The gyro over a stream of fields: keeps the previous field's pyramid and points, and reuses
 /// every buffer, so a steady stream allocates nothing.
 class VisualGyro {
-public:
+ public:
   explicit VisualGyro(GyroParams params = {});
 
   /// One forward field (8-bit grey or BGR, any row stride: a strided view of every other row is
@@ -203,7 +203,7 @@ public:
     int cols = 0, rows = 0;
   };
 
-private:
+ private:
   [[nodiscard]] bool prepare(const cv::Mat& field, double row_offset_px, Field& out);
   void selectPoints(Field& f, const GyroHint& hint);
 

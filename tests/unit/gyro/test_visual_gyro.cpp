@@ -76,9 +76,10 @@ struct Errors {
     return std::max({quantile(roll, 0.95), quantile(pitch, 0.95), quantile(yaw, 0.95)});
   }
   void print(const char* label) const {
-    std::printf("  %-16s valid %3d/%3d  |error| median / p95 (deg): roll %.4f / %.4f  pitch %.4f / %.4f  yaw %.4f / %.4f",
-                label, valid, total, quantile(roll, 0.5), quantile(roll, 0.95), quantile(pitch, 0.5),
-                quantile(pitch, 0.95), quantile(yaw, 0.5), quantile(yaw, 0.95));
+    std::printf(
+        "  %-16s valid %3d/%3d  |error| median / p95 (deg): roll %.4f / %.4f  pitch %.4f / %.4f  yaw %.4f / %.4f",
+        label, valid, total, quantile(roll, 0.5), quantile(roll, 0.95), quantile(pitch, 0.5), quantile(pitch, 0.95),
+        quantile(yaw, 0.5), quantile(yaw, 0.95));
     for (const auto& [s, n] : status)
       if (s != GyroStatus::ok) std::printf("  %s: %d", gyroStatusName(s), n);
     std::printf("\n");
@@ -100,8 +101,8 @@ Pair randomPair(const g::PhotoWorld& w, g::Rand& rnd, double max_step_deg, std::
           p.a0.yaw_deg + rnd.uniform(-max_step_deg, max_step_deg)};
   const double along = 37.0 * static_cast<double>(seed % 16);
   p.f0 = g::field(g::degrade(g::renderView(w, p.a0, {}, ground, along), 0.7, 2.0, 2 * seed), 0);
-  p.f1 = g::field(g::degrade(g::renderView(w, p.a1, {}, ground, along + speed_mps * kFrame_s), 0.7, 2.0, 2 * seed + 1),
-                  0);
+  p.f1 =
+      g::field(g::degrade(g::renderView(w, p.a1, {}, ground, along + speed_mps * kFrame_s), 0.7, 2.0, 2 * seed + 1), 0);
   if (grey) {
     cv::cvtColor(p.f0, p.f0, cv::COLOR_BGR2GRAY);
     cv::cvtColor(p.f1, p.f1, cv::COLOR_BGR2GRAY);
@@ -251,10 +252,10 @@ TEST(VisualGyro, NearGroundWithParallaxIsWeightedOut) {
     p.a1 = {p.a0.roll_deg + rnd.uniform(-1, 1), p.a0.pitch_deg + rnd.uniform(-1, 1), p.a0.yaw_deg + rnd.uniform(-1, 1)};
     cv::cvtColor(g::field(g::degrade(g::renderView(w, p.a0, {}, &ground, 40.0 * k), 0.7, 2.0, 6100 + 2 * k), 0), p.f0,
                  cv::COLOR_BGR2GRAY);
-    cv::cvtColor(g::field(g::degrade(g::renderView(w, p.a1, {}, &ground, 40.0 * k + 30.0 * kFrame_s), 0.7, 2.0,
-                                     6101 + 2 * k),
-                          0),
-                 p.f1, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(
+        g::field(g::degrade(g::renderView(w, p.a1, {}, &ground, 40.0 * k + 30.0 * kFrame_s), 0.7, 2.0, 6101 + 2 * k),
+                 0),
+        p.f1, cv::COLOR_BGR2GRAY);
     p.truth = g::trueIncrement(p.a0, p.a1);
     weighted.add(measurePair(p.f0, p.f1, fieldParams()), p.truth);
     unweighted.add(measurePair(p.f0, p.f1, no_weighting), p.truth);
@@ -271,8 +272,8 @@ TEST(VisualGyro, NearGroundWithParallaxIsWeightedOut) {
     cv::cvtColor(g::field(g::degrade(g::renderView(wide, p.a0, {}, &ground, 0.0), 0.7, 2.0, 7000 + 2 * k), 0), p.f0,
                  cv::COLOR_BGR2GRAY);
     cv::cvtColor(
-        g::field(g::degrade(g::renderView(wide, p.a1, {}, &ground, 30.0 * kFrame_s), 0.7, 2.0, 7001 + 2 * k), 0),
-        p.f1, cv::COLOR_BGR2GRAY);
+        g::field(g::degrade(g::renderView(wide, p.a1, {}, &ground, 30.0 * kFrame_s), 0.7, 2.0, 7001 + 2 * k), 0), p.f1,
+        cv::COLOR_BGR2GRAY);
     p.truth = g::trueIncrement(p.a0, p.a1);
     GyroHint hint;
     hint.horizon_roll_deg = p.a0.roll_deg;
@@ -392,8 +393,8 @@ TEST(VisualGyro, RefusesWhatItCannotRegister) {
   };
   for (const Refusal& c : cases) {
     const GyroResult r = measurePair(c.f0, c.f1, fieldParams());
-    std::printf("  %-18s %-12s points %5d  correlation %.2f  inliers %5d\n", c.name, gyroStatusName(r.status),
-                r.points, r.correlation, r.inliers);
+    std::printf("  %-18s %-12s points %5d  correlation %.2f  inliers %5d\n", c.name, gyroStatusName(r.status), r.points,
+                r.correlation, r.inliers);
     EXPECT_FALSE(r.valid) << c.name;
     // A registration that fails may end anywhere: not converging, or converging to a poor fit.
     if (c.expected == GyroStatus::diverged) {
@@ -422,7 +423,7 @@ TEST(VisualGyro, StreamOfFields) {
   const double base_utc = 1780000000.0;
   double previous_t = 0.0, previous_utc = 0.0;
   for (int k = 0; k < 14; ++k) {
-    const double t = k * kFrame_s + (k >= 10 ? 0.5 : 0.0);    // a gap before field 10
+    const double t = k * kFrame_s + (k >= 10 ? 0.5 : 0.0);            // a gap before field 10
     const double utc = k == 12 ? previous_utc - 0.01 : base_utc + t;  // field 12 goes back in time
     const cv::Mat f = g::field(g::degrade(g::renderView(w, attitude(t)), 0.7, 2.0, 6000 + k), 0);
     if (k == 7) {  // a bad frame in between: refused, the previous field kept
