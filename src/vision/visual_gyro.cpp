@@ -92,14 +92,22 @@ bool solveCholesky(std::array<double, kMaxParams * kMaxParams> h, int n, std::ar
 
 const char* gyroStatusName(GyroStatus s) {
   switch (s) {
-    case GyroStatus::ok: return "ok";
-    case GyroStatus::bad_input: return "bad_input";
-    case GyroStatus::no_previous: return "no_previous";
-    case GyroStatus::dark: return "dark";
-    case GyroStatus::textureless: return "textureless";
-    case GyroStatus::degenerate: return "degenerate";
-    case GyroStatus::diverged: return "diverged";
-    case GyroStatus::poor_fit: return "poor_fit";
+    case GyroStatus::ok:
+      return "ok";
+    case GyroStatus::bad_input:
+      return "bad_input";
+    case GyroStatus::no_previous:
+      return "no_previous";
+    case GyroStatus::dark:
+      return "dark";
+    case GyroStatus::textureless:
+      return "textureless";
+    case GyroStatus::degenerate:
+      return "degenerate";
+    case GyroStatus::diverged:
+      return "diverged";
+    case GyroStatus::poor_fit:
+      return "poor_fit";
   }
   return "unknown";
 }
@@ -126,8 +134,7 @@ void VisualGyro::Points::reserve(int capacity) {
 
 void VisualGyro::Points::pad() {
   // Whole blocks: zero-weight points after the last (the kernels read them, their sums add 0).
-  for (auto* a : {&u, &v, &t, &jx, &jy, &jz, &w})
-    std::fill(a->begin() + n, a->begin() + padded(), 0.0f);
+  for (auto* a : {&u, &v, &t, &jx, &jy, &jz, &w}) std::fill(a->begin() + n, a->begin() + padded(), 0.0f);
 }
 
 VisualGyro::VisualGyro(GyroParams params) : params_(params) {}
@@ -219,7 +226,8 @@ void VisualGyro::selectPoints(Field& f, const GyroHint& hint) {
   const GyroParams& p = params_;
   const cv::Point2d c = principalPoint(p, f.cols, f.rows);
   const double cx = c.x, cy = c.y;
-  const double r = hint.horizon_roll_deg * kDegToRad;
+  const double r = std::isfinite(hint.horizon_roll_deg) ? hint.horizon_roll_deg * kDegToRad : 0.0;
+  const double offset = std::isfinite(hint.horizon_offset_px) ? hint.horizon_offset_px : 0.0;
   const double sin_r = std::sin(r), cos_r = std::cos(r);
   const auto thr2 = static_cast<float>(p.min_gradient * p.min_gradient);
   f.points.resize(f.levels.size());
@@ -239,21 +247,28 @@ void VisualGyro::selectPoints(Field& f, const GyroHint& hint) {
     for (int y0 = 1; y0 + ch <= lev.height - 1; y0 += ch) {
       // A cell row wholly beyond the near-ground cut-off holds no point.
       const double dy_top = lev.sy * y0 + lev.oy - cy;
-      if (dy_top * cos_r - reach_x * std::abs(sin_r) - hint.horizon_offset_px >= p.near_ground_end_px) continue;
+      if (dy_top * cos_r - reach_x * std::abs(sin_r) - offset >= p.near_ground_end_px) continue;
       const float* rows[8 + 2];
       for (int k = 0; k < ch + 2; ++k) rows[k] = lev.row(y0 - 1 + k);
-      found += detail::gyroCellMaxima(rows, ch, cw, lev.width, thr2, y0, cand_x_.data() + found, cand_y_.data() + found);
+      found +=
+          detail::gyroCellMaxima(rows, ch, cw, lev.width, thr2, y0, cand_x_.data() + found, cand_y_.data() + found);
     }
-    const detail::GyroPointGeometry geometry{
-        static_cast<float>(lev.sx), static_cast<float>(lev.ox - cx), static_cast<float>(lev.sy),
-        static_cast<float>(lev.oy - cy), static_cast<float>(1.0 / lev.sx), static_cast<float>(1.0 / lev.sy),
-        static_cast<float>(1.0 / p.focal_length_px), static_cast<float>(sin_r), static_cast<float>(cos_r),
-        static_cast<float>(hint.horizon_offset_px), static_cast<float>(p.near_ground_start_px),
-        static_cast<float>(p.near_ground_end_px)};
+    const detail::GyroPointGeometry geometry{static_cast<float>(lev.sx),
+                                             static_cast<float>(lev.ox - cx),
+                                             static_cast<float>(lev.sy),
+                                             static_cast<float>(lev.oy - cy),
+                                             static_cast<float>(1.0 / lev.sx),
+                                             static_cast<float>(1.0 / lev.sy),
+                                             static_cast<float>(1.0 / p.focal_length_px),
+                                             static_cast<float>(sin_r),
+                                             static_cast<float>(cos_r),
+                                             static_cast<float>(offset),
+                                             static_cast<float>(p.near_ground_start_px),
+                                             static_cast<float>(p.near_ground_end_px)};
     pts.reserve(found);
-    pts.n = detail::gyroBuildPoints(lev.row(0), lev.image.step1(), cand_x_.data(), cand_y_.data(), found, geometry,
-                                    {pts.u.data(), pts.v.data(), pts.t.data(), pts.jx.data(), pts.jy.data(),
-                                     pts.jz.data(), pts.w.data()});
+    pts.n = detail::gyroBuildPoints(
+        lev.row(0), lev.image.step1(), cand_x_.data(), cand_y_.data(), found, geometry,
+        {pts.u.data(), pts.v.data(), pts.t.data(), pts.jx.data(), pts.jy.data(), pts.jz.data(), pts.w.data()});
     pts.pad();
   }
 }
@@ -303,6 +318,46 @@ double robustSigma(const std::vector<float>& residual, const std::vector<float>&
   return 1.4826 * 32.0;
 }
 
+/// Eigen-decomposition of a symmetric 3x3 matrix by cyclic Jacobi rotations (cv::eigen allocates):
+/// values descending, vectors as rows in the same order.
+void symmetricEigen(cv::Matx33d a, cv::Matx31d& values, cv::Matx33d& vectors) {
+  cv::Matx33d v = cv::Matx33d::eye();
+  for (int sweep = 0; sweep < 30; ++sweep) {
+    const double off = a(0, 1) * a(0, 1) + a(0, 2) * a(0, 2) + a(1, 2) * a(1, 2);
+    const double diag = a(0, 0) * a(0, 0) + a(1, 1) * a(1, 1) + a(2, 2) * a(2, 2);
+    if (off <= 1e-30 * diag || off == 0.0) break;
+    for (int p = 0; p < 2; ++p)
+      for (int q = p + 1; q < 3; ++q) {
+        if (a(p, q) == 0.0) continue;
+        const double theta = 0.5 * (a(q, q) - a(p, p)) / a(p, q);
+        const double t = (theta >= 0.0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1.0));
+        const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
+        for (int k = 0; k < 3; ++k) {  // a <- J^T a J, v <- v J
+          const double akp = a(k, p), akq = a(k, q);
+          a(k, p) = c * akp - s * akq;
+          a(k, q) = s * akp + c * akq;
+        }
+        for (int k = 0; k < 3; ++k) {
+          const double apk = a(p, k), aqk = a(q, k);
+          a(p, k) = c * apk - s * aqk;
+          a(q, k) = s * apk + c * aqk;
+        }
+        for (int k = 0; k < 3; ++k) {
+          const double vkp = v(k, p), vkq = v(k, q);
+          v(k, p) = c * vkp - s * vkq;
+          v(k, q) = s * vkp + c * vkq;
+        }
+      }
+  }
+  std::array<int, 3> order{0, 1, 2};
+  std::sort(order.begin(), order.end(), [&](int i, int j) { return a(i, i) > a(j, j); });
+  for (int r = 0; r < 3; ++r) {
+    const int k = order[static_cast<std::size_t>(r)];
+    values(r) = a(k, k);
+    for (int c = 0; c < 3; ++c) vectors(r, c) = v(c, k);
+  }
+}
+
 /// The rotation's part of the normal equations with the brightness parameters solved out (the
 /// Schur complement: the information on the rotation whatever gain and offset do), its eigen-
 /// decomposition, and how many of its directions the view constrains.
@@ -332,7 +387,7 @@ RotationInformation rotationInformation(const std::array<double, kMaxParams * kM
     }
   }
   info.schur = a;
-  cv::eigen(a, info.values, info.vectors);
+  symmetricEigen(a, info.values, info.vectors);
   for (int k = 0; k < 3; ++k)
     if (info.values(k) > min_ratio * info.values(0) && info.values(k) > 0.0) info.strong = k + 1;
   return info;
@@ -346,6 +401,9 @@ struct Alignment {
   int iterations = 0;
   RotationInformation info;  ///< of the finest level's last step
   double sigma2 = 0.0;       ///< weighted residual variance of that step
+  /// Points inside at that step, whose residuals the scratch buffers still hold (-1: none): the
+  /// last step moved the view by less than the tolerance, so they serve the diagnosis as they are.
+  int finest_inside = -1;
 };
 
 /// Inverse-compositional alignment of the previous field's points onto the current pyramid, from
@@ -376,9 +434,10 @@ Alignment align(const GyroParams& p, const VisualGyro::Field& previous, const Vi
     for (int it = 0; it < p.max_iterations; ++it) {
       ++a.iterations;
       const detail::GyroWarp warp = levelWarp(lev, a.q, f, c.x, c.y, a.gain, a.offset);
-      const int inside = detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(),
-                                               pts.t.data(), n, scratch.warped.data(), scratch.residuals.data(),
-                                               scratch.inside.data());
+      const int inside =
+          detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(), pts.t.data(), n,
+                                scratch.warped.data(), scratch.residuals.data(), scratch.inside.data());
+      if (is_finest) a.finest_inside = inside;
       if (inside < 8) break;
       const double sigma =
           std::max(robustSigma(scratch.residuals, scratch.inside, n, 128, scratch.histogram), p.min_residual_scale);
@@ -396,7 +455,7 @@ Alignment align(const GyroParams& p, const VisualGyro::Field& previous, const Vi
       // Damping on the rotation keeps the steps of a weakly constrained axis sane; an axis the
       // view does not constrain at all (yaw over a straight horizon) is held where it is.
       const double trace = h[0] + h[n_params + 1] + h[2 * n_params + 2];
-      std::array<double, kMaxParams * kMaxParams> hd = h;
+      std::array<double, kMaxParams* kMaxParams> hd = h;
       for (int j = 0; j < 3; ++j) hd[j * n_params + j] += p.damping * trace;
       std::array<double, kMaxParams> delta{};
       if (!solveCholesky(hd, n_params, g, delta)) break;
@@ -443,11 +502,15 @@ Diagnosis diagnose(const GyroParams& p, const VisualGyro::Field& previous, const
   const VisualGyro::Points& pts = previous.points[finest];
   const VisualGyro::Level& lev = current.levels[finest];
   const int n = pts.n;
-  scratch.resize(pts.padded());
-  const detail::GyroWarp warp = levelWarp(lev, a.q, f, c.x, c.y, a.gain, a.offset);
-  d.points_in_view = detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(),
-                                           pts.t.data(), n, scratch.warped.data(), scratch.residuals.data(),
-                                           scratch.inside.data());
+  if (a.finest_inside >= 0) {
+    d.points_in_view = a.finest_inside;
+  } else {
+    scratch.resize(pts.padded());
+    const detail::GyroWarp warp = levelWarp(lev, a.q, f, c.x, c.y, a.gain, a.offset);
+    d.points_in_view =
+        detail::gyroResiduals(warp, lev.row(0), lev.image.step1(), pts.u.data(), pts.v.data(), pts.t.data(), n,
+                              scratch.warped.data(), scratch.residuals.data(), scratch.inside.data());
+  }
   d.residual_sigma =
       std::max(robustSigma(scratch.residuals, scratch.inside, n, 1024, scratch.histogram), p.min_residual_scale);
   const double cut = p.tukey_c * d.residual_sigma;
@@ -551,6 +614,7 @@ GyroResult VisualGyro::update(const cv::Mat& field, double utc_s, const GyroHint
   res.sigma_pitch_deg = d.sigma_deg[0];
   res.sigma_yaw_deg = d.sigma_deg[1];
   res.sigma_roll_deg = d.sigma_deg[2];
+  res.information_ratio = a.info.values(0) > 0.0 ? std::max(a.info.values(2), 0.0) / a.info.values(0) : 0.0;
   const double inlier_fraction = d.points_in_view > 0 ? static_cast<double>(d.inliers) / d.points_in_view : 0.0;
   if (inlier_fraction < p.min_inlier_fraction || d.correlation < p.min_correlation) return refuse(GyroStatus::poor_fit);
   const bool all_constrained = a.info.strong == 3 && d.sigma_deg[0] <= p.max_sigma_deg &&
@@ -558,8 +622,8 @@ GyroResult VisualGyro::update(const cv::Mat& field, double utc_s, const GyroHint
   if (!all_constrained) {
     // Roll and pitch still count when what the view leaves open is (nearly) a pure yaw.
     const bool open_is_yaw = a.info.strong == 3 || (a.info.strong == 2 && std::abs(a.info.vectors(2, 1)) >= 0.9);
-    res.roll_pitch_valid = open_is_yaw && d.sigma_constrained_deg[0] <= p.max_sigma_deg &&
-                           d.sigma_constrained_deg[2] <= p.max_sigma_deg;
+    res.roll_pitch_valid =
+        open_is_yaw && d.sigma_constrained_deg[0] <= p.max_sigma_deg && d.sigma_constrained_deg[2] <= p.max_sigma_deg;
     return refuse(GyroStatus::degenerate);
   }
   res.valid = true;

@@ -30,8 +30,8 @@ struct ViewAttitude {
 /// wing), y (belly), z (nose), from the simulator's body axes (yaw = heading).
 inline cv::Matx33d cameraToWorld(const ViewAttitude& a) {
   const sim::BodyAxes b = sim::bodyAxes(a.yaw_deg, a.roll_deg, a.pitch_deg);
-  return {b.right[0], b.down[0], b.forward[0], b.right[1], b.down[1], b.forward[1],
-          b.right[2], b.down[2], b.forward[2]};
+  return {b.right[0],   b.down[0],  b.forward[0], b.right[1],  b.down[1],
+          b.forward[1], b.right[2], b.down[2],    b.forward[2]};
 }
 
 /// The truth a gyro should report between two views: the rotation vector of R0^T R1 in camera
@@ -61,15 +61,17 @@ struct PhotoWorld {
 };
 
 /// `centre_y_frac`: the photo row (fraction of its height) seen straight ahead when level. The
-/// photo's focal length is the largest that keeps the view inside it at +-12 degrees of roll and
-/// +-6 of pitch and yaw (so the view is a crop of the photo, never upscaled beyond that).
-inline PhotoWorld makePhotoWorld(const cv::Mat& photo, double centre_y_frac, const Camera& cam = {}) {
+/// photo's focal length is the largest that keeps the view inside it at +-max_roll_deg of roll and
+/// +-6 degrees of pitch and yaw (beyond, the photo is mirrored at its border).
+inline PhotoWorld makePhotoWorld(const cv::Mat& photo, double centre_y_frac, const Camera& cam = {},
+                                 double max_roll_deg = 12.0) {
   PhotoWorld w;
   const double cx = 0.5 * photo.cols, cy = centre_y_frac * photo.rows;
   const double half_w = std::min(cx, photo.cols - cx), half_h = std::min(cy, photo.rows - cy);
   const double tx = 0.5 * cam.width / cam.focal_px, ty = 0.5 * cam.height / cam.focal_px;
   const double reach_x = std::tan(std::atan(std::hypot(tx, ty)) + 6.0 * kDeg);
-  const double reach_y = std::tan(std::atan(ty * std::cos(12.0 * kDeg) + tx * std::sin(12.0 * kDeg)) + 6.0 * kDeg);
+  const double reach_y =
+      std::tan(std::atan(ty * std::cos(max_roll_deg * kDeg) + tx * std::sin(max_roll_deg * kDeg)) + 6.0 * kDeg);
   const double photo_focal = std::min(half_w / reach_x, half_h / reach_y);
   const double scale = cam.supersample * cam.focal_px / photo_focal;
   cv::resize(photo, w.image, {}, scale, scale, scale < 1.0 ? cv::INTER_AREA : cv::INTER_CUBIC);
@@ -144,8 +146,8 @@ inline cv::Mat renderView(const PhotoWorld& world, const ViewAttitude& a, const 
         // Footprint of one pixel on the ground, in texture pixels: pick the mip level (trilinear).
         const double sin_graze = -d[2] / std::sqrt(d.dot(d));
         const double footprint = range * pixel_angle / std::max(sin_graze, 1e-3) / ground->m_per_px;
-        const double lod = std::clamp(std::log2(std::max(footprint, 1.0)), 0.0,
-                                      static_cast<double>(ground->mips.size() - 1) - 1e-6);
+        const double lod =
+            std::clamp(std::log2(std::max(footprint, 1.0)), 0.0, static_cast<double>(ground->mips.size() - 1) - 1e-6);
         const int l0 = static_cast<int>(lod);
         const double fl = lod - l0;
         const cv::Mat& base = ground->mips[0];

@@ -11,12 +11,14 @@
 #include <string>
 #include <vector>
 
+#include <hwy/targets.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/sim/forward_camera.hpp"
 #include "monoalt/vision/visual_gyro.hpp"
 #include "support/gyro_scenes.hpp"
+#include "unit/vision/target_mock.hpp"
 
 namespace monoalt::vision {
 namespace {
@@ -74,9 +76,10 @@ struct Errors {
     return std::max({quantile(roll, 0.95), quantile(pitch, 0.95), quantile(yaw, 0.95)});
   }
   void print(const char* label) const {
-    std::printf("  %-16s valid %3d/%3d  |error| median / p95 (deg): roll %.4f / %.4f  pitch %.4f / %.4f  yaw %.4f / %.4f",
-                label, valid, total, quantile(roll, 0.5), quantile(roll, 0.95), quantile(pitch, 0.5),
-                quantile(pitch, 0.95), quantile(yaw, 0.5), quantile(yaw, 0.95));
+    std::printf(
+        "  %-16s valid %3d/%3d  |error| median / p95 (deg): roll %.4f / %.4f  pitch %.4f / %.4f  yaw %.4f / %.4f",
+        label, valid, total, quantile(roll, 0.5), quantile(roll, 0.95), quantile(pitch, 0.5), quantile(pitch, 0.95),
+        quantile(yaw, 0.5), quantile(yaw, 0.95));
     for (const auto& [s, n] : status)
       if (s != GyroStatus::ok) std::printf("  %s: %d", gyroStatusName(s), n);
     std::printf("\n");
@@ -98,8 +101,8 @@ Pair randomPair(const g::PhotoWorld& w, g::Rand& rnd, double max_step_deg, std::
           p.a0.yaw_deg + rnd.uniform(-max_step_deg, max_step_deg)};
   const double along = 37.0 * static_cast<double>(seed % 16);
   p.f0 = g::field(g::degrade(g::renderView(w, p.a0, {}, ground, along), 0.7, 2.0, 2 * seed), 0);
-  p.f1 = g::field(g::degrade(g::renderView(w, p.a1, {}, ground, along + speed_mps * kFrame_s), 0.7, 2.0, 2 * seed + 1),
-                  0);
+  p.f1 =
+      g::field(g::degrade(g::renderView(w, p.a1, {}, ground, along + speed_mps * kFrame_s), 0.7, 2.0, 2 * seed + 1), 0);
   if (grey) {
     cv::cvtColor(p.f0, p.f0, cv::COLOR_BGR2GRAY);
     cv::cvtColor(p.f1, p.f1, cv::COLOR_BGR2GRAY);
@@ -200,6 +203,35 @@ TEST(VisualGyro, FieldsOfEitherParityAndWholeFrames) {
   }
 }
 
+// Sizes that are no multiple of the vector width or of two (the kernels' tails, odd rows).
+TEST(VisualGyro, AnyImageSize) {
+  g::Camera cam;
+  cam.width = 651;
+  cam.height = 487;
+  const cv::Mat photo = loadPhoto("horizon_sea_island_1.jpg");
+  ASSERT_FALSE(photo.empty());
+  const g::PhotoWorld w = g::makePhotoWorld(photo, 0.55, cam);
+  g::Rand rnd{31};
+  Errors e;
+  for (int k = 0; k < 4; ++k) {
+    const g::ViewAttitude a0{rnd.uniform(-10, 10), rnd.uniform(-4, 4), rnd.uniform(-3, 3)};
+    const g::ViewAttitude a1{a0.roll_deg + rnd.uniform(-1, 1), a0.pitch_deg + rnd.uniform(-1, 1),
+                             a0.yaw_deg + rnd.uniform(-1, 1)};
+    cv::Mat f0, f1;
+    cv::cvtColor(g::field(g::degrade(g::renderView(w, a0, cam), 0.7, 2.0, 9100 + 2 * k), 0), f0, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(g::field(g::degrade(g::renderView(w, a1, cam), 0.7, 2.0, 9101 + 2 * k), 0), f1, cv::COLOR_BGR2GRAY);
+    ASSERT_EQ(f0.rows, 243);
+    // The field's principal point: the frame's centre, (650 / 2, 486 / 2) in full-frame pixels.
+    GyroParams params = fieldParams();
+    params.principal_x_px = 0.5 * (cam.width - 1);
+    params.principal_y_px = 0.5 * (cam.height - 1);
+    e.add(measurePair(f0, f1, params), g::trueIncrement(a0, a1));
+  }
+  e.print("651x487 frames");
+  EXPECT_EQ(e.valid, 4);
+  EXPECT_LT(e.worstP95(), 0.006);
+}
+
 // A ground plane 10 m below, flown over at 30 m/s (1 m between the fields), seen below the
 // distant mountains, nose 1-4 degrees down: its image moves with the translation by up to ~9 px
 // at the bottom of the view, where a rotation of 0.01 degree is 0.09 px.
@@ -220,25 +252,28 @@ TEST(VisualGyro, NearGroundWithParallaxIsWeightedOut) {
     p.a1 = {p.a0.roll_deg + rnd.uniform(-1, 1), p.a0.pitch_deg + rnd.uniform(-1, 1), p.a0.yaw_deg + rnd.uniform(-1, 1)};
     cv::cvtColor(g::field(g::degrade(g::renderView(w, p.a0, {}, &ground, 40.0 * k), 0.7, 2.0, 6100 + 2 * k), 0), p.f0,
                  cv::COLOR_BGR2GRAY);
-    cv::cvtColor(g::field(g::degrade(g::renderView(w, p.a1, {}, &ground, 40.0 * k + 30.0 * kFrame_s), 0.7, 2.0,
-                                     6101 + 2 * k),
-                          0),
-                 p.f1, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(
+        g::field(g::degrade(g::renderView(w, p.a1, {}, &ground, 40.0 * k + 30.0 * kFrame_s), 0.7, 2.0, 6101 + 2 * k),
+                 0),
+        p.f1, cv::COLOR_BGR2GRAY);
     p.truth = g::trueIncrement(p.a0, p.a1);
     weighted.add(measurePair(p.f0, p.f1, fieldParams()), p.truth);
     unweighted.add(measurePair(p.f0, p.f1, no_weighting), p.truth);
   }
   // Banked 30 degrees: the level line through the centre no longer separates sky from ground;
   // the horizon's roll and offset as a hint (from the skyline) put the weight's line right.
+  const cv::Mat photo = loadPhoto("horizon_mountains_meadow_1.jpg");
+  const g::PhotoWorld wide = g::makePhotoWorld(photo, 0.3, {}, 34.0);  // the view stays inside the photo
   for (int k = 0; k < 6; ++k) {
-    Pair p = randomPair(w, rnd, 1.0, 3100 + k, true, &ground, 30.0, 2.0);
+    Pair p = randomPair(wide, rnd, 1.0, 3100 + k, true, &ground, 30.0, 2.0);
     const double bank = k % 2 ? 30.0 : -30.0;
     p.a0.roll_deg += bank;
     p.a1.roll_deg += bank;
-    cv::cvtColor(g::field(g::degrade(g::renderView(w, p.a0, {}, &ground, 0.0), 0.7, 2.0, 7000 + 2 * k), 0), p.f0,
+    cv::cvtColor(g::field(g::degrade(g::renderView(wide, p.a0, {}, &ground, 0.0), 0.7, 2.0, 7000 + 2 * k), 0), p.f0,
                  cv::COLOR_BGR2GRAY);
-    cv::cvtColor(g::field(g::degrade(g::renderView(w, p.a1, {}, &ground, 30.0 * kFrame_s), 0.7, 2.0, 7001 + 2 * k), 0),
-                 p.f1, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(
+        g::field(g::degrade(g::renderView(wide, p.a1, {}, &ground, 30.0 * kFrame_s), 0.7, 2.0, 7001 + 2 * k), 0), p.f1,
+        cv::COLOR_BGR2GRAY);
     p.truth = g::trueIncrement(p.a0, p.a1);
     GyroHint hint;
     hint.horizon_roll_deg = p.a0.roll_deg;
@@ -252,11 +287,11 @@ TEST(VisualGyro, NearGroundWithParallaxIsWeightedOut) {
   banked_true_hint.print("bank, horizon hint");
   EXPECT_EQ(weighted.valid, 8);
   EXPECT_LT(weighted.worstMedian(), 0.003);
-  EXPECT_LT(weighted.worstP95(), 0.012);
+  EXPECT_LT(weighted.worstP95(), 0.008);
   // The weighting is what does it: without, pairs are lost or worse.
   EXPECT_TRUE(unweighted.valid < weighted.valid || unweighted.worstP95() > 1.5 * weighted.worstP95());
   EXPECT_EQ(banked_true_hint.valid, 6);
-  EXPECT_LT(banked_true_hint.worstP95(), 0.012);
+  EXPECT_LT(banked_true_hint.worstP95(), 0.007);
   EXPECT_LT(banked_level_hint.worstP95(), 0.03);
 }
 
@@ -358,8 +393,8 @@ TEST(VisualGyro, RefusesWhatItCannotRegister) {
   };
   for (const Refusal& c : cases) {
     const GyroResult r = measurePair(c.f0, c.f1, fieldParams());
-    std::printf("  %-18s %-12s points %5d  correlation %.2f  inliers %5d\n", c.name, gyroStatusName(r.status),
-                r.points, r.correlation, r.inliers);
+    std::printf("  %-18s %-12s points %5d  correlation %.2f  inliers %5d\n", c.name, gyroStatusName(r.status), r.points,
+                r.correlation, r.inliers);
     EXPECT_FALSE(r.valid) << c.name;
     // A registration that fails may end anywhere: not converging, or converging to a poor fit.
     if (c.expected == GyroStatus::diverged) {
@@ -388,7 +423,7 @@ TEST(VisualGyro, StreamOfFields) {
   const double base_utc = 1780000000.0;
   double previous_t = 0.0, previous_utc = 0.0;
   for (int k = 0; k < 14; ++k) {
-    const double t = k * kFrame_s + (k >= 10 ? 0.5 : 0.0);    // a gap before field 10
+    const double t = k * kFrame_s + (k >= 10 ? 0.5 : 0.0);            // a gap before field 10
     const double utc = k == 12 ? previous_utc - 0.01 : base_utc + t;  // field 12 goes back in time
     const cv::Mat f = g::field(g::degrade(g::renderView(w, attitude(t)), 0.7, 2.0, 6000 + k), 0);
     if (k == 7) {  // a bad frame in between: refused, the previous field kept
@@ -463,6 +498,42 @@ TEST(VisualGyro, EulerChangeFollowsTheSimulatorsAxes) {
     EXPECT_NEAR(e.pitch_deg, a1.pitch_deg - a0.pitch_deg, 1e-9);
     EXPECT_NEAR(e.yaw_deg, a1.yaw_deg - a0.yaw_deg, 1e-9);
   }
+}
+
+// The kernels give the same values on every SIMD target (integer pyramid sums, float steps in one
+// order, sums over a fixed 16-lane width): so does the gyro, down to the last bit.
+TEST(VisualGyro, EverySimdTargetGivesTheSameResult) {
+  std::vector<Pair> pairs;
+  g::Rand rnd{29};
+  pairs.push_back(randomPair(world("horizon_sea_island_1.jpg", 0.55), rnd, 1.0, 9000, false));
+  pairs.push_back(randomPair(world("horizon_plain_storm_1.jpg", 0.55), rnd, 1.0, 9001));
+  pairs.push_back(randomPair(world("horizon_aerial_city_tilted_haze_1.jpg", 0.45), rnd, 1.0, 9002));
+  std::vector<GyroResult> reference;
+  std::string checked;
+  for (const std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
+    const monoalt::test::vision::TargetMock mock(target);
+    checked += std::string(" ") + hwy::TargetName(target);
+    SCOPED_TRACE(std::string("target ") + hwy::TargetName(target));
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+      const GyroResult r = measurePair(pairs[k].f0, pairs[k].f1, fieldParams());
+      ASSERT_TRUE(r.valid);
+      if (reference.size() <= k) {
+        reference.push_back(r);
+        continue;
+      }
+      const GyroResult& e = reference[k];
+      EXPECT_EQ(r.roll_change_deg, e.roll_change_deg);
+      EXPECT_EQ(r.pitch_change_deg, e.pitch_change_deg);
+      EXPECT_EQ(r.yaw_change_deg, e.yaw_change_deg);
+      EXPECT_EQ(r.sigma_yaw_deg, e.sigma_yaw_deg);
+      EXPECT_EQ(r.correlation, e.correlation);
+      EXPECT_EQ(r.gain, e.gain);
+      EXPECT_EQ(r.points, e.points);
+      EXPECT_EQ(r.inliers, e.inliers);
+      EXPECT_EQ(r.iterations, e.iterations);
+    }
+  }
+  std::printf("  same result on targets:%s\n", checked.c_str());
 }
 
 TEST(VisualGyro, BadInput) {
