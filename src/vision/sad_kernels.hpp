@@ -1,4 +1,4 @@
-// Internal: the SIMD kernel of the production block matcher (sad_kernels.cpp), compiled for every
+// Internal: the SIMD kernel of the production block matcher (sad_*.cpp), compiled for every
 // x86 target Highway supports and chosen at run time. Not part of the public API.
 #pragma once
 
@@ -39,6 +39,14 @@ struct CandidateWindow {
 /// exact, sad_second is the reference's only where it lies below SAD_min + margin: the caller
 /// makes the result secondAsNeeded's.
 MatchResult matchWindow(const CandidateWindow& win, MatchWorkspace& ws);
+
+/// The two searches matchWindow picks from, both with its result. Band by band over the whole
+/// window (sad_band_search.cpp): any window.
+MatchResult matchBandByBand(const CandidateWindow& win, MatchWorkspace& ws);
+/// Depth-first from the hint (sad_depth_search.cpp): a 32x32 block with `box` given and the hint
+/// in the window. Returns false (result unset) where the target has no such search (only AVX-512
+/// has) or the window's SADs are too large for its 16-bit sums; the band-by-band search then does it.
+bool matchDepthFirst(const CandidateWindow& win, MatchWorkspace& ws, MatchResult& result);
 
 /// 8x8 box sums of a rows x cols grey image into `out` ((rows - 7) x (cols - 7) sums, stride
 /// `out_stride` >= cols + 64); `scratch` is resized as needed. rows and cols must be >= 8.
