@@ -484,14 +484,10 @@ std::string withChecksum(std::string_view body) {
   return std::string(body) + formatted("*%02X", xorOf(covered));
 }
 
-NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
-  NmeaLog log;
-  NmeaStats& st = log.stats;
-  std::vector<NmeaIssue> line_issues;
-  const auto note = [&](std::size_t line, std::string what) {
-    if (line_issues.size() < params.max_issues) line_issues.push_back({line, std::move(what)});
-  };
-
+/// The sentences of a log grouped into epochs (one per fix time), counted in `st`, each bad line
+/// noted through `note`.
+template <typename Note>
+std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
   std::vector<Epoch> epochs;
   // VTG carries no time: it joins the epoch opened by the last timed GGA/RMC, if any.
   constexpr std::size_t kNoEpoch = static_cast<std::size_t>(-1);
@@ -588,6 +584,15 @@ NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
     merge(epochs[current], s);
   }
 
+  return epochs;
+}
+
+/// Dates the epochs and appends, in time order, their fixes to `log`; an epoch whose time is not
+/// after the last accepted one is counted and noted in `order_issues`, not used.
+void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& log,
+                std::vector<NmeaIssue>& order_issues) {
+  NmeaStats& st = log.stats;
+  constexpr std::size_t kNoEpoch = static_cast<std::size_t>(-1);
   // Dates: the epoch's own RMC date, else the nearest day to its neighbour (midnight
   // rollover). Epochs before the first RMC date are dated backwards from it; a log without
   // any date stays on 1970-01-01.
@@ -601,7 +606,6 @@ NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
       days[i] = nearestDay(days[i + 1], epochs[i + 1].tod_us, epochs[i].tod_us);
   }
 
-  std::vector<NmeaIssue> order_issues;
   std::size_t last = kNoEpoch;  // last accepted epoch
   for (std::size_t i = 0; i < epochs.size(); ++i) {
     Epoch& e = epochs[i];
@@ -632,6 +636,20 @@ NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
     log.fixes.push_back(e.fix);
     log.fix_lines.push_back(e.first_line);
   }
+
+}
+
+NmeaLog parseNmea(std::string_view text, const NmeaParams& params) {
+  NmeaLog log;
+  NmeaStats& st = log.stats;
+  std::vector<NmeaIssue> line_issues;
+  const auto note = [&](std::size_t line, std::string what) {
+    if (line_issues.size() < params.max_issues) line_issues.push_back({line, std::move(what)});
+  };
+
+  std::vector<Epoch> epochs = readEpochs(text, st, note);
+  std::vector<NmeaIssue> order_issues;
+  dateEpochs(epochs, params, log, order_issues);
 
   std::merge(line_issues.begin(), line_issues.end(), order_issues.begin(), order_issues.end(),
              std::back_inserter(log.issues),
