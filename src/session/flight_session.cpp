@@ -115,17 +115,19 @@ void FlightSession::onForwardFrame(const core::Frame& frame) {
 
 void FlightSession::addGyro(const SkylineSample& k) {
   const vision::GyroResult& g = k.gyro;
-  if (!g.roll_pitch_valid) {
-    // A gap in the gyro's track: the next valid rotation starts a new one (the fit of a pair
-    // never spans a gap).
+  const auto restart = [&] {
     gyro_history_ = vision::AttitudeHistory(attitude_.params());
     gyro_track_ = {};
+  };
+  // A gap in the gyro's track (a field it could not register): the next valid rotation starts a
+  // new track at its previous field, so the fit of a pair never spans a gap.
+  if (!g.roll_pitch_valid) {
+    restart();
     gyro_track_utc_s_ = core::kNaN;
     return;
   }
   if (!(g.previous_utc_s == gyro_track_utc_s_)) {
-    gyro_history_ = vision::AttitudeHistory(attitude_.params());
-    gyro_track_ = {};
+    restart();
     gyro_history_.add({g.previous_utc_s, 0.0, 0.0});
   }
   // The body-axis rotation as Euler-angle changes at the attitude the skyline last gave (level

@@ -404,16 +404,6 @@ TEST(Daemon, RefusesAutoWithoutGpsFix) {
   }
 }
 
-std::vector<std::string> textLines(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    out.push_back(line);
-  }
-  return out;
-}
-
 TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {
   const std::string flight = flightBundle();
   const std::string dir = scratchDir("daemon_nmea_log");
@@ -440,8 +430,8 @@ TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {
   const std::string text = readFile(log);
   EXPECT_EQ(text.find("cannot connect"), std::string::npos) << text;
   // The recording's gps.nmea is the log's sentences from its start, in order, as far as it played.
-  const std::vector<std::string> recorded = textLines(readFile(rec + "/gps.nmea"));
-  const std::vector<std::string> original = textLines(readFile(flight + "/gps.nmea"));
+  const std::vector<std::string> recorded = splitLines(readFile(rec + "/gps.nmea"));
+  const std::vector<std::string> original = splitLines(readFile(flight + "/gps.nmea"));
   ASSERT_GT(recorded.size(), 30U);  // the second before the first frame alone is 10 epochs of 3
   ASSERT_LE(recorded.size(), original.size());
   for (std::size_t i = 0; i < recorded.size(); ++i) ASSERT_EQ(recorded[i], original[i]) << "line " << i + 1;

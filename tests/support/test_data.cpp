@@ -65,6 +65,16 @@ std::string writeFile(const std::string& path, const std::string& text) {
   return path;
 }
 
+std::vector<std::string> splitLines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    out.push_back(line);
+  }
+  return out;
+}
+
 std::map<std::string, std::vector<double>> readCsvColumns(const std::string& path) {
   std::map<std::string, std::vector<double>> out;
   std::istringstream in(readFile(path));

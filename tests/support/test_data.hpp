@@ -24,6 +24,9 @@ cv::Mat greyCrop(const cv::Mat& bgr, int x, int y, int w, int h);
 /// Reads a whole file into a string; fails the test (ADD_FAILURE) if it cannot.
 std::string readFile(const std::string& path);
 
+/// The lines of a text, CRLF or LF, without their line ends.
+std::vector<std::string> splitLines(const std::string& text);
+
 }  // namespace monoalt::test
 
 #include <map>

@@ -22,15 +22,7 @@ constexpr double kKnot_mps = 1852.0 / 3600.0;
 
 std::string nmeaFile(const std::string& name) { return test::readFile(test::dataPath("nmea/" + name)); }
 
-std::vector<std::string> splitLines(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    out.push_back(line);
-  }
-  return out;
-}
+using test::splitLines;
 
 std::int64_t microseconds(double utc_s) { return std::llround(utc_s * 1e6); }
 
