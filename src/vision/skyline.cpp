@@ -4,6 +4,7 @@
 #include "monoalt/vision/skyline.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <optional>
 
@@ -26,6 +27,8 @@ const char* skylineStatusName(SkylineStatus s) {
     case SkylineStatus::low_contrast: return "low_contrast";
     case SkylineStatus::sky_textured: return "sky_textured";
     case SkylineStatus::low_confidence: return "low_confidence";
+    case SkylineStatus::not_straight: return "not_straight";
+    case SkylineStatus::not_horizon: return "not_horizon";
   }
   return "unknown";
 }
@@ -121,11 +124,25 @@ void classify(const SkylineParams& params, SkylineResult& res) {
     res.status = SkylineStatus::sky_textured;
   } else if (res.confidence < params.min_confidence) {
     res.status = SkylineStatus::low_confidence;
+  } else if (res.rms_px > (res.samples > 0 ? 1.0 : 2.0) * params.max_rms_px) {
+    res.status = SkylineStatus::not_straight;
+  } else if (res.ground_smooth_fraction > params.max_ground_smooth_fraction) {
+    res.status = SkylineStatus::not_horizon;
   } else {
     res.status = SkylineStatus::ok;
     res.valid = true;
   }
   if (!res.valid) res.confidence = std::min(res.confidence, 0.5 * params.min_confidence);
+}
+
+/// Candidate `c` refitted on the full-resolution image, described and classified into `res`.
+void judge(const cv::Mat& image, const Geometry& geo, const Radial& radial, const SkylineParams& params, int c,
+           const EvidenceSet& evidence, SkylineWorkspace& ws, SkylineResult& res) {
+  const SkylineCandidate& cand = ws.candidates_[c];
+  const Refit fit = refitOnInput(image, geo, radial, params, Line{cand.roll_deg / kDegPerRad, cand.offset_px},
+                                 evidence[c].edge, ws);
+  describe(radial, params, cand, evidence[c].sides, fit, ws, res);
+  classify(params, res);
 }
 
 }  // namespace
@@ -150,11 +167,23 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
   const int winner = uppermostRival(params, ws.candidates_, best);
 
   // Refine the winner on the full-resolution image, in its own projection.
-  const SkylineCandidate& win = ws.candidates_[winner];
-  const Refit fit = refitOnInput(image, *geo, radial, params, Line{win.roll_deg / kDegPerRad, win.offset_px},
-                                 evidence[winner].edge, ws);
-  describe(radial, params, win, evidence[winner].sides, fit, ws, res);
-  classify(params, res);
+  judge(image, *geo, radial, params, winner, evidence, ws, res);
+  if (res.status != SkylineStatus::not_straight && res.status != SkylineStatus::not_horizon) return res;
+
+  // A line-like thing that is not the horizon: the next candidates by score may be (the horizon
+  // below a cable). The winner's refusal stands if none is valid.
+  std::array<int, kMaxCandidates> order{};
+  int n = 0;
+  for (int c = 0; c < res.candidates; ++c)
+    if (c != winner && ws.candidates_[c].score > 0.0) order[n++] = c;
+  std::sort(order.begin(), order.begin() + n,
+            [&ws](int a, int b) { return ws.candidates_[a].score > ws.candidates_[b].score; });
+  for (int k = 0; k < std::min(n, params.fallback_candidates); ++k) {
+    SkylineResult next;
+    next.candidates = res.candidates;
+    judge(image, *geo, radial, params, order[k], evidence, ws, next);
+    if (next.valid && next.rms_px <= 0.5 * params.max_rms_px) return next;
+  }
   return res;
 }
 

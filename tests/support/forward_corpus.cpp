@@ -130,6 +130,7 @@ FrameOutcome outcome(const CorpusFrame& f, const vision::SkylineResult& r, bool 
   o.confidence = r.confidence;
   o.status = r.status;
   o.unconfirmed = unconfirmed;
+  o.result = r;
   return o;
 }
 

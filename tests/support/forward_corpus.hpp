@@ -103,6 +103,7 @@ struct FrameOutcome {
   double roll_deg = 0.0, offset_px = 0.0, confidence = 0.0;
   vision::SkylineStatus status = vision::SkylineStatus::bad_input;
   bool unconfirmed = false;  ///< gated: the detector's line not (yet) confirmed by the gate
+  vision::SkylineResult result;  ///< the detector's whole result (diagnostics)
 };
 
 /// A valid line that is wrong: roll off by more than 2 degrees, or offset (where known) by more

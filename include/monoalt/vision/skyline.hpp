@@ -26,7 +26,10 @@ namespace monoalt::vision {
 ///    peak down the input column, or along the normal for a line steeper than 41 degrees;
 ///    parabola) by Tukey IRLS with a MAD scale.
 /// 4. Valid only with enough coverage and separation, not dark, and a smooth strip (sky) at the
-///    top of the support circle, smooth more often than the part below the line.
+///    top of the support circle, smooth more often than the part below the line; straight at the
+///    pixel (a ridge, a dune crest or a field edge is not) and with ground below it, not more
+///    sky (a cable or a bridge across the sky). A winner refused for either of the last two
+///    gives way to the next candidates by score (the horizon below a cable).
 /// Evidence is weighted by distance from the image centre only (`support_radius_px`), so the
 /// part of the scene that decides the line turns rigidly with the camera: a rolling aircraft
 /// sees the same line turn, not a different one. A horizon farther than support_radius_px from
@@ -60,6 +63,16 @@ struct SkylineParams {
   double min_sky_smooth_fraction = 0.5;   ///< smooth cells above the line, at least
   double min_smooth_margin = 0.15;        ///< ... and this much more often than below it
   double min_confidence = 0.3;
+  /// A horizon is straight: the final fit's inlier RMS over this (full-frame px; twice this for a
+  /// boundary seen in texture only, fitted on the 4-px grid) is a terrain skyline (a ridge, a dune
+  /// crest) or a boundary on the ground, not the horizon.
+  double max_rms_px = 2.5;
+  /// Below a horizon lies ground: smooth (sky-like) cells below the line more often than this are
+  /// sky under an object (a cable, a bridge, a branch), not ground.
+  double max_ground_smooth_fraction = 0.45;
+  /// A winner refused as not straight or not the horizon: the next candidates by score are tried,
+  /// and one counts only if straighter still (half max_rms_px), second choices being suspect.
+  int fallback_candidates = 2;
 };
 
 enum class SkylineStatus {
@@ -70,7 +83,9 @@ enum class SkylineStatus {
   weak_edge,       ///< too few edge points along the best line: fog, featureless, all sky/ground
   low_contrast,    ///< the two sides' colours overlap
   sky_textured,    ///< the side above holds no smooth sky, or no more than below: ground or sky only
-  low_confidence
+  low_confidence,
+  not_straight,    ///< the boundary is not a straight line (max_rms_px): a ridge, a crest, a field edge
+  not_horizon      ///< sky below the line too (max_ground_smooth_fraction): a cable or a branch in the sky
 };
 const char* skylineStatusName(SkylineStatus s);
 

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -154,6 +155,64 @@ TEST(Skyline, KnownLineIsRecovered) {
   }
 }
 
+/// knownScene's sky and ground split along `boundary_y(x)` (full-frame rows) instead of a line.
+cv::Mat boundaryScene(const std::function<double(int)>& boundary_y) {
+  const cv::Mat line = knownScene(0.0, 0.0);
+  const cv::Mat sky = knownScene(0.0, 400.0), ground = knownScene(0.0, -400.0);
+  if (line.empty()) return {};
+  cv::Mat out(480, 640, CV_8UC3);
+  for (int x = 0; x < 640; ++x) {
+    const double b = boundary_y(x);
+    for (int y = 0; y < 480; ++y) {
+      const double a = std::clamp(0.5 + (y - b), 0.0, 1.0);
+      const cv::Vec3b s = sky.at<cv::Vec3b>(y, x), g = ground.at<cv::Vec3b>(y, x);
+      for (int c = 0; c < 3; ++c) out.at<cv::Vec3b>(y, x)[c] = cv::saturate_cast<uchar>((1 - a) * s[c] + a * g[c]);
+    }
+  }
+  return out;
+}
+
+// A ridge, a dune crest or a field's edge is no horizon: its jagged line tilts with the terrain,
+// not with the aircraft. The detector refuses it rather than fit a line through it.
+TEST(Skyline, AJaggedRidgeIsNotTheHorizon) {
+  SkylineWorkspace ws;
+  for (double amplitude_px : {6.0, 10.0}) {
+    // Peaks every 40-90 px, as a mountain range seen from 5-10 km.
+    const cv::Mat ridge = boundaryScene([amplitude_px](int x) {
+      return 200.0 + amplitude_px * (std::sin(x / 13.0) + 0.6 * std::sin(x / 5.3 + 1.0) + 0.4 * std::sin(x / 29.0));
+    });
+    ASSERT_FALSE(ridge.empty());
+    const SkylineResult r = detectSkyline(ridge, SkylineParams{}, ws);
+    EXPECT_FALSE(r.valid) << amplitude_px << " px ridge: roll " << r.roll_deg << " rms " << r.rms_px;
+  }
+  // The same boundary made straight is found (the refusal is the jaggedness, not the scene).
+  const SkylineResult flat = detectSkyline(boundaryScene([](int) { return 200.0; }), SkylineParams{}, ws);
+  EXPECT_TRUE(flat.valid) << skylineStatusName(flat.status);
+  EXPECT_NEAR(flat.horizon_offset_px, 200.0 - 239.5, 2.0);
+}
+
+// A cable or a bridge across the sky makes a straight, contrasted edge with sky on both sides;
+// the horizon below it is the line, and a cable with no horizon in view is no line at all.
+TEST(Skyline, ACableAcrossTheSkyIsNotTheHorizon) {
+  SkylineWorkspace ws;
+  for (double cable_roll_deg : {-35.0, 20.0}) {
+    cv::Mat scene = knownScene(5.0, 80.0);
+    ASSERT_FALSE(scene.empty());
+    const double t = cable_roll_deg * core::kPi / 180.0;
+    const cv::Point2d foot(319.5 + 120.0 * std::sin(t), 239.5 - 120.0 * std::cos(t)), along(std::cos(t), -std::sin(t));
+    cv::line(scene, foot - 700.0 * along, foot + 700.0 * along, cv::Scalar(60, 50, 40), 5, cv::LINE_AA);
+    const SkylineResult r = detectSkyline(scene, SkylineParams{}, ws);
+    EXPECT_TRUE(r.valid) << cable_roll_deg << " " << skylineStatusName(r.status);
+    EXPECT_NEAR(r.roll_deg, 5.0, 0.5) << cable_roll_deg;
+    EXPECT_NEAR(r.horizon_offset_px, 80.0, 2.0) << cable_roll_deg;
+    // The sky alone behind the same cable.
+    cv::Mat sky = knownScene(0.0, 400.0);
+    cv::line(sky, foot - 700.0 * along, foot + 700.0 * along, cv::Scalar(60, 50, 40), 5, cv::LINE_AA);
+    const SkylineResult blind = detectSkyline(sky, SkylineParams{}, ws);
+    EXPECT_FALSE(blind.valid) << cable_roll_deg << " cable in the sky: roll " << blind.roll_deg;
+  }
+}
+
 // Widths and heights that are no multiple of the vector widths or the grids run the loops'
 // scalar tails and the image-edge paths; the line must come out the same as on a full frame.
 TEST(Skyline, KnownLineIsRecoveredOnOddSizedImages) {
@@ -233,10 +292,19 @@ TEST(Skyline, HeavyFogAndCoveredLensAreNotConfident) {
   EXPECT_NEAR(thin.roll_deg, clear.roll_deg, 0.5);
 }
 
+// The sun, its glare and saturated clouds in the sky never move the line. On the sea the horizon
+// stays found; on the lake at dusk, rolled 30 degrees, the glare's rim covers enough of its faint
+// horizon that it is refused (weak_edge): refused, not moved.
 TEST(Skyline, SunAndSaturatedCloudsDoNotMoveTheLine) {
   SkylineWorkspace ws;
-  for (const char* file : {"horizon_sea_island_1.jpg", "horizon_desert_dunes_1.jpg"}) {
-    const RotatableScene scene = loadScene(file, std::string(file).find("desert") != std::string::npos ? 0.58 : 0.5);
+  struct Case {
+    const char* file;
+    double centre_row;
+    bool refused_at_30;
+  };
+  for (const Case& c : {Case{"horizon_sea_island_1.jpg", 0.5, false}, Case{"horizon_lake_pier_dusk_1.jpg", 0.45, true}}) {
+    const char* file = c.file;
+    const RotatableScene scene = loadScene(file, c.centre_row);
     ASSERT_FALSE(scene.scaled.empty());
     for (double applied : {-20.0, 0.0, 30.0}) {
       cv::Mat view = rotatedView(scene, applied);
@@ -250,6 +318,10 @@ TEST(Skyline, SunAndSaturatedCloudsDoNotMoveTheLine) {
       cv::ellipse(view, up + cv::Point(170, 40), {90, 30}, 0, 0, 360, cv::Scalar::all(255), cv::FILLED);  // cloud
       cv::ellipse(view, up + cv::Point(-180, 30), {70, 25}, 20, 0, 360, cv::Scalar::all(250), cv::FILLED);
       const SkylineResult sunny = detectSkyline(view, SkylineParams{}, ws);
+      if (c.refused_at_30 && applied == 30.0) {
+        EXPECT_FALSE(sunny.valid) << file << " " << applied << " (found again: make it a case that must hold)";
+        continue;
+      }
       EXPECT_TRUE(sunny.valid) << file << " " << applied << " " << skylineStatusName(sunny.status);
       EXPECT_NEAR(sunny.roll_deg, clear.roll_deg, 0.5) << file << " " << applied;
       EXPECT_NEAR(sunny.horizon_offset_px, clear.horizon_offset_px, 2.0) << file << " " << applied;

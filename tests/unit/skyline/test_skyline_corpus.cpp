@@ -69,6 +69,30 @@ private:
   std::map<std::string, int> written_;
 };
 
+/// MONOALT_CORPUS_CSV=FILE: every frame's raw and gated outcome with the detector's diagnostics,
+/// one row a frame (the figures rules are designed from).
+void writeDiagnostics(const char* path, const std::vector<SequenceRun>& runs) {
+  std::FILE* out = std::fopen(path, "w");
+  if (!out) return;
+  std::fprintf(out,
+               "sequence,frame,visible,roll_true,offset_true,valid,false_line,status,roll,offset,confidence,"
+               "coverage,separation,rms,edge_points,inliers,samples,sky_grey,ground_grey,sky_texture,"
+               "ground_texture,sky_smooth,ground_smooth,candidates,gated_valid,gated_false\n");
+  for (const SequenceRun& run : runs) {
+    for (std::size_t k = 0; k < run.raw.size(); ++k) {
+      const FrameOutcome& o = run.raw[k];
+      const vision::SkylineResult& r = o.result;
+      std::fprintf(out, "%s,%zu,%d,%.3f,%.2f,%d,%d,%s,%.3f,%.2f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d\n",
+                   run.sequence->name.c_str(), k, o.visible ? 1 : 0, o.roll_true_deg, o.offset_true_px, o.valid ? 1 : 0,
+                   isFalseLine(o) ? 1 : 0, vision::skylineStatusName(r.status), r.roll_deg, r.horizon_offset_px,
+                   r.confidence, r.coverage, r.separation, r.rms_px, r.edge_points, r.inliers, r.samples,
+                   r.sky_mean_grey, r.ground_mean_grey, r.sky_texture, r.ground_texture, r.sky_smooth_fraction,
+                   r.ground_smooth_fraction, r.candidates, run.gated[k].valid ? 1 : 0, isFalseLine(run.gated[k]) ? 1 : 0);
+    }
+  }
+  std::fclose(out);
+}
+
 class SkylineCorpus : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
@@ -83,6 +107,7 @@ protected:
                                       const FrameOutcome& g) { dump(s, f, r, g); })
                   : runCorpus(*corpus_, settings));
     for (const CorpusRow& r : corpusRows(*runs_)) (*rows_)[r.name] = r;
+    if (const char* path = std::getenv("MONOALT_CORPUS_CSV")) writeDiagnostics(path, *runs_);
   }
   static void TearDownTestSuite() {
     delete runs_;
@@ -148,50 +173,51 @@ struct RowBound {
 // build/tests/unit/skyline/test_skyline_corpus). A change of the detector that improves a row
 // tightens its bound here; one that makes a row worse fails.
 const RowBound kBounds[] = {
-    // TODO(issue 13): target no false line, median <= 0.3 degree (raw); target >= 90 % found, no
-    // false line, median <= 0.3 (gated); today 11 / 3 false (the line under the rocks of the
-    // island's shore), median 0.317 / 0.316, gated 212 of 240 right.
-    {"photo sea_island", {kTarget, 11, 0.32, 1.0}, {212, 3, 0.32, 1.0}},
+    // TODO(issue 13): target >= 90 % found (gated), median <= 0.3 degree; today 221 / 207 right,
+    // median 0.32 (the photo's own tilt is known to about 0.1 degree).
+    {"photo sea_island", {221, 0, 0.33, 1.0}, {207, 0, 0.33, 1.0}},
     {"line sea_island", kMet, kMet},
     {"sky only", kBlind, kBlind},
-    // TODO(issue 13): target >= 90 % found, no false line; today 3 / 0 right, 8 / 1 false (the
-    // ridge's chord, 7-10 degrees off level).
-    {"photo mountains_meadow", {3, 8, kFree, kFree}, {0, 1, kFree, kFree}},
+    // TODO(issue 13): target >= 90 % found; today none: the ridge is the only skyline in view and
+    // it is refused as not straight (it was 3 / 0 right, 8 / 1 false before that rule).
+    {"photo mountains_meadow", {0, 0, kFree, kFree}, {0, 0, kFree, kFree}},
     {"line mountains_meadow", kMet, kMet},
-    // TODO(issue 13): target >= 90 % found, no false line; today 73 / 61 right, 167 / 145 false
-    // (a line 2.3 degrees off, under the hills on the right).
-    {"photo plain_storm", {73, 167, kFree, kFree}, {61, 145, kFree, kFree}},
+    // TODO(issue 13): target median <= 0.3 degree, >= 90 % found (gated); today 240 / 193 right,
+    // median 1.26 degree (a straight line 1.3 degrees off the storm's horizon).
+    {"photo plain_storm", {240, 0, 1.3, 1.5}, {193, 0, 1.3, 1.5}},
     {"line plain_storm", kMet, kMet},
     {"photo lake_pier_dusk", kMet, kMet},
     {"line lake_pier_dusk", kMet, kMet},
-    // TODO(issue 13): no false line (the dune crest is not the horizon); today 205 / 128 false.
-    {"photo desert_dunes", {0, 205, kFree, kFree}, {0, 128, kFree, kFree}},
+    // TODO(issue 13): target >= 90 % found; today none (the dune crest is refused as not straight;
+    // the horizon behind it shows only at the left edge).
+    {"photo desert_dunes", {0, 0, kFree, kFree}, {0, 0, kFree, kFree}},
     {"line desert_dunes", kMet, kMet},
-    // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 8 / 4 false (grass stalks).
-    {"photo sea_dune_grass", {0, 8, kFree, kFree}, {0, 4, kFree, kFree}},
+    // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 5 / 0 false (grass stalks).
+    {"photo sea_dune_grass", {0, 5, kFree, kFree}, {0, 0, kFree, kFree}},
     {"line sea_dune_grass", kMet, kMet},
-    // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 143 / 68 false (a cable).
-    {"photo beach_bridge_cables", {0, 143, kFree, kFree}, {0, 68, kFree, kFree}},
-    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 123 / 111 right
-    // of 180, 56 / 44 false (the cables in the sky), p95 65 degrees.
-    {"line beach_bridge_cables", {123, 56, 0.3, kFree}, {111, 44, 0.3, kFree}},
-    // TODO(issue 13): target >= 90 % found; today 31 / 8 of 240 (the rest refused as dark).
-    {"photo earth_limb_orbit", {31, 0, 0.3, 1.0}, {8, 0, 0.3, 1.0}},
+    // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 4 / 0 false (a cable).
+    {"photo beach_bridge_cables", {0, 4, kFree, kFree}, {0, 0, kFree, kFree}},
+    // TODO(issue 13): target no false line, >= 90 % found (gated); today 176 / 164 right of 180,
+    // 1 / 0 false.
+    {"line beach_bridge_cables", {176, 1, 0.3, 1.0}, {164, 0, 0.3, 1.0}},
+    // TODO(issue 13): target >= 90 % found; today none: the limb's curve is refused as not straight
+    // (31 / 8 right before that rule).
+    {"photo earth_limb_orbit", {0, 0, kFree, kFree}, {0, 0, kFree, kFree}},
     {"line earth_limb_orbit", kMet, kMet},
     {"ground aerial_city_tilted_haze", kBlind, kBlind},
     {"line aerial_city_tilted_haze", kMet, kMet},
     {"ground textures", kBlind, kBlind},
-    // TODO(issue 13): target >= 90 % found, no false line, median <= 0.3, p95 <= 1 degree; today
-    // 537 / 505 right of 1200, 391 / 277 false, median 0.99 / 0.34, p95 7.6 / 7.6 degrees.
-    {"TOTAL plain photos", {537, 391, kFree, kFree}, {505, 277, kFree, kFree}},
-    // TODO(issue 13): no false line; today 56 / 44 (all on the bridge cables' sky).
-    {"TOTAL line composites", {kTarget, 56, 0.3, 1.0}, {kTarget, 44, 0.3, 1.0}},
+    // TODO(issue 13): target >= 90 % found, median <= 0.3, p95 <= 1 degree; today 701 / 632 right
+    // of 1200, no false line, median 0.32 / 0.31, p95 1.37 degree.
+    {"TOTAL plain photos", {701, 0, 0.33, 1.4}, {632, 0, 0.32, 1.4}},
+    // TODO(issue 13): no false line (raw); today 1 (on the bridge cables' sky).
+    {"TOTAL line composites", {kTarget, 1, 0.3, 1.0}, kMet},
     {"TOTAL no horizon", kBlind, kBlind},
-    // TODO(issue 13): target >= 90 % found, no false line; today 31 / 8 right of 720, 151 / 72 false.
-    {"TOTAL hard photos", {31, 151, kFree, kFree}, {8, 72, kFree, kFree}},
-    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2131 / 2016 right
-    // of 3540, 598 / 393 false, p95 28 / 9.3 degrees.
-    {"TOTAL all with a horizon", {2131, 598, 0.3, kFree}, {2016, 393, 0.3, kFree}},
+    // TODO(issue 13): target >= 90 % found, no false line; today 0 right of 720, 9 / 0 false.
+    {"TOTAL hard photos", {0, 9, kFree, kFree}, {0, 0, kFree, kFree}},
+    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2317 / 2188 right
+    // of 3540, 10 / 0 false, p95 1.28 / 1.24 degrees.
+    {"TOTAL all with a horizon", {2317, 10, 0.3, 1.3}, {2188, 0, 0.3, 1.3}},
 };
 
 void expectSide(const std::string& what, const CorpusScore& s, const SideBound& b) {
