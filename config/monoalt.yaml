@@ -66,6 +66,9 @@ forward:                       # forward camera (skyline -> roll law, attitude c
                                #   of the ground moves with the ground, a horizon does not
   max_roll_step_deg: 5.0       # largest roll change between consecutive confirmed detections, (0, 90]
   max_offset_step_px: 6.0      # largest horizon offset change between consecutive frames, px, (0, 500]
+  track_roll_tolerance_deg: 1.0   # a confirmed horizon is tracked, carried on by the gyro: a detection
+  track_offset_tolerance_px: 8.0  #   farther than these from the track is refused (off_track), (0, 90], (0, 500]
+  track_lost_frames: 15        # frames without an accepted detection before the track is dropped, [1, 300]
   mount_pitch_deg: 0.0         # nose-up angle of the camera on the airframe, [-45, 45]: the level horizon is
                                #   f tan(this) below the image centre; calibrate on the ground
   gyro: true                   # the visual gyro (rotation between forward fields, any textured view)

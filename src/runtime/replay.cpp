@@ -226,8 +226,7 @@ public:
       ++summary_.skyline_valid;
       all_roll_.push_back(r.roll_deg);
     } else {
-      ++summary_.skyline_invalid[k.unconfirmed ? "not confirmed by the frames before"
-                                               : vision::skylineStatusName(r.status)];
+      ++summary_.skyline_invalid[session::skylineReason(k)];
     }
     tick(frame.utc_s);
     fwd_t_.push_back(frame.utc_s - t0_);

@@ -200,6 +200,21 @@ const std::vector<KeySpec>& registry() {
                  "number (0, 500], 6: largest horizon offset change between consecutive frames (the ground "
                  "moves, the horizon does not)",
                  [](const YAML::Node& n, Settings& s) { s.skyline_gate.max_offset_step_px = toDouble(n, 1e-3, 500.0); }});
+    k.push_back({"forward.track_roll_tolerance_deg",
+                 "number (0, 90], 1: a confirmed horizon is tracked, carried on by the visual gyro; a detection "
+                 "whose roll is farther than this from the track's is refused (off_track)",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.skyline_gate.track_roll_tolerance_deg = toDouble(n, 1e-3, 90.0);
+                 }});
+    k.push_back({"forward.track_offset_tolerance_px",
+                 "number (0, 500], 8: ... or whose horizon offset is farther than this from the track's",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.skyline_gate.track_offset_tolerance_px = toDouble(n, 1e-3, 500.0);
+                 }});
+    k.push_back({"forward.track_lost_frames",
+                 "int [1, 300], 15: frames without an accepted detection before the track is dropped and the "
+                 "horizon is acquired afresh (forward.confirm_frames in a row)",
+                 [](const YAML::Node& n, Settings& s) { s.skyline_gate.track_lost_frames = toInt(n, 1, 300); }});
     k.push_back({"forward.mount_pitch_deg",
                  "number [-45, 45], 0: nose-up angle of the forward camera on the airframe (the level horizon "
                  "is f tan(this) below the image centre); the skyline's pitch for attitude compensation is "

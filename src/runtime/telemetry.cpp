@@ -82,6 +82,7 @@ std::string skylineRow(const session::SkylineSample& s) {
   cell(r, formatValue(valid ? s.result.roll_deg : core::kNaN, 4));
   cell(r, formatValue(valid ? s.result.horizon_offset_px : core::kNaN, 3));
   cell(r, formatValue(s.result.confidence, 3));
+  cell(r, session::skylineReason(s));
   return r;
 }
 

@@ -12,6 +12,13 @@
 
 namespace monoalt::session {
 
+const char* skylineReason(const SkylineSample& s) {
+  if (s.result.valid) return "ok";
+  if (s.unconfirmed) return "unconfirmed";
+  if (s.off_track) return "off_track";
+  return vision::skylineStatusName(s.result.status);
+}
+
 std::optional<vision::AttitudeFix> skylineAttitude(const SkylineSample& s, double forward_focal_length_px,
                                                    double mount_pitch_deg) {
   if (!s.result.valid) return std::nullopt;
@@ -37,6 +44,7 @@ vision::GyroParams gyroParams(const SessionSettings& settings, const vision::Fie
 ForwardPipeline::ForwardPipeline(const SessionSettings& settings)
     : field_{settings.forward.interlaced, settings.forward.field},
       gate_(settings.skyline_gate),
+      focal_length_px_(settings.forward.focal_length_px),
       params_(settings.skyline),
       gyro_on_(settings.attitude.gyro),
       gyro_(gyroParams(settings, field_)) {
@@ -66,17 +74,56 @@ SkylineSample ForwardPipeline::process(const core::Frame& frame) {
   const cv::Mat& input = image.type() == CV_8UC2 ? colour_ : view;
   s.result = vision::detectSkyline(input, params_, workspace_);
   if (gyro_on_) {
-    // The horizon the gyro weights the near ground below: the last confirmed skyline, else level.
+    // The horizon the gyro weights the near ground below: the tracked one, else level.
     vision::GyroHint hint;
-    if (!recent_.empty() && static_cast<int>(recent_.size()) >= gate_.confirm_frames) {
-      hint.horizon_roll_deg = recent_.back().roll_deg;
-      hint.horizon_offset_px = recent_.back().offset_px;
+    if (track_.live) {
+      hint.horizon_roll_deg = track_.roll_deg;
+      hint.horizon_offset_px = track_.offset_px;
     }
     s.gyro = gyro_.update(input, s.field_utc_s, hint);
   }
-  // Persistence: consecutive plausible detections that move like a horizon, not like the ground.
   const vision::SkylineResult& r = s.result;
   const bool plausible = r.valid && std::abs(r.roll_deg) <= gate_.max_abs_roll_deg;
+  bool accepted = false;
+  if (track_.live) {
+    predictTrack(s.gyro);
+    accepted = plausible && std::abs(r.roll_deg - track_.roll_deg) <= track_.roll_tolerance_deg &&
+               std::abs(r.horizon_offset_px - track_.offset_px) <= track_.offset_tolerance_px;
+    s.off_track = plausible && !accepted;
+  } else {
+    accepted = confirmedByPersistence(s, plausible);
+    s.unconfirmed = r.valid && !accepted;
+  }
+  if (accepted) {
+    track_ = Track{true, r.roll_deg, r.horizon_offset_px, 0.0, 0.0, 0};
+  } else if (track_.live && ++track_.misses > gate_.track_lost_frames) {
+    track_ = Track{};
+    recent_.clear();
+  }
+  s.result.valid = accepted;
+  return s;
+}
+
+void ForwardPipeline::predictTrack(const vision::GyroResult& gyro) {
+  if (gyro.roll_pitch_valid) {
+    // The camera turns about its centre: the line turns by the roll change about it, and moves
+    // down by the pitch change (the horizon is f tan(pitch) below the centre).
+    track_.roll_deg += gyro.roll_change_deg;
+    const double pitch_rad = std::atan(track_.offset_px / focal_length_px_) + gyro.pitch_change_deg * core::kDegToRad;
+    track_.offset_px = focal_length_px_ * std::tan(pitch_rad);
+    track_.roll_tolerance_deg = std::max(track_.roll_tolerance_deg, gate_.track_roll_tolerance_deg);
+    track_.offset_tolerance_px = std::max(track_.offset_tolerance_px, gate_.track_offset_tolerance_px);
+  } else {
+    // No rotation measured: the line may have moved as far as the gate lets a horizon move.
+    track_.roll_tolerance_deg = std::max(track_.roll_tolerance_deg, gate_.track_roll_tolerance_deg) +
+                                gate_.max_roll_step_deg;
+    track_.offset_tolerance_px = std::max(track_.offset_tolerance_px, gate_.track_offset_tolerance_px) +
+                                 gate_.max_offset_step_px;
+  }
+}
+
+bool ForwardPipeline::confirmedByPersistence(const SkylineSample& s, bool plausible) {
+  const vision::SkylineResult& r = s.result;
   if (plausible && !recent_.empty()) {
     const Recent& last = recent_.back();
     const double frames = std::max(1.0, (s.field_utc_s - last.utc_s) / core::kNtscFramePeriod_s);
@@ -85,17 +132,13 @@ SkylineSample ForwardPipeline::process(const core::Frame& frame) {
                         std::abs(r.horizon_offset_px - last.offset_px) <= gate_.max_offset_step_px * frames;
     if (!steady) recent_.clear();
   }
-  if (plausible) {
-    recent_.push_back({s.field_utc_s, r.roll_deg, r.horizon_offset_px});
-    if (static_cast<int>(recent_.size()) > gate_.confirm_frames) recent_.erase(recent_.begin());
-  } else {
+  if (!plausible) {
     recent_.clear();
+    return false;
   }
-  if (r.valid && static_cast<int>(recent_.size()) < gate_.confirm_frames) {
-    s.result.valid = false;
-    s.unconfirmed = true;
-  }
-  return s;
+  recent_.push_back({s.field_utc_s, r.roll_deg, r.horizon_offset_px});
+  if (static_cast<int>(recent_.size()) > gate_.confirm_frames) recent_.erase(recent_.begin());
+  return static_cast<int>(recent_.size()) >= gate_.confirm_frames;
 }
 
 }  // namespace monoalt::session

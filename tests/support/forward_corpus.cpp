@@ -119,7 +119,8 @@ sim::ForwardCameraSimulator makeSimulator(const CorpusSequence& s) {
   throw std::logic_error("forward corpus: unknown scene");
 }
 
-FrameOutcome outcome(const CorpusFrame& f, const vision::SkylineResult& r, bool unconfirmed) {
+FrameOutcome outcome(const CorpusFrame& f, const vision::SkylineResult& r, bool unconfirmed = false,
+                     bool off_track = false) {
   FrameOutcome o;
   o.visible = f.horizon_visible;
   o.roll_true_deg = f.roll_true_deg;
@@ -130,6 +131,7 @@ FrameOutcome outcome(const CorpusFrame& f, const vision::SkylineResult& r, bool 
   o.confidence = r.confidence;
   o.status = r.status;
   o.unconfirmed = unconfirmed;
+  o.off_track = off_track;
   o.result = r;
   return o;
 }
@@ -346,8 +348,8 @@ std::vector<SequenceRun> runCorpus(const std::vector<CorpusSequence>& corpus, co
       const auto t2 = Clock::now();
       run.detect_s += std::chrono::duration<double>(t1 - t0).count();
       run.pipeline_s += std::chrono::duration<double>(t2 - t1).count();
-      run.raw.push_back(outcome(f, raw, false));
-      run.gated.push_back(outcome(f, gated.result, gated.unconfirmed));
+      run.raw.push_back(outcome(f, raw));
+      run.gated.push_back(outcome(f, gated.result, gated.unconfirmed, gated.off_track));
       if (on_frame) on_frame(seq, f, run.raw.back(), run.gated.back());
     }
     runs.push_back(std::move(run));

@@ -103,6 +103,7 @@ struct FrameOutcome {
   double roll_deg = 0.0, offset_px = 0.0, confidence = 0.0;
   vision::SkylineStatus status = vision::SkylineStatus::bad_input;
   bool unconfirmed = false;  ///< gated: the detector's line not (yet) confirmed by the gate
+  bool off_track = false;    ///< gated: the detector's line refused, far from the tracked horizon
   vision::SkylineResult result;  ///< the detector's whole result (diagnostics)
 };
 

@@ -35,7 +35,7 @@ inline constexpr const char* kAltitudeHeader =
     "baseline_m,altitude_raw_m,altitude_m,roll_rate_deg_s,pitch_rate_deg_s,yaw_rate_deg_s,height_m,attitude";
 /// SPEC section 8's columns, then which height the pitch law used (vertical or depth).
 inline constexpr const char* kControlHeader = "utc,mode,delta_h_m,pitch_v,roll_v,height_used";
-inline constexpr const char* kSkylineHeader = "frame,utc,valid,roll_deg,horizon_offset_px,confidence";
+inline constexpr const char* kSkylineHeader = "frame,utc,valid,roll_deg,horizon_offset_px,confidence,reason";
 
 std::string altitudeRow(int frame, const altitude::AltitudeSample& s);
 std::string controlRow(const control::ControlOutput& c, const char* height_used);

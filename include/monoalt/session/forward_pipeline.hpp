@@ -22,9 +22,16 @@ struct SkylineSample {
   vision::SkylineResult result;
   /// The detector found a line but the previous frames do not confirm it (result.valid is false).
   bool unconfirmed = false;
+  /// The detector found a line far from where the tracked horizon, carried on by the gyro, is
+  /// (result.valid is false).
+  bool off_track = false;
   /// The visual gyro: the rotation since the previous forward field (invalid when it is off).
   vision::GyroResult gyro;
 };
+
+/// Why a sample's skyline is not valid, one word: ok, unconfirmed, off_track, or the detector's
+/// status (skylineStatusName).
+const char* skylineReason(const SkylineSample& s);
 
 /// The aircraft's roll and pitch from a valid skyline (the forward camera looks along the nose:
 /// the horizon lies f tan(pitch + mount) below its centre, `mount_pitch_deg` being the camera's
@@ -47,8 +54,22 @@ private:
   struct Recent {
     double utc_s, roll_deg, offset_px;
   };
+  /// The confirmed horizon, carried from field to field by the gyro.
+  struct Track {
+    bool live = false;
+    double roll_deg = 0.0, offset_px = 0.0;
+    double roll_tolerance_deg = 0.0, offset_tolerance_px = 0.0;  ///< for the next detection
+    int misses = 0;  ///< fields since the last accepted detection
+  };
+  /// Carries the track to this field; the line the next detection must be near.
+  void predictTrack(const vision::GyroResult& gyro);
+  /// Acquisition without a track: consecutive plausible detections that move like a horizon.
+  bool confirmedByPersistence(const SkylineSample& s, bool plausible);
+
   vision::FieldParams field_;
   SkylineGate gate_;
+  double focal_length_px_;
+  Track track_;
   std::vector<Recent> recent_;  ///< the last plausible detections in a row, oldest first
   vision::SkylineParams params_;
   vision::SkylineWorkspace workspace_;

@@ -31,6 +31,15 @@ struct SkylineGate {
   double max_roll_step_deg = 5.0;    ///< per 1/29.97 s between consecutive detections (150 deg/s)
   double max_offset_step_px = 6.0;   ///< per 1/29.97 s (0.7 degree of pitch at f = 500 px)
   double max_abs_roll_deg = 60.0;    ///< beyond the flight envelope (+-45) is not a horizon
+  /// Once confirmed, the horizon is tracked: each field the visual gyro carries the last accepted
+  /// line on (roll change, pitch change), and a detection farther than these from where the
+  /// track puts it is refused (`off_track`); without the gyro the track stands still and the
+  /// tolerance grows by max_roll_step_deg / max_offset_step_px a frame.
+  double track_roll_tolerance_deg = 1.0;
+  double track_offset_tolerance_px = 8.0;
+  /// Frames without an accepted detection before the track is dropped and the horizon is
+  /// acquired afresh (confirm_frames in a row): 15 = half a second.
+  int track_lost_frames = 15;
 };
 
 /// Attitude compensation of the downward motion (issues 6 and 13; beyond the paper).

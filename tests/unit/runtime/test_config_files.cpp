@@ -106,6 +106,9 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["forward.confirm_frames"] = text(s.skyline_gate.confirm_frames);
   v["forward.max_roll_step_deg"] = text(s.skyline_gate.max_roll_step_deg);
   v["forward.max_offset_step_px"] = text(s.skyline_gate.max_offset_step_px);
+  v["forward.track_roll_tolerance_deg"] = text(s.skyline_gate.track_roll_tolerance_deg);
+  v["forward.track_offset_tolerance_px"] = text(s.skyline_gate.track_offset_tolerance_px);
+  v["forward.track_lost_frames"] = text(s.skyline_gate.track_lost_frames);
   v["forward.mount_pitch_deg"] = text(s.attitude.forward_mount_pitch_deg);
   v["forward.level_time_s"] = text(s.attitude.level_time_s);
   v["gps.speed_source"] = text(s.speed.source);

@@ -85,7 +85,7 @@ TEST(TelemetryHeaders, StartWithTheSpecTextExtrasAfter) {
       "speed_mps,baseline_m,altitude_raw_m,altitude_m";
   EXPECT_EQ(std::string(kAltitudeHeader), spec_altitude + ",roll_rate_deg_s,pitch_rate_deg_s,yaw_rate_deg_s,height_m,attitude");
   EXPECT_EQ(std::string(kControlHeader), "utc,mode,delta_h_m,pitch_v,roll_v,height_used");
-  EXPECT_STREQ(kSkylineHeader, "frame,utc,valid,roll_deg,horizon_offset_px,confidence");
+  EXPECT_STREQ(kSkylineHeader, "frame,utc,valid,roll_deg,horizon_offset_px,confidence,reason");
   EXPECT_EQ(columnCount(kAltitudeHeader), 17u);
   EXPECT_EQ(columnCount(kControlHeader), 6u);
 }

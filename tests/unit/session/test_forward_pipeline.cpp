@@ -47,8 +47,8 @@ TEST(ForwardPipeline, YuyvFramesAreMeasuredInColourLikeBgr) {
   SessionSettings settings;
   settings.skyline_gate.confirm_frames = 1;  // single frames here; persistence is tested below
   settings.finalise();
-  ForwardPipeline pipeline(settings);
   for (const double roll : {-25.0, 0.0, 12.0, 35.0}) {
+    ForwardPipeline pipeline(settings);  // one per view: a jump of the roll is off the track
     sim::AttitudeProfile a;
     a.roll_bias_deg = roll;
     const sim::ForwardCameraSimulator sim(sim::HorizonScene::photo, photo, {}, cam, a);
@@ -94,6 +94,62 @@ TEST(ForwardPipeline, AHorizonCountsOnceItHasPersistedThreeFrames) {
   // f = 500 px, the speed of ground texture, not of a horizon), never counts.
   for (const SkylineSample& s : runLine(66.0, 0.0, 5)) EXPECT_FALSE(s.result.valid);
   for (const SkylineSample& s : runLine(5.0, 34.0, 6)) EXPECT_FALSE(s.result.valid) << s.result.horizon_offset_px;
+}
+
+// Once confirmed, the horizon is tracked (carried on by the gyro): a line that jumps off it is
+// refused and the horizon counts again at once; a track lost for longer than
+// forward.track_lost_frames is acquired afresh (three in a row).
+TEST(ForwardPipeline, ALineOffTheTrackedHorizonIsRefusedAndALostOneReacquired) {
+  const cv::Mat sky = cv::imread(std::string(MONOALT_DATA_DIR) + "/horizon/horizon_sea_island_1.jpg");
+  const cv::Mat ground = cv::imread(std::string(MONOALT_DATA_DIR) + "/textures/aerial_farm_road_nir_1.jpg");
+  ASSERT_FALSE(sky.empty());
+  ASSERT_FALSE(ground.empty());
+  sim::ForwardCameraParams cam;
+  cam.start_utc_s = 0.0;
+  sim::AttitudeProfile level, lower;
+  level.roll_bias_deg = lower.roll_bias_deg = 10.0;
+  lower.pitch_bias_deg = std::atan(40.0 / cam.focal_length_px) * core::kRadToDeg;  // the line 40 px lower
+  const sim::ForwardCameraSimulator view(sim::HorizonScene::line, sky, ground, cam, level);
+  const sim::ForwardCameraSimulator moved(sim::HorizonScene::line, sky, ground, cam, lower);
+  SessionSettings settings;
+  settings.finalise();
+  ForwardPipeline pipeline(settings);
+  const double t = 10.0 * core::kPi / 180.0;
+  std::vector<SkylineSample> out;
+  for (int k = 0; k < 60; ++k) {
+    cv::Mat frame = view.renderFrame(k);
+    if (k >= 10 && k < 14) {
+      // Sky painted over the ground down to a line 40 px below the horizon: the same view,
+      // another boundary (what a field edge under a hazy horizon does to the detector).
+      const cv::Mat other = moved.renderFrame(k);
+      for (int y = 0; y < frame.rows; ++y) {
+        for (int x = 0; x < frame.cols; ++x) {
+          const double d = (x - 319.5) * std::sin(t) + (y - 239.5) * std::cos(t);
+          if (d > -2.0 && d < 39.0) frame.at<cv::Vec3b>(y, x) = other.at<cv::Vec3b>(y - 60 > 0 ? y - 60 : y, x);
+        }
+      }
+    }
+    if (k >= 20 && k < 40) frame.setTo(cv::Scalar::all(128));  // the view lost (fog, a covered lens)
+    out.push_back(pipeline.process({view.frameUtc(k), k, frame}));
+  }
+  for (int k = 2; k < 10; ++k) EXPECT_TRUE(out[k].result.valid) << k;
+  int refused = 0;
+  for (int k = 10; k < 14; ++k) {
+    EXPECT_FALSE(out[k].result.valid) << k << " offset " << out[k].result.horizon_offset_px;
+    refused += out[k].off_track ? 1 : 0;
+  }
+  EXPECT_GE(refused, 3) << "the lower line was found and refused as off the track";
+  for (int k = 14; k < 20; ++k) {
+    EXPECT_TRUE(out[k].result.valid) << k << " " << skylineReason(out[k]);
+    EXPECT_NEAR(out[k].result.roll_deg, 10.0, 0.2) << k;
+  }
+  // 20 fields without a line: the track is dropped after 15; the horizon must persist anew.
+  EXPECT_FALSE(out[40].result.valid);
+  EXPECT_TRUE(out[40].unconfirmed);
+  EXPECT_FALSE(out[41].result.valid);
+  for (int k = 42; k < 60; ++k) EXPECT_TRUE(out[k].result.valid) << k << " " << skylineReason(out[k]);
+  EXPECT_STREQ(skylineReason(out[12]), "off_track");
+  EXPECT_STREQ(skylineReason(out[5]), "ok");
 }
 
 TEST(ForwardPipeline, StampsTheFieldItMeasured) {

@@ -77,17 +77,18 @@ void writeDiagnostics(const char* path, const std::vector<SequenceRun>& runs) {
   std::fprintf(out,
                "sequence,frame,visible,roll_true,offset_true,valid,false_line,status,roll,offset,confidence,"
                "coverage,separation,rms,edge_points,inliers,samples,sky_grey,ground_grey,sky_texture,"
-               "ground_texture,sky_smooth,ground_smooth,candidates,gated_valid,gated_false\n");
+               "ground_texture,sky_smooth,ground_smooth,candidates,gated_valid,gated_false,off_track\n");
   for (const SequenceRun& run : runs) {
     for (std::size_t k = 0; k < run.raw.size(); ++k) {
       const FrameOutcome& o = run.raw[k];
       const vision::SkylineResult& r = o.result;
-      std::fprintf(out, "%s,%zu,%d,%.3f,%.2f,%d,%d,%s,%.3f,%.2f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d\n",
+      std::fprintf(out, "%s,%zu,%d,%.3f,%.2f,%d,%d,%s,%.3f,%.2f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d,%d\n",
                    run.sequence->name.c_str(), k, o.visible ? 1 : 0, o.roll_true_deg, o.offset_true_px, o.valid ? 1 : 0,
                    isFalseLine(o) ? 1 : 0, vision::skylineStatusName(r.status), r.roll_deg, r.horizon_offset_px,
                    r.confidence, r.coverage, r.separation, r.rms_px, r.edge_points, r.inliers, r.samples,
                    r.sky_mean_grey, r.ground_mean_grey, r.sky_texture, r.ground_texture, r.sky_smooth_fraction,
-                   r.ground_smooth_fraction, r.candidates, run.gated[k].valid ? 1 : 0, isFalseLine(run.gated[k]) ? 1 : 0);
+                   r.ground_smooth_fraction, r.candidates, run.gated[k].valid ? 1 : 0, isFalseLine(run.gated[k]) ? 1 : 0,
+                   run.gated[k].off_track ? 1 : 0);
     }
   }
   std::fclose(out);
@@ -173,18 +174,20 @@ struct RowBound {
 // build/tests/unit/skyline/test_skyline_corpus). A change of the detector that improves a row
 // tightens its bound here; one that makes a row worse fails.
 const RowBound kBounds[] = {
-    // TODO(issue 13): target >= 90 % found (gated), median <= 0.3 degree; today 221 / 207 right,
+    // TODO(issue 13): target >= 90 % found (gated), median <= 0.3 degree; today 221 / 211 right,
     // median 0.32 (the photo's own tilt is known to about 0.1 degree).
-    {"photo sea_island", {221, 0, 0.33, 1.0}, {207, 0, 0.33, 1.0}},
+    {"photo sea_island", {221, 0, 0.33, 1.0}, {211, 0, 0.33, 1.0}},
     {"line sea_island", kMet, kMet},
     {"sky only", kBlind, kBlind},
     // TODO(issue 13): target >= 90 % found; today none: the ridge is the only skyline in view and
     // it is refused as not straight (it was 3 / 0 right, 8 / 1 false before that rule).
     {"photo mountains_meadow", {0, 0, kFree, kFree}, {0, 0, kFree, kFree}},
     {"line mountains_meadow", kMet, kMet},
-    // TODO(issue 13): target median <= 0.3 degree, >= 90 % found (gated); today 240 / 193 right,
-    // median 1.26 degree (a straight line 1.3 degrees off the storm's horizon).
-    {"photo plain_storm", {240, 0, 1.3, 1.5}, {193, 0, 1.3, 1.5}},
+    // TODO(issue 13): target median <= 0.3 degree, >= 90 % found (gated); today 240 / 160 right,
+    // median 1.26 / 1.20 degree. The detector alternates between the horizon and a parallel field
+    // edge 55 px below it (both within 2 degrees of roll, so "right" here, the photo's offset being
+    // unknown); the track keeps the horizon and refuses the jumps (off_track).
+    {"photo plain_storm", {240, 0, 1.3, 1.5}, {160, 0, 1.3, 1.5}},
     {"line plain_storm", kMet, kMet},
     {"photo lake_pier_dusk", kMet, kMet},
     {"line lake_pier_dusk", kMet, kMet},
@@ -197,9 +200,8 @@ const RowBound kBounds[] = {
     {"line sea_dune_grass", kMet, kMet},
     // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 4 / 0 false (a cable).
     {"photo beach_bridge_cables", {0, 4, kFree, kFree}, {0, 0, kFree, kFree}},
-    // TODO(issue 13): target no false line, >= 90 % found (gated); today 176 / 164 right of 180,
-    // 1 / 0 false.
-    {"line beach_bridge_cables", {176, 1, 0.3, 1.0}, {164, 0, 0.3, 1.0}},
+    // TODO(issue 13): target no false line (raw); today 176 / 165 right of 180, 1 / 0 false.
+    {"line beach_bridge_cables", {176, 1, 0.3, 1.0}, kMet},
     // TODO(issue 13): target >= 90 % found; today none: the limb's curve is refused as not straight
     // (31 / 8 right before that rule).
     {"photo earth_limb_orbit", {0, 0, kFree, kFree}, {0, 0, kFree, kFree}},
@@ -207,17 +209,17 @@ const RowBound kBounds[] = {
     {"ground aerial_city_tilted_haze", kBlind, kBlind},
     {"line aerial_city_tilted_haze", kMet, kMet},
     {"ground textures", kBlind, kBlind},
-    // TODO(issue 13): target >= 90 % found, median <= 0.3, p95 <= 1 degree; today 701 / 632 right
-    // of 1200, no false line, median 0.32 / 0.31, p95 1.37 degree.
-    {"TOTAL plain photos", {701, 0, 0.33, 1.4}, {632, 0, 0.32, 1.4}},
+    // TODO(issue 13): target >= 90 % found, median <= 0.3, p95 <= 1 degree; today 701 / 603 right
+    // of 1200, no false line, median 0.32 / 0.29, p95 1.37 / 1.36 degree.
+    {"TOTAL plain photos", {701, 0, 0.33, 1.4}, {603, 0, 0.3, 1.4}},
     // TODO(issue 13): no false line (raw); today 1 (on the bridge cables' sky).
     {"TOTAL line composites", {kTarget, 1, 0.3, 1.0}, kMet},
     {"TOTAL no horizon", kBlind, kBlind},
     // TODO(issue 13): target >= 90 % found, no false line; today 0 right of 720, 9 / 0 false.
     {"TOTAL hard photos", {0, 9, kFree, kFree}, {0, 0, kFree, kFree}},
-    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2317 / 2188 right
-    // of 3540, 10 / 0 false, p95 1.28 / 1.24 degrees.
-    {"TOTAL all with a horizon", {2317, 10, 0.3, 1.3}, {2188, 0, 0.3, 1.3}},
+    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2317 / 2165 right
+    // of 3540, 10 / 0 false, p95 1.28 / 1.16 degrees.
+    {"TOTAL all with a horizon", {2317, 10, 0.3, 1.3}, {2165, 0, 0.3, 1.2}},
 };
 
 void expectSide(const std::string& what, const CorpusScore& s, const SideBound& b) {
@@ -262,7 +264,7 @@ TEST_F(SkylineCorpus, NoValidLineWhereNoHorizonIsVisible) {
 }
 
 // The two runs see the same field: the pipeline's line is the detector's, and the gate only ever
-// withholds one (after a jump or for the first frames), never makes one.
+// withholds one (for the first frames, after a jump, or off the tracked horizon), never makes one.
 TEST_F(SkylineCorpus, TheGateOnlyWithholdsTheDetectorsLines) {
   for (const SequenceRun& run : *runs_) {
     ASSERT_EQ(run.raw.size(), run.gated.size());
@@ -270,7 +272,7 @@ TEST_F(SkylineCorpus, TheGateOnlyWithholdsTheDetectorsLines) {
     for (std::size_t k = 0; k < run.raw.size(); ++k) {
       const FrameOutcome& r = run.raw[k];
       const FrameOutcome& g = run.gated[k];
-      EXPECT_EQ(r.valid, g.valid || g.unconfirmed) << run.sequence->name << " frame " << k;
+      EXPECT_EQ(r.valid, g.valid || g.unconfirmed || g.off_track) << run.sequence->name << " frame " << k;
       EXPECT_EQ(r.roll_deg, g.roll_deg) << run.sequence->name << " frame " << k;
       EXPECT_EQ(r.offset_px, g.offset_px) << run.sequence->name << " frame " << k;
       withheld += g.unconfirmed;
