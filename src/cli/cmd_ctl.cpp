@@ -2,7 +2,10 @@
 #include <iostream>
 #include <memory>
 
+#include <spdlog/spdlog.h>
+
 #include "cli/commands.hpp"
+#include "cli/console_log.hpp"
 #include "monoalt/runtime/control_socket.hpp"
 #include "monoalt/runtime/settings.hpp"
 
@@ -19,12 +22,12 @@ int runCtl(const CtlArgs& a) {
   try {
     reply = runtime::controlRequest(path, a.request);
   } catch (const std::exception& e) {
-    std::cerr << "monoalt ctl: " << e.what() << "\n";
-    return 2;
+    spdlog::error("ctl: {}", e.what());
+    return kExitFailure;
   }
   std::cout << reply;
-  if (reply.rfind("REFUSED", 0) == 0 || reply.rfind("ERROR", 0) == 0) return 1;
-  return 0;
+  if (reply.rfind("REFUSED", 0) == 0 || reply.rfind("ERROR", 0) == 0) return kExitFailure;
+  return kExitOk;
 }
 
 }  // namespace
@@ -35,6 +38,8 @@ void addCtl(CLI::App& app, Commands& commands) {
   sub->add_option("REQUEST", args->request, "auto, manual or status")->required()
       ->check(CLI::IsMember({"auto", "manual", "status"}));
   sub->add_option("--socket", args->socket, "Control socket (default: control.socket, $XDG_RUNTIME_DIR/monoalt.sock)");
+  sub->footer(std::string(kExitCodesHelp) +
+              "\nA request the daemon refuses (REFUSED), or no daemon answering, exits 1.");
   sub->callback([args, &commands] { commands.run = [args] { return runCtl(*args); }; });
 }
 

@@ -1,5 +1,4 @@
 // `monoalt replay FLIGHT_DIR --out OUT_DIR`: deterministic re-run of a recorded flight.
-#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -7,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli/commands.hpp"
+#include "cli/console_log.hpp"
 #include "monoalt/runtime/replay.hpp"
 #include "monoalt/runtime/settings.hpp"
 
@@ -32,7 +32,7 @@ int runReplayCommand(const ReplayArgs& a) {
     settings = loader.load();
   } catch (const runtime::ConfigError& e) {
     spdlog::error("{}", e.what());
-    return 2;
+    return kExitUsage;
   }
   for (const auto& w : loader.warnings()) spdlog::warn("{}", w);
   runtime::ReplayOptions options;
@@ -43,16 +43,18 @@ int runReplayCommand(const ReplayArgs& a) {
   options.overlay = a.overlay;
   if (!a.quiet) {
     options.progress = [](std::size_t done, std::size_t total) {
-      std::fprintf(stderr, "replay: frame %zu/%zu\n", done, total);
+      spdlog::info("replay: frame {}/{}", done, total);
     };
   }
   const runtime::ReplaySummary summary = runtime::runReplay(settings, options);
-  std::cout << runtime::formatSummary(summary);
+  // The summary is the result (stdout); what went wrong on the way is on stderr.
+  std::cout << runtime::formatSummary(summary) << std::flush;
+  for (const auto& w : summary.warnings) spdlog::warn("{}", w);
   if (!summary.error.empty()) {
     spdlog::error("{}", summary.error);
-    return 1;
+    return kExitFailure;
   }
-  return 0;
+  return kExitOk;
 }
 
 }  // namespace
@@ -69,7 +71,8 @@ void addReplay(CLI::App& app, Commands& commands) {
       ->check(CLI::IsMember({"auto", "manual"}));
   sub->add_flag("--no-plot", args->no_plot, "Skip the PNG plot");
   sub->add_flag("--overlay", args->overlay, "Write overlay.mkv: both cameras with block vectors and skyline drawn");
-  sub->add_flag("--quiet", args->quiet, "No progress lines");
+  sub->add_flag("--quiet", args->quiet, "No progress lines (warnings and errors are still shown)");
+  sub->footer(kExitCodesHelp);
   sub->callback([args, &commands] { commands.run = [args] { return runReplayCommand(*args); }; });
 }
 

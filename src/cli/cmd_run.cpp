@@ -5,11 +5,10 @@
 #include <memory>
 #include <sstream>
 
-#include <spdlog/sinks/rotating_file_sink.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "cli/commands.hpp"
+#include "cli/console_log.hpp"
 #include "monoalt/runtime/daemon.hpp"
 #include "monoalt/runtime/settings.hpp"
 #include "monoalt/ui/operator_view.hpp"
@@ -23,18 +22,6 @@ struct RunArgs {
   std::vector<std::string> sets;
   bool headless = false;
 };
-
-/// Console and (optionally) a rotating file, 10 MB x 5: a day's flying fits, a full disk does not happen.
-void setUpLogging(const std::string& file) {
-  std::vector<spdlog::sink_ptr> sinks{std::make_shared<spdlog::sinks::stderr_color_sink_mt>()};
-  if (!file.empty()) {
-    sinks.push_back(std::make_shared<spdlog::sinks::rotating_file_sink_mt>(file, 10 * 1024 * 1024, 5));
-  }
-  auto logger = std::make_shared<spdlog::logger>("monoalt", sinks.begin(), sinks.end());
-  logger->flush_on(spdlog::level::info);
-  spdlog::set_default_logger(logger);
-  spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%^%l%$] %v");
-}
 
 std::string cameraYaml(const char* name, const runtime::CameraSettings& c) {
   std::ostringstream o;
@@ -111,9 +98,9 @@ int runDaemon(const RunArgs& a) {
     settings = loader.load();
   } catch (const runtime::ConfigError& e) {
     spdlog::error("{}", e.what());
-    return 2;
+    return kExitUsage;
   }
-  setUpLogging(a.log_file.empty() ? settings.live.log_file : a.log_file);
+  useDaemonLog(a.log_file.empty() ? settings.live.log_file : a.log_file);
   for (const auto& w : loader.warnings()) spdlog::warn("{}", w);
 
   // SIGINT/SIGTERM are taken by this thread alone (sigtimedwait below); every other thread
@@ -135,12 +122,16 @@ int runDaemon(const RunArgs& a) {
   runtime::Daemon daemon(options);
   try {
     daemon.start();
+  } catch (const runtime::ConfigError& e) {  // e.g. a calibration table that cannot be read
+    spdlog::error("{}", e.what());
+    daemon.stop();
+    return kExitUsage;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     daemon.stop();
-    return 1;
+    return kExitFailure;
   }
-  spdlog::info("monoalt run: MANUAL; switch with 'monoalt ctl auto'{}", a.headless ? "" : " or key 'a' in the view");
+  spdlog::info("started in MANUAL; switch with 'monoalt ctl auto'{}", a.headless ? "" : " or key 'a' in the view");
   std::unique_ptr<ui::OperatorWindow> window;
   if (!a.headless) window = std::make_unique<ui::OperatorWindow>("monoalt operator view");
   int exit_code = 0;
@@ -154,7 +145,7 @@ int runDaemon(const RunArgs& a) {
     const std::string fatal = daemon.fatalError();
     if (!fatal.empty()) {
       spdlog::critical("fatal: {}; stopping", fatal);
-      exit_code = 1;
+      exit_code = kExitFailure;
       break;
     }
     if (window) {
@@ -182,6 +173,7 @@ void addRun(CLI::App& app, Commands& commands) {
   sub->add_option("--socket", args->socket, "Control socket (overrides control.socket)");
   sub->add_option("--log-file", args->log_file, "Rotating log file (overrides log.file)");
   sub->add_flag("--headless", args->headless, "No operator window (machines without a display)");
+  sub->footer(kExitCodesHelp);
   sub->callback([args, &commands] { commands.run = [args] { return runDaemon(*args); }; });
 }
 

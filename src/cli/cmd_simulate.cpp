@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli/commands.hpp"
+#include "cli/console_log.hpp"
 #include "monoalt/runtime/bundle_writer.hpp"
 #include "monoalt/sim/flight.hpp"
 #include "monoalt/ui/cv_gui.hpp"
@@ -56,7 +57,7 @@ int runSimulate(SimulateArgs& a) {
                                    : runtime::VideoCodec::ffv1;
   if (!a.quiet) {
     opt.progress = [](int done, int total) {
-      if (done % 30 == 0 || done == total) std::fprintf(stderr, "\rsimulate: frame %d/%d", done, total);
+      if (done % 30 == 0 || done == total) std::fprintf(stderr, "\rmonoalt: simulate: frame %d/%d", done, total);
       if (done == total) std::fputc('\n', stderr);
     };
   }
@@ -143,7 +144,8 @@ void addSimulate(CLI::App& app, Commands& commands) {
       ->capture_default_str()->check(CLI::Range(0.0, 30.0));
   sub->add_option("--yaw-period", args->yaw_period_s, "Yaw motion period, s")->capture_default_str()
       ->check(CLI::Range(0.1, 3600.0));
-  sub->add_flag("--quiet", args->quiet, "No progress output");
+  sub->add_flag("--quiet", args->quiet, "No progress output (warnings and errors are still shown)");
+  sub->footer(kExitCodesHelp);
   sub->callback([args, &commands] { commands.run = [args] { return runSimulate(*args); }; });
 }
 

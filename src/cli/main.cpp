@@ -4,28 +4,44 @@
 #include <spdlog/spdlog.h>
 
 #include "cli/commands.hpp"
+#include "cli/console_log.hpp"
+#include "monoalt/runtime/settings.hpp"
 
 int main(int argc, char** argv) {
+  using namespace monoalt::cli;
+  useConsoleLog();
   // The pipeline is one thread per stream by design; OpenCV's own worker pool would only add
   // scheduling noise (and latency) to each stage.
   cv::setNumThreads(1);
   CLI::App app{"monoalt: vision-based terrain hold for small fixed-wing UAVs (ground-station daemon)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "monoalt 0.1.0");
-  monoalt::cli::Commands commands;
-  monoalt::cli::addSimulate(app, commands);
-  monoalt::cli::addReplay(app, commands);
-  monoalt::cli::addRun(app, commands);
-  monoalt::cli::addCtl(app, commands);
+  app.footer(kExitCodesHelp);
+  Commands commands;
+  addSimulate(app, commands);
+  addReplay(app, commands);
+  addRun(app, commands);
+  addCtl(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version: on stdout, exit 0
+    std::string help = "monoalt";
+    for (const CLI::App* sub : app.get_subcommands()) help += " " + sub->get_name();
+    if (help == "monoalt" && argc > 1 && argv[1][0] != '-') {
+      spdlog::error("unknown command '{}' (simulate, replay, run, ctl; see 'monoalt --help')", argv[1]);
+    } else {
+      spdlog::error("{} (see '{} --help')", oneLine(e.what()), help);
+    }
+    return kExitUsage;
   }
   try {
     return commands.run();
+  } catch (const monoalt::runtime::ConfigError& e) {  // found after the start, e.g. a calibration table
+    spdlog::error("{}", oneLine(e.what()));
+    return kExitUsage;
   } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
+    spdlog::error("{}", oneLine(e.what()));
+    return kExitFailure;
   }
 }

@@ -476,8 +476,6 @@ std::string formatSummary(const ReplaySummary& s) {
   } else {
     o << "forward camera    none in this bundle: roll held neutral\n";
   }
-  for (const auto& w : s.warnings) o << "warning: " << w << "\n";
-  if (!s.error.empty()) o << "error: " << s.error << "\n";
   return o.str();
 }
 

@@ -405,12 +405,16 @@ void SettingsLoader::addYaml(const std::string& text, const std::string& source)
 
 void SettingsLoader::addFile(const std::string& path) { addYaml(readConfigText(path, "config file"), path); }
 
+namespace {
+constexpr const char* kSetSource = "--set";
+}  // namespace
+
 void SettingsLoader::addOverride(const std::string& assignment) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {
     throw ConfigError("--set " + assignment + ": expected KEY=VALUE, e.g. down.focal_length_px=812");
   }
-  entries_.push_back({assignment.substr(0, eq), assignment.substr(eq + 1), "--set"});
+  entries_.push_back({assignment.substr(0, eq), assignment.substr(eq + 1), kSetSource});
 }
 
 Settings SettingsLoader::load() const {
@@ -429,6 +433,9 @@ Settings SettingsLoader::load() const {
         }
         if (dot == 0) break;
       }
+      // A file may carry keys of another version (a warning); a key typed on the command line is
+      // meant to act, so a misspelt one is an error rather than a run without it.
+      if (e.source == kSetSource) throw ConfigError(e.source + ": unknown key '" + e.key + "'");
       warnings_.push_back(e.source + ": unknown key '" + e.key + "' ignored");
       continue;
     }

@@ -75,7 +75,8 @@ struct ReplaySummary {
 /// frame before it has been written.
 ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options);
 
-/// The human summary printed on stdout.
+/// The human summary printed on stdout (the results; the warnings and the error are the caller's
+/// to report on stderr).
 std::string formatSummary(const ReplaySummary& s);
 
 }  // namespace monoalt::runtime

@@ -68,7 +68,8 @@ public:
   /// Adds one "key.path=value" override (value parsed as YAML). Throws ConfigError if malformed.
   void addOverride(const std::string& assignment);
 
-  /// Validates every key and returns the settings. Unknown keys become warnings.
+  /// Validates every key and returns the settings. Unknown keys in files become warnings; an
+  /// unknown key of an override (--set) throws ConfigError naming it.
   [[nodiscard]] Settings load() const;
   [[nodiscard]] const std::vector<std::string>& warnings() const { return warnings_; }
 

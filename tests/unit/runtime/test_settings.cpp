@@ -694,13 +694,19 @@ TEST(SettingsUnknown, UnknownKeyIsAWarningNamingKeyAndSource) {
   EXPECT_TRUE(contains(w, "/b/flight.yaml")) << w;
 }
 
-TEST(SettingsUnknown, UnknownSetKeyIsAWarningNamingSet) {
+// A key typed on the command line is meant to act: misspelt, it is an error, not a silent default.
+TEST(SettingsUnknown, UnknownSetKeyIsAnErrorNamingSetAndKey) {
   SettingsLoader l;
   l.addOverride("down.zoom=2");
-  ASSERT_NO_THROW((void)l.load());
-  ASSERT_EQ(l.warnings().size(), 1u);
-  EXPECT_TRUE(contains(l.warnings()[0], "down.zoom")) << l.warnings()[0];
-  EXPECT_TRUE(contains(l.warnings()[0], "--set")) << l.warnings()[0];
+  try {
+    (void)l.load();
+    FAIL() << "no error for an unknown --set key";
+  } catch (const ConfigError& e) {
+    const std::string msg = e.what();
+    expectOneLine(msg);
+    EXPECT_TRUE(contains(msg, "'down.zoom'")) << msg;
+    EXPECT_TRUE(contains(msg, "--set")) << msg;
+  }
 }
 
 TEST(SettingsUnknown, UnknownTopLevelSectionWarnsPerKey) {
