@@ -11,6 +11,7 @@
 #include "cli/console_log.hpp"
 #include "monoalt/runtime/daemon.hpp"
 #include "monoalt/runtime/settings.hpp"
+#include "monoalt/ui/display.hpp"
 #include "monoalt/ui/operator_view.hpp"
 #include "monoalt/ui/overlay.hpp"
 
@@ -114,11 +115,31 @@ int runDaemon(const RunArgs& a) {
   // A peer that went away (gpsd, a ctl client) is an error return, not the end of the daemon.
   std::signal(SIGPIPE, SIG_IGN);
 
+  // The operator window is opened before the D/A is (so a failure to open it never happens with
+  // the outputs live) and only where a display can show it: Qt aborts the process on one it
+  // cannot use. Without one, the daemon runs headless, as the operator can still drive it by ctl.
+  // After the signal mask: Qt's own threads must not take SIGINT either.
+  std::unique_ptr<ui::OperatorWindow> window;
+  bool headless = a.headless;
+  if (!headless) {
+    const std::string problem = ui::displayProblem();
+    if (problem.empty()) {
+      try {
+        window = std::make_unique<ui::OperatorWindow>("monoalt operator view");
+      } catch (const std::exception& e) {
+        spdlog::warn("no operator view: {}; running headless (as --headless)", e.what());
+      }
+    } else {
+      spdlog::warn("no operator view: {}; running headless (as --headless)", problem);
+    }
+    headless = window == nullptr;
+  }
+
   runtime::DaemonOptions options;
   options.settings = settings;
   options.record_dir = a.record;
   options.flight_yaml_text = cameraYaml("down", settings.down) + cameraYaml("forward", settings.forward);
-  options.keep_view_frames = !a.headless;
+  options.keep_view_frames = !headless;
   runtime::Daemon daemon(options);
   try {
     daemon.start();
@@ -131,9 +152,7 @@ int runDaemon(const RunArgs& a) {
     daemon.stop();
     return kExitFailure;
   }
-  spdlog::info("started in MANUAL; switch with 'monoalt ctl auto'{}", a.headless ? "" : " or key 'a' in the view");
-  std::unique_ptr<ui::OperatorWindow> window;
-  if (!a.headless) window = std::make_unique<ui::OperatorWindow>("monoalt operator view");
+  spdlog::info("started in MANUAL; switch with 'monoalt ctl auto'{}", headless ? "" : " or key 'a' in the view");
   int exit_code = 0;
   for (;;) {
     const timespec wait{0, window ? 1'000'000 : 100'000'000};
@@ -172,7 +191,8 @@ void addRun(CLI::App& app, Commands& commands) {
   sub->add_option("--set", args->sets, "KEY=VALUE override, e.g. --set dac.kind=csv")->take_all()->allow_extra_args(false);
   sub->add_option("--socket", args->socket, "Control socket (overrides control.socket)");
   sub->add_option("--log-file", args->log_file, "Rotating log file (overrides log.file)");
-  sub->add_flag("--headless", args->headless, "No operator window (machines without a display)");
+  sub->add_flag("--headless", args->headless,
+                "No operator window (without it, a machine with no usable display runs headless with a warning)");
   sub->footer(kExitCodesHelp);
   sub->callback([args, &commands] { commands.run = [args] { return runDaemon(*args); }; });
 }

@@ -18,6 +18,7 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -379,6 +380,102 @@ TEST(Daemon, WithoutDevicesItRunsRaisesAlarmsNamingThemAndRefusesAuto) {
   const std::string text = readFile(log);
   EXPECT_NE(text.find("ALARM dac: /dev/comedi99: no such comedi device"), std::string::npos) << text;
   EXPECT_NE(text.find("AUTO refused (monoalt ctl): no D/A outputs"), std::string::npos) << text;
+}
+
+/// An "X server" on 127.0.0.1:6000+N that takes each connection and hangs up at once, as a server
+/// that refuses the client does: DISPLAY=127.0.0.1:N then connects but no window can open.
+class HangUpXServer {
+public:
+  HangUpXServer() {
+    for (int n = 50; n < 400 && display_ < 0; ++n) {
+      fd_ = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+      sockaddr_in a{};
+      a.sin_family = AF_INET;
+      a.sin_port = htons(static_cast<std::uint16_t>(6000 + n));
+      a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+      if (bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 && listen(fd_, 8) == 0) {
+        display_ = n;
+      } else {
+        close(fd_);
+      }
+    }
+    if (display_ < 0) return;
+    thread_ = std::jthread([this](std::stop_token stop) {
+      while (!stop.stop_requested()) {
+        pollfd p{fd_, POLLIN, 0};
+        if (poll(&p, 1, 50) > 0) close(accept(fd_, nullptr, nullptr));
+      }
+    });
+  }
+  ~HangUpXServer() {
+    thread_ = {};
+    if (display_ >= 0) close(fd_);
+  }
+  HangUpXServer(const HangUpXServer&) = delete;
+  HangUpXServer& operator=(const HangUpXServer&) = delete;
+  [[nodiscard]] int display() const { return display_; }
+
+private:
+  int fd_ = -1, display_ = -1;
+  std::jthread thread_;
+};
+
+// Without --headless on a machine whose display cannot show the view (none named, none where it
+// points, or one that refuses the client), the daemon warns once, before the D/A opens, and runs
+// headless on its file-backed capture; Qt never gets to abort it (exit 134).
+TEST(Daemon, WithoutAUsableDisplayItRunsHeadlessWithOneWarning) {
+  const std::string flight = flightBundle();
+  int absent = 99;
+  while (std::filesystem::exists("/tmp/.X11-unix/X" + std::to_string(absent))) ++absent;
+  HangUpXServer refusing;
+  ASSERT_GE(refusing.display(), 0) << "no free port for the fake X server";
+  struct Case {
+    std::string name;
+    std::vector<std::string> env;  ///< `env` arguments before the daemon's command line
+    std::string reason;            ///< in the warning
+  };
+  const std::vector<Case> cases = {
+      {"unset", {"-u", "DISPLAY", "-u", "WAYLAND_DISPLAY"}, "DISPLAY and WAYLAND_DISPLAY are not set"},
+      {"nowhere", {"-u", "WAYLAND_DISPLAY", "DISPLAY=:" + std::to_string(absent)}, "no X server"},
+      {"refused", {"-u", "WAYLAND_DISPLAY", "DISPLAY=127.0.0.1:" + std::to_string(refusing.display())},
+       "cannot open a window"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const std::string dir = scratchDir("daemon_no_display_" + c.name);
+    const std::string socket = dir + "/ctl.sock", log = dir + "/run.log", dac = dir + "/dac.csv";
+    std::vector<std::string> argv{"env", "-u", "QT_QPA_PLATFORM"};
+    argv.insert(argv.end(), c.env.begin(), c.env.end());
+    for (const std::string& a : {monoaltBinary(), std::string("run"), std::string("--from-bundle"), flight,
+                                 std::string("--socket"), socket, std::string("--set"), std::string("dac.kind=csv"),
+                                 std::string("--set"), "dac.csv_path=" + dac, std::string("--set"),
+                                 std::string("gps.host=127.0.0.1"), std::string("--set"),
+                                 "gps.port=" + std::to_string(freeLoopbackPort())}) {
+      argv.push_back(a);
+    }
+    ChildProcess daemon(argv, log);
+    const std::string status =
+        waitStatus(socket, 15.0, [](const std::string& s) { return s.find("down: up") != std::string::npos; });
+    EXPECT_NE(status.find("down: up"), std::string::npos) << status << readFile(log);
+    EXPECT_EQ(ctl(socket, "manual").output, "OK MANUAL\n");
+    daemon.signal(SIGTERM);
+    const int code = daemon.wait(15.0);
+    EXPECT_EQ(code, 0) << "134 is SIGABRT (Qt)\n" << readFile(log);
+    const std::string text = readFile(log);
+    std::size_t warnings = 0;
+    for (const std::string& line : splitLines(text)) {
+      if (line.find("monoalt: warning: no operator view") == std::string::npos) continue;
+      ++warnings;
+      EXPECT_NE(line.find(c.reason), std::string::npos) << line;
+      EXPECT_NE(line.find("running headless"), std::string::npos) << line;
+    }
+    EXPECT_EQ(warnings, 1U) << text;
+    // Decided before the D/A opened (its first write follows the control socket's creation).
+    EXPECT_LT(text.find("no operator view"), text.find("control socket")) << text;
+    EXPECT_NE(text.find("down: "), std::string::npos) << text;
+    const auto rows = readDac(dac);
+    EXPECT_GT(rows.size(), 10U);
+  }
 }
 
 TEST(Daemon, RefusesAutoWithoutGpsFix) {
