@@ -481,15 +481,12 @@ struct Daemon::Impl final : session::SessionListener {
     }
   }
 
-  std::string handleCtl(const std::string& request) {
-    if (request == "status") return formatStatus(status());
-    if (request == "auto" || request == "manual") {
-      const control::ModeChange c =
-          requestMode(request == "auto" ? control::Mode::automatic : control::Mode::manual, "monoalt ctl");
-      return c.accepted ? std::string("OK ") + (request == "auto" ? "AUTO" : "MANUAL") + "\n"
-                        : "REFUSED: " + c.reason + "\n";
-    }
-    return "ERROR: unknown request '" + request + "' (auto, manual, status)\n";
+  std::string handleCtl(ControlCommand request) {
+    if (request == ControlCommand::status) return formatStatus(status());
+    const bool automatic = request == ControlCommand::automatic;
+    const control::ModeChange c =
+        requestMode(automatic ? control::Mode::automatic : control::Mode::manual, "monoalt ctl");
+    return c.accepted ? std::string("OK ") + (automatic ? "AUTO" : "MANUAL") + "\n" : "REFUSED: " + c.reason + "\n";
   }
 
   DaemonStatus status() {
@@ -575,7 +572,7 @@ void Daemon::start() {
     m.recorder = std::make_unique<Recorder>(m.options.record_dir, m.options.flight_yaml_text, m.settings().live.record_codec);
   }
   m.ctl = std::make_unique<ControlSocketServer>(expandSocketPath(m.settings().live.socket),
-                                                [this](const std::string& r) { return impl_->handleCtl(r); });
+                                                [this](ControlCommand r) { return impl_->handleCtl(r); });
   spdlog::info("control socket {}", expandSocketPath(m.settings().live.socket));
   m.openDac();
   const std::stop_token stop = m.stopper.get_token();

@@ -20,6 +20,8 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include "monoalt/control/laws.hpp"
@@ -375,6 +377,23 @@ TEST(Daemon, WithoutDevicesItRunsRaisesAlarmsNamingThemAndRefusesAuto) {
   EXPECT_EQ(go.exit_code, 1);
   EXPECT_EQ(go.output.rfind("REFUSED: no D/A outputs (/dev/comedi99: ", 0), 0U) << go.output;
   EXPECT_EQ(ctl(socket, "manual").output, "OK MANUAL\n");
+  // The daemon's socket: mode 0660, and ten clients that connect and say nothing delay no one
+  // (test_control_socket times it to the millisecond; here the whole ctl process, start to exit).
+  struct stat st {};
+  ASSERT_EQ(stat(socket.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0660U);
+  std::vector<int> idle;
+  for (int i = 0; i < 10; ++i) {
+    idle.push_back(::socket(AF_UNIX, SOCK_STREAM, 0));
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::snprintf(a.sun_path, sizeof a.sun_path, "%s", socket.c_str());
+    EXPECT_EQ(connect(idle.back(), reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(ctl(socket, "manual").output, "OK MANUAL\n");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  for (const int fd : idle) close(fd);
   daemon.signal(SIGTERM);
   EXPECT_EQ(daemon.wait(10.0), 0) << readFile(log);
   const std::string text = readFile(log);

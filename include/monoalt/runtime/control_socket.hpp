@@ -1,21 +1,35 @@
 // The `monoalt ctl` link: a Unix-domain socket, one request line ("auto", "manual", "status")
-// and one reply per connection.
+// and one reply per connection; many clients at once, none able to delay another.
 #pragma once
 
+#include <cstddef>
 #include <functional>
 #include <memory>
 #include <string>
+
+#include "monoalt/runtime/control_request.hpp"
 
 namespace monoalt::runtime {
 
 /// Expands "$XDG_RUNTIME_DIR" (or /tmp/monoalt-UID when unset) in a socket path from config.
 std::string expandSocketPath(const std::string& path);
 
+/// What one client may take of the server.
+struct ControlSocketLimits {
+  std::size_t max_request_bytes = 256;  ///< a longer line is answered with an ERROR and closed
+  double idle_timeout_s = 5.0;          ///< a client that sends or reads nothing for this long is closed
+  std::size_t max_clients = 64;         ///< one more is answered "ERROR: busy" and closed
+};
+
 class ControlSocketServer {
 public:
-  /// The handler gets the request word and returns the reply text. Throws std::runtime_error
-  /// naming the path if the socket cannot be created or another daemon is listening on it.
-  ControlSocketServer(const std::string& path, std::function<std::string(const std::string&)> handler);
+  /// The handler gets each parsed request and returns the reply text; a line that is not a
+  /// request is answered "ERROR: ..." without it. The socket file gets mode 0660 (and group
+  /// `monoalt` where that group exists); a stale one (nobody listening) is replaced. Throws
+  /// std::runtime_error naming the path if the socket cannot be created or another daemon is
+  /// listening on it.
+  ControlSocketServer(const std::string& path, std::function<std::string(ControlCommand)> handler,
+                      ControlSocketLimits limits = {});
   ~ControlSocketServer();  ///< stops, removes the socket file
   ControlSocketServer(const ControlSocketServer&) = delete;
   ControlSocketServer& operator=(const ControlSocketServer&) = delete;
