@@ -497,6 +497,27 @@ TEST(Daemon, WithoutAUsableDisplayItRunsHeadlessWithOneWarning) {
   }
 }
 
+// The check does not send a machine that can show the view headless: Qt's offscreen platform
+// (no display needed) opens it, with no warning.
+TEST(Daemon, WhereAWindowCanOpenTheViewOpens) {
+  const std::string flight = flightBundle();
+  const std::string dir = scratchDir("daemon_offscreen_view");
+  const std::string socket = dir + "/ctl.sock", log = dir + "/run.log";
+  ChildProcess daemon({"env", "-u", "DISPLAY", "-u", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM=offscreen", monoaltBinary(),
+                       "run", "--from-bundle", flight, "--socket", socket, "--set", "dac.kind=csv", "--set",
+                       "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.host=127.0.0.1", "--set",
+                       "gps.port=" + std::to_string(freeLoopbackPort())},
+                      log);
+  const std::string status =
+      waitStatus(socket, 15.0, [](const std::string& s) { return s.find("down: up") != std::string::npos; });
+  EXPECT_NE(status.find("down: up"), std::string::npos) << status << readFile(log);
+  daemon.signal(SIGTERM);
+  EXPECT_EQ(daemon.wait(15.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+  EXPECT_EQ(text.find("no operator view"), std::string::npos) << text;
+  EXPECT_NE(text.find("or key 'a' in the view"), std::string::npos) << text;
+}
+
 TEST(Daemon, RefusesAutoWithoutGpsFix) {
   const std::string flight = flightBundle();
   const std::string dir = scratchDir("daemon_no_gps");
