@@ -5,13 +5,13 @@
 #include <memory>
 #include <sstream>
 
-#include <spdlog/sinks/rotating_file_sink.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "cli/commands.hpp"
+#include "cli/console_log.hpp"
 #include "monoalt/runtime/daemon.hpp"
 #include "monoalt/runtime/settings.hpp"
+#include "monoalt/ui/display.hpp"
 #include "monoalt/ui/operator_view.hpp"
 #include "monoalt/ui/overlay.hpp"
 
@@ -23,18 +23,6 @@ struct RunArgs {
   std::vector<std::string> sets;
   bool headless = false;
 };
-
-/// Console and (optionally) a rotating file, 10 MB x 5: a day's flying fits, a full disk does not happen.
-void setUpLogging(const std::string& file) {
-  std::vector<spdlog::sink_ptr> sinks{std::make_shared<spdlog::sinks::stderr_color_sink_mt>()};
-  if (!file.empty()) {
-    sinks.push_back(std::make_shared<spdlog::sinks::rotating_file_sink_mt>(file, 10 * 1024 * 1024, 5));
-  }
-  auto logger = std::make_shared<spdlog::logger>("monoalt", sinks.begin(), sinks.end());
-  logger->flush_on(spdlog::level::info);
-  spdlog::set_default_logger(logger);
-  spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%^%l%$] %v");
-}
 
 std::string cameraYaml(const char* name, const runtime::CameraSettings& c) {
   std::ostringstream o;
@@ -111,9 +99,9 @@ int runDaemon(const RunArgs& a) {
     settings = loader.load();
   } catch (const runtime::ConfigError& e) {
     spdlog::error("{}", e.what());
-    return 2;
+    return kExitUsage;
   }
-  setUpLogging(a.log_file.empty() ? settings.live.log_file : a.log_file);
+  useDaemonLog(a.log_file.empty() ? settings.live.log_file : a.log_file);
   for (const auto& w : loader.warnings()) spdlog::warn("{}", w);
 
   // SIGINT/SIGTERM are taken by this thread alone (sigtimedwait below); every other thread
@@ -127,22 +115,44 @@ int runDaemon(const RunArgs& a) {
   // A peer that went away (gpsd, a ctl client) is an error return, not the end of the daemon.
   std::signal(SIGPIPE, SIG_IGN);
 
+  // The operator window is opened before the D/A is (so a failure to open it never happens with
+  // the outputs live) and only where a display can show it: Qt aborts the process on one it
+  // cannot use. Without one, the daemon runs headless, as the operator can still drive it by ctl.
+  // After the signal mask: Qt's own threads must not take SIGINT either.
+  std::unique_ptr<ui::OperatorWindow> window;
+  bool headless = a.headless;
+  if (!headless) {
+    const std::string problem = ui::displayProblem();
+    if (problem.empty()) {
+      try {
+        window = std::make_unique<ui::OperatorWindow>("monoalt operator view");
+      } catch (const std::exception& e) {
+        spdlog::warn("no operator view: {}; running headless (as --headless)", e.what());
+      }
+    } else {
+      spdlog::warn("no operator view: {}; running headless (as --headless)", problem);
+    }
+    headless = window == nullptr;
+  }
+
   runtime::DaemonOptions options;
   options.settings = settings;
   options.record_dir = a.record;
   options.flight_yaml_text = cameraYaml("down", settings.down) + cameraYaml("forward", settings.forward);
-  options.keep_view_frames = !a.headless;
+  options.keep_view_frames = !headless;
   runtime::Daemon daemon(options);
   try {
     daemon.start();
+  } catch (const runtime::ConfigError& e) {  // e.g. a calibration table that cannot be read
+    spdlog::error("{}", e.what());
+    daemon.stop();
+    return kExitUsage;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     daemon.stop();
-    return 1;
+    return kExitFailure;
   }
-  spdlog::info("monoalt run: MANUAL; switch with 'monoalt ctl auto'{}", a.headless ? "" : " or key 'a' in the view");
-  std::unique_ptr<ui::OperatorWindow> window;
-  if (!a.headless) window = std::make_unique<ui::OperatorWindow>("monoalt operator view");
+  spdlog::info("started in MANUAL; switch with 'monoalt ctl auto'{}", headless ? "" : " or key 'a' in the view");
   int exit_code = 0;
   for (;;) {
     const timespec wait{0, window ? 1'000'000 : 100'000'000};
@@ -154,7 +164,7 @@ int runDaemon(const RunArgs& a) {
     const std::string fatal = daemon.fatalError();
     if (!fatal.empty()) {
       spdlog::critical("fatal: {}; stopping", fatal);
-      exit_code = 1;
+      exit_code = kExitFailure;
       break;
     }
     if (window) {
@@ -181,7 +191,9 @@ void addRun(CLI::App& app, Commands& commands) {
   sub->add_option("--set", args->sets, "KEY=VALUE override, e.g. --set dac.kind=csv")->take_all()->allow_extra_args(false);
   sub->add_option("--socket", args->socket, "Control socket (overrides control.socket)");
   sub->add_option("--log-file", args->log_file, "Rotating log file (overrides log.file)");
-  sub->add_flag("--headless", args->headless, "No operator window (machines without a display)");
+  sub->add_flag("--headless", args->headless,
+                "No operator window (without it, a machine with no usable display runs headless with a warning)");
+  sub->footer(kExitCodesHelp);
   sub->callback([args, &commands] { commands.run = [args] { return runDaemon(*args); }; });
 }
 
