@@ -52,6 +52,8 @@ down:                          # downward camera and the altitude pipeline (SPEC
                                # image centre) | plane (d = a + bx + cy: exact on flat ground only) | paper
   disparity_quantile: 0.2      # paper model: quantile of the along-track magnitudes, [0, 1]
   filter: kalman               # none | median5 | kalman (altitude and climb rate); raw always logged
+  min_altitude_m: 1.0          # an altitude outside [min_altitude_m, max_altitude_m] is implausible and never
+  max_altitude_m: 1000.0       #   valid (e.g. a disparity too small for the GPS baseline), m, [0, 1e5]
   calibration_table: ""        # CSV baseline_m,detected_m,actual_m (SPEC section 6); "" = none
                                # e.g. data/calibration/example_calibration.csv
 
@@ -80,6 +82,12 @@ gps:
   speed_sigma_mps: 0.05        # fused: receiver speed-over-ground sigma, m/s
   max_age_s: 1.0               # an older GPS speed is stale: no altitude, s, (0, 60]
   min_speed_mps: 3.0           # no altitude below this ground speed, m/s, [0, 100]
+  max_speed_mps: 60.0          # an NMEA epoch faster than this is rejected (no small fixed-wing flies it), m/s,
+                               #   [1, 1000]; rejected epochs are counted, one warning per kind naming a line
+  max_accel_mps2: 15.0         # an NMEA epoch whose speed changed faster than this since the last accepted
+                               #   one is rejected, m/s2, [0.1, 1000]
+  jump_margin_m: 20.0          # an NMEA epoch whose position moved more than max_speed_mps x the time since
+                               #   the last accepted position plus this is rejected, m, [0, 10000]
   source: gpsd                 # gpsd | nmea_log (live daemon): a running gpsd, or the NMEA log below, each
                                #   epoch handed out when its time comes on the session clock (the recorded
                                #   time with --from-bundle; with capture cards the log is in the past)

@@ -79,7 +79,14 @@ AltitudeSample AltitudeEstimator::update(const vision::MotionField& field, doubl
       s.attitude_known = attitude != nullptr;
       s.altitude_raw_m = calibration_.apply(s.baseline_m, h_eq3) * tilt.in_plane;
       s.valid = std::isfinite(s.altitude_raw_m) && s.altitude_raw_m > 0.0;
-      if (!s.valid) why << "altitude not finite";
+      if (!s.valid) {
+        why << "altitude not finite";
+      } else if (s.altitude_raw_m < params_.min_altitude_m || s.altitude_raw_m > params_.max_altitude_m) {
+        s.valid = false;
+        why << "altitude implausible (" << s.altitude_raw_m << " m outside [" << params_.min_altitude_m << ", "
+            << params_.max_altitude_m << "] m: disparity " << s.disparity_px << " px for a " << s.baseline_m
+            << " m baseline)";
+      }
     }
   }
   s.reason = why.str();

@@ -453,6 +453,49 @@ std::pair<std::string, std::string> clocks(std::int64_t day_a, std::int64_t tod_
   return {civilDate(day_a) + " " + timeText(tod_a), civilDate(day_b) + " " + timeText(tod_b)};
 }
 
+/// Great-circle distance (haversine on the mean Earth radius): ample for a plausibility bound.
+double distanceM(const core::GpsFix& a, const core::GpsFix& b) {
+  constexpr double kEarthRadiusM = 6'371'008.8;
+  constexpr double kRad = 3.14159265358979323846 / 180.0;
+  const double s_lat = std::sin(0.5 * (b.lat_deg - a.lat_deg) * kRad);
+  const double s_lon = std::sin(0.5 * (b.lon_deg - a.lon_deg) * kRad);
+  const double h = s_lat * s_lat + std::cos(a.lat_deg * kRad) * std::cos(b.lat_deg * kRad) * s_lon * s_lon;
+  return 2.0 * kEarthRadiusM * std::asin(std::min(1.0, std::sqrt(h)));
+}
+
+struct Implausibility {
+  Implausible kind = Implausible::speed;
+  std::string what;
+};
+
+/// The first bound `f` breaks, against the last accepted fixes with a speed and with a position.
+std::optional<Implausibility> implausibility(const core::GpsFix& f, const core::GpsFix* last_speed,
+                                             const core::GpsFix* last_position, const PlausibilityParams& p) {
+  const bool has_speed = std::isfinite(f.speed_mps);
+  if (has_speed && f.speed_mps > p.max_speed_mps) {
+    return Implausibility{Implausible::speed, formatted("speed %.1f m/s above %.1f m/s", f.speed_mps, p.max_speed_mps)};
+  }
+  if (has_speed && last_speed != nullptr) {
+    const double dt_s = f.utc_s - last_speed->utc_s;
+    const double accel_mps2 = std::abs(f.speed_mps - last_speed->speed_mps) / dt_s;
+    if (accel_mps2 > p.max_accel_mps2) {
+      return Implausibility{Implausible::acceleration,
+                            formatted("speed %.2f m/s %.2f s after %.2f m/s: %.1f m/s2 above %.1f m/s2", f.speed_mps,
+                                      dt_s, last_speed->speed_mps, accel_mps2, p.max_accel_mps2)};
+    }
+  }
+  if (f.has_position && last_position != nullptr) {
+    const double dt_s = f.utc_s - last_position->utc_s;
+    const double jump_m = distanceM(*last_position, f);
+    const double limit_m = p.max_speed_mps * dt_s + p.jump_margin_m;
+    if (jump_m > limit_m) {
+      return Implausibility{Implausible::position_jump,
+                            formatted("position moved %.1f m in %.2f s, more than %.1f m", jump_m, dt_s, limit_m)};
+    }
+  }
+  return std::nullopt;
+}
+
 void splitFields(std::string_view body, std::vector<std::string_view>& out) {
   out.clear();
   std::size_t start = 0;
@@ -607,6 +650,8 @@ void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& l
   }
 
   std::size_t last = kNoEpoch;  // last accepted epoch
+  std::optional<core::GpsFix> last_speed;     // last accepted fix with a speed
+  std::optional<core::GpsFix> last_position;  // and with a position
   for (std::size_t i = 0; i < epochs.size(); ++i) {
     Epoch& e = epochs[i];
     if (e.day) {
@@ -630,9 +675,19 @@ void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& l
         continue;
       }
     }
-    last = i;
     // Integer microseconds first, one division last: the double is the nearest to the exact time.
     e.fix.utc_s = static_cast<double>(utc_us) / static_cast<double>(kUsPerS);
+    if (const auto bad = implausibility(e.fix, last_speed ? &*last_speed : nullptr,
+                                        last_position ? &*last_position : nullptr, params.plausibility)) {
+      ++st.implausible;
+      st.used -= e.sentences;
+      ImplausibleEpochs& kind = log.implausible[static_cast<std::size_t>(bad->kind)];
+      if (kind.count++ == 0) kind.first = {e.first_line, bad->what};
+      continue;
+    }
+    last = i;
+    if (std::isfinite(e.fix.speed_mps)) last_speed = e.fix;
+    if (e.fix.has_position) last_position = e.fix;
     log.fixes.push_back(e.fix);
     log.fix_lines.push_back(e.first_line);
   }

@@ -42,10 +42,10 @@ std::string noFixError(const std::string& name, const gps::NmeaLog& log) {
 
 }  // namespace
 
-NmeaLogSource::NmeaLogSource(std::string_view text, std::string name, LogClock clock)
+NmeaLogSource::NmeaLogSource(std::string_view text, std::string name, LogClock clock, const gps::NmeaParams& params)
     : name_(std::move(name)), clock_(std::move(clock)) {
   if (!clock_.now_utc_s || !clock_.wait_s) throw GpsSourceError(name_ + ": an NMEA log needs a clock to play on");
-  gps::NmeaLog log = gps::parseNmea(text);
+  gps::NmeaLog log = gps::parseNmea(text, params);
   if (log.fixes.empty()) throw GpsSourceError(noFixError(name_, log));
   stats_ = log.stats;
   fixes_ = std::move(log.fixes);
@@ -59,12 +59,13 @@ NmeaLogSource::NmeaLogSource(std::string_view text, std::string name, LogClock c
   }
 }
 
-std::unique_ptr<NmeaLogSource> NmeaLogSource::open(const std::string& path, LogClock clock) {
+std::unique_ptr<NmeaLogSource> NmeaLogSource::open(const std::string& path, LogClock clock,
+                                                   const gps::NmeaParams& params) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw GpsSourceError(path + ": cannot read NMEA log");
   std::ostringstream text;
   text << in.rdbuf();
-  return std::make_unique<NmeaLogSource>(text.str(), path, std::move(clock));
+  return std::make_unique<NmeaLogSource>(text.str(), path, std::move(clock), params);
 }
 
 GpsPoll NmeaLogSource::poll(double timeout_s) {

@@ -9,6 +9,8 @@
 #include <optional>
 #include <sstream>
 
+#include <spdlog/spdlog.h>
+
 #include "monoalt/altitude/calibration_table.hpp"
 #include "monoalt/capture/frame_source.hpp"
 #include "monoalt/capture/media_writer.hpp"
@@ -96,9 +98,30 @@ void checkBundle(const FlightBundle& bundle) {
   }
 }
 
+/// One warning per kind of implausible epoch, naming the first one's line and the setting.
+void warnImplausible(const std::string& path, const gps::NmeaLog& log) {
+  struct Kind {
+    gps::Implausible kind;
+    const char* name;
+    const char* key;
+  };
+  for (const Kind& k :
+       {Kind{gps::Implausible::speed, "speed", "gps.max_speed_mps"},
+        Kind{gps::Implausible::acceleration, "acceleration", "gps.max_accel_mps2"},
+        Kind{gps::Implausible::position_jump, "position jump", "gps.max_speed_mps, gps.jump_margin_m"}}) {
+    const gps::ImplausibleEpochs& e = log.rejectedFor(k.kind);
+    if (e.count == 0) continue;
+    spdlog::warn("{}:{}: {} ({}): {} GPS epoch{} rejected as implausible {}", path, e.first.line, e.first.what, k.key,
+                 e.count, e.count == 1 ? "" : "s", k.name);
+  }
+}
+
 /// The bundle's NMEA log, its bad sentences and a log without fixes reported as warnings.
-gps::NmeaLog readLog(const FlightBundle& bundle, ReplaySummary& summary) {
-  gps::NmeaLog log = gps::parseNmea(readTextFile(bundle.path("gps.nmea"), "NMEA log"));
+gps::NmeaLog readLog(const FlightBundle& bundle, const Settings& settings, ReplaySummary& summary) {
+  gps::NmeaParams params;
+  params.plausibility = settings.gps_plausibility;
+  gps::NmeaLog log = gps::parseNmea(readTextFile(bundle.path("gps.nmea"), "NMEA log"), params);
+  warnImplausible(bundle.path("gps.nmea"), log);
   summary.nmea = log.stats;
   summary.gps_fixes = log.fixes.size();
   if (log.stats.rejected() > 0) {
@@ -393,7 +416,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   checkBundle(bundle);
   fs::create_directories(options.out_dir);
   ReplaySummary summary;
-  const gps::NmeaLog log = readLog(bundle, summary);
+  const gps::NmeaLog log = readLog(bundle, settings, summary);
   altitude::CalibrationTable calibration = loadCalibrationTable(settings);
   BundleStreams streams = openStreams(bundle, options);
   StreamCursor& down = *streams.down;
@@ -444,7 +467,9 @@ std::string formatSummary(const ReplaySummary& s) {
   o << "valid altitude    " << s.valid << " of " << s.pairs << " pairs ("
     << (s.pairs ? 100.0 * double(s.valid) / double(s.pairs) : 0.0) << " %)\n";
   o << "gps               " << s.gps_fixes << " fixes, " << s.nmea.used << " sentences used, " << s.nmea.rejected()
-    << " rejected\n";
+    << " rejected";
+  if (s.nmea.implausible > 0) o << ", " << s.nmea.implausible << " epochs implausible";
+  o << "\n";
   if (s.valid > 0) {
     o << "altitude raw      median " << s.altitude_median_m << " m, min " << s.altitude_min_m << " m, max "
       << s.altitude_max_m << " m\n";

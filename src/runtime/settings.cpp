@@ -259,6 +259,12 @@ const std::vector<KeySpec>& registry() {
                            {"median5", altitude::FilterKind::median5},
                            {"kalman", altitude::FilterKind::kalman}});
                  }});
+    k.push_back({"down.min_altitude_m", "number [0, 100000], 1: an altitude below this is implausible, never valid",
+                 [](const YAML::Node& n, Settings& s) { s.altitude.min_altitude_m = toDouble(n, 0, 1e5); }});
+    k.push_back({"down.max_altitude_m",
+                 "number (0, 100000], 1000: an altitude above this is implausible, never valid (a disparity too "
+                 "small for the GPS baseline)",
+                 [](const YAML::Node& n, Settings& s) { s.altitude.max_altitude_m = toDouble(n, 1e-3, 1e5); }});
     k.push_back({"down.calibration_table", "path, empty: CSV baseline_m,detected_m,actual_m (SPEC section 6)",
                  [](const YAML::Node& n, Settings& s) { s.calibration_table_path = toString(n); }});
     k.push_back({"gps.speed_source", "fused|geodesic|receiver, fused: ground speed source",
@@ -279,6 +285,18 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) { s.speed.max_age_s = toDouble(n, 1e-3, 60); }});
     k.push_back({"gps.min_speed_mps", "number [0, 100], 3.0: no altitude below this ground speed",
                  [](const YAML::Node& n, Settings& s) { s.altitude.min_speed_mps = toDouble(n, 0, 100); }});
+    k.push_back({"gps.max_speed_mps",
+                 "number [1, 1000], 60: an NMEA epoch whose speed over ground is above this is rejected (no "
+                 "small fixed-wing flies it)",
+                 [](const YAML::Node& n, Settings& s) { s.gps_plausibility.max_speed_mps = toDouble(n, 1, 1000); }});
+    k.push_back({"gps.max_accel_mps2",
+                 "number [0.1, 1000], 15: an NMEA epoch whose speed changed faster than this since the last "
+                 "accepted one is rejected",
+                 [](const YAML::Node& n, Settings& s) { s.gps_plausibility.max_accel_mps2 = toDouble(n, 0.1, 1000); }});
+    k.push_back({"gps.jump_margin_m",
+                 "number [0, 10000], 20: an NMEA epoch whose position moved more than gps.max_speed_mps times "
+                 "the time since the last accepted position plus this is rejected",
+                 [](const YAML::Node& n, Settings& s) { s.gps_plausibility.jump_margin_m = toDouble(n, 0, 10000); }});
     k.push_back({"gps.source",
                  "gpsd|nmea_log, gpsd: where the live daemon's fixes come from, a running gpsd or the NMEA log "
                  "gps.nmea_log, each epoch handed out when its time comes on the session clock (--from-bundle: "
@@ -480,6 +498,7 @@ gpsd::GpsConfig gpsConfig(const Settings& settings) {
   c.port = settings.gps_port;
   c.reconnect_s = 0.5;  // the daemon's retry (operator guide: "reconnects every 0.5 s")
   c.nmea_log = settings.gps_nmea_log;
+  c.nmea.plausibility = settings.gps_plausibility;
   return c;
 }
 

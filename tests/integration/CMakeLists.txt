@@ -12,3 +12,6 @@ add_dependencies(test_attitude_flights monoalt)
 # makes it fall behind the video (no fix after t: no altitude), which is right but not the test.
 monoalt_test(test_daemon SOURCES test_daemon.cpp LIBS monoalt::control LABELS "integration;slow" TIMEOUT 180 RUN_SERIAL)
 add_dependencies(test_daemon monoalt)
+# GPS input that cannot fool replay (issue 14): absurd speeds, date-less logs, logs off the video.
+monoalt_test(test_gps_input SOURCES test_gps_input.cpp LIBS monoalt::gps LABELS integration)
+add_dependencies(test_gps_input monoalt)

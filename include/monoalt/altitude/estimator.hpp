@@ -18,6 +18,10 @@ struct AltitudeParams {
   double focal_length_px = 800.0;              ///< f / W_pixel of eq. 3, full-frame pixels
   cv::Point2d principal_point_px{319.5, 239.5};
   double min_speed_mps = 3.0;                  ///< below this the baseline is too short to trust
+  /// An altitude outside [min, max] is implausible for the aircraft (issue 14): a disparity far
+  /// too small for the GPS baseline (a speed wrong by a factor) reads as kilometres. Never valid.
+  double min_altitude_m = 1.0;
+  double max_altitude_m = 1000.0;
 };
 
 /// One row of altitude.csv (SPEC section 8), plus the reason when invalid.

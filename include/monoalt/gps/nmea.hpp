@@ -1,6 +1,7 @@
 // Strict NMEA 0183 reader: GGA, RMC and VTG from any talker, grouped into one GpsFix per epoch.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <string>
 #include <string_view>
@@ -21,6 +22,7 @@ struct NmeaStats {
   std::size_t malformed = 0;      ///< no '$', bad characters, wrong field count, unparsable number
   std::size_t truncated = 0;      ///< line cut short (e.g. '*' with fewer than 2 hex digits)
   std::size_t time_backwards = 0; ///< epochs whose time went back; skipped
+  std::size_t implausible = 0;    ///< epochs no small fixed-wing can fly (PlausibilityParams); skipped
   [[nodiscard]] std::size_t rejected() const {
     return bad_checksum + missing_checksum + malformed + truncated + time_backwards;
   }
@@ -31,21 +33,49 @@ struct NmeaIssue {
   std::string what;      ///< one line, e.g. "bad checksum (got 4F, computed 4E)"
 };
 
+/// What makes an epoch implausible for a small fixed-wing aircraft (issue 14).
+enum class Implausible { speed, acceleration, position_jump };
+inline constexpr std::size_t kImplausibleKinds = 3;
+
+/// The epochs rejected for one kind: how many, and the first of them, for one warning per kind.
+struct ImplausibleEpochs {
+  std::size_t count = 0;
+  NmeaIssue first;  ///< line 0 when count is 0
+};
+
 struct NmeaLog {
   std::vector<core::GpsFix> fixes;  ///< one per epoch, strictly increasing utc_s
   std::vector<std::size_t> fix_lines;  ///< per fix, the 1-based line of its epoch's first GGA/RMC
   NmeaStats stats;
   std::vector<NmeaIssue> issues;    ///< the first issues (at most max_issues), for error messages
+  std::array<ImplausibleEpochs, kImplausibleKinds> implausible;  ///< indexed by Implausible
+  [[nodiscard]] const ImplausibleEpochs& rejectedFor(Implausible kind) const {
+    return implausible[static_cast<std::size_t>(kind)];
+  }
+};
+
+/// Bounds no small fixed-wing aircraft exceeds. An epoch beyond them is rejected whole: a receiver
+/// that reports an absurd speed or position is not trusted for the rest of that epoch either.
+/// Each epoch is compared with the last accepted one, so one bad epoch cannot reject the good
+/// ones after it: the allowed change grows with the time since the last accepted epoch.
+struct PlausibilityParams {
+  double max_speed_mps = 60.0;   ///< the receiver's speed over ground
+  double max_accel_mps2 = 15.0;  ///< change of the receiver's speed over the time between epochs
+  /// A position jump is a move longer than max_speed_mps times the time since the last accepted
+  /// position plus this (the receiver's position noise).
+  double jump_margin_m = 20.0;
 };
 
 struct NmeaParams {
   std::size_t max_issues = 20;
+  PlausibilityParams plausibility;
 };
 
 /// Parses a whole NMEA log (CRLF or LF). Pure: the caller reads the file.
 /// Epochs are keyed by the time of day in GGA/RMC; VTG joins the current epoch. The date comes
 /// from RMC (epochs before the first RMC take its date; midnight rollovers are followed).
-/// An epoch with no date at all (a log without RMC) is dated 1970-01-01.
+/// An epoch with no date at all (a log without RMC) is dated 1970-01-01. Epochs out of time order
+/// or beyond params.plausibility are counted and skipped.
 NmeaLog parseNmea(std::string_view text, const NmeaParams& params = {});
 
 /// Validates one sentence ("$GPGGA,...*hh" without line ending). Returns an empty string if the

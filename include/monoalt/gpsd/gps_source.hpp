@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "monoalt/core/gps_fix.hpp"
+#include "monoalt/gps/nmea.hpp"
 
 namespace monoalt::gpsd {
 
@@ -63,6 +64,7 @@ struct GpsConfig {
   int port = 2947;
   double reconnect_s = 1.0;        ///< gpsd: wait between connection attempts
   std::string nmea_log;            ///< nmea_log: the file (required)
+  gps::NmeaParams nmea;            ///< nmea_log: how it is read (plausibility bounds)
 };
 
 /// Opens the source. gpsd connects on its first poll and never throws; an NMEA log is read and

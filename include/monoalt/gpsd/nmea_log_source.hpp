@@ -18,10 +18,11 @@ public:
   /// Plays the log `text`, called `name` in messages. Throws GpsSourceError "<name>: no usable GPS
   /// fix ..." (with the first rejected line, if any) when it holds no fix; rejected sentences
   /// beside usable ones are skipped, as replay skips them. Fixes at or before the clock's time
-  /// come with the first poll.
-  NmeaLogSource(std::string_view text, std::string name, LogClock clock);
+  /// come with the first poll. `params`: how the log is read (its plausibility bounds).
+  NmeaLogSource(std::string_view text, std::string name, LogClock clock, const gps::NmeaParams& params = {});
   /// Reads the file `path`; GpsSourceError "<path>: cannot read NMEA log" when it cannot.
-  static std::unique_ptr<NmeaLogSource> open(const std::string& path, LogClock clock);
+  static std::unique_ptr<NmeaLogSource> open(const std::string& path, LogClock clock,
+                                             const gps::NmeaParams& params = {});
 
   /// The epochs whose time has come, waiting at most `timeout_s` on the clock for the next one;
   /// after the last epoch, none (the daemon sees the silence as it would gpsd's).

@@ -10,6 +10,7 @@
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/dac/open_analog_sink.hpp"
+#include "monoalt/gps/nmea.hpp"
 #include "monoalt/gpsd/gps_source.hpp"
 #include "monoalt/session/settings.hpp"
 
@@ -32,6 +33,7 @@ struct Settings : session::SessionSettings {
   std::string gps_host = "localhost";
   int gps_port = 2947;
   std::string gps_nmea_log;  ///< gps.source: nmea_log: the log played on the session clock
+  gps::PlausibilityParams gps_plausibility;  ///< NMEA epochs beyond these are rejected (replay and live log)
   // --- live daemon (issue 4): capture.*, dac.*, control.socket, control.mode_input_channel, log.file ---
   struct StreamCapture {
     capture::SourceKind source = capture::SourceKind::v4l2;

@@ -4,7 +4,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <limits>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -328,18 +332,26 @@ std::string lines(std::initializer_list<std::string> bodies) {
   return out;
 }
 
+/// Reading without plausibility bounds: for tests of the decoding whose epochs jump the globe.
+NmeaParams decodeOnly() {
+  NmeaParams p;
+  p.plausibility.max_speed_mps = p.plausibility.max_accel_mps2 = std::numeric_limits<double>::infinity();
+  return p;
+}
+
 double utcOf(int y, int m, int d, int hh, int mm, double ss) {
   return core::utcSeconds(y, m, d, hh * 3600.0 + mm * 60.0 + ss);
 }
 
 TEST(NmeaDecode, GgaRmcVtgFieldsAndUnits) {
   const NmeaLog log = parseNmea(lines({
-      "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,",
-      "$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W",
-      "$GPVTG,084.4,T,087.5,M,022.4,N,041.5,K",  // same decimals: km/h is the finer field
-      "$GNRMC,123520.50,A,3348.123,S,15112.456,W,001.23,359.9,230394,,,A,V",
-      "$GNVTG,359.9,T,,M,001.23,N,02.3,K,A",  // knots carry more digits here: knots
-  }));
+                                    "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,",
+                                    "$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W",
+                                    "$GPVTG,084.4,T,087.5,M,022.4,N,041.5,K",  // same decimals: km/h is the finer field
+                                    "$GNRMC,123520.50,A,3348.123,S,15112.456,W,001.23,359.9,230394,,,A,V",
+                                    "$GNVTG,359.9,T,,M,001.23,N,02.3,K,A",  // knots carry more digits here: knots
+                                }),
+                                decodeOnly());
   ASSERT_EQ(log.fixes.size(), 2u);
   EXPECT_EQ(log.stats.used, 5u);
   const core::GpsFix& a = log.fixes[0];
@@ -432,12 +444,14 @@ TEST(NmeaDecode, ValidityFlags) {
 }
 
 TEST(NmeaDecode, EpochsMergeAndGgaPositionWins) {
-  const NmeaLog log = parseNmea(lines({
-      "$GPRMC,100000,A,4807.000,N,01131.000,E,10.0,45.0,010120",
-      "$GPGGA,100000,4807.100,N,01131.100,E,1,08,0.9,545.4,M,46.9,M,,", "$GPGSV,1,1,01,05,20,199,40",
-      "$GPVTG,46.0,T,,M,,N,18.6,K",  // VTG joins the open epoch; km/h (1 decimal) beats 10.0 kn
-      "$GPRMC,100001,A,4807.200,N,01131.200,E,10.0,45.0,010120",  // RMC only: its position
-  }));
+  const NmeaLog log =
+      parseNmea(lines({
+                    "$GPRMC,100000,A,4807.000,N,01131.000,E,10.0,45.0,010120",
+                    "$GPGGA,100000,4807.100,N,01131.100,E,1,08,0.9,545.4,M,46.9,M,,", "$GPGSV,1,1,01,05,20,199,40",
+                    "$GPVTG,46.0,T,,M,,N,18.6,K",  // VTG joins the open epoch; km/h (1 decimal) beats 10.0 kn
+                    "$GPRMC,100001,A,4807.200,N,01131.200,E,10.0,45.0,010120",  // RMC only: its position
+                }),
+                decodeOnly());
   ASSERT_EQ(log.fixes.size(), 2u);
   EXPECT_DOUBLE_EQ(log.fixes[0].lat_deg, 48.0 + 7.1 / 60.0);
   EXPECT_DOUBLE_EQ(log.fixes[0].speed_mps, 18.6 / 3.6);
@@ -680,6 +694,114 @@ TEST(NmeaGarbage, CorruptedRealLogLosesOnlyTheCorruptedLines) {
       }
     }
   }
+}
+
+// ---- plausibility (issue 14) -------------------------------------------------------------
+
+/// One epoch of a flight due north: GGA and RMC.
+struct FlightEpoch {
+  double speed_mps = 12.0;
+  double north_m = 0.0;
+};
+
+/// `n` epochs at 5 Hz from 10:00:00 flying north at 12 m/s, each given to `edit` first.
+std::string flight(int n, const std::function<void(int, FlightEpoch&)>& edit = {}) {
+  std::string out;
+  for (int i = 0; i < n; ++i) {
+    FlightEpoch e;
+    e.north_m = 12.0 * 0.2 * i;
+    if (edit) edit(i, e);
+    char tod[16], lat[16], body[160];
+    std::snprintf(tod, sizeof tod, "1000%05.2f", 0.2 * i);
+    std::snprintf(lat, sizeof lat, "48%07.4f", 7.0 + e.north_m / 1852.0);
+    std::snprintf(body, sizeof body, "$GPGGA,%s,%s,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,", tod, lat);
+    out += withChecksum(body) + "\n";
+    std::snprintf(body, sizeof body, "$GPRMC,%s,A,%s,N,01131.000,E,%.2f,0.0,010120", tod, lat,
+                  e.speed_mps / (1852.0 / 3600.0));
+    out += withChecksum(body) + "\n";
+  }
+  return out;
+}
+
+struct PlausibilityCase {
+  const char* name;
+  std::function<void(int, FlightEpoch&)> edit;  ///< applied to epoch 10 of 20
+  std::optional<Implausible> rejected;          ///< for what epoch 10 is rejected, if it is
+};
+
+void PrintTo(const PlausibilityCase& c, std::ostream* os) { *os << c.name; }
+
+class NmeaPlausibility : public ::testing::TestWithParam<PlausibilityCase> {};
+
+TEST_P(NmeaPlausibility, AnEpochNoSmallFixedWingCanFlyIsRejectedAndNamed) {
+  const PlausibilityCase& c = GetParam();
+  const NmeaLog log = parseNmea(flight(20, [&](int i, FlightEpoch& e) {
+    if (i == 10) c.edit(i, e);
+  }));
+  EXPECT_EQ(log.stats.rejected(), 0u);
+  if (!c.rejected) {
+    EXPECT_EQ(log.fixes.size(), 20u);
+    EXPECT_EQ(log.stats.implausible, 0u);
+    return;
+  }
+  // Only the bad epoch goes: the ones after it are judged against the last good one.
+  EXPECT_EQ(log.fixes.size(), 19u);
+  EXPECT_EQ(log.stats.implausible, 1u);
+  EXPECT_EQ(log.stats.used, 38u);
+  for (std::size_t k = 0; k < kImplausibleKinds; ++k) {
+    const ImplausibleEpochs& e = log.implausible[k];
+    if (static_cast<Implausible>(k) != *c.rejected) {
+      EXPECT_EQ(e.count, 0u);
+      continue;
+    }
+    EXPECT_EQ(e.count, 1u);
+    EXPECT_EQ(e.first.line, 21u) << "epoch 10's GGA";
+    EXPECT_FALSE(e.first.what.empty());
+  }
+}
+
+// Bounds 60 m/s, 15 m/s2 and a 20 m margin on 60 m/s x 0.2 s = 12 m, both sides of each.
+INSTANTIATE_TEST_SUITE_P(
+    Bounds, NmeaPlausibility,
+    ::testing::Values(
+        PlausibilityCase{"steady", [](int, FlightEpoch&) {}, std::nullopt},
+        PlausibilityCase{"speed_1000x", [](int, FlightEpoch& e) { e.speed_mps *= 1000.0; }, Implausible::speed},
+        PlausibilityCase{"speed_61", [](int, FlightEpoch& e) { e.speed_mps = 61.0; }, Implausible::speed},
+        PlausibilityCase{"accel_14", [](int, FlightEpoch& e) { e.speed_mps += 14.0 * 0.2; }, std::nullopt},
+        PlausibilityCase{"accel_16", [](int, FlightEpoch& e) { e.speed_mps += 16.0 * 0.2; }, Implausible::acceleration},
+        PlausibilityCase{"decel_16", [](int, FlightEpoch& e) { e.speed_mps -= 16.0 * 0.2; }, Implausible::acceleration},
+        PlausibilityCase{"jump_25m", [](int, FlightEpoch& e) { e.north_m += 25.0; }, std::nullopt},
+        PlausibilityCase{"jump_40m", [](int, FlightEpoch& e) { e.north_m += 40.0; }, Implausible::position_jump},
+        PlausibilityCase{"jump_back_40m", [](int, FlightEpoch& e) { e.north_m -= 40.0; }, Implausible::position_jump}),
+    [](const ::testing::TestParamInfo<PlausibilityCase>& p) { return std::string(p.param.name); });
+
+TEST(NmeaPlausibilityLog, EveryAbsurdEpochIsCountedUnderTheFirstOnesLine) {
+  const NmeaLog log = parseNmea(flight(20, [](int, FlightEpoch& e) { e.speed_mps *= 1000.0; }));
+  EXPECT_TRUE(log.fixes.empty());
+  EXPECT_EQ(log.stats.implausible, 20u);
+  EXPECT_EQ(log.stats.used, 0u);
+  const ImplausibleEpochs& e = log.rejectedFor(Implausible::speed);
+  EXPECT_EQ(e.count, 20u);
+  EXPECT_EQ(e.first.line, 1u);
+  EXPECT_NE(e.first.what.find("speed 12000.0 m/s above 60.0 m/s"), std::string::npos) << e.first.what;
+}
+
+TEST(NmeaPlausibilityLog, ABadFirstEpochDoesNotRejectTheFlightForLong) {
+  // The first epoch says 29 m/s, the rest 12: the others differ from it by 17 m/s, which 15 m/s2
+  // allows 1.13 s after it. Epochs from 1.2 s on are accepted; the bad one stays in.
+  const NmeaLog log = parseNmea(flight(20, [](int i, FlightEpoch& e) {
+    if (i == 0) e.speed_mps = 29.0;
+  }));
+  EXPECT_EQ(log.rejectedFor(Implausible::acceleration).count, 5u);  // 0.2 ... 1.0 s
+  ASSERT_EQ(log.fixes.size(), 15u);
+  EXPECT_EQ(microseconds(log.fixes[1].utc_s) - microseconds(log.fixes[0].utc_s), 1'200'000);
+}
+
+TEST(NmeaPlausibilityLog, BoundsAreParameters) {
+  NmeaParams params;
+  params.plausibility.max_speed_mps = 10.0;
+  const NmeaLog log = parseNmea(flight(20), params);
+  EXPECT_EQ(log.rejectedFor(Implausible::speed).count, 20u);
 }
 
 }  // namespace

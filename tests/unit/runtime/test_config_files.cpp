@@ -102,6 +102,8 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["down.disparity_model"] = text(s.altitude.disparity.model);
   v["down.disparity_quantile"] = text(s.altitude.disparity.quantile);
   v["down.filter"] = text(s.altitude.filter.kind);
+  v["down.min_altitude_m"] = text(s.altitude.min_altitude_m);
+  v["down.max_altitude_m"] = text(s.altitude.max_altitude_m);
   v["down.calibration_table"] = text(s.calibration_table_path);
   v["forward.confirm_frames"] = text(s.skyline_gate.confirm_frames);
   v["forward.max_roll_step_deg"] = text(s.skyline_gate.max_roll_step_deg);
@@ -115,6 +117,9 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["gps.speed_sigma_mps"] = text(s.speed.speed_sigma_mps);
   v["gps.max_age_s"] = text(s.speed.max_age_s);
   v["gps.min_speed_mps"] = text(s.altitude.min_speed_mps);
+  v["gps.max_speed_mps"] = text(s.gps_plausibility.max_speed_mps);
+  v["gps.max_accel_mps2"] = text(s.gps_plausibility.max_accel_mps2);
+  v["gps.jump_margin_m"] = text(s.gps_plausibility.jump_margin_m);
   v["gps.source"] = text(s.gps_source);
   v["gps.host"] = text(s.gps_host);
   v["gps.port"] = text(s.gps_port);
