@@ -1,4 +1,4 @@
-// Strict NMEA 0183 reader: validates every line, decodes GGA/RMC/VTG and groups them into epochs.
+// Strict NMEA 0183 reader: validates every line, decodes GGA/RMC/VTG/ZDA and groups them into epochs.
 #include "monoalt/gps/nmea.hpp"
 
 #include <algorithm>
@@ -206,15 +206,33 @@ public:
       return bad();
     }
     const auto two = [&](std::size_t k) { return (s[k] - '0') * 10 + (s[k + 1] - '0'); };
-    const int day = two(0);
-    const int month = two(2);
     const int yy = two(4);
-    const int year = yy >= 80 ? 1900 + yy : 2000 + yy;
+    const std::optional<std::int64_t> days = civilDay(yy >= 80 ? 1900 + yy : 2000 + yy, two(2), two(0));
+    return days ? days : bad();
+  }
+
+  /// ZDA's day, month and four-digit year in fields i, i+1, i+2 as days since 1970-01-01.
+  std::optional<std::int64_t> zdaDate(std::size_t i) {
+    if (at(i).empty() && at(i + 1).empty() && at(i + 2).empty()) return std::nullopt;
+    const int day = integer(i, "day", -1);
+    const int month = integer(i + 1, "month", -1);
+    const int year = integer(i + 2, "year", -1);
+    if (failed()) return std::nullopt;
+    const std::optional<std::int64_t> days = at(i + 2).size() == 4 ? civilDay(year, month, day) : std::nullopt;
+    if (!days) {
+      fail(Verdict::malformed, formatted("unparsable date '%.4s,%.4s,%.6s'", std::string(at(i)).c_str(),
+                                         std::string(at(i + 1)).c_str(), std::string(at(i + 2)).c_str()));
+    }
+    return days;
+  }
+
+  /// Days since 1970-01-01 of a date that exists, else nothing.
+  static std::optional<std::int64_t> civilDay(int year, int month, int day) {
     static constexpr int kDays[] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
     const bool leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
-    if (month < 1 || month > 12) return bad();
+    if (month < 1 || month > 12) return std::nullopt;
     const int month_days = kDays[month - 1] + (month == 2 && leap ? 1 : 0);
-    if (day < 1 || day > month_days) return bad();
+    if (day < 1 || day > month_days) return std::nullopt;
     return core::daysFromCivil(year, static_cast<unsigned>(month), static_cast<unsigned>(day));
   }
 
@@ -263,13 +281,13 @@ private:
   std::string what_;
 };
 
-enum class Kind { gga, rmc, vtg };
+enum class Kind { gga, rmc, vtg, zda };
 
-/// What one GGA, RMC or VTG contributes to its epoch.
+/// What one GGA, RMC, VTG or ZDA contributes to its epoch.
 struct Sentence {
   Kind kind = Kind::gga;
   std::optional<std::int64_t> tod_us;
-  std::optional<std::int64_t> day;  // RMC date, days since 1970-01-01
+  std::optional<std::int64_t> day;  // RMC or ZDA date, days since 1970-01-01
   bool position = false;            // lat/lon trusted
   double lat_deg = core::kNaN;
   double lon_deg = core::kNaN;
@@ -370,6 +388,14 @@ void decodeVtg(FieldReader& r, Sentence& out) {
   out.course_deg = course;
 }
 
+void decodeZda(FieldReader& r, Sentence& out) {
+  // time, day, month, year (4 digits), local zone hours, minutes: the time and date are UTC.
+  r.requireFields(4);
+  if (r.failed()) return;
+  out.tod_us = r.timeOfDay(1);
+  out.day = r.zdaDate(2);
+}
+
 /// One receiver epoch while the log is read; dated and checked for order afterwards.
 struct Epoch {
   std::int64_t tod_us = 0;
@@ -432,18 +458,10 @@ std::string timeText(std::int64_t tod_us) {
                    static_cast<int>(ms % 1000));
 }
 
-/// yyyy-mm-dd of days since 1970-01-01 (Howard Hinnant's civil_from_days).
+/// yyyy-mm-dd of days since 1970-01-01.
 std::string civilDate(std::int64_t days) {
-  const std::int64_t z = days + 719468;
-  const std::int64_t era = (z >= 0 ? z : z - 146096) / 146097;
-  const std::int64_t doe = z - era * 146097;
-  const std::int64_t yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-  const std::int64_t doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-  const std::int64_t mp = (5 * doy + 2) / 153;
-  const std::int64_t d = doy - (153 * mp + 2) / 5 + 1;
-  const std::int64_t m = mp < 10 ? mp + 3 : mp - 9;
-  const std::int64_t y = yoe + era * 400 + (m <= 2 ? 1 : 0);
-  return formatted("%04d-%02d-%02d", static_cast<int>(y), static_cast<int>(m), static_cast<int>(d));
+  const core::CivilDate c = core::civilFromDays(days);
+  return formatted("%04d-%02u-%02u", static_cast<int>(c.year), c.month, c.day);
 }
 
 /// Time of day alone when both epochs share a day, else with their dates.
@@ -535,6 +553,10 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
   // VTG carries no time: it joins the epoch opened by the last timed GGA/RMC, if any.
   constexpr std::size_t kNoEpoch = static_cast<std::size_t>(-1);
   std::size_t current = kNoEpoch;
+  // A ZDA before any open epoch: its day and time of day, for the next epoch.
+  bool pending_date = false;
+  std::int64_t pending_day = 0;
+  std::int64_t pending_tod_us = 0;
   std::vector<std::string_view> fields;
 
   std::size_t line_no = 0;
@@ -588,6 +610,8 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
       s.kind = Kind::rmc;
     } else if (line[0] == '$' && type == "VTG") {
       s.kind = Kind::vtg;
+    } else if (line[0] == '$' && type == "ZDA") {
+      s.kind = Kind::zda;
     } else {
       ++st.other_sentences;
       continue;
@@ -597,6 +621,7 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
     if (s.kind == Kind::gga) decodeGga(reader, s);
     if (s.kind == Kind::rmc) decodeRmc(reader, s);
     if (s.kind == Kind::vtg) decodeVtg(reader, s);
+    if (s.kind == Kind::zda) decodeZda(reader, s);
     if (reader.failed()) {
       if (reader.verdict() == Verdict::truncated) {
         ++st.truncated;
@@ -612,6 +637,19 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
       if (current != kNoEpoch) merge(epochs[current], s);
       continue;
     }
+    if (s.kind == Kind::zda) {
+      // A date without a fix: it dates the epoch it follows, or else the next one to open (a
+      // GGA-only log with ZDA); the epochs around are dated from theirs.
+      if (!s.tod_us || !s.day) continue;
+      if (current == kNoEpoch) {
+        pending_date = true;
+        pending_day = *s.day;
+        pending_tod_us = *s.tod_us;
+      } else if (!epochs[current].day) {
+        epochs[current].day = nearestDay(*s.day, *s.tod_us, epochs[current].tod_us);
+      }
+      continue;
+    }
     if (!s.tod_us) {
       // A receiver without a fix may omit the time; nothing after it belongs to the last epoch.
       current = kNoEpoch;
@@ -621,6 +659,8 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
       Epoch e;
       e.tod_us = *s.tod_us;
       e.first_line = line_no;
+      if (pending_date) e.day = nearestDay(pending_day, pending_tod_us, e.tod_us);
+      pending_date = false;
       epochs.push_back(e);
       current = epochs.size() - 1;
     }
@@ -636,13 +676,22 @@ void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& l
                 std::vector<NmeaIssue>& order_issues) {
   NmeaStats& st = log.stats;
   constexpr std::size_t kNoEpoch = static_cast<std::size_t>(-1);
-  // Dates: the epoch's own RMC date, else the nearest day to its neighbour (midnight
-  // rollover). Epochs before the first RMC date are dated backwards from it; a log without
-  // any date stays on 1970-01-01.
+  // Dates: the epoch's own RMC or ZDA date, else the nearest day to its neighbour (midnight
+  // rollover). Epochs before the first date are dated backwards from it. A log without any
+  // date takes the day of the frames' UTC that puts its first epoch nearest them, else stays on
+  // 1970-01-01.
   std::vector<std::int64_t> days(epochs.size(), 0);
   const auto first_dated =
       std::find_if(epochs.begin(), epochs.end(), [](const Epoch& e) { return e.day.has_value(); });
-  const auto k = static_cast<std::size_t>(std::distance(epochs.begin(), first_dated));
+  auto k = static_cast<std::size_t>(std::distance(epochs.begin(), first_dated));
+  log.dated_by = k < epochs.size() ? DateSource::sentences : DateSource::none;
+  if (k == epochs.size() && !epochs.empty() && std::isfinite(params.frames_utc_s)) {
+    const auto frames_us = static_cast<std::int64_t>(std::llround(params.frames_utc_s * 1e6));
+    const std::int64_t frames_day = frames_us >= 0 ? frames_us / kUsPerDay : (frames_us + 1) / kUsPerDay - 1;
+    epochs[0].day = nearestDay(frames_day, frames_us - frames_day * kUsPerDay, epochs[0].tod_us);
+    log.dated_by = DateSource::frames;
+    k = 0;
+  }
   if (k < epochs.size()) {
     days[k] = *epochs[k].day;
     for (std::size_t i = k; i-- > 0;)

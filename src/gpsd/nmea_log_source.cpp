@@ -3,6 +3,7 @@
 #include "monoalt/gpsd/nmea_log_source.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <utility>
@@ -45,7 +46,10 @@ std::string noFixError(const std::string& name, const gps::NmeaLog& log) {
 NmeaLogSource::NmeaLogSource(std::string_view text, std::string name, LogClock clock, const gps::NmeaParams& params)
     : name_(std::move(name)), clock_(std::move(clock)) {
   if (!clock_.now_utc_s || !clock_.wait_s) throw GpsSourceError(name_ + ": an NMEA log needs a clock to play on");
-  gps::NmeaLog log = gps::parseNmea(text, params);
+  // A log without any date is dated from the clock it plays on (with --from-bundle, the frames').
+  gps::NmeaParams read = params;
+  if (!std::isfinite(read.frames_utc_s)) read.frames_utc_s = clock_.now_utc_s();
+  gps::NmeaLog log = gps::parseNmea(text, read);
   if (log.fixes.empty()) throw GpsSourceError(noFixError(name_, log));
   stats_ = log.stats;
   fixes_ = std::move(log.fixes);

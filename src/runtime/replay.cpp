@@ -116,11 +116,18 @@ void warnImplausible(const std::string& path, const gps::NmeaLog& log) {
   }
 }
 
-/// The bundle's NMEA log, its bad sentences and a log without fixes reported as warnings.
-gps::NmeaLog readLog(const FlightBundle& bundle, const Settings& settings, ReplaySummary& summary) {
+/// The bundle's NMEA log, its bad sentences and a log without fixes reported as warnings. A log
+/// without any date (GGA only) is dated from the frames' UTC `frames_utc_s`.
+gps::NmeaLog readLog(const FlightBundle& bundle, const Settings& settings, double frames_utc_s,
+                     ReplaySummary& summary) {
   gps::NmeaParams params;
   params.plausibility = settings.gps_plausibility;
+  params.frames_utc_s = frames_utc_s;
   gps::NmeaLog log = gps::parseNmea(readTextFile(bundle.path("gps.nmea"), "NMEA log"), params);
+  if (log.dated_by == gps::DateSource::frames && !log.fixes.empty()) {
+    spdlog::warn("{}: no date in the log (no RMC or ZDA sentence): its fixes are dated {} from the frames' UTC",
+                 bundle.path("gps.nmea"), core::isoUtc(log.fixes.front().utc_s).substr(0, 10));
+  }
   warnImplausible(bundle.path("gps.nmea"), log);
   summary.nmea = log.stats;
   summary.gps_fixes = log.fixes.size();
@@ -416,11 +423,13 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   checkBundle(bundle);
   fs::create_directories(options.out_dir);
   ReplaySummary summary;
-  const gps::NmeaLog log = readLog(bundle, settings, summary);
   altitude::CalibrationTable calibration = loadCalibrationTable(settings);
   BundleStreams streams = openStreams(bundle, options);
   StreamCursor& down = *streams.down;
   StreamCursor* forward = streams.forward.get();
+  const double first_frame_utc_s =
+      down.has() ? down.frame().utc_s : (forward && forward->has() ? forward->frame().utc_s : core::kNaN);
+  const gps::NmeaLog log = readLog(bundle, settings, first_frame_utc_s, summary);
   summary.has_forward = forward != nullptr;
   const Settings effective = effectiveSettings(settings, streams, bundle, summary.warnings);
 
@@ -429,7 +438,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   session::FlightSession session(effective, forward != nullptr, gps::GroundSpeedEstimator(log.fixes, settings.speed),
                                  std::move(calibration), makePartsExecutor(effective.motion.threads));
   if (!options.manual_mode) session.assumeAuto();
-  const double t0 = down.has() ? down.frame().utc_s : (forward && forward->has() ? forward->frame().utc_s : 0.0);
+  const double t0 = std::isfinite(first_frame_utc_s) ? first_frame_utc_s : 0.0;
   ReplayWriter writer(session, settings, effective, options, forward != nullptr, t0, summary);
   session.setListener(&writer);
 

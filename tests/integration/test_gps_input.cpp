@@ -136,5 +136,40 @@ TEST_F(GpsInput, AnAltitudeOutsideTheConfiguredRangeIsNeverValid) {
   EXPECT_GT(kilometres, 25U) << "the raw altitude is still logged";
 }
 
+TEST_F(GpsInput, AGgaOnlyLogIsDatedFromTheFramesWithAWarning) {
+  std::string ddmmyy;
+  rewrite([&](std::vector<std::string>& f) {
+    if (f[0] == "$GPRMC" && ddmmyy.empty()) ddmmyy = f[9];
+    return f[0] == "$GPGGA";
+  });
+  ASSERT_EQ(ddmmyy.size(), 6U);
+  ASSERT_EQ(readFile(bundle_ + "/gps.nmea").find("RMC"), std::string::npos);
+  const CommandResult r = replay();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // The speed then comes from the positions alone, on every pair.
+  EXPECT_GE(validPairs(), 28U) << r.output;
+  EXPECT_EQ(r.output.find("stale"), std::string::npos) << r.output;
+  EXPECT_EQ(countOf(r.output, "no date in the log"), 1U) << r.output;
+  const std::string iso = "20" + ddmmyy.substr(4, 2) + "-" + ddmmyy.substr(2, 2) + "-" + ddmmyy.substr(0, 2);
+  EXPECT_NE(r.output.find("dated " + iso + " from the frames"), std::string::npos) << r.output;
+}
+
+TEST_F(GpsInput, AGgaOnlyLogWithZdaIsDatedByItsZda) {
+  // Each RMC replaced by a ZDA of its time and date (as u-blox receivers and chartplotters
+  // write them), VTG gone: no speed from the receiver, no warning about the date.
+  rewrite([](std::vector<std::string>& f) {
+    if (f[0] == "$GPRMC") {
+      const std::string date = f[9];
+      f = {"$GPZDA", f[1], date.substr(0, 2), date.substr(2, 2), "20" + date.substr(4, 2), "00", "00"};
+    }
+    return f[0] != "$GPVTG";
+  });
+  const CommandResult r = replay();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_GE(validPairs(), 28U) << r.output;
+  EXPECT_EQ(r.output.find("no date in the log"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(" 0 rejected\n"), std::string::npos) << "every ZDA decoded:\n" << r.output;
+}
+
 }  // namespace
 }  // namespace monoalt::test

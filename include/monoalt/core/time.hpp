@@ -1,7 +1,10 @@
 // Time conventions: UTC seconds since 1970-01-01 as a double, and the NTSC frame/field periods.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <string>
 
 namespace monoalt::core {
 
@@ -18,6 +21,40 @@ constexpr std::int64_t daysFromCivil(std::int64_t y, unsigned m, unsigned d) {
   const unsigned doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
   const unsigned doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
   return era * 146097 + static_cast<std::int64_t>(doe) - 719468;
+}
+
+struct CivilDate {
+  std::int64_t year = 1970;
+  unsigned month = 1;
+  unsigned day = 1;
+};
+
+/// The civil date of days since 1970-01-01 (Howard Hinnant's civil_from_days).
+constexpr CivilDate civilFromDays(std::int64_t days) {
+  const std::int64_t z = days + 719468;
+  const std::int64_t era = (z >= 0 ? z : z - 146096) / 146097;
+  const std::int64_t doe = z - era * 146097;
+  const std::int64_t yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
+  const std::int64_t doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+  const std::int64_t mp = (5 * doy + 2) / 153;
+  const auto d = static_cast<unsigned>(doy - (153 * mp + 2) / 5 + 1);
+  const auto m = static_cast<unsigned>(mp < 10 ? mp + 3 : mp - 9);
+  return {yoe + era * 400 + (m <= 2 ? 1 : 0), m, d};
+}
+
+/// "2026-12-24T09:47:36.200Z": UTC seconds as ISO 8601, to the millisecond.
+inline std::string isoUtc(double utc_s) {
+  if (!std::isfinite(utc_s)) return "none";
+  const auto ms = static_cast<std::int64_t>(std::floor(utc_s * 1000.0 + 0.5));
+  const std::int64_t day_ms = 86'400'000;
+  const std::int64_t days = (ms >= 0 ? ms : ms - day_ms + 1) / day_ms;
+  const std::int64_t of_day = ms - days * day_ms;
+  const CivilDate c = civilFromDays(days);
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%04lld-%02u-%02uT%02d:%02d:%02d.%03dZ", static_cast<long long>(c.year), c.month,
+                c.day, static_cast<int>(of_day / 3'600'000), static_cast<int>(of_day / 60'000 % 60),
+                static_cast<int>(of_day / 1000 % 60), static_cast<int>(of_day % 1000));
+  return buf;
 }
 
 /// UTC seconds of a civil date and time of day.

@@ -1,8 +1,9 @@
-// Strict NMEA 0183 reader: GGA, RMC and VTG from any talker, grouped into one GpsFix per epoch.
+// Strict NMEA 0183 reader: GGA, RMC, VTG and ZDA from any talker, grouped into one GpsFix per epoch.
 #pragma once
 
 #include <array>
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -15,7 +16,7 @@ namespace monoalt::gps {
 struct NmeaStats {
   std::size_t lines = 0;          ///< non-empty lines read (comment lines starting with '#' excluded)
   std::size_t comments = 0;       ///< '#' lines (gpsd's test-log headers)
-  std::size_t used = 0;           ///< GGA/RMC/VTG sentences decoded and used
+  std::size_t used = 0;           ///< GGA/RMC/VTG/ZDA sentences decoded and used
   std::size_t other_sentences = 0;///< well-formed sentences of other types (GSA, GSV, ...), ignored
   std::size_t bad_checksum = 0;   ///< checksum present but wrong
   std::size_t missing_checksum = 0;
@@ -43,12 +44,20 @@ struct ImplausibleEpochs {
   NmeaIssue first;  ///< line 0 when count is 0
 };
 
+/// Where the fixes' dates came from.
+enum class DateSource {
+  sentences,  ///< RMC or ZDA
+  frames,     ///< none in the log: the day of NmeaParams::frames_utc_s
+  none,       ///< none anywhere: 1970-01-01 (every fix is then far from any frame)
+};
+
 struct NmeaLog {
   std::vector<core::GpsFix> fixes;  ///< one per epoch, strictly increasing utc_s
   std::vector<std::size_t> fix_lines;  ///< per fix, the 1-based line of its epoch's first GGA/RMC
   NmeaStats stats;
   std::vector<NmeaIssue> issues;    ///< the first issues (at most max_issues), for error messages
   std::array<ImplausibleEpochs, kImplausibleKinds> implausible;  ///< indexed by Implausible
+  DateSource dated_by = DateSource::sentences;
   [[nodiscard]] const ImplausibleEpochs& rejectedFor(Implausible kind) const {
     return implausible[static_cast<std::size_t>(kind)];
   }
@@ -69,12 +78,15 @@ struct PlausibilityParams {
 struct NmeaParams {
   std::size_t max_issues = 20;
   PlausibilityParams plausibility;
+  /// The frames' UTC (e.g. the first frame's), for a log with no date at all (GGA only): its
+  /// first epoch is dated to the day that puts its time of day nearest this. NaN: 1970-01-01.
+  double frames_utc_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Parses a whole NMEA log (CRLF or LF). Pure: the caller reads the file.
 /// Epochs are keyed by the time of day in GGA/RMC; VTG joins the current epoch. The date comes
-/// from RMC (epochs before the first RMC take its date; midnight rollovers are followed).
-/// An epoch with no date at all (a log without RMC) is dated 1970-01-01. Epochs out of time order
+/// from RMC or ZDA (epochs before the first date take it; midnight rollovers are followed). A log
+/// with no date at all is dated from params.frames_utc_s, else 1970-01-01. Epochs out of time order
 /// or beyond params.plausibility are counted and skipped.
 NmeaLog parseNmea(std::string_view text, const NmeaParams& params = {});
 

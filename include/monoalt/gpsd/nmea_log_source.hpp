@@ -18,7 +18,8 @@ public:
   /// Plays the log `text`, called `name` in messages. Throws GpsSourceError "<name>: no usable GPS
   /// fix ..." (with the first rejected line, if any) when it holds no fix; rejected sentences
   /// beside usable ones are skipped, as replay skips them. Fixes at or before the clock's time
-  /// come with the first poll. `params`: how the log is read (its plausibility bounds).
+  /// come with the first poll. `params`: how the log is read (its plausibility bounds); a log
+  /// without any date is dated from the clock's time now, unless params.frames_utc_s says.
   NmeaLogSource(std::string_view text, std::string name, LogClock clock, const gps::NmeaParams& params = {});
   /// Reads the file `path`; GpsSourceError "<path>: cannot read NMEA log" when it cannot.
   static std::unique_ptr<NmeaLogSource> open(const std::string& path, LogClock clock,

@@ -284,7 +284,7 @@ TEST(NmeaRealLogs, EveryLineIsCountedOnce) {
       }
       ++sentences;
       if (line.size() > 6 && (line.compare(3, 3, "GGA") == 0 || line.compare(3, 3, "RMC") == 0 ||
-                              line.compare(3, 3, "VTG") == 0)) {
+                              line.compare(3, 3, "VTG") == 0 || line.compare(3, 3, "ZDA") == 0)) {
         ++ours;
       }
     }
@@ -403,8 +403,9 @@ TEST(NmeaDecode, AnyTalkerAndOtherSentences) {
       "$GPZDA,100005.00,11,07,2020,00,00",
   }));
   EXPECT_EQ(log.fixes.size(), 6u);
-  EXPECT_EQ(log.stats.used, 6u);
-  EXPECT_EQ(log.stats.other_sentences, 4u);
+  EXPECT_EQ(log.stats.used, 7u);  // the ZDA dates them
+  EXPECT_EQ(log.stats.other_sentences, 3u);
+  EXPECT_EQ(microseconds(log.fixes[0].utc_s), microseconds(utcOf(2020, 7, 11, 10, 0, 0)));
   EXPECT_EQ(log.stats.rejected(), 0u);
 }
 
@@ -802,6 +803,92 @@ TEST(NmeaPlausibilityLog, BoundsAreParameters) {
   params.plausibility.max_speed_mps = 10.0;
   const NmeaLog log = parseNmea(flight(20), params);
   EXPECT_EQ(log.rejectedFor(Implausible::speed).count, 20u);
+}
+
+// ---- dates of a log without RMC (issue 14) -----------------------------------------------
+
+const std::string kGga = ",4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,";
+
+TEST(NmeaDates, ZdaDatesAGgaOnlyLog) {
+  const NmeaLog log = parseNmea(lines({
+      "$GPZDA,235959.00,31,12,2019,00,00",  // before any epoch: dates the next one
+      "$GPGGA,235959.50" + kGga,
+      "$GPGGA,000000.50" + kGga,  // past midnight: the next day
+  }));
+  ASSERT_EQ(log.fixes.size(), 2u);
+  EXPECT_EQ(log.dated_by, DateSource::sentences);
+  EXPECT_EQ(microseconds(log.fixes[0].utc_s), microseconds(utcOf(2019, 12, 31, 23, 59, 59.5)));
+  EXPECT_EQ(microseconds(log.fixes[1].utc_s), microseconds(utcOf(2020, 1, 1, 0, 0, 0.5)));
+  // A ZDA after its epoch dates that epoch and those before it.
+  const NmeaLog after = parseNmea(lines({
+      "$GPGGA,100000" + kGga,
+      "$GPGGA,100001" + kGga,
+      "$GNZDA,100001.00,11,07,2020,,",
+  }));
+  ASSERT_EQ(after.fixes.size(), 2u);
+  EXPECT_EQ(microseconds(after.fixes[0].utc_s), microseconds(utcOf(2020, 7, 11, 10, 0, 0)));
+}
+
+TEST(NmeaDates, BadZdaIsMalformed) {
+  for (const char* body : {"$GPZDA,100000.00,32,07,2020,00,00", "$GPZDA,100000.00,11,13,2020,00,00",
+                           "$GPZDA,100000.00,11,07,20,00,00", "$GPZDA,100000.00,11,x7,2020,00,00"}) {
+    SCOPED_TRACE(body);
+    const NmeaLog log = parseNmea(lines({body, "$GPGGA,100000" + kGga}));
+    EXPECT_EQ(log.stats.malformed, 1u);
+    ASSERT_EQ(log.issues.size(), 1u);
+    EXPECT_EQ(log.issues[0].line, 1u);
+    EXPECT_EQ(log.dated_by, DateSource::none);
+  }
+}
+
+struct FramesDayCase {
+  const char* name;
+  double frames_utc_s;
+  const char* fix_time;   ///< the GGA's time of day
+  double expected_utc_s;  ///< its fix's
+};
+
+void PrintTo(const FramesDayCase& c, std::ostream* os) { *os << c.name; }
+
+class NmeaFramesDay : public ::testing::TestWithParam<FramesDayCase> {};
+
+TEST_P(NmeaFramesDay, AGgaOnlyLogTakesTheFramesDay) {
+  const FramesDayCase& c = GetParam();
+  NmeaParams params;
+  params.frames_utc_s = c.frames_utc_s;
+  const std::string t(c.fix_time);
+  const NmeaLog log = parseNmea(lines({"$GPGGA," + t + kGga}), params);
+  ASSERT_EQ(log.fixes.size(), 1u);
+  EXPECT_EQ(log.dated_by, DateSource::frames);
+  EXPECT_EQ(microseconds(log.fixes[0].utc_s), microseconds(c.expected_utc_s));
+}
+
+INSTANTIATE_TEST_SUITE_P(Days, NmeaFramesDay,
+                         ::testing::Values(FramesDayCase{"same_day", utcOf(2026, 12, 24, 10, 0, 30), "100000",
+                                                         utcOf(2026, 12, 24, 10, 0, 0)},
+                                           FramesDayCase{"frames_after_midnight", utcOf(2026, 12, 25, 0, 0, 2),
+                                                         "235959.5", utcOf(2026, 12, 24, 23, 59, 59.5)},
+                                           FramesDayCase{"frames_before_midnight", utcOf(2026, 12, 24, 23, 59, 58),
+                                                         "000001", utcOf(2026, 12, 25, 0, 0, 1)},
+                                           // Half a day off is still the nearest day: the overlap check says the rest.
+                                           FramesDayCase{"hours_apart", utcOf(2026, 12, 24, 1, 0, 0), "120000",
+                                                         utcOf(2026, 12, 24, 12, 0, 0)}),
+                         [](const ::testing::TestParamInfo<FramesDayCase>& p) { return std::string(p.param.name); });
+
+TEST(NmeaDates, FramesDayFollowsMidnightAndNeverOverridesALogDate) {
+  NmeaParams params;
+  params.frames_utc_s = utcOf(2026, 12, 24, 23, 59, 59);
+  const NmeaLog log = parseNmea(lines({"$GPGGA,235959" + kGga, "$GPGGA,000000" + kGga}), params);
+  ASSERT_EQ(log.fixes.size(), 2u);
+  EXPECT_EQ(microseconds(log.fixes[1].utc_s), microseconds(utcOf(2026, 12, 25, 0, 0, 0)));
+  const NmeaLog dated =
+      parseNmea(lines({"$GPGGA,100000" + kGga, "$GPRMC,100000,A,4807.038,N,01131.000,E,1.0,45.0,010120"}), params);
+  ASSERT_EQ(dated.fixes.size(), 1u);
+  EXPECT_EQ(dated.dated_by, DateSource::sentences);
+  EXPECT_EQ(microseconds(dated.fixes[0].utc_s), microseconds(utcOf(2020, 1, 1, 10, 0, 0)));
+  const NmeaLog none = parseNmea(lines({"$GPGGA,100000" + kGga}));
+  EXPECT_EQ(none.dated_by, DateSource::none);
+  EXPECT_EQ(microseconds(none.fixes[0].utc_s), microseconds(utcOf(1970, 1, 1, 10, 0, 0)));
 }
 
 }  // namespace

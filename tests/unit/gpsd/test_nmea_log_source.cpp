@@ -205,5 +205,18 @@ TEST(OpenGpsSource, PicksTheLogOrGpsdFromTheConfig) {
   EXPECT_NE(p.error.find("127.0.0.1:" + std::to_string(c.port)), std::string::npos) << p.error;
 }
 
+TEST(NmeaLogSource, AGgaOnlyLogIsDatedFromTheClockItPlaysOn) {
+  // Without a date (no RMC, no ZDA) the fixes would be in 1970 and never come: they take the
+  // day of the clock, here 2020-01-01 09:59:59.
+  FakeClock clock;
+  clock.t_s = kEpoch0_s - 1.0;
+  NmeaLogSource source(lines({"$GPGGA,100000.0" + kGga, "$GPGGA,100000.5" + kGga}), "gga.nmea", clock.clock());
+  ASSERT_EQ(source.remaining(), 2U);
+  GpsPoll p;
+  for (int i = 0; i < 5 && p.fixes.empty(); ++i) p = source.poll(1.0);
+  ASSERT_EQ(p.fixes.size(), 1U);
+  EXPECT_DOUBLE_EQ(p.fixes[0].utc_s, kEpoch0_s);
+}
+
 }  // namespace
 }  // namespace monoalt::gpsd
