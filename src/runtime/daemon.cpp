@@ -28,6 +28,7 @@
 #include "monoalt/runtime/parts_pool.hpp"
 #include "monoalt/session/flight_session.hpp"
 #include "monoalt/runtime/recorder.hpp"
+#include "monoalt/runtime/time_overlap.hpp"
 #include "monoalt/vision/field.hpp"
 
 namespace monoalt::runtime {
@@ -548,10 +549,13 @@ void Daemon::start() {
   Impl& m = *impl_;
   if (m.started.exchange(true)) return;
   // File sources play on the recorded time line, from the first downward frame on.
+  TimeSpan played_frames;
   for (StreamState* st : {&m.down, &m.forward}) {
     if (!st->enabled || st->config.kind != capture::SourceKind::file || m.playback) continue;
     try {
-      m.playback = std::make_shared<capture::PlaybackClock>(capture::readFramesCsv(st->config.frames_csv).front());
+      const std::vector<double> frames_utc_s = capture::readFramesCsv(st->config.frames_csv);
+      m.playback = std::make_shared<capture::PlaybackClock>(frames_utc_s.front());
+      played_frames = spanOf(frames_utc_s);
     } catch (const capture::CaptureError& e) {
       throw std::runtime_error(e.what());
     }
@@ -562,6 +566,10 @@ void Daemon::start() {
   } catch (const gpsd::GpsSourceError& e) {
     throw std::runtime_error(e.what());
   }
+  // A recorded log beside recorded frames (--from-bundle): they must share a time line.
+  const auto [first_fix_utc_s, last_fix_utc_s] = m.gps_source->recordedSpan();
+  const std::string apart = timeOverlapProblem({first_fix_utc_s, last_fix_utc_s}, played_frames);
+  if (!apart.empty()) spdlog::warn("{}: {}", m.settings().gps_nmea_log, apart);
   if (m.settings().gps_source == gpsd::GpsSourceKind::nmea_log && !m.playback) {
     spdlog::warn("gps.source: nmea_log on the system clock (no file capture source): the log's fixes are in the "
                  "past, they all come at once");

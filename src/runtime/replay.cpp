@@ -21,6 +21,7 @@
 #include "monoalt/runtime/text_file.hpp"
 #include "monoalt/session/flight_session.hpp"
 #include "monoalt/runtime/telemetry.hpp"
+#include "monoalt/runtime/time_overlap.hpp"
 #include "monoalt/runtime/truth.hpp"
 #include "monoalt/ui/overlay.hpp"
 #include "monoalt/ui/plot.hpp"
@@ -50,15 +51,17 @@ class StreamCursor {
 public:
   /// Starts decoding; the first frame is there after the first advance().
   explicit StreamCursor(std::unique_ptr<capture::VideoFileSource> video)
-      : count_(video->frameCount()), source_(std::move(video)) {}
+      : count_(video->frameCount()), span_(spanOf(video->frameTimes())), source_(std::move(video)) {}
   [[nodiscard]] bool has() const { return has_; }
   [[nodiscard]] const core::Frame& frame() const { return frame_; }
   [[nodiscard]] std::size_t count() const { return count_; }
+  [[nodiscard]] const TimeSpan& span() const { return span_; }  ///< of all its frames
   /// Reads the next frame; a capture fault propagates as CaptureError.
   void advance() { has_ = source_.next(frame_); }
 
 private:
   std::size_t count_;
+  TimeSpan span_;
   capture::PrefetchSource source_;
   core::Frame frame_;
   bool has_ = false;
@@ -430,6 +433,8 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   const double first_frame_utc_s =
       down.has() ? down.frame().utc_s : (forward && forward->has() ? forward->frame().utc_s : core::kNaN);
   const gps::NmeaLog log = readLog(bundle, settings, first_frame_utc_s, summary);
+  const std::string apart = timeOverlapProblem(spanOf(log.fixes), down.span());
+  if (!apart.empty()) spdlog::warn("{}: {}", bundle.path("gps.nmea"), apart);
   summary.has_forward = forward != nullptr;
   const Settings effective = effectiveSettings(settings, streams, bundle, summary.warnings);
 

@@ -451,5 +451,47 @@ TEST(Daemon, BadConfigValueIsOneLineNamingTheKey) {
   EXPECT_NE(r.output.find("key 'dac.kind'"), std::string::npos) << r.output;
 }
 
+TEST(Daemon, AnNmeaLogOffTheFramesTimeSaysSoAtStart) {
+  const std::string dir = scratchDir("daemon_nmea_log_a_year_off");
+  const std::string flight = dir + "/flight", socket = dir + "/ctl.sock", log = dir + "/run.log";
+  ASSERT_EQ(runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_construction_roads_1.jpg") +
+                       "' --out '" + flight + "' --duration 1")
+                .exit_code,
+            0);
+  // Every RMC a year earlier (its checksum recomputed): the log no longer meets the frames.
+  std::string shifted;
+  for (std::string line : splitLines(readFile(flight + "/gps.nmea"))) {
+    if (line.rfind("$GPRMC,", 0) == 0) {
+      std::size_t at = 0;
+      for (int comma = 0; comma < 9; ++comma) at = line.find(',', at) + 1;
+      line[at + 5] = static_cast<char>(line[at + 5] == '0' ? '9' : line[at + 5] - 1);
+      if (line[at + 5] == '9') line[at + 4] = static_cast<char>(line[at + 4] - 1);
+      unsigned sum = 0;
+      const std::size_t star = line.find('*');
+      for (std::size_t i = 1; i < star; ++i) sum ^= static_cast<unsigned char>(line[i]);
+      char hex[4];
+      std::snprintf(hex, sizeof hex, "%02X", sum);
+      line = line.substr(0, star + 1) + hex;
+    }
+    shifted += line + "\r\n";
+  }
+  writeFile(flight + "/gps.nmea", shifted);
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket, "--set",
+                       "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
+                      log);
+  const std::string status = waitStatus(socket, 10.0, [](const std::string& s) { return !s.empty(); });
+  EXPECT_FALSE(status.empty()) << readFile(log);
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  std::size_t lines = 0;
+  for (const std::string& line : splitLines(readFile(log))) {
+    if (line.find("do not overlap in time") == std::string::npos) continue;
+    ++lines;
+    EXPECT_NE(line.find(flight + "/gps.nmea: the GPS fixes (2025-"), std::string::npos) << line;
+    EXPECT_NE(line.find("and the frames (2026-"), std::string::npos) << line;
+  }
+  EXPECT_EQ(lines, 1U) << readFile(log);
+}
+
 }  // namespace
 }  // namespace monoalt::test

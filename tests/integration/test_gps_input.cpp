@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "monoalt/core/time.hpp"
 #include "monoalt/gps/nmea.hpp"
 #include "support/process.hpp"
 #include "support/test_data.hpp"
@@ -56,7 +57,7 @@ std::size_t countOf(const std::string& text, const std::string& what) {
 }
 
 class GpsInput : public ::testing::Test {
- protected:
+protected:
   // Per test: ctest runs each test in its own process, in parallel.
   void SetUp() override {
     dir_ = scratchDir(std::string("gps_input_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
@@ -169,6 +170,40 @@ TEST_F(GpsInput, AGgaOnlyLogWithZdaIsDatedByItsZda) {
   EXPECT_GE(validPairs(), 28U) << r.output;
   EXPECT_EQ(r.output.find("no date in the log"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find(" 0 rejected\n"), std::string::npos) << "every ZDA decoded:\n" << r.output;
+}
+
+TEST_F(GpsInput, ALogADayOffTheVideoSaysSoInOneLine) {
+  // Every RMC dated a day later: fixes and frames no longer meet.
+  rewrite([](std::vector<std::string>& f) {
+    if (f[0] == "$GPRMC") {
+      const std::string& d = f[9];
+      const core::CivilDate next = core::civilFromDays(
+          core::daysFromCivil(2000 + std::stoi(d.substr(4, 2)), static_cast<unsigned>(std::stoi(d.substr(2, 2))),
+                              static_cast<unsigned>(std::stoi(d.substr(0, 2)))) +
+          1);
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "%02u%02u%02d", next.day, next.month, static_cast<int>(next.year % 100));
+      f[9] = buf;
+    }
+    return true;
+  });
+  const CommandResult r = replay();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(validPairs(), 0U) << r.output;
+  const auto frames = readCsvColumns(bundle_ + "/down.csv").at("utc");
+  ASSERT_FALSE(frames.empty());
+  std::size_t lines = 0;
+  for (const std::string& line : splitLines(r.output)) {
+    if (line.find("do not overlap in time") == std::string::npos) continue;
+    ++lines;
+    EXPECT_NE(line.find("gps.nmea: the GPS fixes (" + core::isoUtc(frames.front() + 86400.0).substr(0, 10)),
+              std::string::npos)
+        << line;
+    EXPECT_NE(line.find("and the frames (" + core::isoUtc(frames.front()) + " to " + core::isoUtc(frames.back())),
+              std::string::npos)
+        << line;
+  }
+  EXPECT_EQ(lines, 1U) << r.output;
 }
 
 }  // namespace

@@ -56,6 +56,7 @@ public:
   bool next(core::Frame& frame) override;
   [[nodiscard]] std::string describe() const override;
   [[nodiscard]] std::size_t frameCount() const { return utc_.size(); }
+  [[nodiscard]] const std::vector<double>& frameTimes() const { return utc_; }  ///< from the frames CSV
 
 private:
   struct Impl;

@@ -6,6 +6,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "monoalt/core/gps_fix.hpp"
@@ -42,6 +43,8 @@ public:
   virtual GpsPoll poll(double timeout_s) = 0;
   [[nodiscard]] virtual bool connected() const = 0;
   [[nodiscard]] virtual std::string describe() const = 0;  ///< "gpsd://host:port", "nmea:PATH"
+  /// A recorded source's first and last fix times (UTC s); NaN for a live one.
+  [[nodiscard]] virtual std::pair<double, double> recordedSpan() const { return {core::kNaN, core::kNaN}; }
 };
 
 /// The time a log plays on, injected so that playback can be tested on a fake clock: the daemon

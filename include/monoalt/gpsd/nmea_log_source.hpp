@@ -30,6 +30,9 @@ public:
   GpsPoll poll(double timeout_s) override;
   [[nodiscard]] bool connected() const override { return true; }
   [[nodiscard]] std::string describe() const override { return "nmea:" + name_; }
+  [[nodiscard]] std::pair<double, double> recordedSpan() const override {
+    return {fixes_.front().utc_s, fixes_.back().utc_s};  // never empty: the constructor throws
+  }
   [[nodiscard]] const gps::NmeaStats& stats() const { return stats_; }
   [[nodiscard]] std::size_t remaining() const { return fixes_.size() - next_; }
 
