@@ -1,4 +1,4 @@
-// Strict NMEA 0183 reader: validates every line, decodes GGA/RMC/VTG/ZDA and groups them into epochs.
+// Strict NMEA 0183 reader: validates every line, decodes GGA/RMC/GLL/VTG/ZDA and groups them into epochs.
 #include "monoalt/gps/nmea.hpp"
 
 #include <algorithm>
@@ -281,9 +281,9 @@ private:
   std::string what_;
 };
 
-enum class Kind { gga, rmc, vtg, zda };
+enum class Kind { gga, rmc, vtg, zda, gll };
 
-/// What one GGA, RMC, VTG or ZDA contributes to its epoch.
+/// What one GGA, RMC, VTG, ZDA or GLL contributes to its epoch.
 struct Sentence {
   Kind kind = Kind::gga;
   std::optional<std::int64_t> tod_us;
@@ -388,6 +388,23 @@ void decodeVtg(FieldReader& r, Sentence& out) {
   out.course_deg = course;
 }
 
+void decodeGll(FieldReader& r, Sentence& out) {
+  // lat, N, lon, E, time, status [, mode]; NMEA 1.x wrote the position alone.
+  r.requireFields(4);
+  if (r.failed()) return;
+  const double lat = r.angle(1, true);
+  const double lon = r.angle(3, false);
+  out.tod_us = r.timeOfDay(5);
+  r.letter(6, "status", "AV");
+  r.letter(7, "mode indicator", "ADEFMNPRSU");
+  const bool valid = (r.count() < 6 || r.at(6) == "A") && r.at(7) != "N";
+  out.position = valid && !std::isnan(lat) && !std::isnan(lon);
+  if (out.position) {
+    out.lat_deg = lat;
+    out.lon_deg = lon;
+  }
+}
+
 void decodeZda(FieldReader& r, Sentence& out) {
   // time, day, month, year (4 digits), local zone hours, minutes: the time and date are UTC.
   r.requireFields(4);
@@ -403,39 +420,39 @@ struct Epoch {
   std::size_t first_line = 0;
   std::size_t sentences = 0;
   bool gga_seen = false;
-  bool gga_position = false;
+  int position_rank = 0;  // of the sentence the position came from: GGA 3, RMC 2, GLL 1
   double speed_quantum_mps = kInf;
   core::GpsFix fix;
 };
 
 // Sentences of one epoch may disagree (a chartplotter's RMC can carry an older position than
-// its GGA). Rules, kept simple: the position comes from GGA when it has one (it also carries
-// altitude and quality), else from RMC; speed and course come together from whichever of RMC
+// its GGA, its GLL another solution). Rules, kept simple: the position comes from GGA when it
+// has one (it also carries altitude and quality), else from RMC, else from GLL, so that a log
+// keeps to one source from epoch to epoch; speed and course come together from whichever of RMC
 // and VTG printed the speed with the finer resolution (the first one on a tie).
 void merge(Epoch& e, const Sentence& s) {
   ++e.sentences;
   core::GpsFix& f = e.fix;
+  const auto take_position = [&](int rank) {
+    if (!s.position || rank <= e.position_rank) return;
+    f.lat_deg = s.lat_deg;
+    f.lon_deg = s.lon_deg;
+    f.has_position = true;
+    e.position_rank = rank;
+  };
   if (s.kind == Kind::gga && !e.gga_seen) {
     e.gga_seen = true;
     f.quality = s.quality;
     f.satellites = s.satellites;
     f.hdop = s.hdop;
-    if (s.position) {
-      f.lat_deg = s.lat_deg;
-      f.lon_deg = s.lon_deg;
-      f.alt_msl_m = s.alt_msl_m;
-      f.has_position = true;
-      e.gga_position = true;
-    }
+    if (s.position) f.alt_msl_m = s.alt_msl_m;
+    take_position(3);
   }
   if (s.kind == Kind::rmc) {
     if (!e.day) e.day = s.day;
-    if (s.position && !f.has_position) {
-      f.lat_deg = s.lat_deg;
-      f.lon_deg = s.lon_deg;
-      f.has_position = true;
-    }
+    take_position(2);
   }
+  if (s.kind == Kind::gll) take_position(1);
   const bool keeps_course = !std::isnan(s.course_deg) || std::isnan(f.course_deg);
   if (s.velocity && s.speed_quantum_mps < e.speed_quantum_mps && keeps_course) {
     f.speed_mps = s.speed_mps;
@@ -550,11 +567,12 @@ std::string withChecksum(std::string_view body) {
 template <typename Note>
 std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
   std::vector<Epoch> epochs;
-  // VTG carries no time: it joins the epoch opened by the last timed GGA/RMC, if any.
+  // VTG carries no time: it joins the epoch opened by the last timed GGA/RMC/GLL, if any.
   constexpr std::size_t kNoEpoch = static_cast<std::size_t>(-1);
   std::size_t current = kNoEpoch;
   // A ZDA before any open epoch: its day and time of day, for the next epoch.
   bool pending_date = false;
+  bool gga_or_rmc_seen = false;  // with a time: a GLL-only receiver's GLL opens epochs, others' not
   std::int64_t pending_day = 0;
   std::int64_t pending_tod_us = 0;
   std::vector<std::string_view> fields;
@@ -612,6 +630,8 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
       s.kind = Kind::vtg;
     } else if (line[0] == '$' && type == "ZDA") {
       s.kind = Kind::zda;
+    } else if (line[0] == '$' && type == "GLL") {
+      s.kind = Kind::gll;
     } else {
       ++st.other_sentences;
       continue;
@@ -622,6 +642,7 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
     if (s.kind == Kind::rmc) decodeRmc(reader, s);
     if (s.kind == Kind::vtg) decodeVtg(reader, s);
     if (s.kind == Kind::zda) decodeZda(reader, s);
+    if (s.kind == Kind::gll) decodeGll(reader, s);
     if (reader.failed()) {
       if (reader.verdict() == Verdict::truncated) {
         ++st.truncated;
@@ -633,7 +654,8 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
     }
     ++st.used;
 
-    if (s.kind == Kind::vtg) {
+    // VTG carries no time, nor does an NMEA 1.x GLL: they join the open epoch.
+    if (s.kind == Kind::vtg || (s.kind == Kind::gll && !s.tod_us)) {
       if (current != kNoEpoch) merge(epochs[current], s);
       continue;
     }
@@ -650,11 +672,19 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
       }
       continue;
     }
+    if (s.kind == Kind::gll && s.tod_us && gga_or_rmc_seen &&
+        (current == kNoEpoch || epochs[current].tod_us != *s.tod_us)) {
+      // Beside GGA/RMC a GLL only adds to its own epoch: a GLL of another time is a stamp slip
+      // (a chartplotter's GLL a second late) or an epoch whose GGA and RMC were lost, where it
+      // would open an epoch that the next epoch's VTG joins.
+      continue;
+    }
     if (!s.tod_us) {
       // A receiver without a fix may omit the time; nothing after it belongs to the last epoch.
       current = kNoEpoch;
       continue;
     }
+    if (s.kind != Kind::gll) gga_or_rmc_seen = true;
     if (current == kNoEpoch || epochs[current].tod_us != *s.tod_us) {
       Epoch e;
       e.tod_us = *s.tod_us;

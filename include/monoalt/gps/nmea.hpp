@@ -1,4 +1,4 @@
-// Strict NMEA 0183 reader: GGA, RMC, VTG and ZDA from any talker, grouped into one GpsFix per epoch.
+// Strict NMEA 0183 reader: GGA, RMC, GLL, VTG and ZDA from any talker, grouped into one GpsFix per epoch.
 #pragma once
 
 #include <array>
@@ -16,7 +16,7 @@ namespace monoalt::gps {
 struct NmeaStats {
   std::size_t lines = 0;          ///< non-empty lines read (comment lines starting with '#' excluded)
   std::size_t comments = 0;       ///< '#' lines (gpsd's test-log headers)
-  std::size_t used = 0;           ///< GGA/RMC/VTG/ZDA sentences decoded and used
+  std::size_t used = 0;           ///< GGA/RMC/GLL/VTG/ZDA sentences decoded and used
   std::size_t other_sentences = 0;///< well-formed sentences of other types (GSA, GSV, ...), ignored
   std::size_t bad_checksum = 0;   ///< checksum present but wrong
   std::size_t missing_checksum = 0;
@@ -84,7 +84,7 @@ struct NmeaParams {
 };
 
 /// Parses a whole NMEA log (CRLF or LF). Pure: the caller reads the file.
-/// Epochs are keyed by the time of day in GGA/RMC; VTG joins the current epoch. The date comes
+/// Epochs are keyed by the time of day in GGA/RMC/GLL; VTG joins the current epoch. The date comes
 /// from RMC or ZDA (epochs before the first date take it; midnight rollovers are followed). A log
 /// with no date at all is dated from params.frames_utc_s, else 1970-01-01. Epochs out of time order
 /// or beyond params.plausibility are counted and skipped.

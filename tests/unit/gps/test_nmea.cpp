@@ -76,6 +76,9 @@ struct Tpv {
   bool speed_from_epoch = false;  // the last RMC before this TPV has its time
   bool alt_from_epoch = false;    // the last GGA before this TPV has its time
   bool ours = false;              // a GGA or RMC has its time (gpsd also dates epochs from GLL)
+  // The GGA, RMC or GLL of this TPV's epoch that gpsd read last before it: whose position it
+  // reports (gpsd keeps the latest).
+  std::string position_sentence;
 };
 
 std::vector<Tpv> readTpvs(const std::string& chk) {
@@ -89,9 +92,19 @@ std::vector<Tpv> readTpvs(const std::string& chk) {
   }
   std::string last_rmc_tod;
   std::string last_gga_tod;
+  std::string last_position;  // the last GGA, RMC or GLL line
+  std::string last_position_tod;
   std::size_t n = 0;
   for (const std::string& line : splitLines(chk)) {
     ++n;
+    if (line.size() > 6 && line[0] == '$' && (line.compare(3, 4, "RMC,") == 0 || line.compare(3, 4, "GGA,") == 0)) {
+      last_position = line;
+      last_position_tod = field(line, 1).substr(0, 6);
+    }
+    if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "GLL,") == 0) {
+      last_position = line;
+      last_position_tod = field(line, 5).substr(0, 6);
+    }
     if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "RMC,") == 0)
       last_rmc_tod = field(line, 1).substr(0, 6);
     if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "GGA,") == 0)
@@ -111,6 +124,7 @@ std::vector<Tpv> readTpvs(const std::string& chk) {
     t.speed_from_epoch = last_rmc_tod == t.tod;
     t.alt_from_epoch = last_gga_tod == t.tod;
     t.ours = decoded_tods.count(t.tod) > 0;
+    if (last_position_tod == t.tod) t.position_sentence = last_position;
     out.push_back(t);
   }
   return out;
@@ -121,7 +135,8 @@ struct GpsdCase {
   double position_tol_deg;
   double speed_tol_mps;
   std::size_t not_in_gpsd;  // our epochs gpsd has no TPV for
-  std::size_t gll_only;     // gpsd epochs dated by a GLL alone (a sentence we do not decode)
+  std::size_t gll_only;     // gpsd epochs dated by a GLL alone (beside GGA/RMC, a GLL adds only to its epoch)
+  bool gpsd_uses_gll;       // some TPV positions come from a GLL (gpsd reports the last position read)
   const char* why;
 };
 
@@ -142,6 +157,8 @@ TEST_P(AgainstGpsd, EveryTpvHasOurFixWithTheSameValues) {
   ASSERT_GT(tpvs.size(), 5u);
   std::set<std::int64_t> times;
   std::size_t positions = 0;
+  std::size_t sentence_positions = 0;
+  std::size_t gll_positions = 0;
   std::size_t speeds = 0;
   std::size_t tracks = 0;
   for (const Tpv& t : tpvs) {
@@ -156,6 +173,17 @@ TEST_P(AgainstGpsd, EveryTpvHasOurFixWithTheSameValues) {
       EXPECT_NEAR(f.lat_deg, t.lat, c.position_tol_deg);
       EXPECT_NEAR(f.lon_deg, t.lon, c.position_tol_deg);
       ++positions;
+    }
+    // Whichever sentence gpsd took the position from, we decode it alike to 1e-6 degree.
+    if (!std::isnan(t.lat) && !t.position_sentence.empty()) {
+      SCOPED_TRACE(t.position_sentence);
+      const NmeaLog alone = parseNmea(t.position_sentence + "\n");
+      ASSERT_EQ(alone.fixes.size(), 1u);
+      ASSERT_TRUE(alone.fixes[0].has_position);
+      EXPECT_NEAR(alone.fixes[0].lat_deg, t.lat, 1e-6);
+      EXPECT_NEAR(alone.fixes[0].lon_deg, t.lon, 1e-6);
+      ++sentence_positions;
+      gll_positions += t.position_sentence.compare(3, 3, "GLL") == 0 ? 1 : 0;
     }
     if (t.alt_from_epoch && !std::isnan(t.alt_msl)) {
       EXPECT_NEAR(f.alt_msl_m, t.alt_msl, 1e-6);
@@ -182,6 +210,8 @@ TEST_P(AgainstGpsd, EveryTpvHasOurFixWithTheSameValues) {
   }
   EXPECT_EQ(gll_times.size(), c.gll_only);
   EXPECT_GE(positions, times.size());
+  EXPECT_GE(sentence_positions, times.size());
+  EXPECT_EQ(gll_positions > 0, c.gpsd_uses_gll) << gll_positions << " TPVs with a GLL position";
   EXPECT_GE(speeds, times.size());
   if (std::string(c.log).find("static") == std::string::npos) {
     EXPECT_GE(tracks, times.size());
@@ -191,17 +221,18 @@ TEST_P(AgainstGpsd, EveryTpvHasOurFixWithTheSameValues) {
 INSTANTIATE_TEST_SUITE_P(
     RealLogs, AgainstGpsd,
     ::testing::Values(
-        GpsdCase{"nmea_car_ublox8_navilock_nl8002u.log", 1e-6, 0.01, 0, 0,
+        GpsdCase{"nmea_car_ublox8_navilock_nl8002u.log", 1e-6, 0.01, 0, 0, true,
                  "u-blox 8: GGA, RMC and GLL agree; both we and gpsd read the knots (2 decimals)"},
-        GpsdCase{"nmea_static_ublox_neo_m9n.log", 1e-6, 0.01, 0, 0,
+        GpsdCase{"nmea_static_ublox_neo_m9n.log", 1e-6, 0.01, 0, 0, true,
                  "u-blox M9N: we read VTG km/h (3 decimals), gpsd knots (3 decimals): < 0.0004 m/s apart"},
         // gpsd reports this chartplotter's GLL position, which it fills from a different
-        // solution than GGA (up to 3.8e-5 deg apart in this log); we use GGA (see the test
-        // below). Its RMC/VTG print one decimal: we read the finer km/h field, gpsd the knots
-        // field, and two roundings of one speed differ by at most 0.5 * (0.1 kn + 0.1 km/h).
+        // solution than GGA (up to 3.8e-5 deg apart in this log); our fixes keep to GGA, one
+        // solution from epoch to epoch (see the test below), and decode its GLL as gpsd does,
+        // to 1e-6 degree. Its RMC/VTG print one decimal: we read the finer km/h field, gpsd the
+        // knots field, and two roundings of one speed differ by at most 0.5 * (0.1 kn + 0.1 km/h).
         // gpsd has no TPV for 09:47:36 (GGA only, before any date) nor for 09:48:16 (whose GLL
         // the chartplotter stamped 09:48:17); the log ends with a lone GLL at 09:50:04.
-        GpsdCase{"nmea_boat_bandg_zeus9.log", 4e-5, 0.5 * (0.1 * kKnot_mps + 0.1 / 3.6) + 0.0005, 2, 1,
+        GpsdCase{"nmea_boat_bandg_zeus9.log", 4e-5, 0.5 * (0.1 * kKnot_mps + 0.1 / 3.6) + 0.0005, 2, 1, true,
                  "B&G Zeus 9: gpsd uses GLL positions and VTG knots"}),
     [](const ::testing::TestParamInfo<GpsdCase>& param_info) {
       const std::string name = param_info.param.log;
@@ -284,7 +315,8 @@ TEST(NmeaRealLogs, EveryLineIsCountedOnce) {
       }
       ++sentences;
       if (line.size() > 6 && (line.compare(3, 3, "GGA") == 0 || line.compare(3, 3, "RMC") == 0 ||
-                              line.compare(3, 3, "VTG") == 0 || line.compare(3, 3, "ZDA") == 0)) {
+                              line.compare(3, 3, "VTG") == 0 || line.compare(3, 3, "ZDA") == 0 ||
+                              line.compare(3, 3, "GLL") == 0)) {
         ++ours;
       }
     }
@@ -889,6 +921,56 @@ TEST(NmeaDates, FramesDayFollowsMidnightAndNeverOverridesALogDate) {
   const NmeaLog none = parseNmea(lines({"$GPGGA,100000" + kGga}));
   EXPECT_EQ(none.dated_by, DateSource::none);
   EXPECT_EQ(microseconds(none.fixes[0].utc_s), microseconds(utcOf(1970, 1, 1, 10, 0, 0)));
+}
+
+// ---- GLL ----------------------------------------------------------------------------------
+
+TEST(NmeaGll, AGllOnlyReceiverGivesFixesWithItsVtgSpeed) {
+  const NmeaLog log = parseNmea(lines({
+      "$GPZDA,100000.00,11,07,2020,00,00",
+      "$GPGLL,4807.038,N,01131.000,E,100000.00,A,A",
+      "$GPVTG,45.0,T,,M,10.0,N,18.5,K,A",
+      "$GPGLL,4807.040,S,01131.002,W,100001.00,A,D",
+      "$GPGLL,4807.042,N,01131.004,E,100002.00,V,N",  // no fix: the epoch has no position
+      "$GPGLL,4807.044,N,01131.006,E",               // NMEA 1.x: no time, joins 10:00:02
+  }), decodeOnly());
+  ASSERT_EQ(log.fixes.size(), 3u);
+  EXPECT_EQ(log.stats.used, 6u);
+  EXPECT_EQ(microseconds(log.fixes[0].utc_s), microseconds(utcOf(2020, 7, 11, 10, 0, 0)));
+  EXPECT_TRUE(log.fixes[0].has_position);
+  EXPECT_DOUBLE_EQ(log.fixes[0].lat_deg, 48.0 + 7.038 / 60.0);
+  EXPECT_DOUBLE_EQ(log.fixes[0].lon_deg, 11.0 + 31.0 / 60.0);
+  EXPECT_DOUBLE_EQ(log.fixes[0].speed_mps, 18.5 / 3.6);
+  EXPECT_DOUBLE_EQ(log.fixes[1].lat_deg, -(48.0 + 7.040 / 60.0));
+  EXPECT_DOUBLE_EQ(log.fixes[1].lon_deg, -(11.0 + 31.002 / 60.0));
+  EXPECT_TRUE(log.fixes[2].has_position) << "the legacy GLL gives 10:00:02 its position";
+  EXPECT_DOUBLE_EQ(log.fixes[2].lat_deg, 48.0 + 7.044 / 60.0);
+}
+
+TEST(NmeaGll, GgaThenRmcThenGllGiveThePosition) {
+  const NmeaLog log = parseNmea(lines({
+      "$GPGLL,4807.001,N,01131.000,E,100000,A,A",
+      "$GPRMC,100000,A,4807.002,N,01131.000,E,10.0,45.0,010120",
+      "$GPGGA,100000,4807.003,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,",
+      "$GPGLL,4807.004,N,01131.000,E,100000,A,A",
+      "$GPRMC,100001,A,4807.005,N,01131.000,E,10.0,45.0,010120",
+      "$GPGLL,4807.006,N,01131.000,E,100001,A,A",
+      "$GPGLL,4807.007,N,01131.000,E,100002,A,A",  // another time beside GGA/RMC: not an epoch
+  }), decodeOnly());
+  ASSERT_EQ(log.fixes.size(), 2u);
+  EXPECT_DOUBLE_EQ(log.fixes[0].lat_deg, 48.0 + 7.003 / 60.0);
+  EXPECT_DOUBLE_EQ(log.fixes[1].lat_deg, 48.0 + 7.005 / 60.0);
+  EXPECT_EQ(log.stats.used, 7u);
+}
+
+TEST(NmeaGll, BadGllIsMalformed) {
+  for (const char* body : {"$GPGLL,4807.038,X,01131.000,E,100000,A,A", "$GPGLL,4807.038,N,01131.000,E,100000,Q,A",
+                           "$GPGLL,4807.038,N,01131.000,E,1000xx,A,A", "$GPGLL,4807.038,N,01131.000,E,100000,A,Z"}) {
+    SCOPED_TRACE(body);
+    const NmeaLog log = parseNmea(lines({body}));
+    EXPECT_EQ(log.stats.malformed, 1u);
+    EXPECT_TRUE(log.fixes.empty());
+  }
 }
 
 }  // namespace
