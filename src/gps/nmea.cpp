@@ -1,4 +1,4 @@
-// Strict NMEA 0183 reader: validates every line, decodes GGA/RMC/VTG and groups them into epochs.
+// Strict NMEA 0183 reader: validates every line, decodes GGA/RMC/GLL/VTG/ZDA and groups them into epochs.
 #include "monoalt/gps/nmea.hpp"
 
 #include <algorithm>
@@ -206,15 +206,33 @@ public:
       return bad();
     }
     const auto two = [&](std::size_t k) { return (s[k] - '0') * 10 + (s[k + 1] - '0'); };
-    const int day = two(0);
-    const int month = two(2);
     const int yy = two(4);
-    const int year = yy >= 80 ? 1900 + yy : 2000 + yy;
+    const std::optional<std::int64_t> days = civilDay(yy >= 80 ? 1900 + yy : 2000 + yy, two(2), two(0));
+    return days ? days : bad();
+  }
+
+  /// ZDA's day, month and four-digit year in fields i, i+1, i+2 as days since 1970-01-01.
+  std::optional<std::int64_t> zdaDate(std::size_t i) {
+    if (at(i).empty() && at(i + 1).empty() && at(i + 2).empty()) return std::nullopt;
+    const int day = integer(i, "day", -1);
+    const int month = integer(i + 1, "month", -1);
+    const int year = integer(i + 2, "year", -1);
+    if (failed()) return std::nullopt;
+    const std::optional<std::int64_t> days = at(i + 2).size() == 4 ? civilDay(year, month, day) : std::nullopt;
+    if (!days) {
+      fail(Verdict::malformed, formatted("unparsable date '%.4s,%.4s,%.6s'", std::string(at(i)).c_str(),
+                                         std::string(at(i + 1)).c_str(), std::string(at(i + 2)).c_str()));
+    }
+    return days;
+  }
+
+  /// Days since 1970-01-01 of a date that exists, else nothing.
+  static std::optional<std::int64_t> civilDay(int year, int month, int day) {
     static constexpr int kDays[] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
     const bool leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
-    if (month < 1 || month > 12) return bad();
+    if (month < 1 || month > 12) return std::nullopt;
     const int month_days = kDays[month - 1] + (month == 2 && leap ? 1 : 0);
-    if (day < 1 || day > month_days) return bad();
+    if (day < 1 || day > month_days) return std::nullopt;
     return core::daysFromCivil(year, static_cast<unsigned>(month), static_cast<unsigned>(day));
   }
 
@@ -263,13 +281,13 @@ private:
   std::string what_;
 };
 
-enum class Kind { gga, rmc, vtg };
+enum class Kind { gga, rmc, vtg, zda, gll };
 
-/// What one GGA, RMC or VTG contributes to its epoch.
+/// What one GGA, RMC, VTG, ZDA or GLL contributes to its epoch.
 struct Sentence {
   Kind kind = Kind::gga;
   std::optional<std::int64_t> tod_us;
-  std::optional<std::int64_t> day;  // RMC date, days since 1970-01-01
+  std::optional<std::int64_t> day;  // RMC or ZDA date, days since 1970-01-01
   bool position = false;            // lat/lon trusted
   double lat_deg = core::kNaN;
   double lon_deg = core::kNaN;
@@ -370,6 +388,31 @@ void decodeVtg(FieldReader& r, Sentence& out) {
   out.course_deg = course;
 }
 
+void decodeGll(FieldReader& r, Sentence& out) {
+  // lat, N, lon, E, time, status [, mode]; NMEA 1.x wrote the position alone.
+  r.requireFields(4);
+  if (r.failed()) return;
+  const double lat = r.angle(1, true);
+  const double lon = r.angle(3, false);
+  out.tod_us = r.timeOfDay(5);
+  r.letter(6, "status", "AV");
+  r.letter(7, "mode indicator", "ADEFMNPRSU");
+  const bool valid = (r.count() < 6 || r.at(6) == "A") && r.at(7) != "N";
+  out.position = valid && !std::isnan(lat) && !std::isnan(lon);
+  if (out.position) {
+    out.lat_deg = lat;
+    out.lon_deg = lon;
+  }
+}
+
+void decodeZda(FieldReader& r, Sentence& out) {
+  // time, day, month, year (4 digits), local zone hours, minutes: the time and date are UTC.
+  r.requireFields(4);
+  if (r.failed()) return;
+  out.tod_us = r.timeOfDay(1);
+  out.day = r.zdaDate(2);
+}
+
 /// One receiver epoch while the log is read; dated and checked for order afterwards.
 struct Epoch {
   std::int64_t tod_us = 0;
@@ -377,39 +420,39 @@ struct Epoch {
   std::size_t first_line = 0;
   std::size_t sentences = 0;
   bool gga_seen = false;
-  bool gga_position = false;
+  int position_rank = 0;  // of the sentence the position came from: GGA 3, RMC 2, GLL 1
   double speed_quantum_mps = kInf;
   core::GpsFix fix;
 };
 
 // Sentences of one epoch may disagree (a chartplotter's RMC can carry an older position than
-// its GGA). Rules, kept simple: the position comes from GGA when it has one (it also carries
-// altitude and quality), else from RMC; speed and course come together from whichever of RMC
+// its GGA, its GLL another solution). Rules, kept simple: the position comes from GGA when it
+// has one (it also carries altitude and quality), else from RMC, else from GLL, so that a log
+// keeps to one source from epoch to epoch; speed and course come together from whichever of RMC
 // and VTG printed the speed with the finer resolution (the first one on a tie).
 void merge(Epoch& e, const Sentence& s) {
   ++e.sentences;
   core::GpsFix& f = e.fix;
+  const auto take_position = [&](int rank) {
+    if (!s.position || rank <= e.position_rank) return;
+    f.lat_deg = s.lat_deg;
+    f.lon_deg = s.lon_deg;
+    f.has_position = true;
+    e.position_rank = rank;
+  };
   if (s.kind == Kind::gga && !e.gga_seen) {
     e.gga_seen = true;
     f.quality = s.quality;
     f.satellites = s.satellites;
     f.hdop = s.hdop;
-    if (s.position) {
-      f.lat_deg = s.lat_deg;
-      f.lon_deg = s.lon_deg;
-      f.alt_msl_m = s.alt_msl_m;
-      f.has_position = true;
-      e.gga_position = true;
-    }
+    if (s.position) f.alt_msl_m = s.alt_msl_m;
+    take_position(3);
   }
   if (s.kind == Kind::rmc) {
     if (!e.day) e.day = s.day;
-    if (s.position && !f.has_position) {
-      f.lat_deg = s.lat_deg;
-      f.lon_deg = s.lon_deg;
-      f.has_position = true;
-    }
+    take_position(2);
   }
+  if (s.kind == Kind::gll) take_position(1);
   const bool keeps_course = !std::isnan(s.course_deg) || std::isnan(f.course_deg);
   if (s.velocity && s.speed_quantum_mps < e.speed_quantum_mps && keeps_course) {
     f.speed_mps = s.speed_mps;
@@ -432,18 +475,10 @@ std::string timeText(std::int64_t tod_us) {
                    static_cast<int>(ms % 1000));
 }
 
-/// yyyy-mm-dd of days since 1970-01-01 (Howard Hinnant's civil_from_days).
+/// yyyy-mm-dd of days since 1970-01-01.
 std::string civilDate(std::int64_t days) {
-  const std::int64_t z = days + 719468;
-  const std::int64_t era = (z >= 0 ? z : z - 146096) / 146097;
-  const std::int64_t doe = z - era * 146097;
-  const std::int64_t yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-  const std::int64_t doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-  const std::int64_t mp = (5 * doy + 2) / 153;
-  const std::int64_t d = doy - (153 * mp + 2) / 5 + 1;
-  const std::int64_t m = mp < 10 ? mp + 3 : mp - 9;
-  const std::int64_t y = yoe + era * 400 + (m <= 2 ? 1 : 0);
-  return formatted("%04d-%02d-%02d", static_cast<int>(y), static_cast<int>(m), static_cast<int>(d));
+  const core::CivilDate c = core::civilFromDays(days);
+  return formatted("%04d-%02u-%02u", static_cast<int>(c.year), c.month, c.day);
 }
 
 /// Time of day alone when both epochs share a day, else with their dates.
@@ -451,6 +486,49 @@ std::pair<std::string, std::string> clocks(std::int64_t day_a, std::int64_t tod_
                                            std::int64_t tod_b) {
   if (day_a == day_b) return {timeText(tod_a), timeText(tod_b)};
   return {civilDate(day_a) + " " + timeText(tod_a), civilDate(day_b) + " " + timeText(tod_b)};
+}
+
+/// Great-circle distance (haversine on the mean Earth radius): ample for a plausibility bound.
+double distanceM(const core::GpsFix& a, const core::GpsFix& b) {
+  constexpr double kEarthRadiusM = 6'371'008.8;
+  constexpr double kRad = 3.14159265358979323846 / 180.0;
+  const double s_lat = std::sin(0.5 * (b.lat_deg - a.lat_deg) * kRad);
+  const double s_lon = std::sin(0.5 * (b.lon_deg - a.lon_deg) * kRad);
+  const double h = s_lat * s_lat + std::cos(a.lat_deg * kRad) * std::cos(b.lat_deg * kRad) * s_lon * s_lon;
+  return 2.0 * kEarthRadiusM * std::asin(std::min(1.0, std::sqrt(h)));
+}
+
+struct Implausibility {
+  Implausible kind = Implausible::speed;
+  std::string what;
+};
+
+/// The first bound `f` breaks, against the last accepted fixes with a speed and with a position.
+std::optional<Implausibility> implausibility(const core::GpsFix& f, const core::GpsFix* last_speed,
+                                             const core::GpsFix* last_position, const PlausibilityParams& p) {
+  const bool has_speed = std::isfinite(f.speed_mps);
+  if (has_speed && f.speed_mps > p.max_speed_mps) {
+    return Implausibility{Implausible::speed, formatted("speed %.1f m/s above %.1f m/s", f.speed_mps, p.max_speed_mps)};
+  }
+  if (has_speed && last_speed != nullptr) {
+    const double dt_s = f.utc_s - last_speed->utc_s;
+    const double accel_mps2 = std::abs(f.speed_mps - last_speed->speed_mps) / dt_s;
+    if (accel_mps2 > p.max_accel_mps2) {
+      return Implausibility{Implausible::acceleration,
+                            formatted("speed %.2f m/s %.2f s after %.2f m/s: %.1f m/s2 above %.1f m/s2", f.speed_mps,
+                                      dt_s, last_speed->speed_mps, accel_mps2, p.max_accel_mps2)};
+    }
+  }
+  if (f.has_position && last_position != nullptr) {
+    const double dt_s = f.utc_s - last_position->utc_s;
+    const double jump_m = distanceM(*last_position, f);
+    const double limit_m = p.max_speed_mps * dt_s + p.jump_margin_m;
+    if (jump_m > limit_m) {
+      return Implausibility{Implausible::position_jump,
+                            formatted("position moved %.1f m in %.2f s, more than %.1f m", jump_m, dt_s, limit_m)};
+    }
+  }
+  return std::nullopt;
 }
 
 void splitFields(std::string_view body, std::vector<std::string_view>& out) {
@@ -489,9 +567,14 @@ std::string withChecksum(std::string_view body) {
 template <typename Note>
 std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
   std::vector<Epoch> epochs;
-  // VTG carries no time: it joins the epoch opened by the last timed GGA/RMC, if any.
+  // VTG carries no time: it joins the epoch opened by the last timed GGA/RMC/GLL, if any.
   constexpr std::size_t kNoEpoch = static_cast<std::size_t>(-1);
   std::size_t current = kNoEpoch;
+  // A ZDA before any open epoch: its day and time of day, for the next epoch.
+  bool pending_date = false;
+  bool gga_or_rmc_seen = false;  // with a time: a GLL-only receiver's GLL opens epochs, others' not
+  std::int64_t pending_day = 0;
+  std::int64_t pending_tod_us = 0;
   std::vector<std::string_view> fields;
 
   std::size_t line_no = 0;
@@ -545,6 +628,10 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
       s.kind = Kind::rmc;
     } else if (line[0] == '$' && type == "VTG") {
       s.kind = Kind::vtg;
+    } else if (line[0] == '$' && type == "ZDA") {
+      s.kind = Kind::zda;
+    } else if (line[0] == '$' && type == "GLL") {
+      s.kind = Kind::gll;
     } else {
       ++st.other_sentences;
       continue;
@@ -554,6 +641,8 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
     if (s.kind == Kind::gga) decodeGga(reader, s);
     if (s.kind == Kind::rmc) decodeRmc(reader, s);
     if (s.kind == Kind::vtg) decodeVtg(reader, s);
+    if (s.kind == Kind::zda) decodeZda(reader, s);
+    if (s.kind == Kind::gll) decodeGll(reader, s);
     if (reader.failed()) {
       if (reader.verdict() == Verdict::truncated) {
         ++st.truncated;
@@ -565,8 +654,29 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
     }
     ++st.used;
 
-    if (s.kind == Kind::vtg) {
+    // VTG carries no time, nor does an NMEA 1.x GLL: they join the open epoch.
+    if (s.kind == Kind::vtg || (s.kind == Kind::gll && !s.tod_us)) {
       if (current != kNoEpoch) merge(epochs[current], s);
+      continue;
+    }
+    if (s.kind == Kind::zda) {
+      // A date without a fix: it dates the epoch it follows, or else the next one to open (a
+      // GGA-only log with ZDA); the epochs around are dated from theirs.
+      if (!s.tod_us || !s.day) continue;
+      if (current == kNoEpoch) {
+        pending_date = true;
+        pending_day = *s.day;
+        pending_tod_us = *s.tod_us;
+      } else if (!epochs[current].day) {
+        epochs[current].day = nearestDay(*s.day, *s.tod_us, epochs[current].tod_us);
+      }
+      continue;
+    }
+    if (s.kind == Kind::gll && s.tod_us && gga_or_rmc_seen &&
+        (current == kNoEpoch || epochs[current].tod_us != *s.tod_us)) {
+      // Beside GGA/RMC a GLL only adds to its own epoch: a GLL of another time is a stamp slip
+      // (a chartplotter's GLL a second late) or an epoch whose GGA and RMC were lost, where it
+      // would open an epoch that the next epoch's VTG joins.
       continue;
     }
     if (!s.tod_us) {
@@ -574,10 +684,13 @@ std::vector<Epoch> readEpochs(std::string_view text, NmeaStats& st, Note note) {
       current = kNoEpoch;
       continue;
     }
+    if (s.kind != Kind::gll) gga_or_rmc_seen = true;
     if (current == kNoEpoch || epochs[current].tod_us != *s.tod_us) {
       Epoch e;
       e.tod_us = *s.tod_us;
       e.first_line = line_no;
+      if (pending_date) e.day = nearestDay(pending_day, pending_tod_us, e.tod_us);
+      pending_date = false;
       epochs.push_back(e);
       current = epochs.size() - 1;
     }
@@ -593,13 +706,22 @@ void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& l
                 std::vector<NmeaIssue>& order_issues) {
   NmeaStats& st = log.stats;
   constexpr std::size_t kNoEpoch = static_cast<std::size_t>(-1);
-  // Dates: the epoch's own RMC date, else the nearest day to its neighbour (midnight
-  // rollover). Epochs before the first RMC date are dated backwards from it; a log without
-  // any date stays on 1970-01-01.
+  // Dates: the epoch's own RMC or ZDA date, else the nearest day to its neighbour (midnight
+  // rollover). Epochs before the first date are dated backwards from it. A log without any
+  // date takes the day of the frames' UTC that puts its first epoch nearest them, else stays on
+  // 1970-01-01.
   std::vector<std::int64_t> days(epochs.size(), 0);
   const auto first_dated =
       std::find_if(epochs.begin(), epochs.end(), [](const Epoch& e) { return e.day.has_value(); });
-  const auto k = static_cast<std::size_t>(std::distance(epochs.begin(), first_dated));
+  auto k = static_cast<std::size_t>(std::distance(epochs.begin(), first_dated));
+  log.dated_by = k < epochs.size() ? DateSource::sentences : DateSource::none;
+  if (k == epochs.size() && !epochs.empty() && std::isfinite(params.frames_utc_s)) {
+    const auto frames_us = static_cast<std::int64_t>(std::llround(params.frames_utc_s * 1e6));
+    const std::int64_t frames_day = frames_us >= 0 ? frames_us / kUsPerDay : (frames_us + 1) / kUsPerDay - 1;
+    epochs[0].day = nearestDay(frames_day, frames_us - frames_day * kUsPerDay, epochs[0].tod_us);
+    log.dated_by = DateSource::frames;
+    k = 0;
+  }
   if (k < epochs.size()) {
     days[k] = *epochs[k].day;
     for (std::size_t i = k; i-- > 0;)
@@ -607,6 +729,8 @@ void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& l
   }
 
   std::size_t last = kNoEpoch;  // last accepted epoch
+  std::optional<core::GpsFix> last_speed;     // last accepted fix with a speed
+  std::optional<core::GpsFix> last_position;  // and with a position
   for (std::size_t i = 0; i < epochs.size(); ++i) {
     Epoch& e = epochs[i];
     if (e.day) {
@@ -630,9 +754,19 @@ void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& l
         continue;
       }
     }
-    last = i;
     // Integer microseconds first, one division last: the double is the nearest to the exact time.
     e.fix.utc_s = static_cast<double>(utc_us) / static_cast<double>(kUsPerS);
+    if (const auto bad = implausibility(e.fix, last_speed ? &*last_speed : nullptr,
+                                        last_position ? &*last_position : nullptr, params.plausibility)) {
+      ++st.implausible;
+      st.used -= e.sentences;
+      ImplausibleEpochs& kind = log.implausible[static_cast<std::size_t>(bad->kind)];
+      if (kind.count++ == 0) kind.first = {e.first_line, bad->what};
+      continue;
+    }
+    last = i;
+    if (std::isfinite(e.fix.speed_mps)) last_speed = e.fix;
+    if (e.fix.has_position) last_position = e.fix;
     log.fixes.push_back(e.fix);
     log.fix_lines.push_back(e.first_line);
   }

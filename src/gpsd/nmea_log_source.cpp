@@ -3,6 +3,7 @@
 #include "monoalt/gpsd/nmea_log_source.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <utility>
@@ -42,10 +43,13 @@ std::string noFixError(const std::string& name, const gps::NmeaLog& log) {
 
 }  // namespace
 
-NmeaLogSource::NmeaLogSource(std::string_view text, std::string name, LogClock clock)
+NmeaLogSource::NmeaLogSource(std::string_view text, std::string name, LogClock clock, const gps::NmeaParams& params)
     : name_(std::move(name)), clock_(std::move(clock)) {
   if (!clock_.now_utc_s || !clock_.wait_s) throw GpsSourceError(name_ + ": an NMEA log needs a clock to play on");
-  gps::NmeaLog log = gps::parseNmea(text);
+  // A log without any date is dated from the clock it plays on (with --from-bundle, the frames').
+  gps::NmeaParams read = params;
+  if (!std::isfinite(read.frames_utc_s)) read.frames_utc_s = clock_.now_utc_s();
+  gps::NmeaLog log = gps::parseNmea(text, read);
   if (log.fixes.empty()) throw GpsSourceError(noFixError(name_, log));
   stats_ = log.stats;
   fixes_ = std::move(log.fixes);
@@ -59,12 +63,13 @@ NmeaLogSource::NmeaLogSource(std::string_view text, std::string name, LogClock c
   }
 }
 
-std::unique_ptr<NmeaLogSource> NmeaLogSource::open(const std::string& path, LogClock clock) {
+std::unique_ptr<NmeaLogSource> NmeaLogSource::open(const std::string& path, LogClock clock,
+                                                   const gps::NmeaParams& params) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw GpsSourceError(path + ": cannot read NMEA log");
   std::ostringstream text;
   text << in.rdbuf();
-  return std::make_unique<NmeaLogSource>(text.str(), path, std::move(clock));
+  return std::make_unique<NmeaLogSource>(text.str(), path, std::move(clock), params);
 }
 
 GpsPoll NmeaLogSource::poll(double timeout_s) {

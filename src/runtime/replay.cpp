@@ -9,6 +9,8 @@
 #include <optional>
 #include <sstream>
 
+#include <spdlog/spdlog.h>
+
 #include "monoalt/altitude/calibration_table.hpp"
 #include "monoalt/capture/frame_source.hpp"
 #include "monoalt/capture/media_writer.hpp"
@@ -19,6 +21,7 @@
 #include "monoalt/runtime/text_file.hpp"
 #include "monoalt/session/flight_session.hpp"
 #include "monoalt/runtime/telemetry.hpp"
+#include "monoalt/runtime/time_overlap.hpp"
 #include "monoalt/runtime/truth.hpp"
 #include "monoalt/ui/overlay.hpp"
 #include "monoalt/ui/plot.hpp"
@@ -48,15 +51,17 @@ class StreamCursor {
 public:
   /// Starts decoding; the first frame is there after the first advance().
   explicit StreamCursor(std::unique_ptr<capture::VideoFileSource> video)
-      : count_(video->frameCount()), source_(std::move(video)) {}
+      : count_(video->frameCount()), span_(spanOf(video->frameTimes())), source_(std::move(video)) {}
   [[nodiscard]] bool has() const { return has_; }
   [[nodiscard]] const core::Frame& frame() const { return frame_; }
   [[nodiscard]] std::size_t count() const { return count_; }
+  [[nodiscard]] const TimeSpan& span() const { return span_; }  ///< of all its frames
   /// Reads the next frame; a capture fault propagates as CaptureError.
   void advance() { has_ = source_.next(frame_); }
 
 private:
   std::size_t count_;
+  TimeSpan span_;
   capture::PrefetchSource source_;
   core::Frame frame_;
   bool has_ = false;
@@ -96,9 +101,37 @@ void checkBundle(const FlightBundle& bundle) {
   }
 }
 
-/// The bundle's NMEA log, its bad sentences and a log without fixes reported as warnings.
-gps::NmeaLog readLog(const FlightBundle& bundle, ReplaySummary& summary) {
-  gps::NmeaLog log = gps::parseNmea(readTextFile(bundle.path("gps.nmea"), "NMEA log"));
+/// One warning per kind of implausible epoch, naming the first one's line and the setting.
+void warnImplausible(const std::string& path, const gps::NmeaLog& log) {
+  struct Kind {
+    gps::Implausible kind;
+    const char* name;
+    const char* key;
+  };
+  for (const Kind& k :
+       {Kind{gps::Implausible::speed, "speed", "gps.max_speed_mps"},
+        Kind{gps::Implausible::acceleration, "acceleration", "gps.max_accel_mps2"},
+        Kind{gps::Implausible::position_jump, "position jump", "gps.max_speed_mps, gps.jump_margin_m"}}) {
+    const gps::ImplausibleEpochs& e = log.rejectedFor(k.kind);
+    if (e.count == 0) continue;
+    spdlog::warn("{}:{}: {} ({}): {} GPS epoch{} rejected as implausible {}", path, e.first.line, e.first.what, k.key,
+                 e.count, e.count == 1 ? "" : "s", k.name);
+  }
+}
+
+/// The bundle's NMEA log, its bad sentences and a log without fixes reported as warnings. A log
+/// without any date (GGA only) is dated from the frames' UTC `frames_utc_s`.
+gps::NmeaLog readLog(const FlightBundle& bundle, const Settings& settings, double frames_utc_s,
+                     ReplaySummary& summary) {
+  gps::NmeaParams params;
+  params.plausibility = settings.gps_plausibility;
+  params.frames_utc_s = frames_utc_s;
+  gps::NmeaLog log = gps::parseNmea(readTextFile(bundle.path("gps.nmea"), "NMEA log"), params);
+  if (log.dated_by == gps::DateSource::frames && !log.fixes.empty()) {
+    spdlog::warn("{}: no date in the log (no RMC or ZDA sentence): its fixes are dated {} from the frames' UTC",
+                 bundle.path("gps.nmea"), core::isoUtc(log.fixes.front().utc_s).substr(0, 10));
+  }
+  warnImplausible(bundle.path("gps.nmea"), log);
   summary.nmea = log.stats;
   summary.gps_fixes = log.fixes.size();
   if (log.stats.rejected() > 0) {
@@ -392,11 +425,15 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   checkBundle(bundle);
   fs::create_directories(options.out_dir);
   ReplaySummary summary;
-  const gps::NmeaLog log = readLog(bundle, summary);
   altitude::CalibrationTable calibration = loadCalibrationTable(settings);
   BundleStreams streams = openStreams(bundle, options);
   StreamCursor& down = *streams.down;
   StreamCursor* forward = streams.forward.get();
+  const double first_frame_utc_s =
+      down.has() ? down.frame().utc_s : (forward && forward->has() ? forward->frame().utc_s : core::kNaN);
+  const gps::NmeaLog log = readLog(bundle, settings, first_frame_utc_s, summary);
+  const std::string apart = timeOverlapProblem(spanOf(log.fixes), down.span());
+  if (!apart.empty()) spdlog::warn("{}: {}", bundle.path("gps.nmea"), apart);
   summary.has_forward = forward != nullptr;
   const Settings effective = effectiveSettings(settings, streams, bundle, summary.warnings);
 
@@ -405,7 +442,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   session::FlightSession session(effective, forward != nullptr, gps::GroundSpeedEstimator(log.fixes, settings.speed),
                                  std::move(calibration), makePartsExecutor(effective.motion.threads));
   if (!options.manual_mode) session.assumeAuto();
-  const double t0 = down.has() ? down.frame().utc_s : (forward && forward->has() ? forward->frame().utc_s : 0.0);
+  const double t0 = std::isfinite(first_frame_utc_s) ? first_frame_utc_s : 0.0;
   ReplayWriter writer(session, settings, effective, options, forward != nullptr, t0, summary);
   session.setListener(&writer);
 
@@ -443,7 +480,9 @@ std::string formatSummary(const ReplaySummary& s) {
   o << "valid altitude    " << s.valid << " of " << s.pairs << " pairs ("
     << (s.pairs ? 100.0 * double(s.valid) / double(s.pairs) : 0.0) << " %)\n";
   o << "gps               " << s.gps_fixes << " fixes, " << s.nmea.used << " sentences used, " << s.nmea.rejected()
-    << " rejected\n";
+    << " rejected";
+  if (s.nmea.implausible > 0) o << ", " << s.nmea.implausible << " epochs implausible";
+  o << "\n";
   if (s.valid > 0) {
     o << "altitude raw      median " << s.altitude_median_m << " m, min " << s.altitude_min_m << " m, max "
       << s.altitude_max_m << " m\n";

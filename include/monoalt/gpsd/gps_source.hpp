@@ -6,9 +6,11 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "monoalt/core/gps_fix.hpp"
+#include "monoalt/gps/nmea.hpp"
 
 namespace monoalt::gpsd {
 
@@ -41,6 +43,8 @@ public:
   virtual GpsPoll poll(double timeout_s) = 0;
   [[nodiscard]] virtual bool connected() const = 0;
   [[nodiscard]] virtual std::string describe() const = 0;  ///< "gpsd://host:port", "nmea:PATH"
+  /// A recorded source's first and last fix times (UTC s); NaN for a live one.
+  [[nodiscard]] virtual std::pair<double, double> recordedSpan() const { return {core::kNaN, core::kNaN}; }
 };
 
 /// The time a log plays on, injected so that playback can be tested on a fake clock: the daemon
@@ -63,6 +67,7 @@ struct GpsConfig {
   int port = 2947;
   double reconnect_s = 1.0;        ///< gpsd: wait between connection attempts
   std::string nmea_log;            ///< nmea_log: the file (required)
+  gps::NmeaParams nmea;            ///< nmea_log: how it is read (plausibility bounds)
 };
 
 /// Opens the source. gpsd connects on its first poll and never throws; an NMEA log is read and

@@ -4,7 +4,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <limits>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -72,6 +76,9 @@ struct Tpv {
   bool speed_from_epoch = false;  // the last RMC before this TPV has its time
   bool alt_from_epoch = false;    // the last GGA before this TPV has its time
   bool ours = false;              // a GGA or RMC has its time (gpsd also dates epochs from GLL)
+  // The GGA, RMC or GLL of this TPV's epoch that gpsd read last before it: whose position it
+  // reports (gpsd keeps the latest).
+  std::string position_sentence;
 };
 
 std::vector<Tpv> readTpvs(const std::string& chk) {
@@ -85,9 +92,19 @@ std::vector<Tpv> readTpvs(const std::string& chk) {
   }
   std::string last_rmc_tod;
   std::string last_gga_tod;
+  std::string last_position;  // the last GGA, RMC or GLL line
+  std::string last_position_tod;
   std::size_t n = 0;
   for (const std::string& line : splitLines(chk)) {
     ++n;
+    if (line.size() > 6 && line[0] == '$' && (line.compare(3, 4, "RMC,") == 0 || line.compare(3, 4, "GGA,") == 0)) {
+      last_position = line;
+      last_position_tod = field(line, 1).substr(0, 6);
+    }
+    if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "GLL,") == 0) {
+      last_position = line;
+      last_position_tod = field(line, 5).substr(0, 6);
+    }
     if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "RMC,") == 0)
       last_rmc_tod = field(line, 1).substr(0, 6);
     if (line.size() > 6 && line[0] == '$' && line.compare(3, 4, "GGA,") == 0)
@@ -107,6 +124,7 @@ std::vector<Tpv> readTpvs(const std::string& chk) {
     t.speed_from_epoch = last_rmc_tod == t.tod;
     t.alt_from_epoch = last_gga_tod == t.tod;
     t.ours = decoded_tods.count(t.tod) > 0;
+    if (last_position_tod == t.tod) t.position_sentence = last_position;
     out.push_back(t);
   }
   return out;
@@ -117,7 +135,8 @@ struct GpsdCase {
   double position_tol_deg;
   double speed_tol_mps;
   std::size_t not_in_gpsd;  // our epochs gpsd has no TPV for
-  std::size_t gll_only;     // gpsd epochs dated by a GLL alone (a sentence we do not decode)
+  std::size_t gll_only;     // gpsd epochs dated by a GLL alone (beside GGA/RMC, a GLL adds only to its epoch)
+  bool gpsd_uses_gll;       // some TPV positions come from a GLL (gpsd reports the last position read)
   const char* why;
 };
 
@@ -138,6 +157,8 @@ TEST_P(AgainstGpsd, EveryTpvHasOurFixWithTheSameValues) {
   ASSERT_GT(tpvs.size(), 5u);
   std::set<std::int64_t> times;
   std::size_t positions = 0;
+  std::size_t sentence_positions = 0;
+  std::size_t gll_positions = 0;
   std::size_t speeds = 0;
   std::size_t tracks = 0;
   for (const Tpv& t : tpvs) {
@@ -152,6 +173,17 @@ TEST_P(AgainstGpsd, EveryTpvHasOurFixWithTheSameValues) {
       EXPECT_NEAR(f.lat_deg, t.lat, c.position_tol_deg);
       EXPECT_NEAR(f.lon_deg, t.lon, c.position_tol_deg);
       ++positions;
+    }
+    // Whichever sentence gpsd took the position from, we decode it alike to 1e-6 degree.
+    if (!std::isnan(t.lat) && !t.position_sentence.empty()) {
+      SCOPED_TRACE(t.position_sentence);
+      const NmeaLog alone = parseNmea(t.position_sentence + "\n");
+      ASSERT_EQ(alone.fixes.size(), 1u);
+      ASSERT_TRUE(alone.fixes[0].has_position);
+      EXPECT_NEAR(alone.fixes[0].lat_deg, t.lat, 1e-6);
+      EXPECT_NEAR(alone.fixes[0].lon_deg, t.lon, 1e-6);
+      ++sentence_positions;
+      gll_positions += t.position_sentence.compare(3, 3, "GLL") == 0 ? 1 : 0;
     }
     if (t.alt_from_epoch && !std::isnan(t.alt_msl)) {
       EXPECT_NEAR(f.alt_msl_m, t.alt_msl, 1e-6);
@@ -178,6 +210,8 @@ TEST_P(AgainstGpsd, EveryTpvHasOurFixWithTheSameValues) {
   }
   EXPECT_EQ(gll_times.size(), c.gll_only);
   EXPECT_GE(positions, times.size());
+  EXPECT_GE(sentence_positions, times.size());
+  EXPECT_EQ(gll_positions > 0, c.gpsd_uses_gll) << gll_positions << " TPVs with a GLL position";
   EXPECT_GE(speeds, times.size());
   if (std::string(c.log).find("static") == std::string::npos) {
     EXPECT_GE(tracks, times.size());
@@ -187,17 +221,18 @@ TEST_P(AgainstGpsd, EveryTpvHasOurFixWithTheSameValues) {
 INSTANTIATE_TEST_SUITE_P(
     RealLogs, AgainstGpsd,
     ::testing::Values(
-        GpsdCase{"nmea_car_ublox8_navilock_nl8002u.log", 1e-6, 0.01, 0, 0,
+        GpsdCase{"nmea_car_ublox8_navilock_nl8002u.log", 1e-6, 0.01, 0, 0, true,
                  "u-blox 8: GGA, RMC and GLL agree; both we and gpsd read the knots (2 decimals)"},
-        GpsdCase{"nmea_static_ublox_neo_m9n.log", 1e-6, 0.01, 0, 0,
+        GpsdCase{"nmea_static_ublox_neo_m9n.log", 1e-6, 0.01, 0, 0, true,
                  "u-blox M9N: we read VTG km/h (3 decimals), gpsd knots (3 decimals): < 0.0004 m/s apart"},
         // gpsd reports this chartplotter's GLL position, which it fills from a different
-        // solution than GGA (up to 3.8e-5 deg apart in this log); we use GGA (see the test
-        // below). Its RMC/VTG print one decimal: we read the finer km/h field, gpsd the knots
-        // field, and two roundings of one speed differ by at most 0.5 * (0.1 kn + 0.1 km/h).
+        // solution than GGA (up to 3.8e-5 deg apart in this log); our fixes keep to GGA, one
+        // solution from epoch to epoch (see the test below), and decode its GLL as gpsd does,
+        // to 1e-6 degree. Its RMC/VTG print one decimal: we read the finer km/h field, gpsd the
+        // knots field, and two roundings of one speed differ by at most 0.5 * (0.1 kn + 0.1 km/h).
         // gpsd has no TPV for 09:47:36 (GGA only, before any date) nor for 09:48:16 (whose GLL
         // the chartplotter stamped 09:48:17); the log ends with a lone GLL at 09:50:04.
-        GpsdCase{"nmea_boat_bandg_zeus9.log", 4e-5, 0.5 * (0.1 * kKnot_mps + 0.1 / 3.6) + 0.0005, 2, 1,
+        GpsdCase{"nmea_boat_bandg_zeus9.log", 4e-5, 0.5 * (0.1 * kKnot_mps + 0.1 / 3.6) + 0.0005, 2, 1, true,
                  "B&G Zeus 9: gpsd uses GLL positions and VTG knots"}),
     [](const ::testing::TestParamInfo<GpsdCase>& param_info) {
       const std::string name = param_info.param.log;
@@ -280,7 +315,8 @@ TEST(NmeaRealLogs, EveryLineIsCountedOnce) {
       }
       ++sentences;
       if (line.size() > 6 && (line.compare(3, 3, "GGA") == 0 || line.compare(3, 3, "RMC") == 0 ||
-                              line.compare(3, 3, "VTG") == 0)) {
+                              line.compare(3, 3, "VTG") == 0 || line.compare(3, 3, "ZDA") == 0 ||
+                              line.compare(3, 3, "GLL") == 0)) {
         ++ours;
       }
     }
@@ -328,18 +364,26 @@ std::string lines(std::initializer_list<std::string> bodies) {
   return out;
 }
 
+/// Reading without plausibility bounds: for tests of the decoding whose epochs jump the globe.
+NmeaParams decodeOnly() {
+  NmeaParams p;
+  p.plausibility.max_speed_mps = p.plausibility.max_accel_mps2 = std::numeric_limits<double>::infinity();
+  return p;
+}
+
 double utcOf(int y, int m, int d, int hh, int mm, double ss) {
   return core::utcSeconds(y, m, d, hh * 3600.0 + mm * 60.0 + ss);
 }
 
 TEST(NmeaDecode, GgaRmcVtgFieldsAndUnits) {
   const NmeaLog log = parseNmea(lines({
-      "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,",
-      "$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W",
-      "$GPVTG,084.4,T,087.5,M,022.4,N,041.5,K",  // same decimals: km/h is the finer field
-      "$GNRMC,123520.50,A,3348.123,S,15112.456,W,001.23,359.9,230394,,,A,V",
-      "$GNVTG,359.9,T,,M,001.23,N,02.3,K,A",  // knots carry more digits here: knots
-  }));
+                                    "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,",
+                                    "$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W",
+                                    "$GPVTG,084.4,T,087.5,M,022.4,N,041.5,K",  // same decimals: km/h is the finer field
+                                    "$GNRMC,123520.50,A,3348.123,S,15112.456,W,001.23,359.9,230394,,,A,V",
+                                    "$GNVTG,359.9,T,,M,001.23,N,02.3,K,A",  // knots carry more digits here: knots
+                                }),
+                                decodeOnly());
   ASSERT_EQ(log.fixes.size(), 2u);
   EXPECT_EQ(log.stats.used, 5u);
   const core::GpsFix& a = log.fixes[0];
@@ -391,8 +435,9 @@ TEST(NmeaDecode, AnyTalkerAndOtherSentences) {
       "$GPZDA,100005.00,11,07,2020,00,00",
   }));
   EXPECT_EQ(log.fixes.size(), 6u);
-  EXPECT_EQ(log.stats.used, 6u);
-  EXPECT_EQ(log.stats.other_sentences, 4u);
+  EXPECT_EQ(log.stats.used, 7u);  // the ZDA dates them
+  EXPECT_EQ(log.stats.other_sentences, 3u);
+  EXPECT_EQ(microseconds(log.fixes[0].utc_s), microseconds(utcOf(2020, 7, 11, 10, 0, 0)));
   EXPECT_EQ(log.stats.rejected(), 0u);
 }
 
@@ -432,12 +477,14 @@ TEST(NmeaDecode, ValidityFlags) {
 }
 
 TEST(NmeaDecode, EpochsMergeAndGgaPositionWins) {
-  const NmeaLog log = parseNmea(lines({
-      "$GPRMC,100000,A,4807.000,N,01131.000,E,10.0,45.0,010120",
-      "$GPGGA,100000,4807.100,N,01131.100,E,1,08,0.9,545.4,M,46.9,M,,", "$GPGSV,1,1,01,05,20,199,40",
-      "$GPVTG,46.0,T,,M,,N,18.6,K",  // VTG joins the open epoch; km/h (1 decimal) beats 10.0 kn
-      "$GPRMC,100001,A,4807.200,N,01131.200,E,10.0,45.0,010120",  // RMC only: its position
-  }));
+  const NmeaLog log =
+      parseNmea(lines({
+                    "$GPRMC,100000,A,4807.000,N,01131.000,E,10.0,45.0,010120",
+                    "$GPGGA,100000,4807.100,N,01131.100,E,1,08,0.9,545.4,M,46.9,M,,", "$GPGSV,1,1,01,05,20,199,40",
+                    "$GPVTG,46.0,T,,M,,N,18.6,K",  // VTG joins the open epoch; km/h (1 decimal) beats 10.0 kn
+                    "$GPRMC,100001,A,4807.200,N,01131.200,E,10.0,45.0,010120",  // RMC only: its position
+                }),
+                decodeOnly());
   ASSERT_EQ(log.fixes.size(), 2u);
   EXPECT_DOUBLE_EQ(log.fixes[0].lat_deg, 48.0 + 7.1 / 60.0);
   EXPECT_DOUBLE_EQ(log.fixes[0].speed_mps, 18.6 / 3.6);
@@ -679,6 +726,250 @@ TEST(NmeaGarbage, CorruptedRealLogLosesOnlyTheCorruptedLines) {
         EXPECT_EQ(f.speed_mps, it->second.speed_mps);
       }
     }
+  }
+}
+
+// ---- plausibility (issue 14) -------------------------------------------------------------
+
+/// One epoch of a flight due north: GGA and RMC.
+struct FlightEpoch {
+  double speed_mps = 12.0;
+  double north_m = 0.0;
+};
+
+/// `n` epochs at 5 Hz from 10:00:00 flying north at 12 m/s, each given to `edit` first.
+std::string flight(int n, const std::function<void(int, FlightEpoch&)>& edit = {}) {
+  std::string out;
+  for (int i = 0; i < n; ++i) {
+    FlightEpoch e;
+    e.north_m = 12.0 * 0.2 * i;
+    if (edit) edit(i, e);
+    char tod[16], lat[16], body[160];
+    std::snprintf(tod, sizeof tod, "1000%05.2f", 0.2 * i);
+    std::snprintf(lat, sizeof lat, "48%07.4f", 7.0 + e.north_m / 1852.0);
+    std::snprintf(body, sizeof body, "$GPGGA,%s,%s,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,", tod, lat);
+    out += withChecksum(body) + "\n";
+    std::snprintf(body, sizeof body, "$GPRMC,%s,A,%s,N,01131.000,E,%.2f,0.0,010120", tod, lat,
+                  e.speed_mps / (1852.0 / 3600.0));
+    out += withChecksum(body) + "\n";
+  }
+  return out;
+}
+
+struct PlausibilityCase {
+  const char* name;
+  std::function<void(int, FlightEpoch&)> edit;  ///< applied to epoch 10 of 20
+  std::optional<Implausible> rejected;          ///< for what epoch 10 is rejected, if it is
+};
+
+void PrintTo(const PlausibilityCase& c, std::ostream* os) { *os << c.name; }
+
+class NmeaPlausibility : public ::testing::TestWithParam<PlausibilityCase> {};
+
+TEST_P(NmeaPlausibility, AnEpochNoSmallFixedWingCanFlyIsRejectedAndNamed) {
+  const PlausibilityCase& c = GetParam();
+  const NmeaLog log = parseNmea(flight(20, [&](int i, FlightEpoch& e) {
+    if (i == 10) c.edit(i, e);
+  }));
+  EXPECT_EQ(log.stats.rejected(), 0u);
+  if (!c.rejected) {
+    EXPECT_EQ(log.fixes.size(), 20u);
+    EXPECT_EQ(log.stats.implausible, 0u);
+    return;
+  }
+  // Only the bad epoch goes: the ones after it are judged against the last good one.
+  EXPECT_EQ(log.fixes.size(), 19u);
+  EXPECT_EQ(log.stats.implausible, 1u);
+  EXPECT_EQ(log.stats.used, 38u);
+  for (std::size_t k = 0; k < kImplausibleKinds; ++k) {
+    const ImplausibleEpochs& e = log.implausible[k];
+    if (static_cast<Implausible>(k) != *c.rejected) {
+      EXPECT_EQ(e.count, 0u);
+      continue;
+    }
+    EXPECT_EQ(e.count, 1u);
+    EXPECT_EQ(e.first.line, 21u) << "epoch 10's GGA";
+    EXPECT_FALSE(e.first.what.empty());
+  }
+}
+
+// Bounds 60 m/s, 15 m/s2 and a 20 m margin on 60 m/s x 0.2 s = 12 m, both sides of each.
+INSTANTIATE_TEST_SUITE_P(
+    Bounds, NmeaPlausibility,
+    ::testing::Values(
+        PlausibilityCase{"steady", [](int, FlightEpoch&) {}, std::nullopt},
+        PlausibilityCase{"speed_1000x", [](int, FlightEpoch& e) { e.speed_mps *= 1000.0; }, Implausible::speed},
+        PlausibilityCase{"speed_61", [](int, FlightEpoch& e) { e.speed_mps = 61.0; }, Implausible::speed},
+        PlausibilityCase{"accel_14", [](int, FlightEpoch& e) { e.speed_mps += 14.0 * 0.2; }, std::nullopt},
+        PlausibilityCase{"accel_16", [](int, FlightEpoch& e) { e.speed_mps += 16.0 * 0.2; }, Implausible::acceleration},
+        PlausibilityCase{"decel_16", [](int, FlightEpoch& e) { e.speed_mps -= 16.0 * 0.2; }, Implausible::acceleration},
+        PlausibilityCase{"jump_25m", [](int, FlightEpoch& e) { e.north_m += 25.0; }, std::nullopt},
+        PlausibilityCase{"jump_40m", [](int, FlightEpoch& e) { e.north_m += 40.0; }, Implausible::position_jump},
+        PlausibilityCase{"jump_back_40m", [](int, FlightEpoch& e) { e.north_m -= 40.0; }, Implausible::position_jump}),
+    [](const ::testing::TestParamInfo<PlausibilityCase>& p) { return std::string(p.param.name); });
+
+TEST(NmeaPlausibilityLog, EveryAbsurdEpochIsCountedUnderTheFirstOnesLine) {
+  const NmeaLog log = parseNmea(flight(20, [](int, FlightEpoch& e) { e.speed_mps *= 1000.0; }));
+  EXPECT_TRUE(log.fixes.empty());
+  EXPECT_EQ(log.stats.implausible, 20u);
+  EXPECT_EQ(log.stats.used, 0u);
+  const ImplausibleEpochs& e = log.rejectedFor(Implausible::speed);
+  EXPECT_EQ(e.count, 20u);
+  EXPECT_EQ(e.first.line, 1u);
+  EXPECT_NE(e.first.what.find("speed 12000.0 m/s above 60.0 m/s"), std::string::npos) << e.first.what;
+}
+
+TEST(NmeaPlausibilityLog, ABadFirstEpochDoesNotRejectTheFlightForLong) {
+  // The first epoch says 29 m/s, the rest 12: the others differ from it by 17 m/s, which 15 m/s2
+  // allows 1.13 s after it. Epochs from 1.2 s on are accepted; the bad one stays in.
+  const NmeaLog log = parseNmea(flight(20, [](int i, FlightEpoch& e) {
+    if (i == 0) e.speed_mps = 29.0;
+  }));
+  EXPECT_EQ(log.rejectedFor(Implausible::acceleration).count, 5u);  // 0.2 ... 1.0 s
+  ASSERT_EQ(log.fixes.size(), 15u);
+  EXPECT_EQ(microseconds(log.fixes[1].utc_s) - microseconds(log.fixes[0].utc_s), 1'200'000);
+}
+
+TEST(NmeaPlausibilityLog, BoundsAreParameters) {
+  NmeaParams params;
+  params.plausibility.max_speed_mps = 10.0;
+  const NmeaLog log = parseNmea(flight(20), params);
+  EXPECT_EQ(log.rejectedFor(Implausible::speed).count, 20u);
+}
+
+// ---- dates of a log without RMC (issue 14) -----------------------------------------------
+
+const std::string kGga = ",4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,";
+
+TEST(NmeaDates, ZdaDatesAGgaOnlyLog) {
+  const NmeaLog log = parseNmea(lines({
+      "$GPZDA,235959.00,31,12,2019,00,00",  // before any epoch: dates the next one
+      "$GPGGA,235959.50" + kGga,
+      "$GPGGA,000000.50" + kGga,  // past midnight: the next day
+  }));
+  ASSERT_EQ(log.fixes.size(), 2u);
+  EXPECT_EQ(log.dated_by, DateSource::sentences);
+  EXPECT_EQ(microseconds(log.fixes[0].utc_s), microseconds(utcOf(2019, 12, 31, 23, 59, 59.5)));
+  EXPECT_EQ(microseconds(log.fixes[1].utc_s), microseconds(utcOf(2020, 1, 1, 0, 0, 0.5)));
+  // A ZDA after its epoch dates that epoch and those before it.
+  const NmeaLog after = parseNmea(lines({
+      "$GPGGA,100000" + kGga,
+      "$GPGGA,100001" + kGga,
+      "$GNZDA,100001.00,11,07,2020,,",
+  }));
+  ASSERT_EQ(after.fixes.size(), 2u);
+  EXPECT_EQ(microseconds(after.fixes[0].utc_s), microseconds(utcOf(2020, 7, 11, 10, 0, 0)));
+}
+
+TEST(NmeaDates, BadZdaIsMalformed) {
+  for (const char* body : {"$GPZDA,100000.00,32,07,2020,00,00", "$GPZDA,100000.00,11,13,2020,00,00",
+                           "$GPZDA,100000.00,11,07,20,00,00", "$GPZDA,100000.00,11,x7,2020,00,00"}) {
+    SCOPED_TRACE(body);
+    const NmeaLog log = parseNmea(lines({body, "$GPGGA,100000" + kGga}));
+    EXPECT_EQ(log.stats.malformed, 1u);
+    ASSERT_EQ(log.issues.size(), 1u);
+    EXPECT_EQ(log.issues[0].line, 1u);
+    EXPECT_EQ(log.dated_by, DateSource::none);
+  }
+}
+
+struct FramesDayCase {
+  const char* name;
+  double frames_utc_s;
+  const char* fix_time;   ///< the GGA's time of day
+  double expected_utc_s;  ///< its fix's
+};
+
+void PrintTo(const FramesDayCase& c, std::ostream* os) { *os << c.name; }
+
+class NmeaFramesDay : public ::testing::TestWithParam<FramesDayCase> {};
+
+TEST_P(NmeaFramesDay, AGgaOnlyLogTakesTheFramesDay) {
+  const FramesDayCase& c = GetParam();
+  NmeaParams params;
+  params.frames_utc_s = c.frames_utc_s;
+  const std::string t(c.fix_time);
+  const NmeaLog log = parseNmea(lines({"$GPGGA," + t + kGga}), params);
+  ASSERT_EQ(log.fixes.size(), 1u);
+  EXPECT_EQ(log.dated_by, DateSource::frames);
+  EXPECT_EQ(microseconds(log.fixes[0].utc_s), microseconds(c.expected_utc_s));
+}
+
+INSTANTIATE_TEST_SUITE_P(Days, NmeaFramesDay,
+                         ::testing::Values(FramesDayCase{"same_day", utcOf(2026, 12, 24, 10, 0, 30), "100000",
+                                                         utcOf(2026, 12, 24, 10, 0, 0)},
+                                           FramesDayCase{"frames_after_midnight", utcOf(2026, 12, 25, 0, 0, 2),
+                                                         "235959.5", utcOf(2026, 12, 24, 23, 59, 59.5)},
+                                           FramesDayCase{"frames_before_midnight", utcOf(2026, 12, 24, 23, 59, 58),
+                                                         "000001", utcOf(2026, 12, 25, 0, 0, 1)},
+                                           // Half a day off is still the nearest day: the overlap check says the rest.
+                                           FramesDayCase{"hours_apart", utcOf(2026, 12, 24, 1, 0, 0), "120000",
+                                                         utcOf(2026, 12, 24, 12, 0, 0)}),
+                         [](const ::testing::TestParamInfo<FramesDayCase>& p) { return std::string(p.param.name); });
+
+TEST(NmeaDates, FramesDayFollowsMidnightAndNeverOverridesALogDate) {
+  NmeaParams params;
+  params.frames_utc_s = utcOf(2026, 12, 24, 23, 59, 59);
+  const NmeaLog log = parseNmea(lines({"$GPGGA,235959" + kGga, "$GPGGA,000000" + kGga}), params);
+  ASSERT_EQ(log.fixes.size(), 2u);
+  EXPECT_EQ(microseconds(log.fixes[1].utc_s), microseconds(utcOf(2026, 12, 25, 0, 0, 0)));
+  const NmeaLog dated =
+      parseNmea(lines({"$GPGGA,100000" + kGga, "$GPRMC,100000,A,4807.038,N,01131.000,E,1.0,45.0,010120"}), params);
+  ASSERT_EQ(dated.fixes.size(), 1u);
+  EXPECT_EQ(dated.dated_by, DateSource::sentences);
+  EXPECT_EQ(microseconds(dated.fixes[0].utc_s), microseconds(utcOf(2020, 1, 1, 10, 0, 0)));
+  const NmeaLog none = parseNmea(lines({"$GPGGA,100000" + kGga}));
+  EXPECT_EQ(none.dated_by, DateSource::none);
+  EXPECT_EQ(microseconds(none.fixes[0].utc_s), microseconds(utcOf(1970, 1, 1, 10, 0, 0)));
+}
+
+// ---- GLL ----------------------------------------------------------------------------------
+
+TEST(NmeaGll, AGllOnlyReceiverGivesFixesWithItsVtgSpeed) {
+  const NmeaLog log = parseNmea(lines({
+      "$GPZDA,100000.00,11,07,2020,00,00",
+      "$GPGLL,4807.038,N,01131.000,E,100000.00,A,A",
+      "$GPVTG,45.0,T,,M,10.0,N,18.5,K,A",
+      "$GPGLL,4807.040,S,01131.002,W,100001.00,A,D",
+      "$GPGLL,4807.042,N,01131.004,E,100002.00,V,N",  // no fix: the epoch has no position
+      "$GPGLL,4807.044,N,01131.006,E",               // NMEA 1.x: no time, joins 10:00:02
+  }), decodeOnly());
+  ASSERT_EQ(log.fixes.size(), 3u);
+  EXPECT_EQ(log.stats.used, 6u);
+  EXPECT_EQ(microseconds(log.fixes[0].utc_s), microseconds(utcOf(2020, 7, 11, 10, 0, 0)));
+  EXPECT_TRUE(log.fixes[0].has_position);
+  EXPECT_DOUBLE_EQ(log.fixes[0].lat_deg, 48.0 + 7.038 / 60.0);
+  EXPECT_DOUBLE_EQ(log.fixes[0].lon_deg, 11.0 + 31.0 / 60.0);
+  EXPECT_DOUBLE_EQ(log.fixes[0].speed_mps, 18.5 / 3.6);
+  EXPECT_DOUBLE_EQ(log.fixes[1].lat_deg, -(48.0 + 7.040 / 60.0));
+  EXPECT_DOUBLE_EQ(log.fixes[1].lon_deg, -(11.0 + 31.002 / 60.0));
+  EXPECT_TRUE(log.fixes[2].has_position) << "the legacy GLL gives 10:00:02 its position";
+  EXPECT_DOUBLE_EQ(log.fixes[2].lat_deg, 48.0 + 7.044 / 60.0);
+}
+
+TEST(NmeaGll, GgaThenRmcThenGllGiveThePosition) {
+  const NmeaLog log = parseNmea(lines({
+      "$GPGLL,4807.001,N,01131.000,E,100000,A,A",
+      "$GPRMC,100000,A,4807.002,N,01131.000,E,10.0,45.0,010120",
+      "$GPGGA,100000,4807.003,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,",
+      "$GPGLL,4807.004,N,01131.000,E,100000,A,A",
+      "$GPRMC,100001,A,4807.005,N,01131.000,E,10.0,45.0,010120",
+      "$GPGLL,4807.006,N,01131.000,E,100001,A,A",
+      "$GPGLL,4807.007,N,01131.000,E,100002,A,A",  // another time beside GGA/RMC: not an epoch
+  }), decodeOnly());
+  ASSERT_EQ(log.fixes.size(), 2u);
+  EXPECT_DOUBLE_EQ(log.fixes[0].lat_deg, 48.0 + 7.003 / 60.0);
+  EXPECT_DOUBLE_EQ(log.fixes[1].lat_deg, 48.0 + 7.005 / 60.0);
+  EXPECT_EQ(log.stats.used, 7u);
+}
+
+TEST(NmeaGll, BadGllIsMalformed) {
+  for (const char* body : {"$GPGLL,4807.038,X,01131.000,E,100000,A,A", "$GPGLL,4807.038,N,01131.000,E,100000,Q,A",
+                           "$GPGLL,4807.038,N,01131.000,E,1000xx,A,A", "$GPGLL,4807.038,N,01131.000,E,100000,A,Z"}) {
+    SCOPED_TRACE(body);
+    const NmeaLog log = parseNmea(lines({body}));
+    EXPECT_EQ(log.stats.malformed, 1u);
+    EXPECT_TRUE(log.fixes.empty());
   }
 }
 
