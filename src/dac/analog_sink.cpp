@@ -1,13 +1,46 @@
 // AnalogSink base (clamping, neutral on close) and the CSV backend.
 #include "monoalt/dac/analog_sink.hpp"
 
+#include <algorithm>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
+
+#include <unistd.h>
 
 #include "monoalt/control/laws.hpp"
 
 namespace monoalt::dac {
+namespace {
+
+// The sink a fatal signal drives neutral; read by the handler, so lock-free.
+std::atomic<AnalogSink*> g_armed{nullptr};
+static_assert(std::atomic<AnalogSink*>::is_always_lock_free);
+
+extern "C" void onFatalSignal(int sig) {
+  const int saved_errno = errno;
+  if (AnalogSink* sink = g_armed.exchange(nullptr)) sink->writeNeutralFromSignal();
+  errno = saved_errno;
+  // SA_RESETHAND restored the default action; the signal, blocked while this runs, is delivered
+  // again as soon as it returns (a fault would also recur on the faulting instruction).
+  raise(sig);
+}
+
+}  // namespace
+
+void armFatalSignalNeutral(AnalogSink& sink) {
+  static const bool installed = [] {
+    struct sigaction sa {};
+    sa.sa_handler = onFatalSignal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) sigaction(sig, &sa, nullptr);
+    return true;
+  }();
+  (void)installed;
+  g_armed.store(&sink);
+}
 
 AnalogSample AnalogSink::write(double utc_s, control::Mode mode, double pitch_v, double roll_v) {
   const AnalogSample s{utc_s, mode, control::clampVoltage(pitch_v), control::clampVoltage(roll_v)};
@@ -22,6 +55,8 @@ void AnalogSink::close(double utc_s) noexcept {
   std::lock_guard lock(mutex_);
   if (closed_) return;
   closed_ = true;
+  AnalogSink* self = this;
+  g_armed.compare_exchange_strong(self, nullptr);  // the device is about to go away
   const AnalogSample neutral{utc_s, control::Mode::manual, control::kNeutral_v, control::kNeutral_v};
   try {
     writeRaw(neutral);
@@ -50,6 +85,25 @@ CsvAnalogSink::CsvAnalogSink(const std::string& path) : path_(path) {
     file_ = nullptr;
     throw DacError(path + ": cannot write D/A CSV");
   }
+  fd_ = fileno(file_);
+  prepareNeutralLine(core::kNaN);
+}
+
+void CsvAnalogSink::prepareNeutralLine(double utc_s) {
+  const int next = 1 - neutral_ready_.load();
+  NeutralLine& l = neutral_[next];
+  const int n = std::snprintf(l.text, sizeof l.text, "%.6f,%s,%.3f,%.3f\n", utc_s,
+                              control::modeName(control::Mode::manual), control::kNeutral_v, control::kNeutral_v);
+  l.size = n > 0 ? std::min(static_cast<std::size_t>(n), sizeof l.text - 1) : 0;
+  neutral_ready_.store(next);
+}
+
+void CsvAnalogSink::writeNeutralFromSignal() noexcept {
+  if (fd_ < 0) return;
+  // Every row was flushed when written (a row being written as the signal came stays cut off).
+  const NeutralLine& l = neutral_[neutral_ready_.load()];
+  const ssize_t written = ::write(fd_, l.text, l.size);
+  (void)written;
 }
 
 CsvAnalogSink::~CsvAnalogSink() { close(core::kNaN); }
@@ -61,9 +115,11 @@ void CsvAnalogSink::writeRaw(const AnalogSample& s) {
       std::fflush(file_) != 0) {
     throw DacError(path_ + ": D/A CSV write failed: " + std::strerror(errno));
   }
+  prepareNeutralLine(s.utc_s);
 }
 
 void CsvAnalogSink::closeRaw() noexcept {
+  fd_ = -1;
   if (file_ != nullptr) std::fclose(file_);
   file_ = nullptr;
 }

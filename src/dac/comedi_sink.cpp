@@ -30,6 +30,7 @@ struct ComediAnalogSink::Impl {
     unsigned range = 0;
     comedi_range* table = nullptr;
     lsampl_t maxdata = 0;
+    lsampl_t neutral = 0;  ///< 2.5 V in counts, for the fatal-signal handler
   };
   Channel pitch, roll;
 };
@@ -63,6 +64,7 @@ ComediAnalogSink::ComediAnalogSink(const ComediParams& params) : params_(params)
     if (c.table == nullptr || c.maxdata == 0) {
       throw DacError(params.device + ": cannot read the range table of channel " + std::to_string(channel));
     }
+    c.neutral = comedi_from_phys(control::kNeutral_v, c.table, c.maxdata);
   };
   try {
     setup(impl_->pitch, params.pitch_channel, "dac.pitch_channel");
@@ -83,6 +85,16 @@ void ComediAnalogSink::writeRaw(const AnalogSample& s) {
     if (comedi_data_write(impl_->dev, impl_->subdevice, c->index, c->range, AREF_GROUND, counts) < 0) {
       throw DacError(params_.device + ": write to channel " + std::to_string(c->index) + " failed: " + comediReason());
     }
+  }
+}
+
+// comedi_data_write is one COMEDI_INSN ioctl on the open device file: no lock, no allocation.
+// Not on POSIX's list of async-signal-safe functions, but what it does (ioctl) is.
+void ComediAnalogSink::writeNeutralFromSignal() noexcept {
+  comedi_t* dev = impl_->dev;
+  if (dev == nullptr) return;
+  for (const Impl::Channel* c : {&impl_->pitch, &impl_->roll}) {
+    comedi_data_write(dev, impl_->subdevice, c->index, c->range, AREF_GROUND, c->neutral);
   }
 }
 

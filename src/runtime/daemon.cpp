@@ -253,6 +253,8 @@ struct Daemon::Impl final : session::SessionListener {
       s->write(now(), control::Mode::manual, control::kNeutral_v, control::kNeutral_v);
       setDac(true, s->describe());
       sink = std::move(s);
+      // A crash (SIGSEGV, SIGABRT, ...) from now on leaves the outputs neutral, as SIGTERM does.
+      dac::armFatalSignalNeutral(*sink);
       alarms.clear("dac", now());
     } catch (const dac::DacError& e) {
       setDac(false, e.what());

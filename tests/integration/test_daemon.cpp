@@ -19,6 +19,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -572,6 +573,53 @@ TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {
   ASSERT_GT(recorded.size(), 30U);  // the second before the first frame alone is 10 epochs of 3
   ASSERT_LE(recorded.size(), original.size());
   for (std::size_t i = 0; i < recorded.size(); ++i) ASSERT_EQ(recorded[i], original[i]) << "line " << i + 1;
+}
+
+// A crash while the D/A is open (a fault in any thread, an abort) leaves both outputs neutral:
+// the fatal-signal handler writes 2.5 V on the already-open D/A, then the process dies of the
+// signal as it would without it. In AUTO 10 m under the target the pitch output is not neutral,
+// so the neutral last row is the handler's.
+TEST(Daemon, AFatalSignalInAutoDrivesBothOutputsNeutralThenDiesOfIt) {
+  const std::string flight = flightBundle();
+  const rlimit no_core{0, 0};  // the daemons started below inherit it: no core files from them
+  ASSERT_EQ(setrlimit(RLIMIT_CORE, &no_core), 0);
+  for (const int sig : {SIGABRT, SIGSEGV}) {
+    SCOPED_TRACE(strsignal(sig));
+    const std::string dir = scratchDir("daemon_fatal_signal_" + std::to_string(sig));
+    const std::string socket = dir + "/ctl.sock", dac = dir + "/dac.csv", log = dir + "/run.log";
+    ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket, "--set",
+                         "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log", "--set",
+                         "control.target_altitude_m=40"},
+                        log);
+    const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
+      return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
+    });
+    ASSERT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
+    CommandResult go = ctl(socket, "auto");
+    for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
+      std::this_thread::sleep_for(200ms);
+      go = ctl(socket, "auto");
+    }
+    ASSERT_EQ(go.output, "OK AUTO\n") << readFile(log);
+    const std::string in_auto = waitStatus(socket, 5.0, [](const std::string& s) {
+      return s.find("mode: AUTO") != std::string::npos && s.find("pitch_v: 2.500") == std::string::npos;
+    });
+    ASSERT_EQ(in_auto.find("pitch_v: 2.500"), std::string::npos) << in_auto;
+    daemon.signal(sig);
+    EXPECT_EQ(daemon.wait(10.0), 128 + sig) << readFile(log);
+    const std::vector<DacRow> rows = readDac(dac);
+    ASSERT_GE(rows.size(), 2U);
+    const DacRow& before = rows[rows.size() - 2];
+    EXPECT_EQ(before.mode, "AUTO");
+    EXPECT_NE(before.pitch_v, 2.5);
+    const DacRow& last = rows.back();
+    EXPECT_EQ(last.mode, "MANUAL");
+    EXPECT_EQ(last.pitch_v, 2.5);
+    EXPECT_EQ(last.roll_v, 2.5);
+    EXPECT_EQ(last.utc_s, before.utc_s);  // at the time of the last sample written
+    // Not the SIGTERM path: that one logs its stop.
+    EXPECT_EQ(readFile(log).find("stopped: outputs neutral"), std::string::npos);
+  }
 }
 
 TEST(Daemon, AnUnreadableNmeaLogIsAOneLineErrorAtStart) {

@@ -2,6 +2,7 @@
 // card and a CSV file. The base does the safety work once: clamping, NaN -> neutral, neutral on close.
 #pragma once
 
+#include <atomic>
 #include <cstdio>
 #include <memory>
 #include <mutex>
@@ -43,6 +44,9 @@ public:
   [[nodiscard]] virtual std::string describe() const = 0;
   /// The last sample written (neutral before the first write).
   [[nodiscard]] AnalogSample last() const;
+  /// Neutral on both outputs from a fatal-signal handler: only async-signal-safe calls on the
+  /// already-open device or file, with values computed beforehand; no lock, no allocation.
+  virtual void writeNeutralFromSignal() noexcept = 0;
 
 protected:
   /// Raw I/O of one clamped sample.
@@ -56,20 +60,37 @@ private:
   AnalogSample last_;
 };
 
+/// From now on SIGSEGV, SIGBUS, SIGFPE, SIGILL and SIGABRT drive `sink`'s outputs to neutral
+/// 2.5 V before the process dies of the signal (the handler runs once, SA_RESETHAND, then the
+/// signal's default action: exit status and core dump as without it). Installs the handlers on
+/// the first call; one sink is armed at a time, until its close().
+void armFatalSignalNeutral(AnalogSink& sink);
+
 /// CSV file with header "utc,mode,pitch_v,roll_v", one row per write, flushed at once.
 class CsvAnalogSink final : public AnalogSink {
 public:
   explicit CsvAnalogSink(const std::string& path);
   ~CsvAnalogSink() override;
   [[nodiscard]] std::string describe() const override { return "csv:" + path_; }
+  void writeNeutralFromSignal() noexcept override;
 
 protected:
   void writeRaw(const AnalogSample& s) override;
   void closeRaw() noexcept override;
 
 private:
+  /// A neutral row at the last sample's time, formatted after every write into the buffer the
+  /// signal handler is not pointed at, then published.
+  struct NeutralLine {
+    char text[80] = {};
+    std::size_t size = 0;
+  };
+  void prepareNeutralLine(double utc_s);
   std::string path_;
   std::FILE* file_ = nullptr;
+  int fd_ = -1;
+  NeutralLine neutral_[2];
+  std::atomic<int> neutral_ready_{0};
 };
 
 struct ComediParams {
@@ -87,6 +108,7 @@ public:
   explicit ComediAnalogSink(const ComediParams& params);
   ~ComediAnalogSink() override;
   [[nodiscard]] std::string describe() const override { return "comedi:" + params_.device; }
+  void writeNeutralFromSignal() noexcept override;
 
 protected:
   void writeRaw(const AnalogSample& s) override;
