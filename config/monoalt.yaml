@@ -108,6 +108,7 @@ control:
   mode_input_channel: -1       # comedi digital input line: rising edge AUTO, falling MANUAL; -1 = none
 
 capture:                       # one V4L2 capture card per camera, or a recorded video played in real time
+  stall_alarm_s: 1.0           # an open source (card or file) silent this long: its camera alarm, DOWN, s, [0, 60]; 0 = never
   down:
     source: v4l2               # v4l2 | file | none
     device: /dev/video0        # see docs/99-monoalt-capture.rules for stable names

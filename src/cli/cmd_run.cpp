@@ -1,4 +1,5 @@
 // `monoalt run --config config/field.yaml`: the live daemon, with the operator view or --headless.
+#include <chrono>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include "cli/commands.hpp"
 #include "cli/console_log.hpp"
 #include "monoalt/runtime/daemon.hpp"
+#include "monoalt/runtime/recorder.hpp"
 #include "monoalt/runtime/settings.hpp"
 #include "monoalt/ui/display.hpp"
 #include "monoalt/ui/operator_view.hpp"
@@ -137,7 +139,8 @@ int runDaemon(const RunArgs& a) {
 
   runtime::DaemonOptions options;
   options.settings = settings;
-  options.record_dir = a.record;
+  options.record_dir = runtime::expandRecordDir(
+      a.record, std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
   options.flight_yaml_text = cameraYaml("down", settings.down) + cameraYaml("forward", settings.forward);
   options.keep_view_frames = !headless;
   runtime::Daemon daemon(options);
@@ -187,7 +190,8 @@ void addRun(CLI::App& app, Commands& commands) {
   sub->add_option("--from-bundle", args->from_bundle,
                   "Play a flight bundle's videos in real time as the cameras (no capture cards needed); "
                   "with --set gps.source=nmea_log its NMEA log as the GPS (no gpsd needed)");
-  sub->add_option("--record", args->record, "Record the session as a flight bundle in this new directory");
+  sub->add_option("--record", args->record, "Record the session as a flight bundle in this new directory; {utc} in it becomes the start "
+                  "time, e.g. /var/lib/monoalt/flights/{utc} -> .../20260528T100203Z");
   sub->add_option("--set", args->sets, "KEY=VALUE override, e.g. --set dac.kind=csv")->take_all()->allow_extra_args(false);
   sub->add_option("--socket", args->socket, "Control socket (overrides control.socket)");
   sub->add_option("--log-file", args->log_file, "Rotating log file (overrides log.file)");

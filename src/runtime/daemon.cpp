@@ -95,11 +95,16 @@ struct StreamState {
   std::deque<Clock::time_point> recent;  // arrivals in the last second
   std::deque<double> latency_ms;
   bool ended = false;
+  bool open = false;                 ///< a source is open and being read
+  Clock::time_point last_frame;      ///< the last frame's arrival, or the source's opening
+  bool stalled = false;              ///< its stall alarm is raised
 
   void arrived(Clock::time_point t) {
     std::lock_guard lock(mutex);
     ++frames;
     up = true;
+    last_frame = t;
+    stalled = false;
     recent.push_back(t);
     while (!recent.empty() && t - recent.front() > std::chrono::seconds(1)) recent.pop_front();
   }
@@ -316,6 +321,9 @@ struct Daemon::Impl final : session::SessionListener {
         {
           std::lock_guard lock(st.mutex);
           st.source = source->describe();
+          st.open = true;
+          st.last_frame = Clock::now();
+          st.stalled = false;
         }
         if (!readSource(st, *source, last_utc, stale, stop)) return;
         // A file source's regular end: the flight is over, the camera stays silent.
@@ -323,6 +331,7 @@ struct Daemon::Impl final : session::SessionListener {
           std::lock_guard lock(st.mutex);
           st.ended = true;
           st.up = false;
+          st.open = false;
         }
         st.queue.close();
         alarms.raise(key, source->describe() + ": end of the recorded video", now());
@@ -331,15 +340,38 @@ struct Daemon::Impl final : session::SessionListener {
         {
           std::lock_guard lock(st.mutex);
           st.up = false;
+          st.open = false;
         }
         alarms.raise(key, std::string(e.what()) + "; retrying every 1 s", now());
       } catch (const std::exception& e) {
+        {
+          std::lock_guard lock(st.mutex);
+          st.open = false;
+        }
         alarms.raise(key, e.what(), now());
       }
       source.reset();
       const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kReopen_s));
       while (!stop.stop_requested() && Clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
+  }
+
+  /// An open source that has said nothing for capture.stall_alarm_s (a stalled card or file,
+  /// a decoder that hangs): its camera alarm, shown DOWN, as a lost camera. The session then has
+  /// no frames, so the failsafe follows as for a lost camera; the next frame clears the alarm.
+  void checkStall(StreamState& st, double utc_s) {
+    const double limit_s = settings().live.stall_alarm_s;
+    if (!st.enabled || limit_s <= 0) return;
+    std::string source;
+    {
+      std::lock_guard lock(st.mutex);
+      if (!st.open || st.ended || st.stalled || seconds(Clock::now() - st.last_frame) <= limit_s) return;
+      st.stalled = true;
+      st.up = false;
+      source = st.source;
+    }
+    alarms.raise(st.name + " camera",
+                 source + ": no frame for more than " + fmt3(limit_s) + " s (capture.stall_alarm_s)", utc_s);
   }
 
   // ---- pipelines: frames into the session ---------------------------------------------------
@@ -481,6 +513,8 @@ struct Daemon::Impl final : session::SessionListener {
       const auto written = Clock::now();
       for (auto& [st, arrival] : consumed) st->latency(1e3 * seconds(written - arrival));
       if (dac_config.hasModeInput()) pollModeLine(mode_line, out.utc_s);
+      checkStall(down, out.utc_s);
+      checkStall(forward, out.utc_s);
     }
   }
 

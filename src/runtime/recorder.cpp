@@ -1,7 +1,10 @@
 // Session recording: one writer thread per camera, frames CSV flushed per row.
 #include "monoalt/runtime/recorder.hpp"
 
+#include <cmath>
 #include <condition_variable>
+#include <cstring>
+#include <ctime>
 #include <cstdio>
 #include <deque>
 #include <filesystem>
@@ -121,6 +124,22 @@ struct Recorder::Impl {
     }
   }
 };
+
+std::string expandRecordDir(const std::string& pattern, double utc_s) {
+  static const std::string kPlaceholder = "{utc}";
+  std::string out = pattern;
+  if (out.find(kPlaceholder) == std::string::npos) return out;
+  const auto t = static_cast<std::time_t>(std::floor(utc_s));
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", &tm);
+  for (std::size_t at = out.find(kPlaceholder); at != std::string::npos; at = out.find(kPlaceholder, at)) {
+    out.replace(at, kPlaceholder.size(), stamp);
+    at += std::strlen(stamp);
+  }
+  return out;
+}
 
 Recorder::Recorder(const std::string& dir, const std::string& flight_yaml_text, capture::VideoCodec codec)
     : impl_(std::make_unique<Impl>()) {

@@ -363,6 +363,10 @@ const std::vector<KeySpec>& registry() {
       k.push_back({p + ".frames_csv", "path: file source frames CSV (down.csv)",
                    [stream](const YAML::Node& n, Settings& s) { (s.live.*stream).frames_csv = toString(n); }});
     }
+    k.push_back({"capture.stall_alarm_s",
+                 "number [0, 60], 1.0: an open capture source (card or file) that delivers no frame for this long "
+                 "raises its camera alarm and shows DOWN (0: never)",
+                 [](const YAML::Node& n, Settings& s) { s.live.stall_alarm_s = toDouble(n, 0, 60); }});
     k.push_back({"dac.kind", "comedi|csv, comedi: D/A card or a CSV file of every sample",
                  [](const YAML::Node& n, Settings& s) {
                    s.live.dac_kind = toEnum<dac::DacKind>(n, {{"comedi", dac::DacKind::comedi}, {"csv", dac::DacKind::csv}});

@@ -622,6 +622,67 @@ TEST(Daemon, AFatalSignalInAutoDrivesBothOutputsNeutralThenDiesOfIt) {
   }
 }
 
+// A file source that stalls (its downward frames pause for 3 s from 6 s in, as a decoder or disk
+// that hangs would) raises the downward camera's alarm after capture.stall_alarm_s, shows it DOWN,
+// and, with no frames, the pitch goes neutral as for a lost camera; the next frame clears it.
+// Recorded with --record DIR/{utc}, as docs/monoalt.service does: a directory named by the start.
+TEST(Daemon, AStalledFileSourceRaisesItsCameraAlarmAndTheFailsafeUntilFramesReturn) {
+  const std::string dir = scratchDir("daemon_stalled_source");
+  const std::string stalled = dir + "/flight", socket = dir + "/ctl.sock", log = dir + "/run.log";
+  std::filesystem::copy(flightBundle(), stalled, std::filesystem::copy_options::recursive);
+  constexpr int kStallFrame = 180;
+  constexpr double kStall_s = 3.0;
+  std::string csv;
+  for (const std::string& line : splitLines(readFile(stalled + "/down.csv"))) {
+    int frame = 0;
+    double utc_s = 0;
+    if (std::sscanf(line.c_str(), "%d,%lf", &frame, &utc_s) != 2) {
+      csv += line + "\n";
+      continue;
+    }
+    char row[64];
+    std::snprintf(row, sizeof row, "%d,%.6f\n", frame, frame >= kStallFrame ? utc_s + kStall_s : utc_s);
+    csv += row;
+  }
+  writeFile(stalled + "/down.csv", csv);
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", stalled, "--record", dir + "/flights/{utc}",
+                       "--socket", socket, "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set",
+                       "gps.source=nmea_log"},
+                      log);
+  const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
+    return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
+  });
+  ASSERT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
+  EXPECT_TRUE(std::regex_search(ready, std::regex("recording: " + dir + R"(/flights/20[0-9]{6}T[0-9]{6}Z\n)")))
+      << ready;
+  CommandResult go = ctl(socket, "auto");
+  for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
+    std::this_thread::sleep_for(200ms);
+    go = ctl(socket, "auto");
+  }
+  ASSERT_EQ(go.output, "OK AUTO\n") << readFile(log);
+  const std::string alarm = "no frame for more than 1.000 s (capture.stall_alarm_s)";
+  const std::string during = waitStatus(socket, 12.0, [&](const std::string& s) { return s.find(alarm) != std::string::npos; });
+  ASSERT_NE(during.find(alarm), std::string::npos) << during << readFile(log);
+  EXPECT_NE(during.find("  down camera: file:" + stalled + "/down.mkv (real time): " + alarm), std::string::npos)
+      << during;
+  EXPECT_NE(during.find("down: DOWN"), std::string::npos) << during;
+  EXPECT_NE(during.find("mode: AUTO"), std::string::npos) << during;
+  EXPECT_NE(during.find("pitch_v: 2.500 (failsafe)"), std::string::npos) << during;
+  const std::string after = waitStatus(socket, 5.0, [&](const std::string& s) {
+    return s.find("down: up") != std::string::npos && s.find(alarm) == std::string::npos;
+  });
+  EXPECT_NE(after.find("down: up"), std::string::npos) << after << readFile(log);
+  EXPECT_EQ(after.find(alarm), std::string::npos) << after;
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+  EXPECT_NE(text.find("ALARM down camera: file:" + stalled + "/down.mkv (real time): " + alarm), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("alarm cleared down camera"), std::string::npos) << text;
+  EXPECT_EQ(text.find("ALARM forward camera"), std::string::npos) << text;  // the forward video played on
+}
+
 TEST(Daemon, AnUnreadableNmeaLogIsAOneLineErrorAtStart) {
   const std::string dir = scratchDir("daemon_bad_nmea_log");
   const CommandResult r = runMonoalt("run --headless --socket '" + dir + "/ctl.sock' --set dac.kind=csv --set dac.csv_path='" +

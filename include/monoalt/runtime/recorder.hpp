@@ -15,6 +15,10 @@
 
 namespace monoalt::runtime {
 
+/// `--record DIR` with each "{utc}" replaced by the UTC time `utc_s` as 20260528T100203Z (to the
+/// second), so that a service started again with the same command line records somewhere new.
+[[nodiscard]] std::string expandRecordDir(const std::string& pattern, double utc_s);
+
 class Recorder {
 public:
   /// Creates `dir` (std::runtime_error naming it on failure), writes flight.yaml and opens gps.nmea.

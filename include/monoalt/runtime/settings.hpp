@@ -55,6 +55,7 @@ struct Settings : session::SessionSettings {
     int mode_input_channel = -1;       ///< comedi digital input line for AUTO (-1: none)
     std::string log_file;              ///< rotating log file ("" = console only)
     capture::VideoCodec record_codec = capture::VideoCodec::ffvhuff;  ///< ffvhuff | ffv1: --record's lossless codec
+    double stall_alarm_s = 1.0;  ///< an open capture source silent this long raises its camera alarm (0: never)
   };
   LiveSettings live;
   // --- end live daemon ---

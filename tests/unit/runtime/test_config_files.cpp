@@ -135,6 +135,7 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["failsafe.skyline_timeout_s"] = text(s.control.skyline_timeout_s);
   addStream(v, "capture.down", s.live.down);
   addStream(v, "capture.forward", s.live.forward);
+  v["capture.stall_alarm_s"] = text(s.live.stall_alarm_s);
   v["dac.kind"] = text(s.live.dac_kind);
   v["dac.device"] = text(s.live.dac_device);
   v["dac.pitch_channel"] = text(s.live.pitch_channel);

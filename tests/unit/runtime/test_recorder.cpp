@@ -99,6 +99,16 @@ TEST(Recorder, RefusesADirectoryThatAlreadyHoldsARecording) {
   }
 }
 
+// The service unit starts the daemon with `--record .../flights/{utc}`: each start its own
+// directory, so a restart is not refused as a second recording into the first one's.
+TEST(Recorder, UtcPlaceholderInTheRecordDirBecomesTheStartTime) {
+  EXPECT_EQ(expandRecordDir("/var/lib/monoalt/flights/{utc}", 1780000000.9), "/var/lib/monoalt/flights/20260528T202640Z");
+  EXPECT_EQ(expandRecordDir("/f/{utc}", 1780000002.0), "/f/20260528T202642Z");
+  EXPECT_EQ(expandRecordDir("a-{utc}/b-{utc}", 0.0), "a-19700101T000000Z/b-19700101T000000Z");
+  EXPECT_EQ(expandRecordDir("/flights/latest", 1780000000.0), "/flights/latest");
+  EXPECT_EQ(expandRecordDir("", 1780000000.0), "");
+}
+
 /// The frames replay gets from a recorded video: its reader, luma for the downward camera.
 std::vector<cv::Mat> replayFrames(const std::string& dir, const std::string& stream, bool luma) {
   capture::VideoReadOptions options;
