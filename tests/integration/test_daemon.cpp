@@ -19,6 +19,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -572,6 +573,114 @@ TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {
   ASSERT_GT(recorded.size(), 30U);  // the second before the first frame alone is 10 epochs of 3
   ASSERT_LE(recorded.size(), original.size());
   for (std::size_t i = 0; i < recorded.size(); ++i) ASSERT_EQ(recorded[i], original[i]) << "line " << i + 1;
+}
+
+// A crash while the D/A is open (a fault in any thread, an abort) leaves both outputs neutral:
+// the fatal-signal handler writes 2.5 V on the already-open D/A, then the process dies of the
+// signal as it would without it. In AUTO 10 m under the target the pitch output is not neutral,
+// so the neutral last row is the handler's.
+TEST(Daemon, AFatalSignalInAutoDrivesBothOutputsNeutralThenDiesOfIt) {
+  const std::string flight = flightBundle();
+  const rlimit no_core{0, 0};  // the daemons started below inherit it: no core files from them
+  ASSERT_EQ(setrlimit(RLIMIT_CORE, &no_core), 0);
+  for (const int sig : {SIGABRT, SIGSEGV}) {
+    SCOPED_TRACE(strsignal(sig));
+    const std::string dir = scratchDir("daemon_fatal_signal_" + std::to_string(sig));
+    const std::string socket = dir + "/ctl.sock", dac = dir + "/dac.csv", log = dir + "/run.log";
+    ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket, "--set",
+                         "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log", "--set",
+                         "control.target_altitude_m=40"},
+                        log);
+    const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
+      return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
+    });
+    ASSERT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
+    CommandResult go = ctl(socket, "auto");
+    for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
+      std::this_thread::sleep_for(200ms);
+      go = ctl(socket, "auto");
+    }
+    ASSERT_EQ(go.output, "OK AUTO\n") << readFile(log);
+    const std::string in_auto = waitStatus(socket, 5.0, [](const std::string& s) {
+      return s.find("mode: AUTO") != std::string::npos && s.find("pitch_v: 2.500") == std::string::npos;
+    });
+    ASSERT_EQ(in_auto.find("pitch_v: 2.500"), std::string::npos) << in_auto;
+    daemon.signal(sig);
+    EXPECT_EQ(daemon.wait(10.0), 128 + sig) << readFile(log);
+    const std::vector<DacRow> rows = readDac(dac);
+    ASSERT_GE(rows.size(), 2U);
+    const DacRow& before = rows[rows.size() - 2];
+    EXPECT_EQ(before.mode, "AUTO");
+    EXPECT_NE(before.pitch_v, 2.5);
+    const DacRow& last = rows.back();
+    EXPECT_EQ(last.mode, "MANUAL");
+    EXPECT_EQ(last.pitch_v, 2.5);
+    EXPECT_EQ(last.roll_v, 2.5);
+    EXPECT_EQ(last.utc_s, before.utc_s);  // at the time of the last sample written
+    // Not the SIGTERM path: that one logs its stop.
+    EXPECT_EQ(readFile(log).find("stopped: outputs neutral"), std::string::npos);
+  }
+}
+
+// A file source that stalls (its downward frames pause for 3 s from 6 s in, as a decoder or disk
+// that hangs would) raises the downward camera's alarm after capture.stall_alarm_s, shows it DOWN,
+// and, with no frames, the pitch goes neutral as for a lost camera; the next frame clears it.
+// Recorded with --record DIR/{utc}, as docs/monoalt.service does: a directory named by the start.
+TEST(Daemon, AStalledFileSourceRaisesItsCameraAlarmAndTheFailsafeUntilFramesReturn) {
+  const std::string dir = scratchDir("daemon_stalled_source");
+  const std::string stalled = dir + "/flight", socket = dir + "/ctl.sock", log = dir + "/run.log";
+  std::filesystem::copy(flightBundle(), stalled, std::filesystem::copy_options::recursive);
+  constexpr int kStallFrame = 180;
+  constexpr double kStall_s = 3.0;
+  std::string csv;
+  for (const std::string& line : splitLines(readFile(stalled + "/down.csv"))) {
+    int frame = 0;
+    double utc_s = 0;
+    if (std::sscanf(line.c_str(), "%d,%lf", &frame, &utc_s) != 2) {
+      csv += line + "\n";
+      continue;
+    }
+    char row[64];
+    std::snprintf(row, sizeof row, "%d,%.6f\n", frame, frame >= kStallFrame ? utc_s + kStall_s : utc_s);
+    csv += row;
+  }
+  writeFile(stalled + "/down.csv", csv);
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", stalled, "--record", dir + "/flights/{utc}",
+                       "--socket", socket, "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set",
+                       "gps.source=nmea_log"},
+                      log);
+  const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
+    return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
+  });
+  ASSERT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
+  EXPECT_TRUE(std::regex_search(ready, std::regex("recording: " + dir + R"(/flights/20[0-9]{6}T[0-9]{6}Z\n)")))
+      << ready;
+  CommandResult go = ctl(socket, "auto");
+  for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
+    std::this_thread::sleep_for(200ms);
+    go = ctl(socket, "auto");
+  }
+  ASSERT_EQ(go.output, "OK AUTO\n") << readFile(log);
+  const std::string alarm = "no frame for more than 1.000 s (capture.stall_alarm_s)";
+  const std::string during = waitStatus(socket, 12.0, [&](const std::string& s) { return s.find(alarm) != std::string::npos; });
+  ASSERT_NE(during.find(alarm), std::string::npos) << during << readFile(log);
+  EXPECT_NE(during.find("  down camera: file:" + stalled + "/down.mkv (real time): " + alarm), std::string::npos)
+      << during;
+  EXPECT_NE(during.find("down: DOWN"), std::string::npos) << during;
+  EXPECT_NE(during.find("mode: AUTO"), std::string::npos) << during;
+  EXPECT_NE(during.find("pitch_v: 2.500 (failsafe)"), std::string::npos) << during;
+  const std::string after = waitStatus(socket, 5.0, [&](const std::string& s) {
+    return s.find("down: up") != std::string::npos && s.find(alarm) == std::string::npos;
+  });
+  EXPECT_NE(after.find("down: up"), std::string::npos) << after << readFile(log);
+  EXPECT_EQ(after.find(alarm), std::string::npos) << after;
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+  EXPECT_NE(text.find("ALARM down camera: file:" + stalled + "/down.mkv (real time): " + alarm), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("alarm cleared down camera"), std::string::npos) << text;
+  EXPECT_EQ(text.find("ALARM forward camera"), std::string::npos) << text;  // the forward video played on
 }
 
 TEST(Daemon, AnUnreadableNmeaLogIsAOneLineErrorAtStart) {
