@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <thread>
 #include <utility>
 
@@ -32,8 +33,15 @@ std::string trim(std::string s) {
 }  // namespace
 
 std::vector<double> readFramesCsv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw CaptureError(path + ": cannot read frames CSV");
+  std::ifstream file(path);
+  if (!file) throw CaptureError(path + ": cannot read frames CSV");
+  std::ostringstream text;
+  text << file.rdbuf();  // a directory reads as empty: the "empty file" error below
+  return parseFramesCsv(text.str(), path);
+}
+
+std::vector<double> parseFramesCsv(std::string_view text, const std::string& path) {
+  std::istringstream in{std::string(text)};
   std::string line;
   std::size_t line_no = 0;
   if (!std::getline(in, line)) throw CaptureError(path + ":1: empty file, expected header \"frame,utc\"");

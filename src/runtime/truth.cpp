@@ -44,7 +44,11 @@ std::optional<TruthTable> readTruthCsv(const std::string& path, std::string& war
     warning = std::string(e.what()) + ", truth ignored";
     return std::nullopt;
   }
-  std::istringstream in(text);
+  return parseTruthCsv(text, path, warning);
+}
+
+std::optional<TruthTable> parseTruthCsv(std::string_view text, const std::string& path, std::string& warning) {
+  std::istringstream in{std::string(text)};
   std::string line;
   if (!std::getline(in, line)) {
     warning = path + ": empty truth file ignored";

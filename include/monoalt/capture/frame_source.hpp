@@ -5,6 +5,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "monoalt/core/frame.hpp"
@@ -33,6 +34,8 @@ public:
 /// Reads a frames CSV (header "frame,utc"): frame numbers 0, 1, 2... in order, times strictly
 /// increasing. Throws CaptureError "<path>:<line>: <what>".
 std::vector<double> readFramesCsv(const std::string& path);
+/// The same for the CSV text itself; `path` names it in the errors.
+std::vector<double> parseFramesCsv(std::string_view text, const std::string& path);
 
 /// How a VideoFileSource hands out its frames.
 struct VideoReadOptions {

@@ -4,6 +4,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace monoalt::runtime {
@@ -17,5 +18,7 @@ struct TruthTable {
 /// Returns nullopt if the file is missing (a real flight has none: no warning) or unusable
 /// (with a warning naming the file and line). Never fatal.
 std::optional<TruthTable> readTruthCsv(const std::string& path, std::string& warning);
+/// The same for the file's text; `path` names it in the warning.
+std::optional<TruthTable> parseTruthCsv(std::string_view text, const std::string& path, std::string& warning);
 
 }  // namespace monoalt::runtime
