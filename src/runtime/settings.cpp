@@ -365,7 +365,14 @@ void flatten(const YAML::Node& node, const std::string& prefix, const std::strin
              std::vector<SettingsLoader::Entry>& out) {
   if (node.IsMap()) {
     for (const auto& kv : node) {
-      const std::string key = kv.first.as<std::string>();
+      // A mapping or sequence as a key ("{[a]: 1}", "? {b: c}") names no setting; as<std::string>
+      // would throw yaml-cpp's BadConversion, which names neither the file nor the key.
+      if (!kv.first.IsScalar()) {
+        throw ConfigError(source + ":" + std::to_string(kv.first.Mark().line + 1) + ": key " +
+                          (prefix.empty() ? "at the top level" : "under '" + prefix + "'") +
+                          " is not a name: " + scalarText(kv.first));
+      }
+      const std::string key = kv.first.Scalar();
       flatten(kv.second, prefix.empty() ? key : prefix + "." + key, source, out);
     }
   } else if (!prefix.empty()) {

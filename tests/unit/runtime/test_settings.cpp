@@ -626,6 +626,23 @@ TEST(SettingsSyntax, YamlErrorInFileNamesPathAndLine) {
   EXPECT_TRUE(contains(msg, path + ":4:")) << msg;
 }
 
+// Found by tests/fuzz/fuzz_settings: a key that is a mapping escaped as yaml-cpp's "bad conversion",
+// naming neither the file nor the key, and the command exited 1 instead of 2.
+TEST(SettingsSyntax, KeyThatIsNotANameNamesFileLineAndParent) {
+  const std::string msg = configErrorOf([] {
+    SettingsLoader l;
+    l.addYaml("down:\n  width: 640\n  ? {b: c}\n  : 1\n", "keys.yaml");
+  });
+  expectOneLine(msg);
+  EXPECT_TRUE(contains(msg, "keys.yaml:3:")) << msg;
+  EXPECT_TRUE(contains(msg, "'down'")) << msg;
+  const std::string top = configErrorOf([] {
+    SettingsLoader l;
+    l.addYaml("{[a]: 1}\n", "top.yaml");
+  });
+  EXPECT_TRUE(contains(top, "top.yaml:1:")) << top;
+}
+
 TEST(SettingsSyntax, TopLevelMustBeAMap) {
   const std::string msg = configErrorOf([] {
     SettingsLoader l;
