@@ -1,0 +1,8 @@
+log:
+  file: ""
+record:
+  codec: ffv1
+capture:
+  down:
+    source: file
+    video: "a b.mkv"
