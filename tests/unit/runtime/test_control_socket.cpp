@@ -202,15 +202,21 @@ TEST_F(ControlSocket, PastTheClientLimitOneIsToldBusy) {
   ControlSocketLimits limits;
   limits.max_clients = 2;
   auto server = serve(limits);
+  // Connections are taken in the order they came: a and b hold the two slots before c, however
+  // late the server thread runs.
   const int a = connectClient(), b = connectClient();
-  std::this_thread::sleep_for(50ms);
   bool closed = false;
   const int c = connectClient("manual\n");
-  EXPECT_EQ(readUntilClosed(c, 1000ms, closed), "ERROR: busy (too many control clients)\n");
+  EXPECT_EQ(readUntilClosed(c, 3000ms, closed), "ERROR: busy (too many control clients)\n");
   close(c);
-  close(a);  // a slot frees: requests are served again
-  std::this_thread::sleep_for(50ms);
-  EXPECT_EQ(controlRequest(path_, "manual", 1.0), "OK manual\n");
+  close(a);  // a slot frees: requests are served again, once the server has seen a go
+  std::string reply;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    reply = controlRequest(path_, "manual", 1.0);
+    if (reply != "ERROR: busy (too many control clients)\n") break;
+    std::this_thread::sleep_for(20ms);
+  }
+  EXPECT_EQ(reply, "OK manual\n");
   close(b);
 }
 
