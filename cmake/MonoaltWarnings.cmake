@@ -7,6 +7,11 @@ add_library(monoalt_sanitize INTERFACE)
 if(MONOALT_SANITIZE)
   target_compile_options(monoalt_sanitize INTERFACE -fsanitize=${MONOALT_SANITIZE} -fno-omit-frame-pointer)
   target_link_options(monoalt_sanitize INTERFACE -fsanitize=${MONOALT_SANITIZE})
+  # UBSan reports and carries on by default: a test would pass with undefined behaviour in it.
+  if(MONOALT_SANITIZE MATCHES "undefined")
+    target_compile_options(monoalt_sanitize INTERFACE -fno-sanitize-recover=undefined)
+    target_link_options(monoalt_sanitize INTERFACE -fno-sanitize-recover=undefined)
+  endif()
 endif()
 
 # monoalt_module(NAME SOURCES... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
