@@ -43,7 +43,7 @@ run_asan() {
   ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   LSAN_OPTIONS=suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppressions=0 \
-    ctest --test-dir build-asan -L unit -E '^SkylineCorpus\.' --output-on-failure -j"$jobs" --timeout 900
+    ctest --test-dir build-asan -L unit -E '^(SkylineCorpus\.|test_skyline_corpus$)' --output-on-failure -j"$jobs" --timeout 900
   stamp "asan: done"
 }
 
