@@ -542,6 +542,24 @@ TEST(Daemon, RefusesAutoWithoutGpsFix) {
   }
 }
 
+/// With the fixes from the bundle's NMEA log: waits for a fresh fix, then asks for AUTO. The log's
+/// fixes are on the frames' time line from the first frame on: AUTO is granted as soon as a pair
+/// has an altitude (a loaded machine may need a few more frames for that). A missing fix is a
+/// test failure and an empty result.
+CommandResult autoOnceTheLogHasAFix(const std::string& socket, const std::string& log) {
+  const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
+    return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
+  });
+  EXPECT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
+  if (ready.find("gps: fix") == std::string::npos) return {};
+  CommandResult go = ctl(socket, "auto");
+  for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
+    std::this_thread::sleep_for(200ms);
+    go = ctl(socket, "auto");
+  }
+  return go;
+}
+
 TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {
   const std::string flight = flightBundle();
   const std::string dir = scratchDir("daemon_nmea_log");
@@ -551,17 +569,7 @@ TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {
                        "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log",
                        "--set", "gps.host=127.0.0.1", "--set", "gps.port=" + std::to_string(freeLoopbackPort())},
                       log);
-  const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
-    return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
-  });
-  ASSERT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
-  // The log's fixes are on the frames' time line from the first frame on: AUTO is granted as soon
-  // as a pair has an altitude (a loaded machine may need a few more frames for that).
-  CommandResult go = ctl(socket, "auto");
-  for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
-    std::this_thread::sleep_for(200ms);
-    go = ctl(socket, "auto");
-  }
+  const CommandResult go = autoOnceTheLogHasAFix(socket, log);
   EXPECT_EQ(go.output, "OK AUTO\n") << readFile(log);
   daemon.signal(SIGTERM);
   ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
@@ -591,15 +599,7 @@ TEST(Daemon, AFatalSignalInAutoDrivesBothOutputsNeutralThenDiesOfIt) {
                          "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log", "--set",
                          "control.target_altitude_m=40"},
                         log);
-    const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
-      return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
-    });
-    ASSERT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
-    CommandResult go = ctl(socket, "auto");
-    for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
-      std::this_thread::sleep_for(200ms);
-      go = ctl(socket, "auto");
-    }
+    const CommandResult go = autoOnceTheLogHasAFix(socket, log);
     ASSERT_EQ(go.output, "OK AUTO\n") << readFile(log);
     const std::string in_auto = waitStatus(socket, 5.0, [](const std::string& s) {
       return s.find("mode: AUTO") != std::string::npos && s.find("pitch_v: 2.500") == std::string::npos;
