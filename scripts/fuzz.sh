@@ -8,10 +8,7 @@
 # build-asan/fuzz/artifacts/TARGET/: fix the bug and keep the input in tests/fuzz/regressions/TARGET/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-for p in clang-14 libclang-rt-14-dev llvm-14; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" ||
-    { echo "$(basename "$0"): error: package $p is missing (apt-get install clang-14 libclang-rt-14-dev llvm-14)" >&2; exit 2; }
-done
+source scripts/require-clang.sh
 seconds=${1:-40}
 jobs=$(nproc)
 cxx=${MONOALT_CLANG:-clang++-14}

@@ -9,10 +9,7 @@
 # Usage: scripts/sanitize.sh [asan|tsan]... (default: both). Only the targets a stage runs are built.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-for p in clang-14 libclang-rt-14-dev llvm-14; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" ||
-    { echo "$(basename "$0"): error: package $p is missing (apt-get install clang-14 libclang-rt-14-dev llvm-14)" >&2; exit 2; }
-done
+source scripts/require-clang.sh
 jobs=$(nproc)
 cxx=${MONOALT_CLANG:-clang++-14}
 # The sanitizers' reports name source lines through llvm-symbolizer (package llvm-14).
