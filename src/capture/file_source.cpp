@@ -11,14 +11,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-extern "C" {
-#include <libavcodec/avcodec.h>
-#include <libavformat/avformat.h>
-#include <libswscale/swscale.h>
-}
-
 #include "monoalt/capture/frame_source.hpp"
-#include "ffmpeg_log.hpp"
+#include "ffmpeg_decoder.hpp"
 
 namespace monoalt::capture {
 namespace {
@@ -83,8 +77,6 @@ namespace {
 // Frames handed out at once: the prefetch queue, the frame a consumer holds and one in flight.
 // Beyond that a buffer is allocated, not reused, so a consumer that keeps frames is never wrong.
 constexpr std::size_t kPoolSize = 12;
-// Decode errors in a row before the stream counts as ended (as cv::VideoCapture does).
-constexpr int kMaxDecodeErrors = 64;
 
 /// A buffer of the pool that nobody but the pool holds, or a new one.
 cv::Mat takeBuffer(std::vector<cv::Mat>& pool, int rows, int cols, int type) {
@@ -99,126 +91,35 @@ cv::Mat takeBuffer(std::vector<cv::Mat>& pool, int rows, int cols, int type) {
   return m;
 }
 
-/// Columns of a BGR buffer whose rows are a multiple of 32 bytes, as cv::VideoCapture's are.
-int paddedBgrCols(int cols) { return (cols * 3 + 95) / 96 * 32; }
-
 }  // namespace
 
 struct VideoFileSource::Impl {
-  AVFormatContext* format = nullptr;
-  AVCodecContext* codec = nullptr;
-  AVPacket* packet = nullptr;
-  AVFrame* picture = nullptr;
-  SwsContext* sws = nullptr;
-  int stream = -1;
-  bool draining = false;  // the demuxer is done; the decoder gives what it still holds
-  bool ended = false;
+  FfmpegDecoder decoder;
   VideoReadOptions options;
   std::vector<cv::Mat> pool;
-  cv::Mat bgr_scratch;    // luma from colour: the BGR frame the luma is taken from
-
-  ~Impl() {
-    sws_freeContext(sws);
-    av_frame_free(&picture);
-    av_packet_free(&packet);
-    avcodec_free_context(&codec);
-    avformat_close_input(&format);
-  }
-
-  /// Opens the file; false when FFmpeg cannot read it or it has no video stream.
-  bool open(const std::string& path) {
-    quietFfmpeg();
-    if (avformat_open_input(&format, path.c_str(), nullptr, nullptr) < 0) return false;
-    if (avformat_find_stream_info(format, nullptr) < 0) return false;
-    stream = av_find_best_stream(format, AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);
-    if (stream < 0) return false;
-    const AVCodecParameters* par = format->streams[stream]->codecpar;
-    const AVCodec* decoder = avcodec_find_decoder(par->codec_id);
-    if (decoder == nullptr) return false;
-    codec = avcodec_alloc_context3(decoder);
-    if (codec == nullptr || avcodec_parameters_to_context(codec, par) < 0) return false;
-    // 0: one thread per core, capped at 16, as cv::VideoCapture sets it (FFmpeg's own 0 is one more).
-    const int cores = static_cast<int>(std::thread::hardware_concurrency());
-    codec->thread_count = options.decoder_threads > 0 ? options.decoder_threads : std::clamp(cores, 1, 16);
-    if (avcodec_open2(codec, decoder, nullptr) < 0) return false;
-    packet = av_packet_alloc();
-    picture = av_frame_alloc();
-    return packet != nullptr && picture != nullptr;
-  }
-
-  /// Decodes the next picture into `picture`; false at the end (or where the file stops decoding).
-  bool decode() {
-    int errors = 0;
-    while (!ended) {
-      const int got = avcodec_receive_frame(codec, picture);
-      if (got == 0) return true;
-      if (got == AVERROR_EOF) break;
-      if (got != AVERROR(EAGAIN)) {
-        if (++errors > kMaxDecodeErrors) break;
-        continue;
-      }
-      if (draining) break;
-      const int read = av_read_frame(format, packet);
-      if (read == AVERROR(EAGAIN)) continue;
-      if (read < 0) {  // end of file, or a damaged one: what the decoder holds still comes out
-        draining = true;
-        avcodec_send_packet(codec, nullptr);
-        continue;
-      }
-      if (packet->stream_index != stream) {
-        av_packet_unref(packet);
-        continue;
-      }
-      const int sent = avcodec_send_packet(codec, packet);
-      av_packet_unref(packet);
-      if (sent < 0 && sent != AVERROR(EAGAIN)) break;
-    }
-    ended = true;
-    return false;
-  }
-
-  /// (width, height) the current picture is converted at: the coded size, as cv::VideoCapture does.
-  [[nodiscard]] std::pair<int, int> codedSize() const {
-    return {std::max(codec->coded_width, picture->width), std::max(codec->coded_height, picture->height)};
-  }
-
-  /// The picture as cv::VideoCapture converts it: SWS_BICUBIC to BGR24 at the coded size, into
-  /// `out` (rows of a multiple of 32 bytes); returns the visible part. Null when swscale refuses.
-  bool toBgr(cv::Mat& out, cv::Mat& visible) {
-    const auto [coded_w, coded_h] = codedSize();
-    sws = sws_getCachedContext(sws, coded_w, coded_h, static_cast<AVPixelFormat>(picture->format), coded_w, coded_h,
-                               AV_PIX_FMT_BGR24, SWS_BICUBIC, nullptr, nullptr, nullptr);
-    if (sws == nullptr) return false;
-    const int cols = paddedBgrCols(coded_w);
-    if (out.rows != coded_h || out.cols != cols || out.type() != CV_8UC3) out.create(coded_h, cols, CV_8UC3);
-    std::uint8_t* dst[4] = {out.data, nullptr, nullptr, nullptr};
-    const int dst_stride[4] = {static_cast<int>(out.step[0]), 0, 0, 0};
-    sws_scale(sws, picture->data, picture->linesize, 0, picture->height, dst, dst_stride);
-    const AVCodecParameters* par = format->streams[stream]->codecpar;
-    visible = out(cv::Rect(0, 0, std::min(par->width, coded_w), std::min(par->height, coded_h)));
-    return true;
-  }
+  cv::Mat bgr_scratch;  // luma from colour: the BGR frame the luma is taken from
 
   /// The current picture as a frame image (see VideoReadOptions).
   bool convert(cv::Mat& image) {
-    const AVCodecParameters* par = format->streams[stream]->codecpar;
-    if (options.luma && picture->format == AV_PIX_FMT_GRAY8 && picture->width == par->width &&
-        picture->height == par->height) {
-      image = takeBuffer(pool, par->height, par->width, CV_8UC1);
-      const cv::Mat y(par->height, par->width, CV_8UC1, picture->data[0], static_cast<std::size_t>(picture->linesize[0]));
+    const AVCodecParameters& par = decoder.parameters();
+    const AVFrame& picture = decoder.picture();
+    if (options.luma && picture.format == AV_PIX_FMT_GRAY8 && picture.width == par.width &&
+        picture.height == par.height) {
+      image = takeBuffer(pool, par.height, par.width, CV_8UC1);
+      const cv::Mat y(par.height, par.width, CV_8UC1, picture.data[0], static_cast<std::size_t>(picture.linesize[0]));
       y.copyTo(image);
       return true;
     }
     if (options.luma) {
       cv::Mat bgr;
-      if (!toBgr(bgr_scratch, bgr)) return false;
+      if (!decoder.toBgr(bgr_scratch, bgr)) return false;
       image = takeBuffer(pool, bgr.rows, bgr.cols, CV_8UC1);
       cv::cvtColor(bgr, image, cv::COLOR_BGR2GRAY);
       return true;
     }
-    const auto [coded_w, coded_h] = codedSize();
+    const auto [coded_w, coded_h] = decoder.codedSize();
     cv::Mat buffer = takeBuffer(pool, coded_h, paddedBgrCols(coded_w), CV_8UC3);
-    return toBgr(buffer, image);
+    return decoder.toBgr(buffer, image);
   }
 };
 
@@ -228,7 +129,7 @@ VideoFileSource::VideoFileSource(const std::string& video_path, const std::strin
   impl_->options = options;
   utc_ = readFramesCsv(frames_csv_path);
   if (!std::ifstream(video_path)) throw CaptureError(video_path + ": cannot read video file");
-  if (!impl_->open(video_path)) {
+  if (!impl_->decoder.open(video_path, options.decoder_threads)) {
     throw CaptureError(video_path + ": cannot decode video (not a format FFmpeg reads?)");
   }
 }
@@ -237,7 +138,7 @@ VideoFileSource::~VideoFileSource() = default;
 
 bool VideoFileSource::next(core::Frame& frame) {
   cv::Mat img;
-  const bool got = impl_->decode() && impl_->convert(img) && !img.empty();
+  const bool got = impl_->decoder.decode() && impl_->convert(img) && !img.empty();
   const auto expected = static_cast<int>(utc_.size());
   if (!got) {
     if (next_index_ < expected) {

@@ -1,4 +1,4 @@
-add_executable(monoalt main.cpp console_log.cpp cmd_simulate.cpp cmd_replay.cpp cmd_run.cpp cmd_ctl.cpp)
+add_executable(monoalt main.cpp console_log.cpp cmd_simulate.cpp cmd_replay.cpp cmd_run.cpp cmd_ctl.cpp cmd_import.cpp)
 target_include_directories(monoalt PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(monoalt PRIVATE monoalt::runtime monoalt::ui monoalt::sim CLI11::CLI11 spdlog::spdlog
   monoalt_warnings monoalt_sanitize)

@@ -1,4 +1,4 @@
-// monoalt: one executable, one subcommand per job (simulate, replay, run, ctl).
+// monoalt: one executable, one subcommand per job (simulate, replay, run, ctl, import).
 #include <CLI/CLI.hpp>
 #include <opencv2/core/utility.hpp>
 #include <spdlog/spdlog.h>
@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   addReplay(app, commands);
   addRun(app, commands);
   addCtl(app, commands);
+  addImport(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -29,7 +30,7 @@ int main(int argc, char** argv) {
     std::string help = "monoalt";
     for (const CLI::App* sub : app.get_subcommands()) help += " " + sub->get_name();
     if (help == "monoalt" && argc > 1 && argv[1][0] != '-') {
-      spdlog::error("unknown command '{}' (simulate, replay, run, ctl; see 'monoalt --help')", argv[1]);
+      spdlog::error("unknown command '{}' (simulate, replay, run, ctl, import; see 'monoalt --help')", argv[1]);
     } else {
       spdlog::error("{} (see '{} --help')", oneLine(e.what()), help);
     }

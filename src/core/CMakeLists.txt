@@ -1,1 +1,1 @@
-monoalt_module(core SOURCES units.cpp PUBLIC_DEPS monoalt_opencv_core)
+monoalt_module(core SOURCES units.cpp time.cpp PUBLIC_DEPS monoalt_opencv_core)

@@ -15,3 +15,6 @@ add_dependencies(test_daemon monoalt)
 # GPS input that cannot fool replay (issue 14): absurd speeds, date-less logs, logs off the video.
 monoalt_test(test_gps_input SOURCES test_gps_input.cpp LIBS monoalt::gps LABELS integration)
 add_dependencies(test_gps_input monoalt)
+# monoalt import (issue 16): capture-card recordings made with ffmpeg from simulated flights.
+monoalt_test(test_import SOURCES test_import.cpp LIBS LABELS integration)
+add_dependencies(test_import monoalt)

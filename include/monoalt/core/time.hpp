@@ -4,7 +4,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <optional>
 #include <string>
+#include <string_view>
 
 namespace monoalt::core {
 
@@ -63,5 +65,10 @@ constexpr double utcSeconds(int year, int month, int day, double seconds_of_day)
              86400.0 +
          seconds_of_day;
 }
+
+/// UTC seconds of "2026-12-24T09:47:36.2Z" (ISO 8601: a space may stand for the T, the fraction
+/// is optional, the zone is Z, +HH:MM, -HH:MM or absent for UTC) or of plain seconds since
+/// 1970-01-01 ("1780000000.5"). Empty on anything else, or on a field out of its range.
+std::optional<double> parseUtc(std::string_view text);
 
 }  // namespace monoalt::core
