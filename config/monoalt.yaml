@@ -139,6 +139,14 @@ record:                        # what `monoalt run --record DIR` writes (a fligh
                                # ffvhuff keeps the daemon under 100 MB; ffv1 files are about 0.7x the
                                # size but FFmpeg 5.1's FFV1 encoder holds ~48 MB per camera
                                # (docs/performance_history.md, "Memory while recording")
+
+mavlink:                       # MAVLink 2 output of the daemon: monoalt as a downward rangefinder
+  endpoint: ""                 # "" = off; udp:HOST:PORT (e.g. udp:127.0.0.1:14550, udp:[::1]:14550):
+                               #   HEARTBEAT every 1 s and one DISTANCE_SENSOR per valid pair (cm, facing
+                               #   down, min/max = down.min_altitude_m/max_altitude_m, signal quality = the
+                               #   pair's share of agreeing blocks); sent without blocking, errors counted
+  system_id: 1                 # [1, 255]: the aircraft's system id (the rangefinder is one of its parts)
+  component_id: 158            # [1, 255]: 158 = MAV_COMP_ID_PERIPHERAL
   # --- end live daemon ---
 
 failsafe:

@@ -25,6 +25,7 @@
 #include "monoalt/gpsd/gps_source.hpp"
 #include "monoalt/runtime/control_socket.hpp"
 #include "monoalt/runtime/daemon_queues.hpp"
+#include "monoalt/runtime/mavlink_link.hpp"
 #include "monoalt/runtime/parts_pool.hpp"
 #include "monoalt/session/flight_session.hpp"
 #include "monoalt/runtime/recorder.hpp"
@@ -166,6 +167,7 @@ std::string formatStatus(const DaemonStatus& s) {
   stream(s.down);
   stream(s.forward);
   o << "recording: " << (s.recording.empty() ? "off" : s.recording) << "\n";
+  o << "mavlink: " << (s.mavlink.empty() ? "off" : s.mavlink) << "\n";
   o << "alarms: " << s.alarms.size() << "\n";
   for (const auto& a : s.alarms) o << "  " << a << "\n";
   return o.str();
@@ -183,6 +185,7 @@ struct Daemon::Impl final : session::SessionListener {
   std::unique_ptr<Recorder> recorder;
   std::unique_ptr<gpsd::GpsSource> gps_source;  ///< opened by start(), then the gps thread's alone
   std::unique_ptr<ControlSocketServer> ctl;
+  std::unique_ptr<MavlinkLink> mavlink;  ///< mavlink.endpoint set: DISTANCE_SENSOR per valid pair
   std::stop_source stopper;
   std::vector<std::jthread> threads;
   std::atomic<bool> started{false}, stopped{false};
@@ -226,6 +229,7 @@ struct Daemon::Impl final : session::SessionListener {
     }
     resultReady(down, arrival);
     if (recorder) recorder->pushAltitude(frame.index, s);
+    if (mavlink) mavlink->publish(s, now() - s.utc_s);  // queued for the link's thread
     if (options.keep_view_frames) {
       view.down = frame;
       view.motion = motion;
@@ -557,6 +561,11 @@ struct Daemon::Impl final : session::SessionListener {
       s.down.record_drops = recorder->dropped("down");
       s.forward.record_drops = recorder->dropped("forward");
     }
+    if (mavlink) {
+      const MavlinkCounters c = mavlink->counters();
+      s.mavlink = mavlink->describe() + ", " + std::to_string(c.heartbeats) + " heartbeats, " +
+                  std::to_string(c.distances) + " distances, " + std::to_string(c.send_errors) + " send errors";
+    }
     s.alarms = alarms.list();
     return s;
   }
@@ -612,6 +621,9 @@ void Daemon::start() {
       m.settings(), m.forward.enabled, gps::GroundSpeedEstimator({}, m.settings().speed),
       loadCalibrationTable(m.settings()), makePartsExecutor(m.settings().motion.threads));
   m.session->setListener(impl_.get());
+  if (const std::optional<MavlinkConfig> link = mavlinkConfig(m.settings())) {
+    m.mavlink = std::make_unique<MavlinkLink>(*link);
+  }
   if (!m.options.record_dir.empty()) {
     m.recorder = std::make_unique<Recorder>(m.options.record_dir, m.options.flight_yaml_text, m.settings().live.record_codec);
   }
@@ -652,6 +664,7 @@ void Daemon::stop() noexcept {
     if (t.joinable()) t.join();
   }
   m.threads.clear();
+  m.mavlink.reset();
   m.gps_source.reset();  // a gpsd client leaves gpsd (WATCH_DISABLE) when the daemon stops
   if (m.sink) m.sink->close(m.now());  // neutral 2.5 V on both outputs
   m.ctl.reset();

@@ -393,6 +393,21 @@ const std::vector<KeySpec>& registry() {
                        n, {{"ffvhuff", capture::VideoCodec::ffvhuff}, {"ffv1", capture::VideoCodec::ffv1}});
                  }});
     // --- end live daemon ---
+    k.push_back({"mavlink.endpoint",
+                 "udp:HOST:PORT, empty (off): where the daemon sends MAVLink 2 HEARTBEAT (1 Hz) and a "
+                 "DISTANCE_SENSOR per valid pair (downward rangefinder for ArduPilot/PX4/QGroundControl)",
+                 [](const YAML::Node& n, Settings& s) {
+                   const std::string text = toString(n);
+                   std::string why;
+                   if (!text.empty() && !parseUdpEndpoint(text, why)) throw BadValue{why};
+                   s.mavlink.endpoint = text;
+                 }});
+    k.push_back({"mavlink.system_id",
+                 "int [1, 255], 1: MAVLink system id (the aircraft's: the rangefinder is one of "
+                 "its components)",
+                 [](const YAML::Node& n, Settings& s) { s.mavlink.system_id = toInt(n, 1, 255); }});
+    k.push_back({"mavlink.component_id", "int [1, 255], 158: MAVLink component id (158 = MAV_COMP_ID_PERIPHERAL)",
+                 [](const YAML::Node& n, Settings& s) { s.mavlink.component_id = toInt(n, 1, 255); }});
     return k;
   }();
   return keys;
@@ -532,6 +547,20 @@ gpsd::GpsConfig gpsConfig(const Settings& settings) {
   c.reconnect_s = 0.5;  // the daemon's retry (operator guide: "reconnects every 0.5 s")
   c.nmea_log = settings.gps_nmea_log;
   c.nmea.plausibility = settings.gps_plausibility;
+  return c;
+}
+
+std::optional<MavlinkConfig> mavlinkConfig(const Settings& settings) {
+  if (settings.mavlink.endpoint.empty()) return std::nullopt;
+  std::string why;
+  const std::optional<UdpEndpoint> endpoint = parseUdpEndpoint(settings.mavlink.endpoint, why);
+  if (!endpoint) throw ConfigError("mavlink.endpoint: " + why + ", got '" + settings.mavlink.endpoint + "'");
+  MavlinkConfig c;
+  c.endpoint = *endpoint;
+  c.system_id = static_cast<std::uint8_t>(settings.mavlink.system_id);
+  c.component_id = static_cast<std::uint8_t>(settings.mavlink.component_id);
+  c.min_distance_m = settings.altitude.min_altitude_m;
+  c.max_distance_m = settings.altitude.max_altitude_m;
   return c;
 }
 

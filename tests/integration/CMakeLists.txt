@@ -15,3 +15,6 @@ add_dependencies(test_daemon monoalt)
 # GPS input that cannot fool replay (issue 14): absurd speeds, date-less logs, logs off the video.
 monoalt_test(test_gps_input SOURCES test_gps_input.cpp LIBS monoalt::gps LABELS integration)
 add_dependencies(test_gps_input monoalt)
+# The daemon's MAVLink output received on a loopback UDP socket (issue 16).
+monoalt_test(test_mavlink_daemon SOURCES test_mavlink_daemon.cpp LIBS monoalt::mavlink LABELS "integration;slow" TIMEOUT 120)
+add_dependencies(test_mavlink_daemon monoalt)

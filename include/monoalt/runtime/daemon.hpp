@@ -53,6 +53,7 @@ struct DaemonStatus {
   StreamStatus down, forward;
   std::vector<std::string> alarms;
   std::string recording;           ///< bundle directory or ""
+  std::string mavlink;             ///< the link and its counters, or "" (off)
 };
 
 /// `monoalt ctl status` text: one "key: value" line each.

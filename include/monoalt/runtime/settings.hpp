@@ -2,6 +2,7 @@
 // built-in defaults < flight.yaml < --config FILE < --set KEY=VALUE. Every key is validated.
 #pragma once
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -12,6 +13,7 @@
 #include "monoalt/dac/open_analog_sink.hpp"
 #include "monoalt/gps/nmea.hpp"
 #include "monoalt/gpsd/gps_source.hpp"
+#include "monoalt/runtime/mavlink_link.hpp"
 #include "monoalt/session/settings.hpp"
 
 namespace monoalt::runtime {
@@ -59,6 +61,13 @@ struct Settings : session::SessionSettings {
   };
   LiveSettings live;
   // --- end live daemon ---
+  /// MAVLink output of the daemon (issue 16): mavlink.*
+  struct MavlinkSettings {
+    std::string endpoint;    ///< "" = off; udp:HOST:PORT (checked when loaded)
+    int system_id = 1;       ///< the aircraft's: the rangefinder is one of its components
+    int component_id = 158;  ///< MAV_COMP_ID_PERIPHERAL
+  };
+  MavlinkSettings mavlink;
 };
 
 /// Builds Settings from layers. Each layer is YAML text with a source name for messages.
@@ -99,6 +108,10 @@ dac::DacConfig dacConfig(const Settings& settings);
 
 /// The GPS `gps.source` opens (gpsd at gps.host:gps.port, or the log gps.nmea_log).
 gpsd::GpsConfig gpsConfig(const Settings& settings);
+
+/// The MAVLink link `mavlink.*` opens, with the distance range of down.min/max_altitude_m;
+/// nullopt when mavlink.endpoint is empty (off).
+std::optional<MavlinkConfig> mavlinkConfig(const Settings& settings);
 
 /// Every known key with its default and documentation, for `monoalt config --list` and docs.
 std::vector<std::string> knownKeys();

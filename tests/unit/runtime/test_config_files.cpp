@@ -145,6 +145,9 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["control.mode_input_channel"] = text(s.live.mode_input_channel);
   v["log.file"] = text(s.live.log_file);
   v["record.codec"] = text(s.live.record_codec);
+  v["mavlink.endpoint"] = text(s.mavlink.endpoint);
+  v["mavlink.system_id"] = text(s.mavlink.system_id);
+  v["mavlink.component_id"] = text(s.mavlink.component_id);
   return v;
 }
 

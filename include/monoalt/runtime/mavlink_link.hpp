@@ -1,0 +1,70 @@
+// The daemon's MAVLink output (`mavlink.endpoint: udp:HOST:PORT`): HEARTBEAT at 1 Hz and one
+// DISTANCE_SENSOR per valid frame pair, sent from the link's own thread so that the control path
+// only hands a sample over; the frames themselves come from the pure monoalt::mavlink.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "monoalt/altitude/estimator.hpp"
+#include "monoalt/mavlink/messages.hpp"
+
+namespace monoalt::runtime {
+
+struct UdpEndpoint {
+  std::string host;  ///< a name, an IPv4 address, or an IPv6 address (written [::1] in the key)
+  int port = 0;
+};
+
+/// Parses `udp:HOST:PORT`; nullopt with `why` set (one phrase) when it is not one.
+std::optional<UdpEndpoint> parseUdpEndpoint(const std::string& text, std::string& why);
+
+struct MavlinkConfig {
+  UdpEndpoint endpoint;
+  std::uint8_t system_id = 1;
+  std::uint8_t component_id = mavlink::kMavCompIdPeripheral;
+  double min_distance_m = 1.0;     ///< DISTANCE_SENSOR.min_distance: down.min_altitude_m
+  double max_distance_m = 1000.0;  ///< DISTANCE_SENSOR.max_distance: down.max_altitude_m (at most 655.35 m)
+};
+
+/// The DISTANCE_SENSOR of one valid pair: the filtered altitude (the depth along the camera's
+/// axis, which faces down: MAV_SENSOR_ROTATION_PITCH_270) in cm, min/max from the configured
+/// plausible range, signal quality the share of the pair's feature blocks whose trusted vector
+/// agrees with the measured direction (2..100 %: a valid pair is never "1 = invalid"), variance
+/// unknown (255; ours at 30 m is already beyond the field's 6 cm). Lengths saturate at 655.35 m.
+mavlink::DistanceSensor distanceSensorFor(const altitude::AltitudeSample& s, double min_distance_m,
+                                          double max_distance_m, std::uint32_t time_boot_ms);
+
+/// What the link has done, for `monoalt ctl status`.
+struct MavlinkCounters {
+  std::uint64_t heartbeats = 0;
+  std::uint64_t distances = 0;
+  std::uint64_t send_errors = 0;  ///< frames sendto refused (or the host not resolved)
+  std::uint64_t dropped = 0;      ///< samples the link thread fell behind on
+};
+
+class MavlinkLink {
+ public:
+  /// Starts the link thread, which resolves the host (again every second until it resolves),
+  /// opens a non-blocking UDP socket and sends. A host that does not resolve, or a send refused,
+  /// is counted and warned about once, never fatal.
+  explicit MavlinkLink(MavlinkConfig config);
+  ~MavlinkLink();  ///< stops the thread, closes the socket
+  MavlinkLink(const MavlinkLink&) = delete;
+  MavlinkLink& operator=(const MavlinkLink&) = delete;
+
+  /// Queues the DISTANCE_SENSOR of a valid pair measured `age_s` ago; takes a lock for a copy,
+  /// never makes a system call. Invalid samples are ignored.
+  void publish(const altitude::AltitudeSample& s, double age_s) noexcept;
+
+  [[nodiscard]] MavlinkCounters counters() const;
+  [[nodiscard]] std::string describe() const;  ///< "udp:HOST:PORT, system 1 component 158"
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace monoalt::runtime
