@@ -21,6 +21,7 @@
 #include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/capture/realtime_source.hpp"
 #include "monoalt/core/statistics.hpp"
+#include "monoalt/core/units.hpp"
 #include "monoalt/dac/open_analog_sink.hpp"
 #include "monoalt/gpsd/gps_source.hpp"
 #include "monoalt/runtime/control_socket.hpp"
@@ -565,6 +566,12 @@ struct Daemon::Impl final : session::SessionListener {
       const MavlinkCounters c = mavlink->counters();
       s.mavlink = mavlink->describe() + ", " + std::to_string(c.heartbeats) + " heartbeats, " +
                   std::to_string(c.distances) + " distances, " + std::to_string(c.send_errors) + " send errors";
+      if (const std::optional<AttitudeReport> a = mavlink->latestAttitude()) {
+        s.mavlink += "; ATTITUDE from " + std::to_string(a->system_id) + "/" + std::to_string(a->component_id) +
+                     ": roll " + fmt3(core::kRadToDeg * a->attitude.roll_rad) + " pitch " + fmt3(core::kRadToDeg * a->attitude.pitch_rad) +
+                     " deg, " + fmt3(seconds(Clock::now() - a->received)) + " s ago (" +
+                     std::to_string(c.attitudes) + " received)";
+      }
     }
     s.alarms = alarms.list();
     return s;

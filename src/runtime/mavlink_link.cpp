@@ -28,6 +28,8 @@ constexpr auto kResolveRetry = std::chrono::seconds(1);
 // Samples waiting for the link thread: at 30 pairs a second this is half a second of them; a
 // thread further behind sends the newest.
 constexpr std::size_t kQueueDepth = 16;
+// The link thread looks at its socket for received frames at least this often.
+constexpr auto kReceivePoll = std::chrono::milliseconds(10);
 // HEARTBEAT says ACTIVE while valid pairs come at least this often, else STANDBY.
 constexpr auto kActiveWithin = std::chrono::seconds(1);
 
@@ -118,6 +120,7 @@ struct MavlinkLink::Impl {
   Clock::time_point last_valid{};
   bool any_valid = false;
   MavlinkCounters counters;
+  std::optional<AttitudeReport> attitude;
 
   // The link thread's alone.
   int fd = -1;
@@ -178,6 +181,25 @@ struct MavlinkLink::Impl {
 
   mavlink::Sender next() { return {config.system_id, config.component_id, sequence++}; }
 
+  /// Reads every datagram waiting on the socket; keeps the aircraft's newest ATTITUDE.
+  void receive() {
+    if (fd < 0) return;
+    std::uint8_t buf[2048];
+    for (;;) {
+      const ssize_t n = recv(fd, buf, sizeof buf, MSG_DONTWAIT);
+      if (n <= 0) return;  // nothing more (EAGAIN), or an ICMP error of an earlier send: ignored
+      const auto at = Clock::now();
+      for (const mavlink::Frame& f : mavlink::decodeAll(std::span(buf, static_cast<std::size_t>(n))).frames) {
+        if (f.system_id != config.system_id || f.component_id == config.component_id) continue;
+        if (const std::optional<mavlink::Attitude> a = mavlink::decodeAttitude(f)) {
+          std::lock_guard lock(mutex);
+          attitude = AttitudeReport{*a, f.system_id, f.component_id, at};
+          ++counters.attitudes;
+        }
+      }
+    }
+  }
+
   void loop(const std::stop_token& stop) {
     auto next_heartbeat = Clock::now();
     while (!stop.stop_requested()) {
@@ -185,12 +207,14 @@ struct MavlinkLink::Impl {
       bool active = false;
       {
         std::unique_lock lock(mutex);
-        wake.wait_until(lock, stop, next_heartbeat, [&] { return !queue.empty(); });
+        wake.wait_until(lock, stop, std::min(next_heartbeat, Clock::now() + kReceivePoll),
+                        [&] { return !queue.empty(); });
         if (stop.stop_requested()) return;
         batch.swap(queue);
         active = any_valid && Clock::now() - last_valid <= kActiveWithin;
       }
       if (fd < 0 && Clock::now() >= next_resolve) resolve();
+      receive();
       for (const mavlink::DistanceSensor& d : batch) {
         if (send(mavlink::encode(d, next()))) {
           std::lock_guard lock(mutex);
@@ -253,6 +277,11 @@ void MavlinkLink::publish(const altitude::AltitudeSample& s, double age_s) noexc
 MavlinkCounters MavlinkLink::counters() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->counters;
+}
+
+std::optional<AttitudeReport> MavlinkLink::latestAttitude() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->attitude;
 }
 
 std::string MavlinkLink::describe() const { return impl_->text; }

@@ -66,6 +66,12 @@ class UdpCollector {
   /// After stop().
   [[nodiscard]] const std::vector<Received>& frames() const { return frames_; }
   [[nodiscard]] std::size_t badFrames() const { return bad_; }
+  /// Sends `bytes` back to where the first datagram came from (the daemon's link socket).
+  bool reply(const std::vector<std::uint8_t>& bytes) {
+    if (!have_source_) return false;
+    return sendto(fd_, bytes.data(), bytes.size(), 0, reinterpret_cast<const sockaddr*>(&source_), sizeof source_) ==
+           static_cast<ssize_t>(bytes.size());
+  }
 
  private:
   void run() {
@@ -73,8 +79,14 @@ class UdpCollector {
       pollfd p{fd_, POLLIN, 0};
       if (poll(&p, 1, 50) <= 0) continue;
       std::uint8_t buf[2048];
-      const ssize_t n = recv(fd_, buf, sizeof buf, 0);
+      sockaddr_in from{};
+      socklen_t from_length = sizeof from;
+      const ssize_t n = recvfrom(fd_, buf, sizeof buf, 0, reinterpret_cast<sockaddr*>(&from), &from_length);
       if (n <= 0) continue;
+      if (!have_source_) {
+        source_ = from;
+        have_source_ = true;
+      }
       const auto at = Clock::now();
       const mavlink::Decoded d = mavlink::decodeAll(std::span(buf, static_cast<std::size_t>(n)));
       bad_ += d.bad_frames;
@@ -88,6 +100,8 @@ class UdpCollector {
   std::thread thread_;
   std::vector<Received> frames_;
   std::size_t bad_ = 0;
+  std::atomic<bool> have_source_{false};
+  sockaddr_in source_{};
 };
 
 std::string ctlStatus(const std::string& socket) { return runMonoalt("ctl --socket '" + socket + "' status").output; }
@@ -115,6 +129,8 @@ TEST(MavlinkDaemon, SendsHeartbeatsEverySecondAndADistanceSensorPerValidPair) {
     std::this_thread::sleep_for(200ms);
   }
   ASSERT_NE(status.find("end of the recorded video"), std::string::npos) << status << readFile(log);
+  // The autopilot's ATTITUDE, as a router sends it back to the address monoalt sends from.
+  ASSERT_TRUE(rx.reply(mavlink::encode(mavlink::Attitude{4242, 0.1F, -0.05F, 0.0F, 0.0F, 0.0F, 0.0F}, {1, 1, 0})));
   std::this_thread::sleep_for(1500ms);  // one more heartbeat after the last pair
   status = ctlStatus(socket);
   daemon.signal(SIGTERM);
@@ -195,6 +211,7 @@ TEST(MavlinkDaemon, SendsHeartbeatsEverySecondAndADistanceSensorPerValidPair) {
             std::string::npos)
       << status;
   EXPECT_NE(status.find(std::to_string(distances.size()) + " distances, 0 send errors"), std::string::npos) << status;
+  EXPECT_NE(status.find("; ATTITUDE from 1/1: roll 5.730 pitch -2.865 deg, "), std::string::npos) << status;
 }
 
 TEST(MavlinkDaemon, ABadEndpointIsAOneLineConfigErrorNamingTheKey) {

@@ -3,6 +3,7 @@
 // only hands a sample over; the frames themselves come from the pure monoalt::mavlink.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -43,6 +44,15 @@ struct MavlinkCounters {
   std::uint64_t distances = 0;
   std::uint64_t send_errors = 0;  ///< frames sendto refused (or the host not resolved)
   std::uint64_t dropped = 0;      ///< samples the link thread fell behind on
+  std::uint64_t attitudes = 0;    ///< ATTITUDE frames received from the aircraft (mavlink.system_id)
+};
+
+/// The newest ATTITUDE the aircraft's autopilot sent back to the link's socket.
+struct AttitudeReport {
+  mavlink::Attitude attitude;
+  std::uint8_t system_id = 0;
+  std::uint8_t component_id = 0;
+  std::chrono::steady_clock::time_point received;
 };
 
 class MavlinkLink {
@@ -60,6 +70,10 @@ class MavlinkLink {
   void publish(const altitude::AltitudeSample& s, double age_s) noexcept;
 
   [[nodiscard]] MavlinkCounters counters() const;
+  /// The newest ATTITUDE received on the link's socket from system mavlink.system_id (a router
+  /// sends the autopilot's traffic back to the address monoalt sends from); nullopt before one.
+  /// TODO(issue 16): feed it to the attitude compensation (down.attitude_compensation: mavlink).
+  [[nodiscard]] std::optional<AttitudeReport> latestAttitude() const;
   [[nodiscard]] std::string describe() const;  ///< "udp:HOST:PORT, system 1 component 158"
 
  private:

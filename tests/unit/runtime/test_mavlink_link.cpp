@@ -142,6 +142,22 @@ class Receiver {
   Receiver& operator=(const Receiver&) = delete;
   [[nodiscard]] int port() const { return port_; }
 
+  /// Waits for one datagram and returns where it came from (the link's own socket).
+  sockaddr_in source(std::chrono::milliseconds timeout) {
+    sockaddr_in from{};
+    pollfd p{fd_, POLLIN, 0};
+    if (poll(&p, 1, static_cast<int>(timeout.count())) > 0) {
+      std::uint8_t buf[2048];
+      socklen_t n = sizeof from;
+      recvfrom(fd_, buf, sizeof buf, 0, reinterpret_cast<sockaddr*>(&from), &n);
+    }
+    return from;
+  }
+  void sendTo(const sockaddr_in& to, const std::vector<std::uint8_t>& bytes) {
+    EXPECT_EQ(sendto(fd_, bytes.data(), bytes.size(), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to),
+              static_cast<ssize_t>(bytes.size()));
+  }
+
   /// Frames received until `count` have come or `timeout` passes.
   std::vector<mavlink::Frame> receive(std::size_t count, std::chrono::milliseconds timeout) {
     std::vector<mavlink::Frame> out;
@@ -231,6 +247,37 @@ TEST(MavlinkLink, RefusedSendsAreCountedNeverFatalAndPublishDoesNotWait) {
   EXPECT_EQ(n.distances, 0U);
   EXPECT_EQ(n.heartbeats, 0U);
   EXPECT_EQ(n.send_errors + n.dropped, 1001U);  // the first heartbeat, and every sample sent or dropped
+}
+
+TEST(MavlinkLink, KeepsTheAircraftsNewestAttitudeSentBackToItsSocket) {
+  Receiver autopilot;  // stands in for the router: answers to the address the link sends from
+  MavlinkConfig c;
+  c.endpoint = {"127.0.0.1", autopilot.port()};
+  c.system_id = 3;
+  MavlinkLink link(c);
+  const sockaddr_in link_address = autopilot.source(2000ms);  // its first HEARTBEAT
+  ASSERT_NE(link_address.sin_port, 0);
+  EXPECT_FALSE(link.latestAttitude().has_value());
+  mavlink::Attitude a{1000, 0.05F, -0.02F, 1.0F, 0.0F, 0.0F, 0.0F};
+  autopilot.sendTo(link_address, mavlink::encode(a, {3, 1, 0}));
+  a.roll_rad = 0.1F;
+  a.time_boot_ms = 1100;
+  // Two frames in one datagram, as ArduPilot packs them; then others the link must not take.
+  std::vector<std::uint8_t> two = mavlink::encode(mavlink::Heartbeat{}, {3, 1, 1});
+  const std::vector<std::uint8_t> second = mavlink::encode(a, {3, 1, 2});
+  two.insert(two.end(), second.begin(), second.end());
+  autopilot.sendTo(link_address, two);
+  autopilot.sendTo(link_address, mavlink::encode(mavlink::Attitude{1200, 0.9F}, {4, 1, 0}));    // another aircraft
+  autopilot.sendTo(link_address, mavlink::encode(mavlink::Attitude{1300, 0.8F}, {3, 158, 0}));  // our own id
+  std::this_thread::sleep_for(200ms);
+  const std::optional<AttitudeReport> got = link.latestAttitude();
+  ASSERT_TRUE(got.has_value());
+  EXPECT_EQ(got->system_id, 3);
+  EXPECT_EQ(got->component_id, 1);
+  EXPECT_EQ(got->attitude.time_boot_ms, 1100U);
+  EXPECT_FLOAT_EQ(got->attitude.roll_rad, 0.1F);
+  EXPECT_FLOAT_EQ(got->attitude.pitch_rad, -0.02F);
+  EXPECT_EQ(link.counters().attitudes, 2U);
 }
 
 }  // namespace
