@@ -14,7 +14,7 @@ jobs=$(nproc)
 cxx=${MONOALT_CLANG:-clang++-14}
 # The sanitizers' reports name source lines through llvm-symbolizer (package llvm-14).
 export PATH=/usr/lib/llvm-14/bin:$PATH
-targets=(fuzz_nmea fuzz_settings fuzz_frames_csv fuzz_calibration_csv fuzz_truth_csv fuzz_control_request)
+targets=(fuzz_nmea fuzz_settings fuzz_frames_csv fuzz_calibration_csv fuzz_truth_csv fuzz_control_request fuzz_mavlink)
 
 echo "fuzz: configure and build build-asan ($(date -u +%T))"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Release -DMONOALT_WERROR=ON -DCMAKE_CXX_COMPILER="$cxx" \

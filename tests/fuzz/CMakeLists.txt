@@ -4,7 +4,7 @@
 #
 # The modules under test get coverage instrumentation (fuzzer-no-link) so libFuzzer can steer by
 # it; the others stay as they are, so the unit tests of the same tree do not pay for it.
-foreach(module gps altitude capture runtime)
+foreach(module gps altitude capture runtime mavlink)
   target_compile_options(monoalt_${module} PRIVATE -fsanitize=fuzzer-no-link)
 endforeach()
 
@@ -29,6 +29,7 @@ monoalt_fuzzer(fuzz_frames_csv monoalt::capture)
 monoalt_fuzzer(fuzz_calibration_csv monoalt::altitude)
 monoalt_fuzzer(fuzz_truth_csv monoalt::runtime)
 monoalt_fuzzer(fuzz_control_request monoalt::runtime)
+monoalt_fuzzer(fuzz_mavlink monoalt::mavlink)
 
 get_property(fuzzers GLOBAL PROPERTY MONOALT_FUZZERS)
 add_custom_target(fuzzers DEPENDS ${fuzzers})
