@@ -65,8 +65,9 @@ class MavlinkLink {
   MavlinkLink(const MavlinkLink&) = delete;
   MavlinkLink& operator=(const MavlinkLink&) = delete;
 
-  /// Queues the DISTANCE_SENSOR of a valid pair measured `age_s` ago; takes a lock for a copy,
-  /// never makes a system call. Invalid samples are ignored.
+  /// Queues the DISTANCE_SENSOR of a valid pair whose frame is `age_s` old (its time_boot_ms:
+  /// that time, in ms since the link started); takes a lock for a copy, never makes a system
+  /// call. Invalid samples are ignored.
   void publish(const altitude::AltitudeSample& s, double age_s) noexcept;
 
   [[nodiscard]] MavlinkCounters counters() const;
