@@ -18,3 +18,6 @@ add_dependencies(test_gps_input monoalt)
 # monoalt import (issue 16): capture-card recordings made with ffmpeg from simulated flights.
 monoalt_test(test_import SOURCES test_import.cpp LIBS LABELS integration)
 add_dependencies(test_import monoalt)
+# The daemon's MAVLink output received on a loopback UDP socket (issue 16).
+monoalt_test(test_mavlink_daemon SOURCES test_mavlink_daemon.cpp LIBS monoalt::mavlink LABELS "integration;slow" TIMEOUT 120)
+add_dependencies(test_mavlink_daemon monoalt)
