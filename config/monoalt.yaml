@@ -83,6 +83,11 @@ gps:
   accel_noise_mps2: 0.01       # fused: white-acceleration process noise, (0, 100]
   position_sigma_m: 2.0        # fused: starting position sigma (then learnt from the fixes), m
   speed_sigma_mps: 0.05        # fused: receiver speed-over-ground sigma, m/s
+  speed_latency_s: 0.0         # fused: the receiver's speed and course are this much older than its
+                               #   position (a receiver that filters its Doppler velocity), s, [0, 2]
+  manoeuvre_snap_noise_mps4: 1.5  # fused: white-snap noise of the agile model run beside the smooth one
+                               #   (interacting multiple models, issue 14), [0, 100]; 0: the smooth one alone
+  manoeuvre_switch_rate_hz: 0.02  # fused: how often the flight switches between steady and manoeuvring, /s, [0, 10]
   max_age_s: 1.0               # an older GPS speed is stale: no altitude, s, (0, 60]
   min_speed_mps: 3.0           # no altitude below this ground speed, m/s, [0, 100]
   max_speed_mps: 60.0          # an NMEA epoch faster than this is rejected (no small fixed-wing flies it), m/s,

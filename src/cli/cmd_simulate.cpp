@@ -93,6 +93,12 @@ void addSimulate(CLI::App& app, Commands& commands) {
       ->check(CLI::Range(0.0, 100.0));
   sub->add_option("--speed-wobble", args->flight.speed_wobble_mps, "Speed variation amplitude, m/s")
       ->capture_default_str()->check(CLI::Range(0.0, 20.0));
+  sub->add_option("--speed-end", args->flight.speed_end_mps,
+                  "Ground speed at the end, m/s: a smooth ramp from --speed over the flight (default: none)")
+      ->check(CLI::Range(0.0, 100.0));
+  sub->add_option("--turn-rate", args->flight.turn_rate_deg_s,
+                  "Heading change, degrees per second, clockwise positive (a flat turn)")
+      ->capture_default_str()->check(CLI::Range(-90.0, 90.0));
   sub->add_option("--heading", args->flight.heading_deg, "Nose direction, degrees true")->capture_default_str();
   sub->add_option("--crab", args->flight.crab_deg, "Track minus heading, degrees (positive: track right of nose)")
       ->capture_default_str()->check(CLI::Range(-60.0, 60.0));
@@ -115,6 +121,9 @@ void addSimulate(CLI::App& app, Commands& commands) {
   sub->add_option("--gps-drift", args->gps.drift_sigma_m, "GPS slow position wander sigma, m")->capture_default_str();
   sub->add_option("--gps-speed-sigma", args->gps.speed_sigma_mps, "GPS Doppler speed noise, m/s")
       ->capture_default_str();
+  sub->add_option("--gps-speed-latency", args->gps.speed_latency_s,
+                  "GPS speed and course are this old at their fix time, s")
+      ->capture_default_str()->check(CLI::Range(0.0, 2.0));
   sub->add_option("--seed", args->flight.seed, "Random seed")->capture_default_str();
   sub->add_option("--codec", args->codec, "ffv1 (lossless), h264 or mjpeg")->capture_default_str()
       ->check(CLI::IsMember({"ffv1", "h264", "mjpeg"}));

@@ -5,7 +5,6 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
-#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -20,6 +19,9 @@ namespace {
 
 // Fix times are microsecond-exact values near 1.7e9 s, where a double's step is 0.24 us.
 constexpr double kTimeEps_s = 1e-6;
+// Fused speeds further apart than this (a dropout) are interpolated with their accelerations;
+// between fixes at 5 Hz or faster the straight line is more precise.
+constexpr double kHermiteSpan_s = 0.25;
 // A fused filter that has not seen a measurement for this long starts again from the next fix.
 constexpr double kMaxGap_s = 2.0;
 // Below this speed a speed-only measurement (no course) says nothing about direction and its
@@ -27,6 +29,13 @@ constexpr double kMaxGap_s = 2.0;
 constexpr double kMinSpeedForSpeedOnly_mps = 1.0;
 
 using Vec2 = Eigen::Vector2d;
+
+/// One fix's fused estimate.
+struct Estimate {
+  double speed_mps = core::kNaN;
+  double course_deg = core::kNaN;
+  double accel_mps2 = core::kNaN;  ///< rate of change of the speed
+};
 using Mat2 = Eigen::Matrix2d;
 
 bool positioned(const core::GpsFix& f) {
@@ -122,8 +131,9 @@ private:
 /// (s, u, a); c is a first-order Gauss-Markov process.
 class VelocityFilter {
 public:
-  explicit VelocityFilter(const GroundSpeedParams& p)
-      : q_snap_(p.snap_noise_mps4 * p.snap_noise_mps4),
+  /// snap_noise_mps4: this model's white-snap density (the parameters' own, or the manoeuvre model's).
+  VelocityFilter(const GroundSpeedParams& p, double snap_noise_mps4)
+      : q_snap_(snap_noise_mps4 * snap_noise_mps4),
         q_jerk_(p.jerk_noise_mps3 * p.jerk_noise_mps3),
         q_accel_(p.accel_noise_mps2 * p.accel_noise_mps2),
         r_pos_fixed_(std::max(p.position_sigma_m, 1e-4) * std::max(p.position_sigma_m, 1e-4)),
@@ -132,10 +142,14 @@ public:
         sigma_speed_(std::max(p.speed_sigma_mps, 1e-4)),
         sigma_course_rad_(std::max(p.course_sigma_deg, 0.0) * core::kDegToRad),
         drift_var_(std::max(p.drift_rate_sigma_mps, 0.0) * std::max(p.drift_rate_sigma_mps, 0.0)),
-        drift_time_s_(std::max(p.drift_rate_time_s, 1e-3)) {}
+        drift_time_s_(std::max(p.drift_rate_time_s, 1e-3)),
+        latency_s_(std::max(p.speed_latency_s, 0.0)) {}
 
   /// Runs the filter over the fix and returns (speed, course) after its update, NaN if none.
-  std::pair<double, double> step(const core::GpsFix& f) {
+  Estimate step(const core::GpsFix& f) {
+    log_likelihood_ = 0.0;
+    measured_ = false;
+    restarted_ = false;
     const bool pos = positioned(f);
     const bool vel = hasVelocity(f);
     const bool speed_only = !vel && hasSpeed(f);
@@ -145,7 +159,8 @@ public:
       start(f);
       return output(f);
     }
-    const bool speed_usable = speed_only && velocity_known_ && velocity().norm() >= kMinSpeedForSpeedOnly_mps;
+    const bool speed_usable =
+        speed_only && velocity_known_ && receiverSeenVelocity().norm() >= kMinSpeedForSpeedOnly_mps;
     if (!pos && !vel && !speed_usable) return none();  // nothing to learn from this fix
 
     predict(f.utc_s - last_s_);
@@ -185,7 +200,7 @@ private:
   static constexpr double kStartAccelSigma_mps2 = 1.0;
   static constexpr double kStartJerkSigma_mps3 = 1.0;
 
-  static std::pair<double, double> none() { return {core::kNaN, core::kNaN}; }
+  static Estimate none() { return {}; }
 
   [[nodiscard]] Vec2 velocity() const { return x_.segment<2>(kU) - x_.segment<2>(kC); }
 
@@ -203,13 +218,19 @@ private:
 
   [[nodiscard]] Mat2 positionR() const { return Mat2::Identity() * positionVariance(); }
 
-  /// The receiver measures the true velocity u - c.
-  static H2 velocityH() {
+  /// The receiver measures the true velocity u - c as it was latency_s_ before the fix:
+  /// u - a L + j L^2 / 2 - c (the drift's velocity does not change in that time).
+  [[nodiscard]] H2 velocityH() const {
     H2 h = H2::Zero();
     h(0, kU) = h(1, kU + 1) = 1.0;
+    h(0, kA) = h(1, kA + 1) = -latency_s_;
+    h(0, kJ) = h(1, kJ + 1) = 0.5 * latency_s_ * latency_s_;
     h(0, kC) = h(1, kC + 1) = -1.0;
     return h;
   }
+
+  /// The true velocity when the receiver measured it.
+  [[nodiscard]] Vec2 receiverSeenVelocity() const { return velocityH() * x_; }
 
   void start(const core::GpsFix& f) {
     // A new tangent plane per start keeps the plane's distortion negligible on long flights.
@@ -221,6 +242,7 @@ private:
     p_.block<2, 2>(kS, kS) = positionR();
     velocity_known_ = false;
     started_ = true;
+    restarted_ = true;
     last_s_ = f.utc_s;
     if (hasVelocity(f)) setVelocity(receiverVelocity(f, Mat2::Identity()));
   }
@@ -313,8 +335,15 @@ private:
   void update(const Eigen::Matrix<double, N, kN>& h, const Eigen::Matrix<double, N, 1>& z,
               const Eigen::Matrix<double, N, N>& r) {
     const Eigen::Matrix<double, N, N> s = h * p_ * h.transpose() + r;
-    const Eigen::Matrix<double, kN, N> k = p_ * h.transpose() * s.inverse();
-    x_ += k * (z - h * x_);
+    const Eigen::Matrix<double, N, N> s_inv = s.inverse();
+    const Eigen::Matrix<double, kN, N> k = p_ * h.transpose() * s_inv;
+    const Eigen::Matrix<double, N, 1> innovation = z - h * x_;
+    // Gaussian log-likelihood of the innovation, for weighing the models against each other.
+    constexpr double kLog2Pi = 1.8378770664093453;
+    log_likelihood_ -=
+        0.5 * ((innovation.transpose() * s_inv * innovation)(0) + std::log(s.determinant()) + N * kLog2Pi);
+    measured_ = true;
+    x_ += k * innovation;
     // Joseph form: stays symmetric and positive definite with very unequal sigmas.
     const Mat8 i_kh = Mat8::Identity() - k * h;
     p_ = i_kh * p_ * i_kh.transpose() + k * r * k.transpose();
@@ -322,13 +351,10 @@ private:
   }
 
   void updateSpeed(double speed_mps) {
-    const Vec2 v = velocity();
+    const Vec2 v = receiverSeenVelocity();
     const double norm = v.norm();
-    Eigen::Matrix<double, 1, kN> h = Eigen::Matrix<double, 1, kN>::Zero();
-    h(0, kU) = v.x() / norm;
-    h(0, kU + 1) = v.y() / norm;
-    h(0, kC) = -h(0, kU);
-    h(0, kC + 1) = -h(0, kU + 1);
+    const H2 hv = velocityH();
+    const Eigen::Matrix<double, 1, kN> h = (v.x() / norm) * hv.row(0) + (v.y() / norm) * hv.row(1);
     // Linearised about the current velocity, so the innovation uses the true |v|.
     const Eigen::Matrix<double, 1, 1> z{speed_mps - norm + (h * x_)(0)};
     const Eigen::Matrix<double, 1, 1> r{sigma_speed_ * sigma_speed_};
@@ -374,15 +400,41 @@ private:
     return {m * (f.speed_mps * along), m * r_local * m.transpose()};
   }
 
-  std::pair<double, double> output(const core::GpsFix& f) const {
+  Estimate output(const core::GpsFix& f) const { return outputFor(x_, f); }
+
+public:
+  // For ManoeuvreFilter, which runs two of these and mixes their states (interacting multiple
+  // models): both see the same fixes, so their starts, planes and position scatter agree.
+  [[nodiscard]] const Vec8& state() const { return x_; }
+  [[nodiscard]] const Mat8& covariance() const { return p_; }
+  void setState(const Vec8& x, const Mat8& p) {
+    x_ = x;
+    p_ = p;
+  }
+  /// The filter carries a velocity into the next fix (so its state may be mixed before it).
+  [[nodiscard]] bool running(double next_utc_s) const {
+    return started_ && velocity_known_ && next_utc_s - last_s_ <= kMaxGap_s;
+  }
+  [[nodiscard]] double lastTime() const { return last_s_; }
+  /// Of the last step: its measurements' log-likelihood, whether it had any, and whether it started again.
+  [[nodiscard]] double logLikelihood() const { return log_likelihood_; }
+  [[nodiscard]] bool measured() const { return measured_; }
+  [[nodiscard]] bool restarted() const { return restarted_; }
+
+  /// Speed, course and along-track acceleration of a state at fix f, NaN while no velocity is known.
+  [[nodiscard]] Estimate outputFor(const Vec8& x, const core::GpsFix& f) const {
     if (!velocity_known_) return none();
-    const Vec2 v_local = rotationAt(f).transpose() * velocity();
+    const Vec2 v = x.segment<2>(kU) - x.segment<2>(kC);
+    const Vec2 v_local = rotationAt(f).transpose() * v;
     const double speed = v_local.norm();
     const double course =
         speed > 0.0 ? core::wrap360(std::atan2(v_local.x(), v_local.y()) * core::kRadToDeg) : core::kNaN;
-    return {speed, course};
+    // The drift's velocity changes over minutes: the fixes' acceleration is the true one.
+    const double accel = speed > 0.0 ? v.dot(x.segment<2>(kA)) / v.norm() : 0.0;
+    return {speed, course, accel};
   }
 
+private:
   double q_snap_;
   double q_jerk_;
   double q_accel_;
@@ -393,6 +445,7 @@ private:
   double sigma_course_rad_;
   double drift_var_;
   double drift_time_s_;
+  double latency_s_;
   GeographicLib::LocalCartesian plane_{GeographicLib::Geocentric::WGS84()};
   PositionScatter scatter_;
   Vec8 x_ = Vec8::Zero();
@@ -401,6 +454,78 @@ private:
   bool velocity_known_ = false;
   double last_s_ = 0.0;
   double dt_ = 0.0;
+  double log_likelihood_ = 0.0;
+  bool measured_ = false;
+  bool restarted_ = false;
+};
+
+/// Two velocity filters, a smooth one (the parameters' snap noise) for steady flight and an agile
+/// one (manoeuvre_snap_noise_mps4) for speed changes and turns, run as interacting multiple
+/// models (Blom and Bar-Shalom): before each fix their states are mixed by the chance of a switch,
+/// after it each model's weight follows how well it predicted the fix; the output is the weighted
+/// state. Steady flight keeps the smooth model's precision, a manoeuvre gets the agile model's
+/// lag-free track within a few fixes. manoeuvre_snap_noise_mps4 = 0: the smooth model alone.
+class ManoeuvreFilter {
+public:
+  explicit ManoeuvreFilter(const GroundSpeedParams& p)
+      : models_{VelocityFilter(p, p.snap_noise_mps4), VelocityFilter(p, std::max(p.manoeuvre_snap_noise_mps4, 0.0))},
+        two_(p.manoeuvre_snap_noise_mps4 > 0.0),
+        switch_rate_hz_(std::max(p.manoeuvre_switch_rate_hz, 0.0)) {}
+
+  Estimate step(const core::GpsFix& f) {
+    if (!two_) return models_[0].step(f);
+    if (models_[0].running(f.utc_s) && models_[1].running(f.utc_s)) mix(f.utc_s - models_[0].lastTime());
+    const Estimate out = models_[0].step(f);
+    models_[1].step(f);
+    if (models_[0].restarted()) {
+      mu_ = kPrior;
+    } else if (models_[0].measured() && models_[1].measured()) {
+      // Weights in the log domain: one fix's likelihoods can differ by hundreds of orders.
+      const double l0 = std::log(mu_[0]) + models_[0].logLikelihood();
+      const double l1 = std::log(mu_[1]) + models_[1].logLikelihood();
+      const double top = std::max(l0, l1);
+      const double w0 = std::exp(l0 - top);
+      const double w1 = std::exp(l1 - top);
+      mu_ = {w0 / (w0 + w1), w1 / (w0 + w1)};
+      mu_[0] = std::clamp(mu_[0], kMinWeight, 1.0 - kMinWeight);
+      mu_[1] = 1.0 - mu_[0];
+    }
+    if (!std::isfinite(out.speed_mps)) return out;
+    const Vec8 x = mu_[0] * models_[0].state() + mu_[1] * models_[1].state();
+    return models_[0].outputFor(x, f);
+  }
+
+private:
+  using Vec8 = Eigen::Matrix<double, 10, 1>;
+  using Mat8 = Eigen::Matrix<double, 10, 10>;
+  static constexpr std::array<double, 2> kPrior{0.5, 0.5};
+  static constexpr double kMinWeight = 1e-6;  // a model is never ruled out for good
+
+  void mix(double dt_s) {
+    const double p_switch = 0.5 * (1.0 - std::exp(-2.0 * switch_rate_hz_ * std::max(dt_s, 0.0)));
+    // Chance of model j now, and of having been in i given j.
+    const std::array<std::array<double, 2>, 2> pi{{{1.0 - p_switch, p_switch}, {p_switch, 1.0 - p_switch}}};
+    std::array<Vec8, 2> x;
+    std::array<Mat8, 2> p;
+    for (std::size_t j = 0; j < 2; ++j) {
+      const double c = pi[0][j] * mu_[0] + pi[1][j] * mu_[1];
+      const double w0 = pi[0][j] * mu_[0] / c;
+      const double w1 = 1.0 - w0;
+      x[j] = w0 * models_[0].state() + w1 * models_[1].state();
+      const Vec8 d0 = models_[0].state() - x[j];
+      const Vec8 d1 = models_[1].state() - x[j];
+      p[j] =
+          w0 * (models_[0].covariance() + d0 * d0.transpose()) + w1 * (models_[1].covariance() + d1 * d1.transpose());
+    }
+    const double c0 = pi[0][0] * mu_[0] + pi[1][0] * mu_[1];
+    mu_ = {c0, 1.0 - c0};
+    for (std::size_t j = 0; j < 2; ++j) models_[j].setState(x[j], p[j]);
+  }
+
+  std::array<VelocityFilter, 2> models_;
+  bool two_;
+  double switch_rate_hz_;
+  std::array<double, 2> mu_ = kPrior;
 };
 
 std::string seconds(double s, int decimals) {
@@ -423,6 +548,7 @@ GroundSpeedEstimator::GroundSpeedEstimator(std::vector<core::GpsFix> fixes, Grou
 
   speed_mps_.assign(fixes_.size(), core::kNaN);
   course_deg_.assign(fixes_.size(), core::kNaN);
+  accel_mps2_.assign(fixes_.size(), core::kNaN);
   switch (params_.source) {
     case SpeedSource::geodesic:
       geodesicSpeeds(fixes_, params_.window_s, speed_mps_, course_deg_);
@@ -435,9 +561,14 @@ GroundSpeedEstimator::GroundSpeedEstimator(std::vector<core::GpsFix> fixes, Grou
       }
       break;
     case SpeedSource::fused: {
-      VelocityFilter filter(params_);
-      for (std::size_t i = 0; i < fixes_.size(); ++i)
-        std::tie(speed_mps_[i], course_deg_[i]) = filter.step(fixes_[i]);
+      ManoeuvreFilter filter(params_);
+      for (std::size_t i = 0; i < fixes_.size(); ++i) {
+        const Estimate e = filter.step(fixes_[i]);
+        speed_mps_[i] = e.speed_mps;
+        course_deg_[i] = e.course_deg;
+        // The smooth model alone keeps the straight-line interpolation of the rule before issue 14.
+        if (params_.manoeuvre_snap_noise_mps4 > 0.0) accel_mps2_[i] = e.accel_mps2;
+      }
       break;
     }
   }
@@ -480,8 +611,20 @@ SpeedSample GroundSpeedEstimator::speedAt(double utc_s) const {
   out.course_deg = course_deg_[i0];
   if (after != estimated_.end()) {
     const std::size_t i1 = *after;
-    const double w = (utc_s - fixes_[i0].utc_s) / (fixes_[i1].utc_s - fixes_[i0].utc_s);
+    const double span_s = fixes_[i1].utc_s - fixes_[i0].utc_s;
+    const double w = (utc_s - fixes_[i0].utc_s) / span_s;
     out.speed_mps = speed_mps_[i0] + w * (speed_mps_[i1] - speed_mps_[i0]);
+    const double a0 = accel_mps2_[i0];
+    const double a1 = accel_mps2_[i1];
+    if (std::isfinite(a0) && std::isfinite(a1) && span_s > kHermiteSpan_s) {
+      // Across a dropout, a cubic Hermite with the fused accelerations at both ends: a speed that
+      // changes smoothly is followed where the straight line cuts the curve (its error grows as
+      // the span squared, the accelerations' noise only as the span).
+      const double w2 = w * w;
+      const double w3 = w2 * w;
+      out.speed_mps += (2.0 * w3 - 3.0 * w2 + w) * (speed_mps_[i0] - speed_mps_[i1]) +
+                       span_s * ((w3 - 2.0 * w2 + w) * a0 + (w3 - w2) * a1);
+    }
     const double c0 = course_deg_[i0];
     const double c1 = course_deg_[i1];
     if (std::isfinite(c0) && std::isfinite(c1)) {

@@ -296,6 +296,17 @@ const std::vector<KeySpec>& registry() {
                  [](const YAML::Node& n, Settings& s) { s.speed.position_sigma_m = toDouble(n, 1e-6, 1000); }});
     k.push_back({"gps.speed_sigma_mps", "number (0, 100], 0.05: fused filter receiver speed sigma",
                  [](const YAML::Node& n, Settings& s) { s.speed.speed_sigma_mps = toDouble(n, 1e-6, 100); }});
+    k.push_back({"gps.speed_latency_s",
+                 "number [0, 2], 0: fused: the receiver's speed and course are this much older than its position",
+                 [](const YAML::Node& n, Settings& s) { s.speed.speed_latency_s = toDouble(n, 0.0, 2.0); }});
+    k.push_back({"gps.manoeuvre_snap_noise_mps4",
+                 "number [0, 100], 1.5: fused: white-snap noise of the agile (manoeuvre) model beside the "
+                 "smooth one; 0: the smooth model alone (the rule before issue 14)",
+                 [](const YAML::Node& n, Settings& s) { s.speed.manoeuvre_snap_noise_mps4 = toDouble(n, 0.0, 100.0); }});
+    k.push_back({"gps.manoeuvre_switch_rate_hz",
+                 "number [0, 10], 0.02: fused: how often the flight is taken to switch between steady and "
+                 "manoeuvring, per second",
+                 [](const YAML::Node& n, Settings& s) { s.speed.manoeuvre_switch_rate_hz = toDouble(n, 0.0, 10.0); }});
     k.push_back({"gps.max_age_s", "number (0, 60], 1.0: older GPS speed is stale",
                  [](const YAML::Node& n, Settings& s) { s.speed.max_age_s = toDouble(n, 1e-3, 60); }});
     k.push_back({"gps.min_speed_mps", "number [0, 100], 3.0: no altitude below this ground speed",

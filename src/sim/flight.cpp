@@ -201,6 +201,9 @@ struct FlightSimulator::Impl {
   bool level = true;      ///< no attitude motion: one orientation for the whole flight
   BodyAxes level_axes;
   double wobble_mps = 0, wobble_period_s = 0;
+  double ramp_mps = 0;          ///< speed_end_mps - speed_mps, 0 without a ramp
+  double turn_rad_s = 0;        ///< turn rate
+  cv::Point2d turn_mid_m;       ///< turning flights: the path's point at mid-flight, from frame 0
   double along_mid_m = 0;  ///< along-track distance flown at mid-flight, from frame 0
   int frame_count = 0;
   std::array<Drift, 3> drift{};  ///< GPS wander: east, north, up
@@ -215,8 +218,13 @@ struct FlightSimulator::Impl {
   [[nodiscard]] double frameTau(int k) const { return static_cast<double>(k) / flight.frame_rate_hz; }
 
   [[nodiscard]] double speed(double tau_s) const {
-    if (wobble_period_s <= 0.0) return flight.speed_mps;
-    return flight.speed_mps + wobble_mps * std::sin(2.0 * core::kPi * tau_s / wobble_period_s);
+    double v = flight.speed_mps;
+    if (ramp_mps != 0.0 && flight.duration_s > 0.0) {
+      const double x = std::clamp(tau_s / flight.duration_s, 0.0, 1.0);
+      v += ramp_mps * 0.5 * (1.0 - std::cos(core::kPi * x));
+    }
+    if (wobble_period_s <= 0.0) return v;
+    return v + wobble_mps * std::sin(2.0 * core::kPi * tau_s / wobble_period_s);
   }
   /// Integral of speed() from 0 to tau, in closed form.
   [[nodiscard]] double alongTrack(double tau_s) const {
@@ -225,9 +233,37 @@ struct FlightSimulator::Impl {
       const double w = 2.0 * core::kPi / wobble_period_s;
       x += wobble_mps / w * (1.0 - std::cos(w * tau_s));
     }
+    if (ramp_mps != 0.0 && flight.duration_s > 0.0 && tau_s > 0.0) {
+      const double t_end = flight.duration_s;
+      const double t = std::min(tau_s, t_end);
+      x += 0.5 * ramp_mps * (t - t_end / core::kPi * std::sin(core::kPi * t / t_end));
+      x += ramp_mps * std::max(tau_s - t_end, 0.0);
+    }
     return x;
   }
-  [[nodiscard]] cv::Point2d position(double tau_s) const { return (alongTrack(tau_s) - along_mid_m) * track_dir; }
+  /// Track over ground at tau, degrees true.
+  [[nodiscard]] double trackDeg(double tau_s) const {
+    return flight.heading_deg + flight.crab_deg + flight.turn_rate_deg_s * tau_s;
+  }
+  /// Turning flights: the integral of speed x track direction from 0 to tau (Simpson's rule on a
+  /// smooth integrand: steps of at most 4 ms leave errors far below a micrometre).
+  [[nodiscard]] cv::Point2d turnedPath(double tau_s) const {
+    const int n = 2 * std::max(8, static_cast<int>(std::ceil(std::abs(tau_s) * 125.0)));
+    const double h = tau_s / n;
+    const double track0 = (flight.heading_deg + flight.crab_deg) * core::kDegToRad;
+    cv::Point2d sum(0.0, 0.0);
+    for (int i = 0; i <= n; ++i) {
+      const double t = i * h;
+      const double w = i == 0 || i == n ? 1.0 : (i % 2 == 1 ? 4.0 : 2.0);
+      const double a = track0 + turn_rad_s * t;
+      sum += w * speed(t) * cv::Point2d(std::sin(a), std::cos(a));
+    }
+    return sum * (h / 3.0);
+  }
+  [[nodiscard]] cv::Point2d position(double tau_s) const {
+    if (turn_rad_s != 0.0) return turnedPath(tau_s) - turn_mid_m;
+    return (alongTrack(tau_s) - along_mid_m) * track_dir;
+  }
 
   /// The camera's axes at time tau: the body's, with the nose at the image top and the optical
   /// axis along the belly (SPEC section 2), turned by the attitude profile.
@@ -235,7 +271,7 @@ struct FlightSimulator::Impl {
     if (level) return level_axes;
     const double t = flight.start_utc_s + tau_s;
     const AttitudeProfile& a = flight.attitude;
-    return bodyAxes(flight.heading_deg + a.yawAt(t), a.rollAt(t), a.pitchAt(t));
+    return bodyAxes(flight.heading_deg + flight.turn_rate_deg_s * tau_s + a.yawAt(t), a.rollAt(t), a.pitchAt(t));
   }
 
   /// Direction (east, north, up) of the ray through image pixel (x, y): image right is the right
@@ -414,13 +450,16 @@ FlightSimulator::FlightSimulator(const cv::Mat& texture_bgr, TerrainParams terra
   auto impl = std::make_shared<Impl>(Terrain(terrain), camera, flight, gps);
   const double track = (flight.heading_deg + flight.crab_deg) * core::kDegToRad;
   impl->track_dir = {std::sin(track), std::cos(track)};
-  impl->level = flight.attitude.level();
+  impl->level = flight.attitude.level() && flight.turn_rate_deg_s == 0.0;
   impl->level_axes = bodyAxes(flight.heading_deg, 0.0, 0.0);
   if (flight.speed_wobble_period_s > 0.0) {
     impl->wobble_mps = flight.speed_wobble_mps;
     impl->wobble_period_s = flight.speed_wobble_period_s;
   }
+  if (std::isfinite(flight.speed_end_mps)) impl->ramp_mps = flight.speed_end_mps - flight.speed_mps;
+  impl->turn_rad_s = flight.turn_rate_deg_s * core::kDegToRad;
   impl->along_mid_m = impl->alongTrack(0.5 * flight.duration_s);
+  if (impl->turn_rad_s != 0.0) impl->turn_mid_m = impl->turnedPath(0.5 * flight.duration_s);
   // Frames exposed in [start, start + duration); the tolerance absorbs the rounding of a
   // product that is meant to be whole.
   const double frames = std::ceil(flight.duration_s * flight.frame_rate_hz - 1e-6);
@@ -506,10 +545,10 @@ TruthRow FlightSimulator::truth(int k) const {
   const double u0 = s.flight.start_utc_s + t0, u1 = s.flight.start_utc_s + t1, um = s.flight.start_utc_s + tm;
   row.roll_true_deg = a.rollAt(um);
   row.pitch_true_deg = a.pitchAt(um);
-  row.yaw_true_deg = a.yawAt(um);
+  row.yaw_true_deg = a.yawAt(um) + s.flight.turn_rate_deg_s * tm;
   row.roll_rate_true_deg_s = (a.rollAt(u1) - a.rollAt(u0)) / (t1 - t0);
   row.pitch_rate_true_deg_s = (a.pitchAt(u1) - a.pitchAt(u0)) / (t1 - t0);
-  row.yaw_rate_true_deg_s = (a.yawAt(u1) - a.yawAt(u0)) / (t1 - t0);
+  row.yaw_rate_true_deg_s = (a.yawAt(u1) - a.yawAt(u0)) / (t1 - t0) + s.flight.turn_rate_deg_s;
   // Where the direction seen at the centre now was seen in the previous frame.
   const BodyAxes o0 = s.orientation(t0), o1 = s.orientation(t1);
   const cv::Point2d rotated = project(o0, s.ray(o1, s.camera.cx_px, s.camera.cy_px));
@@ -533,7 +572,6 @@ std::pair<std::int64_t, std::int64_t> epochRange(const FlightParams& f, double r
 std::string FlightSimulator::nmeaLog() const {
   const Impl& s = *impl_;
   const auto [first, end] = epochRange(s.flight, s.gps.rate_hz);
-  const double track_deg = s.flight.heading_deg + s.flight.crab_deg;
   // Per-epoch noise comes from its own stream, drawn in a fixed order.
   Rng rng((s.flight.seed ^ kGpsSalt) + 1);
   std::string log;
@@ -545,8 +583,10 @@ std::string FlightSimulator::nmeaLog() const {
     const double east_m = p.x + s.drift[0].at(tau_s) + s.gps.white_sigma_m * rng.normal();
     const double north_m = p.y + s.drift[1].at(tau_s) + s.gps.white_sigma_m * rng.normal();
     const double up_m = s.flight.altitude_m + s.drift[2].at(tau_s) + s.gps.white_sigma_m * rng.normal();
-    const double speed_mps = std::max(0.0, s.speed(tau_s) + s.gps.speed_sigma_mps * rng.normal());
-    const double course_deg = courseCentiDeg(track_deg + s.gps.course_sigma_deg * rng.normal());
+    // Speed and course as the receiver reports them, speed_latency_s late.
+    const double tau_velocity_s = tau_s - s.gps.speed_latency_s;
+    const double speed_mps = std::max(0.0, s.speed(tau_velocity_s) + s.gps.speed_sigma_mps * rng.normal());
+    const double course_deg = courseCentiDeg(s.trackDeg(tau_velocity_s) + s.gps.course_sigma_deg * rng.normal());
     double lat_deg = 0, lon_deg = 0, h_m = 0;
     s.local.Reverse(east_m, north_m, up_m, lat_deg, lon_deg, h_m);
 
@@ -582,7 +622,7 @@ std::vector<core::GpsFix> FlightSimulator::trueFixes() const {
     s.local.Reverse(p.x, p.y, s.flight.altitude_m, fix.lat_deg, fix.lon_deg, fix.alt_msl_m);
     fix.has_position = true;
     fix.speed_mps = s.speed(tau_s);
-    fix.course_deg = core::wrap360(s.flight.heading_deg + s.flight.crab_deg);
+    fix.course_deg = core::wrap360(s.trackDeg(tau_s));
     fix.quality = 1;
     fix.satellites = 10;
     fix.hdop = 0.9;

@@ -17,7 +17,8 @@ struct GroundSpeedParams {
   double max_age_s = 1.0;       ///< a speed whose newest fix is older than this is stale
   // fused: Kalman filter in a local tangent plane, state per axis = position, velocity,
   // acceleration and jerk of the fixes, plus the velocity of their slow drift (learned against
-  // the receiver's Doppler speed and course, which see the true velocity). Causal.
+  // the receiver's Doppler speed and course, which see the true velocity). Causal. Two of them,
+  // smooth and agile, run as interacting multiple models (manoeuvre_* below).
   double accel_noise_mps2 = 0.01;   ///< process noise, white acceleration spectral density sqrt
   double position_sigma_m = 2.0;    ///< per-axis position measurement sigma (epoch to epoch); the
                                     ///< starting value when adapt_position_sigma
@@ -34,6 +35,15 @@ struct GroundSpeedParams {
   /// sigma and correlation time (first-order Gauss-Markov). The receiver's Doppler speed observes it.
   double drift_rate_sigma_mps = 0.03;
   double drift_rate_time_s = 120.0;
+  /// The receiver's speed and course are this long older than its fix (its position): each is
+  /// compared with the filter's velocity at the time it is valid.
+  double speed_latency_s = 0.0;
+  /// A second, agile model for manoeuvres (speed changes, turns) beside the smooth one above, the
+  /// two run as interacting multiple models: its white-snap density. 0: the smooth model alone
+  /// (the rule before issue 14).
+  double manoeuvre_snap_noise_mps4 = 1.5;
+  /// How often the flight is taken to switch between steady and manoeuvring, per second.
+  double manoeuvre_switch_rate_hz = 0.02;
 };
 
 struct SpeedSample {
@@ -62,6 +72,7 @@ private:
   GroundSpeedParams params_;
   std::vector<double> speed_mps_;
   std::vector<double> course_deg_;
+  std::vector<double> accel_mps2_;  // fused: rate of change of the speed, for the interpolation
   std::vector<std::size_t> estimated_;  // indices of fixes with a finite speed, for speedAt's searches
 };
 

@@ -56,6 +56,9 @@ struct GpsNoiseParams {
   double white_sigma_m = 0.02;      ///< per-epoch position jitter
   double speed_sigma_mps = 0.05;    ///< receiver (Doppler) speed-over-ground noise
   double course_sigma_deg = 0.3;
+  /// The receiver's speed and course are those of this long before the fix time (a receiver that
+  /// filters its Doppler velocity reports it late); the position is always at the fix time.
+  double speed_latency_s = 0.0;
   bool write_vtg = true;
 };
 
@@ -64,6 +67,11 @@ struct FlightParams {
   double speed_mps = 10.0;          ///< mean ground speed
   double speed_wobble_mps = 0.3;    ///< sinusoidal speed variation amplitude
   double speed_wobble_period_s = 7.0;
+  /// Ground speed at the end of the flight: from speed_mps at its start (a smooth raised-cosine
+  /// ramp, peak acceleration pi/2 x change / duration, constant before and after). NaN: no ramp.
+  double speed_end_mps = core::kNaN;
+  /// Heading (and so track) change per second, clockwise positive: a flat turn, no bank.
+  double turn_rate_deg_s = 0.0;
   double heading_deg = 0.0;         ///< nose direction, true north = 0, clockwise
   double crab_deg = 0.0;            ///< track minus heading: positive = track right of the nose
   double duration_s = 3.0;

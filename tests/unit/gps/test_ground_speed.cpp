@@ -517,5 +517,117 @@ TEST(GroundSpeedSimulated, FusedIsTheBestSourceOnSimulatedFlights) {
   }
 }
 
+
+// --- Manoeuvres (issue 14): accelerating, decelerating, turning, dropouts, noisy receivers ----
+
+struct Regime {
+  const char* name;
+  double speed_mps;
+  double speed_end_mps;  ///< NaN: constant speed (plus the simulator's default wobble)
+  double turn_rate_deg_s;
+  sim::GpsNoiseParams gps;
+  /// Epochs dropped, by time since the flight's start (s): dropouts and outages.
+  std::function<bool(double)> dropped = [](double) { return false; };
+  GroundSpeedParams tuning = {};  ///< the fused filter's settings for this receiver
+  double max_median = 1.0;        ///< a bound of its own on fused's median relative error
+};
+
+constexpr double kManoeuvre_s = 4.0;  // the issue's flight: 8 -> 15 m/s over 4 s
+
+sim::GpsNoiseParams noisyReceiver() {
+  sim::GpsNoiseParams g;
+  g.white_sigma_m = 0.3;
+  g.speed_sigma_mps = 0.15;
+  g.course_sigma_deg = 1.0;
+  return g;
+}
+
+sim::GpsNoiseParams lateReceiver() {
+  sim::GpsNoiseParams g;
+  g.speed_latency_s = 0.1;
+  return g;
+}
+
+GroundSpeedParams withLatency(double latency_s) {
+  GroundSpeedParams p;
+  p.speed_latency_s = latency_s;
+  return p;
+}
+
+const std::vector<Regime>& regimes() {
+  static const std::vector<Regime> out = {
+      {"constant 10", 10.0, core::kNaN, 0.0, {}},
+      {"accel 8-15", 8.0, 15.0, 0.0, {}, {}, {}, 0.003},  // issue 14's target: median <= 0.3 %
+      {"decel 15-8", 15.0, 8.0, 0.0, {}},
+      {"accel 8-20", 8.0, 20.0, 0.0, {}},  // 4.7 m/s2 peak: beyond the 3 m/s2 asked for
+      {"turn 20 deg/s", 12.0, core::kNaN, 20.0, {}},
+      {"turn + accel", 8.0, 15.0, -15.0, {}},
+      {"accel, dropouts", 8.0, 15.0, 0.0, {}, [](double t) { return std::fmod(t + 10.0, 0.7) < 0.25; }},
+      {"accel, 0.9 s outage", 8.0, 15.0, 0.0, {}, [](double t) { return t > 1.0 && t < 1.9; }},
+      {"noisy receiver", 8.0, 15.0, 0.0, noisyReceiver()},
+      {"late receiver 0.1 s", 8.0, 15.0, 0.0, lateReceiver(), {}, withLatency(0.1)},
+  };
+  return out;
+}
+
+struct RegimeErrors {
+  std::vector<double> fused, receiver, geodesic;
+  int invalid = 0;
+};
+
+RegimeErrors regimeErrors(const Regime& r, const GroundSpeedParams& fused_params) {
+  RegimeErrors out;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    const cv::Mat texture(64, 64, CV_8UC3, cv::Scalar(100, 100, 100));
+    sim::FlightParams flight;
+    flight.speed_mps = r.speed_mps;
+    flight.speed_end_mps = r.speed_end_mps;
+    flight.turn_rate_deg_s = r.turn_rate_deg_s;
+    if (std::isfinite(r.speed_end_mps)) flight.speed_wobble_mps = 0.0;
+    flight.duration_s = kManoeuvre_s;
+    flight.seed = seed;
+    flight.heading_deg = core::wrap360(47.0 * static_cast<double>(seed));
+    const sim::FlightSimulator sim(texture, {}, {}, flight, r.gps);
+    std::vector<core::GpsFix> fixes = parseNmea(sim.nmeaLog()).fixes;
+    if (r.dropped) std::erase_if(fixes, [&](const core::GpsFix& f) { return r.dropped(f.utc_s - flight.start_utc_s); });
+    SimErrors f, rx, g;
+    addSimErrors(sim, fixes, fused_params, flight.start_utc_s - 2.0, kManoeuvre_s + 2.0, f);
+    addSimErrors(sim, fixes, paramsFor(SpeedSource::receiver), flight.start_utc_s - 2.0, kManoeuvre_s + 2.0, rx);
+    addSimErrors(sim, fixes, paramsFor(SpeedSource::geodesic), flight.start_utc_s - 2.0, kManoeuvre_s + 2.0, g);
+    out.fused.insert(out.fused.end(), f.rel.begin(), f.rel.end());
+    out.receiver.insert(out.receiver.end(), rx.rel.begin(), rx.rel.end());
+    out.geodesic.insert(out.geodesic.end(), g.rel.begin(), g.rel.end());
+    out.invalid += f.invalid;
+  }
+  return out;
+}
+
+TEST(GroundSpeedSimulated, FusedIsNeverWorseThanTheBetterSourceInAnyManoeuvre) {
+  // Six 4 s flights per row from the project's simulator (10 Hz fixes, 1 m slow drift, 0.02 m
+  // jitter, Doppler 0.05 m/s unless said), errors at the frame-pair mid-times of the flight.
+  // "smooth only" is the fused filter before issue 14 (gps.manoeuvre_snap_noise_mps4 = 0).
+  std::printf("  %-20s |   fused med / p95 %%  | receiver med / p95 %% | geodesic med / p95 %% | smooth only\n",
+              "flight");
+  for (const Regime& r : regimes()) {
+    GroundSpeedParams fused = r.tuning;
+    fused.source = SpeedSource::fused;
+    const RegimeErrors e = regimeErrors(r, fused);
+    GroundSpeedParams smooth = fused;
+    smooth.manoeuvre_snap_noise_mps4 = 0.0;
+    const RegimeErrors before = regimeErrors(r, smooth);
+    const double f50 = quantile(e.fused, 0.5), f95 = quantile(e.fused, 0.95);
+    const double r50 = quantile(e.receiver, 0.5), r95 = quantile(e.receiver, 0.95);
+    const double g50 = quantile(e.geodesic, 0.5), g95 = quantile(e.geodesic, 0.95);
+    std::printf("  %-20s |  %7.3f / %6.3f     |  %7.3f / %6.3f     |  %7.3f / %6.3f     | %6.3f / %6.3f\n", r.name,
+                100 * f50, 100 * f95, 100 * r50, 100 * r95, 100 * g50, 100 * g95, 100 * quantile(before.fused, 0.5),
+                100 * quantile(before.fused, 0.95));
+    EXPECT_LE(f50, r.max_median) << r.name;
+    EXPECT_EQ(e.invalid, 0) << r.name;
+    ASSERT_GT(e.fused.size(), 600u) << r.name;
+    EXPECT_LE(f50, std::min(r50, g50)) << r.name;
+    EXPECT_LE(f95, std::min(r95, g95)) << r.name;
+  }
+}
+
 }  // namespace
 }  // namespace monoalt::gps

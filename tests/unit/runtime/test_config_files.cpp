@@ -118,6 +118,9 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["gps.accel_noise_mps2"] = text(s.speed.accel_noise_mps2);
   v["gps.position_sigma_m"] = text(s.speed.position_sigma_m);
   v["gps.speed_sigma_mps"] = text(s.speed.speed_sigma_mps);
+  v["gps.speed_latency_s"] = text(s.speed.speed_latency_s);
+  v["gps.manoeuvre_snap_noise_mps4"] = text(s.speed.manoeuvre_snap_noise_mps4);
+  v["gps.manoeuvre_switch_rate_hz"] = text(s.speed.manoeuvre_switch_rate_hz);
   v["gps.max_age_s"] = text(s.speed.max_age_s);
   v["gps.min_speed_mps"] = text(s.altitude.min_speed_mps);
   v["gps.max_speed_mps"] = text(s.gps_plausibility.max_speed_mps);

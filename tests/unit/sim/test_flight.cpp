@@ -650,5 +650,54 @@ TEST(FlightSimulator, NmeaLogReadsBackThroughTheGpsReader) {
   }
 }
 
+// Issue 14's manoeuvres: a speed ramp (8 -> 15 m/s over the flight), a flat turn, and a receiver
+// whose speed and course come late. The path is the integral of speed x track, the ramp's peak
+// acceleration pi/2 x 7 m/s / 4 s, and the noise-free log carries the late velocity.
+TEST(FlightSimulator, SpeedRampTurnAndLateReceiverSpeed) {
+  Scenario s;
+  s.flight.duration_s = 4.0;
+  s.flight.speed_mps = 8.0;
+  s.flight.speed_end_mps = 15.0;
+  s.flight.speed_wobble_mps = 0.0;
+  s.flight.heading_deg = 30.0;
+  s.flight.crab_deg = 5.0;
+  s.flight.turn_rate_deg_s = 12.0;
+  s.gps.drift_sigma_m = s.gps.white_sigma_m = s.gps.speed_sigma_mps = s.gps.course_sigma_deg = 0.0;
+  s.gps.speed_latency_s = 0.2;
+  const auto sim = s.make(smallTexture());
+  const double t0 = s.flight.start_utc_s;
+  EXPECT_NEAR(sim.speedAt(t0 - 0.5), 8.0, 1e-12);
+  EXPECT_NEAR(sim.speedAt(t0), 8.0, 1e-12);
+  EXPECT_NEAR(sim.speedAt(t0 + 2.0), 11.5, 1e-9);
+  EXPECT_NEAR(sim.speedAt(t0 + 4.0), 15.0, 1e-9);
+  EXPECT_NEAR(sim.speedAt(t0 + 4.5), 15.0, 1e-12);
+  // Differences over 0.05 s: UTC near 1.8e9 s has a step of 0.24 us.
+  const double peak = (sim.speedAt(t0 + 2.05) - sim.speedAt(t0 + 1.95)) / 0.1;
+  EXPECT_NEAR(peak, core::kPi / 2.0 * 7.0 / 4.0, 2e-3);
+  const cv::Point2d mid = sim.positionAt(t0 + 2.0);
+  EXPECT_NEAR(cv::norm(mid), 0.0, 1e-9);
+  for (const double tau : {-0.7, 0.0, 1.3, 3.1, 4.6}) {
+    SCOPED_TRACE("tau " + std::to_string(tau));
+    const double h = 0.05;
+    const cv::Point2d v = (sim.positionAt(t0 + tau + h) - sim.positionAt(t0 + tau - h)) / (2.0 * h);
+    EXPECT_NEAR(cv::norm(v), sim.speedAt(t0 + tau), 2e-3);
+    EXPECT_NEAR(angleDiffDeg(std::atan2(v.x, v.y) * 180.0 / core::kPi, 35.0 + 12.0 * tau), 0.0, 0.01);
+  }
+  // The truth turns with the nose: the direction is still 90 - crab, the yaw rate the turn's.
+  const TruthRow t = sim.truth(60);
+  EXPECT_NEAR(t.direction_true_deg, 85.0, 0.02);
+  EXPECT_NEAR(t.yaw_rate_true_deg_s, 12.0, 1e-9);
+
+  const ParsedLog p = parseLog(sim.nmeaLog());
+  ASSERT_EQ(p.rmc.size(), 60u);
+  for (const Rmc& r : p.rmc) {
+    const double tau = r.utc_s - t0;
+    EXPECT_NEAR(r.speed_mps, sim.speedAt(r.utc_s - 0.2), 3e-4);
+    EXPECT_LT(angleDiffDeg(r.course_deg, 35.0 + 12.0 * (tau - 0.2)), 0.006);
+    const cv::Point2d got = toLocal(r.lat, r.lon, s.flight, s.flight.origin_alt_m + s.flight.altitude_m);
+    EXPECT_LT(cv::norm(got - sim.positionAt(r.utc_s)), 0.01) << "the position is at the fix time";
+  }
+}
+
 }  // namespace
 }  // namespace monoalt::sim
