@@ -22,7 +22,9 @@ struct Scenario {
   double crab_deg;
   double heading_deg;
   const char* terrain;
-  const char* camera = "";  ///< extra simulate options: another camera
+  const char* extra = "";  ///< extra simulate options: another camera, a manoeuvre
+  double duration_s = 2.0;
+  double max_speed_median_pct = 100.0;  ///< a bound of its own on the fused speed's median error
 };
 
 std::ostream& operator<<(std::ostream& os, const Scenario& s) { return os << s.name; }
@@ -42,6 +44,32 @@ double angleDiff(double a, double b) {
 
 class EndToEnd : public ::testing::TestWithParam<Scenario> {};
 
+/// Errors of one replay against the truth, over its valid pairs.
+struct ReplayErrors {
+  std::vector<double> alt, dir, speed;  // %, deg, %
+  std::size_t pairs = 0;
+  std::size_t valid = 0;
+};
+
+ReplayErrors replayErrors(const std::string& out_dir, const std::string& bundle) {
+  auto alt = readCsvColumns(out_dir + "/altitude.csv");
+  auto truth = readCsvColumns(bundle + "/truth.csv");
+  ReplayErrors e;
+  EXPECT_EQ(alt["frame"].size(), truth["frame"].size());
+  const std::size_t n = std::min(alt["frame"].size(), truth["frame"].size());
+  e.pairs = n > 0 ? n - 1 : 0;
+  for (std::size_t i = 1; i < n; ++i) {
+    if (alt["valid"][i] != 1.0) continue;
+    ++e.valid;
+    const double h = truth["altitude_true_m"][i];
+    e.alt.push_back(100.0 * std::abs(alt["altitude_raw_m"][i] - h) / h);
+    e.dir.push_back(angleDiff(alt["direction_deg"][i], truth["direction_true_deg"][i]));
+    const double v = truth["speed_true_mps"][i];
+    e.speed.push_back(100.0 * std::abs(alt["speed_mps"][i] - v) / v);
+  }
+  return e;
+}
+
 TEST_P(EndToEnd, ReplayMeetsTheAccuracyOfSpecSection10) {
   const Scenario& s = GetParam();
   const std::string dir = scratchDir(std::string("e2e_") + s.name);
@@ -49,38 +77,43 @@ TEST_P(EndToEnd, ReplayMeetsTheAccuracyOfSpecSection10) {
   char args[1024];
   std::snprintf(args, sizeof args,
                 "simulate --quiet --texture '%s' --out '%s' --altitude %g --speed %g --crab %g --heading %g "
-                "--terrain %s --duration 2 --seed 7 %s",
+                "--terrain %s --duration %g --seed 7 %s",
                 dataPath(std::string("textures/") + s.texture).c_str(), bundle.c_str(), s.altitude_m, s.speed_mps,
-                s.crab_deg, s.heading_deg, s.terrain, s.camera);
+                s.crab_deg, s.heading_deg, s.terrain, s.duration_s, s.extra);
   const CommandResult sim = runMonoalt(args);
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
   const CommandResult rep = runMonoalt("replay --quiet '" + bundle + "' --out '" + dir + "/out'");
   ASSERT_EQ(rep.exit_code, 0) << rep.output;
 
-  auto alt = readCsvColumns(dir + "/out/altitude.csv");
-  auto truth = readCsvColumns(bundle + "/truth.csv");
-  ASSERT_EQ(alt["frame"].size(), truth["frame"].size());
-  const std::size_t n = alt["frame"].size();
-  ASSERT_GE(n, 50U);
-  std::vector<double> alt_err, dir_err, speed_err;
-  std::size_t valid = 0;
-  for (std::size_t i = 1; i < n; ++i) {
-    if (alt["valid"][i] != 1.0) continue;
-    ++valid;
-    const double h = truth["altitude_true_m"][i];
-    alt_err.push_back(100.0 * std::abs(alt["altitude_raw_m"][i] - h) / h);
-    dir_err.push_back(angleDiff(alt["direction_deg"][i], truth["direction_true_deg"][i]));
-    const double v = truth["speed_true_mps"][i];
-    speed_err.push_back(100.0 * std::abs(alt["speed_mps"][i] - v) / v);
-  }
-  const double valid_fraction = double(valid) / double(n - 1);
-  ASSERT_FALSE(alt_err.empty()) << rep.output;
-  const double alt_med = quantile(alt_err, 0.5), alt_p95 = quantile(alt_err, 0.95);
-  const double dir_med = quantile(dir_err, 0.5), speed_med = quantile(speed_err, 0.5);
+  const ReplayErrors e = replayErrors(dir + "/out", bundle);
+  ASSERT_GE(e.pairs, 49U);
+  const double valid_fraction = double(e.valid) / double(e.pairs);
+  ASSERT_FALSE(e.alt.empty()) << rep.output;
+  const double alt_med = quantile(e.alt, 0.5), alt_p95 = quantile(e.alt, 0.95);
+  const double dir_med = quantile(e.dir, 0.5), speed_med = quantile(e.speed, 0.5);
   // One line per scenario, quoted in the closing note's table.
   std::printf("[accuracy] %-16s valid %5.1f %%  alt err median %.3f %% p95 %.3f %%  speed err median %.3f %%  "
               "direction err median %.3f deg\n",
               s.name, 100.0 * valid_fraction, alt_med, alt_p95, speed_med, dir_med);
+  // The same flight with the other two speed sources (SPEC section 5), side by side.
+  char line[512];
+  std::snprintf(line, sizeof line, "[sources] %-20s speed, altitude err median/p95 %%:  fused %.3f/%.3f %.3f/%.3f", s.name,
+                speed_med, quantile(e.speed, 0.95), alt_med, alt_p95);
+  std::string sources = line;
+  for (const char* source : {"receiver", "geodesic"}) {
+    const std::string out = dir + "/out_" + source;
+    const CommandResult other =
+        runMonoalt("replay --quiet '" + bundle + "' --out '" + out + "' --set gps.speed_source=" + source);
+    ASSERT_EQ(other.exit_code, 0) << other.output;
+    const ReplayErrors o = replayErrors(out, bundle);
+    ASSERT_FALSE(o.alt.empty()) << other.output;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, " | %s %.3f/%.3f %.3f/%.3f", source, quantile(o.speed, 0.5), quantile(o.speed, 0.95),
+                  quantile(o.alt, 0.5), quantile(o.alt, 0.95));
+    sources += buf;
+  }
+  std::printf("%s\n", sources.c_str());
+  EXPECT_LE(speed_med, s.max_speed_median_pct);
   EXPECT_GE(valid_fraction, 0.95);
   EXPECT_LE(dir_med, 0.5);
   EXPECT_LE(alt_med, 0.5);
@@ -101,7 +134,15 @@ INSTANTIATE_TEST_SUITE_P(
                                "--hill-amplitude 8 --hill-wavelength 60"},
                       // Another camera, known to replay only through the bundle's flight.yaml.
                       Scenario{"progressive_f650", "aerial_island_town_1.jpg", 25, 9, 8, 270, "flat",
-                               "--progressive --focal 650"}),
+                               "--progressive --focal 650"},
+                      // Issue 14's manoeuvres: 8 -> 15 m/s over 4 s (2.7 m/s2 at the peak), back
+                      // down, and a flat turn at 10 degrees per second.
+                      Scenario{"accel8_15_roads", "aerial_construction_roads_1.jpg", 30, 8, 0, 0, "flat",
+                               "--speed-end 15 --speed-wobble 0", 4.0, 0.3},
+                      Scenario{"decel15_8_farm", "aerial_farm_road_nir_1.jpg", 30, 15, 0, 0, "flat",
+                               "--speed-end 8 --speed-wobble 0", 4.0, 0.3},
+                      Scenario{"turn10_roads", "aerial_construction_roads_1.jpg", 30, 12, 0, 0, "flat",
+                               "--turn-rate 10", 3.0}),
     [](const ::testing::TestParamInfo<Scenario>& p) { return std::string(p.param.name); });
 
 TEST(Replay, UsesTheVideosSizeWhenTheCameraKeysDisagree) {
