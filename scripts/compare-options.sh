@@ -10,7 +10,8 @@ variants=("default:" "feature_rule=paper:--set down.feature_rule=paper"
   "subpixel=parabola:--set down.subpixel_fit=parabola"
   "lk_presmooth=0:--set down.lk_presmooth_sigma=0"
   "disparity=paper:--set down.disparity_model=paper"
-  "speed=geodesic:--set gps.speed_source=geodesic" "speed=receiver:--set gps.speed_source=receiver")
+  "speed=geodesic:--set gps.speed_source=geodesic" "speed=receiver:--set gps.speed_source=receiver"
+  "fused_smooth_only:--set gps.manoeuvre_snap_noise_mps4=0")
 out=$(mktemp -d)
 printf '%-28s %-22s %8s %10s %8s %10s %10s\n' bundle variant valid alt_med alt_p95 speed_med dir_med
 for b in "$@"; do

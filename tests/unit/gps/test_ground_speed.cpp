@@ -416,6 +416,58 @@ double quantile(std::vector<double> v, double q) {
   return v[i];
 }
 
+// Issue 14, item 6: on every real log of data/nmea (copies of ../shared/data), the speed the three
+// sources give at the fix times against the receiver's own speed over ground, over the epochs
+// where the receiver says it moves (> 0.5 kn) and, for the static log, over all. The table is
+// quoted in docs/accuracy.md.
+struct RealLogRow {
+  const char* log;
+  const char* what;
+};
+
+TEST(GroundSpeedRealLog, ThreeSourcesAgainstTheReceiversSpeed) {
+  constexpr double kMoving_mps = 0.5 * 1852.0 / 3600.0;
+  std::printf("  %-40s | epochs | receiver med | fused - receiver med / p95 | geodesic - receiver med / p95 | "
+              "smooth only (m/s)\n",
+              "log");
+  for (const RealLogRow& row : {RealLogRow{"nmea_boat_bandg_zeus9.log", "boat, 1 Hz"},
+                                RealLogRow{"nmea_car_garmin_geko301_regensburg.nmea", "car, 0.5 Hz, gaps"},
+                                RealLogRow{"nmea_car_ublox8_navilock_nl8002u.log", "car, 9 epochs"},
+                                RealLogRow{"nmea_static_ublox_neo_m9n.log", "static, 1 Hz"}}) {
+    SCOPED_TRACE(row.log);
+    const NmeaLog log = parseNmea(test::readFile(test::dataPath(std::string("nmea/") + row.log)));
+    const GroundSpeedEstimator fused(log.fixes, paramsFor(SpeedSource::fused));
+    const GroundSpeedEstimator receiver(log.fixes, paramsFor(SpeedSource::receiver));
+    const GroundSpeedEstimator geodesic(log.fixes, paramsFor(SpeedSource::geodesic));
+    const bool stationary = std::string(row.log).find("static") != std::string::npos;
+    GroundSpeedParams smooth = paramsFor(SpeedSource::fused);
+    smooth.manoeuvre_snap_noise_mps4 = 0.0;
+    const GroundSpeedEstimator before(log.fixes, smooth);
+    std::vector<double> rx, fused_diff, geodesic_diff, before_diff;
+    for (const core::GpsFix& f : log.fixes) {
+      const SpeedSample r = receiver.speedAt(f.utc_s);
+      const SpeedSample a = fused.speedAt(f.utc_s);
+      const SpeedSample g = geodesic.speedAt(f.utc_s);
+      if (!r.valid || !a.valid || !g.valid || (!stationary && r.speed_mps <= kMoving_mps)) continue;
+      rx.push_back(r.speed_mps);
+      fused_diff.push_back(std::abs(a.speed_mps - r.speed_mps));
+      geodesic_diff.push_back(std::abs(g.speed_mps - r.speed_mps));
+      before_diff.push_back(std::abs(before.speedAt(f.utc_s).speed_mps - r.speed_mps));
+    }
+    ASSERT_GE(rx.size(), 5u);
+    const double f50 = quantile(fused_diff, 0.5), g50 = quantile(geodesic_diff, 0.5);
+    std::printf("  %-40s | %6zu | %8.3f m/s | %10.3f / %6.3f          | %13.3f / %6.3f           | %.3f / %.3f\n",
+                row.log, rx.size(), quantile(rx, 0.5), f50, quantile(fused_diff, 0.95), g50,
+                quantile(geodesic_diff, 0.95), quantile(before_diff, 0.5), quantile(before_diff, 0.95));
+    // Moving, the fused speed follows the Doppler speed closer than the positions' differences do.
+    // Standing still, every |velocity| is biased up by the noise of its two components, the
+    // fused one (speed and course as a vector) as much as the geodesic one.
+    if (!stationary) {
+      EXPECT_LE(f50, g50) << row.what;
+    }
+  }
+}
+
 sim::FlightSimulator simulatedFlight(double speed_mps, std::uint64_t seed, double duration_s) {
   const cv::Mat texture(64, 64, CV_8UC3, cv::Scalar(100, 100, 100));
   sim::FlightParams flight;
