@@ -416,6 +416,58 @@ double quantile(std::vector<double> v, double q) {
   return v[i];
 }
 
+// Issue 14, item 6: on every real log of data/nmea (copies of ../shared/data), the speed the three
+// sources give at the fix times against the receiver's own speed over ground, over the epochs
+// where the receiver says it moves (> 0.5 kn) and, for the static log, over all. The table is
+// quoted in docs/accuracy.md.
+struct RealLogRow {
+  const char* log;
+  const char* what;
+};
+
+TEST(GroundSpeedRealLog, ThreeSourcesAgainstTheReceiversSpeed) {
+  constexpr double kMoving_mps = 0.5 * 1852.0 / 3600.0;
+  std::printf("  %-40s | epochs | receiver med | fused - receiver med / p95 | geodesic - receiver med / p95 | "
+              "smooth only (m/s)\n",
+              "log");
+  for (const RealLogRow& row : {RealLogRow{"nmea_boat_bandg_zeus9.log", "boat, 1 Hz"},
+                                RealLogRow{"nmea_car_garmin_geko301_regensburg.nmea", "car, 0.5 Hz, gaps"},
+                                RealLogRow{"nmea_car_ublox8_navilock_nl8002u.log", "car, 9 epochs"},
+                                RealLogRow{"nmea_static_ublox_neo_m9n.log", "static, 1 Hz"}}) {
+    SCOPED_TRACE(row.log);
+    const NmeaLog log = parseNmea(test::readFile(test::dataPath(std::string("nmea/") + row.log)));
+    const GroundSpeedEstimator fused(log.fixes, paramsFor(SpeedSource::fused));
+    const GroundSpeedEstimator receiver(log.fixes, paramsFor(SpeedSource::receiver));
+    const GroundSpeedEstimator geodesic(log.fixes, paramsFor(SpeedSource::geodesic));
+    const bool stationary = std::string(row.log).find("static") != std::string::npos;
+    GroundSpeedParams smooth = paramsFor(SpeedSource::fused);
+    smooth.manoeuvre_snap_noise_mps4 = 0.0;
+    const GroundSpeedEstimator before(log.fixes, smooth);
+    std::vector<double> rx, fused_diff, geodesic_diff, before_diff;
+    for (const core::GpsFix& f : log.fixes) {
+      const SpeedSample r = receiver.speedAt(f.utc_s);
+      const SpeedSample a = fused.speedAt(f.utc_s);
+      const SpeedSample g = geodesic.speedAt(f.utc_s);
+      if (!r.valid || !a.valid || !g.valid || (!stationary && r.speed_mps <= kMoving_mps)) continue;
+      rx.push_back(r.speed_mps);
+      fused_diff.push_back(std::abs(a.speed_mps - r.speed_mps));
+      geodesic_diff.push_back(std::abs(g.speed_mps - r.speed_mps));
+      before_diff.push_back(std::abs(before.speedAt(f.utc_s).speed_mps - r.speed_mps));
+    }
+    ASSERT_GE(rx.size(), 5u);
+    const double f50 = quantile(fused_diff, 0.5), g50 = quantile(geodesic_diff, 0.5);
+    std::printf("  %-40s | %6zu | %8.3f m/s | %10.3f / %6.3f          | %13.3f / %6.3f           | %.3f / %.3f\n",
+                row.log, rx.size(), quantile(rx, 0.5), f50, quantile(fused_diff, 0.95), g50,
+                quantile(geodesic_diff, 0.95), quantile(before_diff, 0.5), quantile(before_diff, 0.95));
+    // Moving, the fused speed follows the Doppler speed closer than the positions' differences do.
+    // Standing still, every |velocity| is biased up by the noise of its two components, the
+    // fused one (speed and course as a vector) as much as the geodesic one.
+    if (!stationary) {
+      EXPECT_LE(f50, g50) << row.what;
+    }
+  }
+}
+
 sim::FlightSimulator simulatedFlight(double speed_mps, std::uint64_t seed, double duration_s) {
   const cv::Mat texture(64, 64, CV_8UC3, cv::Scalar(100, 100, 100));
   sim::FlightParams flight;
@@ -514,6 +566,118 @@ TEST(GroundSpeedSimulated, FusedIsTheBestSourceOnSimulatedFlights) {
       EXPECT_LT(f50, 0.0017);
       EXPECT_LT(f95, 0.0052);
     }
+  }
+}
+
+
+// --- Manoeuvres (issue 14): accelerating, decelerating, turning, dropouts, noisy receivers ----
+
+struct Regime {
+  const char* name;
+  double speed_mps;
+  double speed_end_mps;  ///< NaN: constant speed (plus the simulator's default wobble)
+  double turn_rate_deg_s;
+  sim::GpsNoiseParams gps;
+  /// Epochs dropped, by time since the flight's start (s): dropouts and outages.
+  std::function<bool(double)> dropped = [](double) { return false; };
+  GroundSpeedParams tuning = {};  ///< the fused filter's settings for this receiver
+  double max_median = 1.0;        ///< a bound of its own on fused's median relative error
+};
+
+constexpr double kManoeuvre_s = 4.0;  // the issue's flight: 8 -> 15 m/s over 4 s
+
+sim::GpsNoiseParams noisyReceiver() {
+  sim::GpsNoiseParams g;
+  g.white_sigma_m = 0.3;
+  g.speed_sigma_mps = 0.15;
+  g.course_sigma_deg = 1.0;
+  return g;
+}
+
+sim::GpsNoiseParams lateReceiver() {
+  sim::GpsNoiseParams g;
+  g.speed_latency_s = 0.1;
+  return g;
+}
+
+GroundSpeedParams withLatency(double latency_s) {
+  GroundSpeedParams p;
+  p.speed_latency_s = latency_s;
+  return p;
+}
+
+const std::vector<Regime>& regimes() {
+  static const std::vector<Regime> out = {
+      {"constant 10", 10.0, core::kNaN, 0.0, {}},
+      {"accel 8-15", 8.0, 15.0, 0.0, {}, {}, {}, 0.003},  // issue 14's target: median <= 0.3 %
+      {"decel 15-8", 15.0, 8.0, 0.0, {}},
+      {"accel 8-20", 8.0, 20.0, 0.0, {}},  // 4.7 m/s2 peak: beyond the 3 m/s2 asked for
+      {"turn 20 deg/s", 12.0, core::kNaN, 20.0, {}},
+      {"turn + accel", 8.0, 15.0, -15.0, {}},
+      {"accel, dropouts", 8.0, 15.0, 0.0, {}, [](double t) { return std::fmod(t + 10.0, 0.7) < 0.25; }},
+      {"accel, 0.9 s outage", 8.0, 15.0, 0.0, {}, [](double t) { return t > 1.0 && t < 1.9; }},
+      {"noisy receiver", 8.0, 15.0, 0.0, noisyReceiver()},
+      {"late receiver 0.1 s", 8.0, 15.0, 0.0, lateReceiver(), {}, withLatency(0.1)},
+  };
+  return out;
+}
+
+struct RegimeErrors {
+  std::vector<double> fused, receiver, geodesic;
+  int invalid = 0;
+};
+
+RegimeErrors regimeErrors(const Regime& r, const GroundSpeedParams& fused_params) {
+  RegimeErrors out;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    const cv::Mat texture(64, 64, CV_8UC3, cv::Scalar(100, 100, 100));
+    sim::FlightParams flight;
+    flight.speed_mps = r.speed_mps;
+    flight.speed_end_mps = r.speed_end_mps;
+    flight.turn_rate_deg_s = r.turn_rate_deg_s;
+    if (std::isfinite(r.speed_end_mps)) flight.speed_wobble_mps = 0.0;
+    flight.duration_s = kManoeuvre_s;
+    flight.seed = seed;
+    flight.heading_deg = core::wrap360(47.0 * static_cast<double>(seed));
+    const sim::FlightSimulator sim(texture, {}, {}, flight, r.gps);
+    std::vector<core::GpsFix> fixes = parseNmea(sim.nmeaLog()).fixes;
+    if (r.dropped) std::erase_if(fixes, [&](const core::GpsFix& f) { return r.dropped(f.utc_s - flight.start_utc_s); });
+    SimErrors f, rx, g;
+    addSimErrors(sim, fixes, fused_params, flight.start_utc_s - 2.0, kManoeuvre_s + 2.0, f);
+    addSimErrors(sim, fixes, paramsFor(SpeedSource::receiver), flight.start_utc_s - 2.0, kManoeuvre_s + 2.0, rx);
+    addSimErrors(sim, fixes, paramsFor(SpeedSource::geodesic), flight.start_utc_s - 2.0, kManoeuvre_s + 2.0, g);
+    out.fused.insert(out.fused.end(), f.rel.begin(), f.rel.end());
+    out.receiver.insert(out.receiver.end(), rx.rel.begin(), rx.rel.end());
+    out.geodesic.insert(out.geodesic.end(), g.rel.begin(), g.rel.end());
+    out.invalid += f.invalid;
+  }
+  return out;
+}
+
+TEST(GroundSpeedSimulated, FusedIsNeverWorseThanTheBetterSourceInAnyManoeuvre) {
+  // Six 4 s flights per row from the project's simulator (10 Hz fixes, 1 m slow drift, 0.02 m
+  // jitter, Doppler 0.05 m/s unless said), errors at the frame-pair mid-times of the flight.
+  // "smooth only" is the fused filter before issue 14 (gps.manoeuvre_snap_noise_mps4 = 0).
+  std::printf("  %-20s |   fused med / p95 %%  | receiver med / p95 %% | geodesic med / p95 %% | smooth only\n",
+              "flight");
+  for (const Regime& r : regimes()) {
+    GroundSpeedParams fused = r.tuning;
+    fused.source = SpeedSource::fused;
+    const RegimeErrors e = regimeErrors(r, fused);
+    GroundSpeedParams smooth = fused;
+    smooth.manoeuvre_snap_noise_mps4 = 0.0;
+    const RegimeErrors before = regimeErrors(r, smooth);
+    const double f50 = quantile(e.fused, 0.5), f95 = quantile(e.fused, 0.95);
+    const double r50 = quantile(e.receiver, 0.5), r95 = quantile(e.receiver, 0.95);
+    const double g50 = quantile(e.geodesic, 0.5), g95 = quantile(e.geodesic, 0.95);
+    std::printf("  %-20s |  %7.3f / %6.3f     |  %7.3f / %6.3f     |  %7.3f / %6.3f     | %6.3f / %6.3f\n", r.name,
+                100 * f50, 100 * f95, 100 * r50, 100 * r95, 100 * g50, 100 * g95, 100 * quantile(before.fused, 0.5),
+                100 * quantile(before.fused, 0.95));
+    EXPECT_LE(f50, r.max_median) << r.name;
+    EXPECT_EQ(e.invalid, 0) << r.name;
+    ASSERT_GT(e.fused.size(), 600u) << r.name;
+    EXPECT_LE(f50, std::min(r50, g50)) << r.name;
+    EXPECT_LE(f95, std::min(r95, g95)) << r.name;
   }
 }
 
