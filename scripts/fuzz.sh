@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzzing stage (to run after scripts/test.sh; not yet called by .ci/run): the libFuzzer targets
+# Fuzzing stage of .ci/run (after scripts/test.sh): the libFuzzer targets
 # of tests/fuzz (clang, ASan+UBSan, in build-asan, the
 # tree of scripts/sanitize.sh's unit tests). First every kept case (seed corpus and regressions)
 # once, as ctest -L fuzz; then each target mutates for a bounded time from its seed corpus.

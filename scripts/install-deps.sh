@@ -9,6 +9,9 @@ packages=(
   libavformat-dev libavcodec-dev libswscale-dev
   gpsd gpsd-clients ffmpeg
   python3 bc  # scripts/bench.sh: its table and timings
+  # scripts/sanitize.sh and scripts/fuzz.sh: clang 14, its sanitizer and libFuzzer runtimes
+  # (libclang_rt.{asan,ubsan,tsan,fuzzer}), llvm-symbolizer for the reports' stacks.
+  clang-14 libclang-rt-14-dev llvm-14
 )
 missing=()
 for p in "${packages[@]}"; do

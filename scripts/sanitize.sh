@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Sanitizer stages (to run after scripts/test.sh; not yet called by .ci/run), clang from Debian:
+# Sanitizer stages of .ci/run (after scripts/test.sh), clang from Debian:
 #   asan  the unit tests under ASan+UBSan (UBSan halts on the first error) in build-asan, the tree
 #         scripts/fuzz.sh builds its fuzzers in; the forward corpus (test_skyline_corpus, minutes
 #         in Release) is left to the Release run;
