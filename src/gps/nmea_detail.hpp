@@ -58,13 +58,4 @@ struct DecodedLine {
 /// space, reused from line to line.
 DecodedLine decodeLine(std::string_view line, std::vector<std::string_view>& fields);
 
-struct Implausibility {
-  Implausible kind = Implausible::speed;
-  std::string what;
-};
-
-/// The first bound `f` breaks, against the last accepted fixes with a speed and with a position.
-std::optional<Implausibility> implausibility(const core::GpsFix& f, const core::GpsFix* last_speed,
-                                             const core::GpsFix* last_position, const PlausibilityParams& p);
-
 }  // namespace monoalt::gps::detail

@@ -236,8 +236,7 @@ void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& l
   }
 
   std::size_t last = kNoEpoch;  // last accepted epoch
-  std::optional<core::GpsFix> last_speed;     // last accepted fix with a speed
-  std::optional<core::GpsFix> last_position;  // and with a position
+  PlausibilityScreen plausible(params.plausibility);
   for (std::size_t i = 0; i < epochs.size(); ++i) {
     Epoch& e = epochs[i];
     if (e.day) {
@@ -263,8 +262,7 @@ void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& l
     }
     // Integer microseconds first, one division last: the double is the nearest to the exact time.
     e.fix.utc_s = static_cast<double>(utc_us) / static_cast<double>(kUsPerS);
-    if (const auto bad = detail::implausibility(e.fix, last_speed ? &*last_speed : nullptr,
-                                        last_position ? &*last_position : nullptr, params.plausibility)) {
+    if (const auto bad = plausible.screen(e.fix)) {
       ++st.implausible;
       st.used -= e.sentences;
       ImplausibleEpochs& kind = log.implausible[static_cast<std::size_t>(bad->kind)];
@@ -272,8 +270,6 @@ void dateEpochs(std::vector<Epoch>& epochs, const NmeaParams& params, NmeaLog& l
       continue;
     }
     last = i;
-    if (std::isfinite(e.fix.speed_mps)) last_speed = e.fix;
-    if (e.fix.has_position) last_position = e.fix;
     log.fixes.push_back(e.fix);
     log.fix_lines.push_back(e.first_line);
   }

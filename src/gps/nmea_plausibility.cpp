@@ -6,7 +6,7 @@
 #include "monoalt/gps/nmea.hpp"
 #include "nmea_detail.hpp"
 
-namespace monoalt::gps::detail {
+namespace monoalt::gps {
 namespace {
 
 /// Great-circle distance (haversine on the mean Earth radius): ample for a plausibility bound.
@@ -19,20 +19,20 @@ double distanceM(const core::GpsFix& a, const core::GpsFix& b) {
   return 2.0 * kEarthRadiusM * std::asin(std::min(1.0, std::sqrt(h)));
 }
 
-}  // namespace
 
+/// The first bound `f` breaks, against the last plausible fixes with a speed and with a position.
 std::optional<Implausibility> implausibility(const core::GpsFix& f, const core::GpsFix* last_speed,
                                              const core::GpsFix* last_position, const PlausibilityParams& p) {
   const bool has_speed = std::isfinite(f.speed_mps);
   if (has_speed && f.speed_mps > p.max_speed_mps) {
-    return Implausibility{Implausible::speed, formatted("speed %.1f m/s above %.1f m/s", f.speed_mps, p.max_speed_mps)};
+    return Implausibility{Implausible::speed, detail::formatted("speed %.1f m/s above %.1f m/s", f.speed_mps, p.max_speed_mps)};
   }
   if (has_speed && last_speed != nullptr) {
     const double dt_s = f.utc_s - last_speed->utc_s;
     const double accel_mps2 = std::abs(f.speed_mps - last_speed->speed_mps) / dt_s;
     if (accel_mps2 > p.max_accel_mps2) {
       return Implausibility{Implausible::acceleration,
-                            formatted("speed %.2f m/s %.2f s after %.2f m/s: %.1f m/s2 above %.1f m/s2", f.speed_mps,
+                            detail::formatted("speed %.2f m/s %.2f s after %.2f m/s: %.1f m/s2 above %.1f m/s2", f.speed_mps,
                                       dt_s, last_speed->speed_mps, accel_mps2, p.max_accel_mps2)};
     }
   }
@@ -42,10 +42,24 @@ std::optional<Implausibility> implausibility(const core::GpsFix& f, const core::
     const double limit_m = p.max_speed_mps * dt_s + p.jump_margin_m;
     if (jump_m > limit_m) {
       return Implausibility{Implausible::position_jump,
-                            formatted("position moved %.1f m in %.2f s, more than %.1f m", jump_m, dt_s, limit_m)};
+                            detail::formatted("position moved %.1f m in %.2f s, more than %.1f m", jump_m, dt_s, limit_m)};
     }
   }
   return std::nullopt;
 }
 
-}  // namespace monoalt::gps::detail
+}  // namespace
+
+std::optional<Implausibility> PlausibilityScreen::screen(const core::GpsFix& fix) {
+  std::optional<Implausibility> bad = implausibility(fix, last_speed_ ? &*last_speed_ : nullptr,
+                                                     last_position_ ? &*last_position_ : nullptr, params_);
+  if (bad) {
+    ++rejected_[static_cast<std::size_t>(bad->kind)];
+    return bad;
+  }
+  if (std::isfinite(fix.speed_mps)) last_speed_ = fix;
+  if (fix.has_position) last_position_ = fix;
+  return std::nullopt;
+}
+
+}  // namespace monoalt::gps

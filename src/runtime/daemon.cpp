@@ -26,6 +26,7 @@
 #include "monoalt/gpsd/gps_source.hpp"
 #include "monoalt/runtime/control_socket.hpp"
 #include "monoalt/runtime/daemon_queues.hpp"
+#include "monoalt/runtime/live_fix_screen.hpp"
 #include "monoalt/runtime/mavlink_link.hpp"
 #include "monoalt/runtime/parts_pool.hpp"
 #include "monoalt/session/flight_session.hpp"
@@ -403,6 +404,7 @@ struct Daemon::Impl final : session::SessionListener {
   // ---- GPS -----------------------------------------------------------------------------------
   void gpsLoop(const std::stop_token& stop) {
     auto last_fix = Clock::now();
+    LiveFixScreen screen(settings().gps_plausibility, [](const std::string& w) { spdlog::warn("{}", w); });
     while (!stop.stop_requested()) {
       const gpsd::GpsPoll p = gps_source->poll(0.05);
       if (recorder) {
@@ -416,7 +418,7 @@ struct Daemon::Impl final : session::SessionListener {
       session::GpsLink link;
       {
         std::lock_guard lock(mutex);
-        for (const auto& f : p.fixes) session->onGpsFix(f);
+        for (const auto& f : screen.plausible(p.fixes, t)) session->onGpsFix(f);
         link = session->state().gps;
         if (!p.connected || silent) {
           link = {false, p.connected ? "silent" : "lost", false};

@@ -4,6 +4,7 @@
 #include <array>
 #include <cstddef>
 #include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -73,6 +74,30 @@ struct PlausibilityParams {
   /// A position jump is a move longer than max_speed_mps times the time since the last accepted
   /// position plus this (the receiver's position noise).
   double jump_margin_m = 20.0;
+};
+
+/// Why an epoch or a fix was rejected as implausible: its kind, and one line saying by how much.
+struct Implausibility {
+  Implausible kind = Implausible::speed;
+  std::string what;
+};
+
+/// Screens fixes one after the other against the last plausible ones, as parseNmea screens a
+/// log's epochs: what the daemon applies to gpsd's live reports. Pure.
+class PlausibilityScreen {
+public:
+  explicit PlausibilityScreen(const PlausibilityParams& params = {}) : params_(params) {}
+  /// Empty when `fix` is plausible, which then becomes the reference for the next ones; else the
+  /// first bound it breaks (the fix is not a reference).
+  std::optional<Implausibility> screen(const core::GpsFix& fix);
+  /// Fixes rejected so far for `kind`.
+  [[nodiscard]] std::size_t rejected(Implausible kind) const { return rejected_[static_cast<std::size_t>(kind)]; }
+
+private:
+  PlausibilityParams params_;
+  std::optional<core::GpsFix> last_speed_;     // last plausible fix with a speed
+  std::optional<core::GpsFix> last_position_;  // and with a position
+  std::array<std::size_t, kImplausibleKinds> rejected_{};
 };
 
 struct NmeaParams {
