@@ -1,26 +1,88 @@
 // Real-time playback of a recorded stream, paced by a shared playback clock.
 #include "monoalt/capture/realtime_source.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <thread>
 
 #include "monoalt/capture/prefetch_source.hpp"
 
 namespace monoalt::capture {
 
-PlaybackClock::PlaybackClock(double start_utc_s) : start_(std::chrono::steady_clock::now()), start_utc_s_(start_utc_s) {}
+using SteadyClock = std::chrono::steady_clock;
+
+PlaybackClock::PlaybackClock(double start_utc_s, Start start, double end_utc_s)
+    : floor_utc_s_(start_utc_s),
+      end_utc_s_(end_utc_s),
+      follows_(start == Start::at_first_fix),
+      started_(start == Start::now),
+      started_at_(SteadyClock::now()),
+      anchor_(SteadyClock::now()),
+      anchor_utc_s_(start_utc_s),
+      passed_over_utc_s_(-std::numeric_limits<double>::infinity()) {}
+
+double PlaybackClock::nowLocked(SteadyClock::time_point t) const {
+  if (!started_) return floor_utc_s_;
+  return std::max(floor_utc_s_, anchor_utc_s_ + std::chrono::duration<double>(t - anchor_).count());
+}
 
 double PlaybackClock::nowUtc() const {
-  return start_utc_s_ + std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  std::lock_guard lock(mutex_);
+  return nowLocked(SteadyClock::now());
+}
+
+bool PlaybackClock::started() const {
+  std::lock_guard lock(mutex_);
+  return started_;
+}
+
+std::optional<SteadyClock::time_point> PlaybackClock::startedAt() const {
+  std::lock_guard lock(mutex_);
+  if (!started_) return std::nullopt;
+  return started_at_;
+}
+
+double PlaybackClock::passedOverUntilUtc() const {
+  std::lock_guard lock(mutex_);
+  return passed_over_utc_s_;
+}
+
+PlaybackClock::Followed PlaybackClock::follow(double fix_utc_s) {
+  const auto t = SteadyClock::now();
+  std::lock_guard lock(mutex_);
+  if (!follows_) return Followed::fixed;
+  if (!std::isfinite(fix_utc_s) || fix_utc_s < floor_utc_s_ - kMaxLead_s || fix_utc_s > end_utc_s_) {
+    return Followed::outside;
+  }
+  const double now_utc_s = nowLocked(t);
+  if (!started_) {
+    started_ = true;
+    started_at_ = t;
+    anchor_ = t;
+    anchor_utc_s_ = fix_utc_s;
+    passed_over_utc_s_ = nowLocked(t);  // the fix's time, or the first frame's if the fix is before it
+    return Followed::started;
+  }
+  if (fix_utc_s <= now_utc_s) return Followed::kept;
+  anchor_ = t;
+  anchor_utc_s_ = fix_utc_s;
+  if (fix_utc_s - now_utc_s > kPassOver_s) passed_over_utc_s_ = fix_utc_s;
+  return Followed::stepped;
 }
 
 bool PlaybackClock::sleepUntil(double utc_s, const std::stop_token& stop) const {
-  const auto due = start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                std::chrono::duration<double>(utc_s - start_utc_s_));
-  // Short slices so a stop request is seen within 20 ms even before a long gap in the recording.
+  // Short slices so a stop request (or a step of the clock) is seen within 20 ms, even before a
+  // long gap in the recording or while the clock waits for its first fix.
   while (!stop.stop_requested()) {
-    const auto now = std::chrono::steady_clock::now();
-    if (now >= due) return true;
-    std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(due - now, std::chrono::milliseconds(20)));
+    double left_s = 0.02;
+    {
+      std::lock_guard lock(mutex_);
+      if (started_) {
+        left_s = utc_s - nowLocked(SteadyClock::now());
+        if (left_s <= 0.0) return true;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(std::min(left_s, 0.02)));
   }
   return false;
 }
@@ -37,9 +99,14 @@ RealtimeFileSource::RealtimeFileSource(const std::string& video_path, const std:
 RealtimeFileSource::~RealtimeFileSource() = default;
 
 bool RealtimeFileSource::next(core::Frame& frame) {
-  if (stop_.stop_requested()) return false;
-  if (!inner_->next(frame)) return false;
-  return clock_->sleepUntil(frame.utc_s, stop_);
+  for (;;) {
+    if (stop_.stop_requested()) return false;
+    if (!inner_->next(frame)) return false;
+    if (!clock_->sleepUntil(frame.utc_s, stop_)) return false;
+    // Checked once the clock runs: a GPS-led start or step decides what was passed over.
+    if (frame.utc_s >= clock_->passedOverUntilUtc()) return true;
+    ++passed_over_;
+  }
 }
 
 }  // namespace monoalt::capture

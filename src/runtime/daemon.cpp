@@ -98,6 +98,7 @@ struct StreamState {
   bool open = false;                 ///< a source is open and being read
   Clock::time_point last_frame;      ///< the last frame's arrival, or the source's opening
   bool stalled = false;              ///< its stall alarm is raised
+  int next_index = 0;                ///< the capture thread's: frames numbered as the recording numbers them
 
   void arrived(Clock::time_point t) {
     std::lock_guard lock(mutex);
@@ -177,6 +178,7 @@ struct Daemon::Impl final : session::SessionListener {
   DaemonOptions options;
   const Settings& settings() const { return options.settings; }
   std::shared_ptr<capture::PlaybackClock> playback;  // file sources: the session runs on recorded time
+  bool gps_leads_playback = false;                    // ... led by a live GPS (see PlaybackClock)
   dac::DacConfig dac_config;
   Alarms alarms;
   StreamState down, forward;
@@ -295,6 +297,9 @@ struct Daemon::Impl final : session::SessionListener {
         continue;
       }
       last_utc = frame.utc_s;
+      // Numbered as received (and recorded), whatever the source skipped: live/altitude.csv's frame
+      // is the recording's.
+      frame.index = st.next_index++;
       const auto arrival = Clock::now();
       st.arrived(arrival);
       alarms.clear(key, frame.utc_s);
@@ -362,10 +367,18 @@ struct Daemon::Impl final : session::SessionListener {
   void checkStall(StreamState& st, double utc_s) {
     const double limit_s = settings().live.stall_alarm_s;
     if (!st.enabled || limit_s <= 0) return;
+    // A playback clock waiting for the GPS's first fix holds every frame back: no stall before it starts.
+    Clock::time_point since{};
+    if (playback) {
+      const auto started_at = playback->startedAt();
+      if (!started_at) return;
+      since = *started_at;
+    }
     std::string source;
     {
       std::lock_guard lock(st.mutex);
-      if (!st.open || st.ended || st.stalled || seconds(Clock::now() - st.last_frame) <= limit_s) return;
+      since = std::max(since, st.last_frame);
+      if (!st.open || st.ended || st.stalled || seconds(Clock::now() - since) <= limit_s) return;
       st.stalled = true;
       st.up = false;
       source = st.source;
@@ -396,10 +409,42 @@ struct Daemon::Impl final : session::SessionListener {
   }
 
   // ---- GPS -----------------------------------------------------------------------------------
+  /// --from-bundle with a live gpsd (gpsfake): the frames play against the fixes' times.
+  void followGps(const std::vector<core::GpsFix>& fixes, bool& warned_outside) {
+    for (const core::GpsFix& f : fixes) {
+      const double before = playback->nowUtc();
+      switch (playback->follow(f.utc_s)) {
+        case capture::PlaybackClock::Followed::started:
+          spdlog::info("playback: started by the GPS's first fix (utc {:.3f}); the frames play from utc {:.3f} against "
+                       "the fix times",
+                       f.utc_s, playback->nowUtc());
+          break;
+        case capture::PlaybackClock::Followed::stepped:
+          if (f.utc_s - before > capture::PlaybackClock::kPassOver_s) {
+            spdlog::warn("playback: the GPS is {:.3f} s ahead of the frames: stepped to utc {:.3f}, frames between "
+                         "passed over",
+                         f.utc_s - before, f.utc_s);
+          }
+          break;
+        case capture::PlaybackClock::Followed::outside:
+          if (!warned_outside) {
+            spdlog::warn("playback: the GPS's time (utc {:.3f}) is not within the bundle's frames: the playback does "
+                         "not follow it",
+                         f.utc_s);
+          }
+          warned_outside = true;
+          break;
+        default: break;
+      }
+    }
+  }
+
   void gpsLoop(const std::stop_token& stop) {
     auto last_fix = Clock::now();
+    bool warned_outside = false;
     while (!stop.stop_requested()) {
       const gpsd::GpsPoll p = gps_source->poll(0.05);
+      if (playback && gps_leads_playback) followGps(p.fixes, warned_outside);
       if (recorder) {
         for (const auto& s : p.nmea) recorder->pushNmea(s);
       }
@@ -419,7 +464,11 @@ struct Daemon::Impl final : session::SessionListener {
           const bool position = p.fixes.back().has_position;
           link = {position, position ? "fix" : "no fix", true};
         }
-        session->onGpsLink(link);
+        if (session->onGpsLink(link)) {
+          spdlog::warn("mode MANUAL (GPS {}): AUTO needs the operator again once the GPS is back", link.state);
+          new_result = true;
+          wake.notify_all();
+        }
       }
       if (!p.error.empty()) alarms.raise("gps", p.error + "; reconnecting", t);
       if (silent) {
@@ -582,12 +631,18 @@ void Daemon::start() {
   Impl& m = *impl_;
   if (m.started.exchange(true)) return;
   // File sources play on the recorded time line, from the first downward frame on.
+  // With a live gpsd (gpsfake of the bundle's log), the clock follows the GPS: frames wait for the
+  // first fix, whichever started first. An NMEA log plays on this clock: it cannot lead it.
   TimeSpan played_frames;
+  m.gps_leads_playback = m.settings().gps_source == gpsd::GpsSourceKind::gpsd;
   for (StreamState* st : {&m.down, &m.forward}) {
     if (!st->enabled || st->config.kind != capture::SourceKind::file || m.playback) continue;
     try {
       const std::vector<double> frames_utc_s = capture::readFramesCsv(st->config.frames_csv);
-      m.playback = std::make_shared<capture::PlaybackClock>(frames_utc_s.front());
+      m.playback = std::make_shared<capture::PlaybackClock>(
+          frames_utc_s.front(),
+          m.gps_leads_playback ? capture::PlaybackClock::Start::at_first_fix : capture::PlaybackClock::Start::now,
+          frames_utc_s.back());
       played_frames = spanOf(frames_utc_s);
     } catch (const capture::CaptureError& e) {
       throw std::runtime_error(e.what());
@@ -619,6 +674,15 @@ void Daemon::start() {
                                                 [this](ControlCommand r) { return impl_->handleCtl(r); });
   spdlog::info("control socket {}", expandSocketPath(m.settings().live.socket));
   m.openDac();
+  if (m.playback && m.gps_leads_playback) {
+    for (StreamState* st : {&m.down, &m.forward}) {
+      if (!st->enabled || st->config.kind != capture::SourceKind::file) continue;
+      m.alarms.raise(st->name + " camera",
+                     "playback waits for the first fix from " + m.gps_source->describe() +
+                         " (the frames play against the GPS's time)",
+                     m.now());
+    }
+  }
   const std::stop_token stop = m.stopper.get_token();
   auto guarded = [this](const char* name, auto body) {
     return [this, name, body](std::stop_token st) {

@@ -153,9 +153,12 @@ void FlightSession::finish() {
   releaseHeld([](const core::Frame&) { return true; });
 }
 
-void FlightSession::onGpsLink(const GpsLink& link) {
+bool FlightSession::onGpsLink(const GpsLink& link) {
   if (link.reporting != gps_.reporting) speed_stale_ = true;
   gps_ = link;
+  if (supervisor_.mode() != control::Mode::automatic || (link.reporting && link.has_fix)) return false;
+  supervisor_.requestMode(control::Mode::manual);
+  return true;
 }
 
 void FlightSession::onGpsFix(const core::GpsFix& fix) {

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
+#include <memory>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -145,9 +146,9 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   const std::string socket = dir + "/ctl.sock", dac = dir + "/dac.csv", rec = dir + "/rec", log = dir + "/run.log";
   const int port = freeLoopbackPort();
 
-  // gpsd first, fed in real time (10 Hz epochs of 3 sentences). The daemon starts 2.5 s later,
-  // so its GPS leads the video (the log also starts 1 s before the first frame): each frame pair
-  // then finds the fixes around it, as replay does.
+  // gpsd first, fed in real time (10 Hz epochs of 3 sentences). The daemon starts 2.5 s later:
+  // its playback clock starts at the first fix it receives, 1.5 s into the video (the log starts
+  // 1 s before the first frame), so each frame pair finds the fixes up to it.
   ChildProcess fake({"gpsfake", "-1", "-q", "-c", "0.0333", "-P", std::to_string(port), flight + "/gps.nmea"},
                     dir + "/gpsfake.log");
   const auto fake_start = std::chrono::steady_clock::now();
@@ -179,12 +180,13 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   const std::string in_auto = ctl(socket, "status").output;
   EXPECT_NE(in_auto.find("mode: AUTO"), std::string::npos) << in_auto;
 
-  // gpsd goes away: an alarm, no speed, so no altitude, so pitch neutral within the failsafe time.
+  // gpsd goes away: an alarm, no speed, so no altitude; AUTO ends, both outputs neutral.
   fake.signal(SIGTERM);
   EXPECT_GE(fake.wait(10.0), 0) << "gpsfake did not stop";
   std::this_thread::sleep_for(2s);
   const std::string after_loss = ctl(socket, "status").output;
-  EXPECT_NE(after_loss.find("pitch_v: 2.500 (failsafe)"), std::string::npos) << after_loss;
+  EXPECT_NE(after_loss.find("mode: MANUAL"), std::string::npos) << after_loss;
+  EXPECT_NE(after_loss.find("pitch_v: 2.500"), std::string::npos) << after_loss;
 
   daemon.signal(SIGTERM);
   ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
@@ -212,7 +214,8 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   (void)t_auto;
   std::size_t after = 0;
   for (const DacRow& r : rows) {
-    if (r.mode != "AUTO" || r.utc_s <= t_loss + kAltitudeTimeout_s + kTick_s) continue;
+    if (r.utc_s <= t_loss + kTick_s) continue;
+    EXPECT_EQ(r.mode, "MANUAL") << "at utc " << std::fixed << r.utc_s << ", gps lost at " << t_loss;
     EXPECT_EQ(r.pitch_v, 2.5) << "pitch not neutral at utc " << std::fixed << r.utc_s << ", gps lost at " << t_loss;
     ++after;
   }
@@ -228,8 +231,18 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   const std::size_t frames_seen = std::stoul(m[1].str());
   const std::size_t frames_dropped = std::stoul(m[2].str());
   EXPECT_EQ(recorded["utc"].size(), frames_seen) << "frames lost from the recording";
-  ASSERT_LE(recorded["utc"].size(), original["utc"].size());
-  for (std::size_t i = 0; i < recorded["utc"].size(); ++i) ASSERT_EQ(recorded["utc"][i], original["utc"][i]) << i;
+  // The recording holds the frames from the first fix's time on, each as it was in the bundle.
+  ASSERT_FALSE(recorded["utc"].empty());
+  const double t_first_fix = logUtc(text, "", "playback: started by the GPS's first fix");
+  const auto skipped = static_cast<std::size_t>(
+      std::lower_bound(original["utc"].begin(), original["utc"].end(), recorded["utc"].front()) - original["utc"].begin());
+  ASSERT_GT(skipped, 0U) << "the first frames, before the GPS's time, played";
+  EXPECT_LT(original["utc"][skipped - 1], t_first_fix);
+  EXPECT_LE(recorded["utc"].front() - t_first_fix, 0.034) << "the first frame after the first fix was passed over";
+  ASSERT_LE(skipped + recorded["utc"].size(), original["utc"].size());
+  for (std::size_t i = 0; i < recorded["utc"].size(); ++i) {
+    ASSERT_EQ(recorded["utc"][i], original["utc"][skipped + i]) << i;
+  }
   EXPECT_FALSE(readFile(rec + "/gps.nmea").empty());
 
   auto control = readCsvColumns(dir + "/replay/control.csv");
@@ -361,6 +374,205 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   }
 }
 
+/// With the fixes from the bundle's NMEA log: waits for a fresh fix, then asks for AUTO. The log's
+/// fixes are on the frames' time line from the first frame on: AUTO is granted as soon as a pair
+/// has an altitude (a loaded machine may need a few more frames for that). A missing fix is a
+/// test failure and an empty result.
+CommandResult autoOnceTheLogHasAFix(const std::string& socket, const std::string& log) {
+  const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
+    return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
+  });
+  EXPECT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
+  if (ready.find("gps: fix") == std::string::npos) return {};
+  CommandResult go = ctl(socket, "auto");
+  for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
+    std::this_thread::sleep_for(200ms);
+    go = ctl(socket, "auto");
+  }
+  return go;
+}
+
+/// gpsfake serving `nmea` in real time (10 Hz epochs of 3 sentences) on 127.0.0.1:`port`, once
+/// it accepts connections (nullptr and a test failure if it never does).
+std::unique_ptr<ChildProcess> startGpsfake(const std::string& nmea, int port, const std::string& log) {
+  auto fake = std::make_unique<ChildProcess>(
+      std::vector<std::string>{"gpsfake", "-1", "-q", "-c", "0.0333", "-P", std::to_string(port), nmea}, log);
+  for (int i = 0; i < 100 && !tcpAccepts(port); ++i) std::this_thread::sleep_for(100ms);
+  EXPECT_TRUE(tcpAccepts(port)) << readFile(log);
+  if (!tcpAccepts(port)) return nullptr;
+  return fake;
+}
+
+std::vector<std::string> gpsfakeDaemon(const std::string& flight, const std::string& dir, int port) {
+  return {monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", dir + "/rec", "--socket",
+          dir + "/ctl.sock", "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set",
+          "gps.host=127.0.0.1", "--set", "gps.port=" + std::to_string(port)};
+}
+
+/// Every D/A sample within 0.004-4.996 V, and neutral MANUAL in each row from `from_utc_s` to
+/// `until_utc_s`; the number of such rows.
+std::size_t expectNeutralManualBetween(const std::vector<DacRow>& rows, double from_utc_s, double until_utc_s) {
+  std::size_t n = 0;
+  for (const DacRow& r : rows) {
+    EXPECT_GE(r.pitch_v, 0.004);
+    EXPECT_LE(r.pitch_v, 4.996);
+    EXPECT_GE(r.roll_v, 0.004);
+    EXPECT_LE(r.roll_v, 4.996);
+    if (r.utc_s <= from_utc_s || r.utc_s >= until_utc_s) continue;
+    EXPECT_EQ(r.mode, "MANUAL") << "at utc " << std::fixed << r.utc_s;
+    EXPECT_EQ(r.pitch_v, 2.5) << "at utc " << std::fixed << r.utc_s;
+    EXPECT_EQ(r.roll_v, 2.5) << "at utc " << std::fixed << r.utc_s;
+    ++n;
+  }
+  return n;
+}
+
+// The field's order: the station is up before the GPS. --from-bundle's playback waits for the
+// first fix, then plays the frames against the fix times: every pair has a current speed and AUTO
+// is accepted. gpsfake killed mid-flight: the GPS alarm, AUTO ends, both outputs neutral, the
+// frames play on.
+TEST(Daemon, FromBundleStartedBeforeGpsfakeWaitsForItsFirstFixThenEveryPairHasASpeed) {
+  if (!haveProgram("gpsfake")) GTEST_SKIP() << "gpsfake not installed (Debian package gpsd-clients)";
+  const std::string flight = flightBundle();
+  const std::string dir = scratchDir("daemon_before_gpsfake");
+  const std::string socket = dir + "/ctl.sock", rec = dir + "/rec", log = dir + "/run.log";
+  const int port = freeLoopbackPort();
+  ChildProcess daemon(gpsfakeDaemon(flight, dir, port), log);
+  const std::string waiting = waitStatus(socket, 10.0, [](const std::string& s) {
+    return s.find("playback waits for the first fix") != std::string::npos;
+  });
+  ASSERT_NE(waiting.find("playback waits for the first fix"), std::string::npos) << waiting << readFile(log);
+  std::this_thread::sleep_for(3s);
+  const std::string before = ctl(socket, "status").output;
+  EXPECT_NE(before.find("down: DOWN, 0.000 fps, 0 frames"), std::string::npos) << before;
+  EXPECT_EQ(ctl(socket, "auto").output.rfind("REFUSED: no GPS fix", 0), 0U);
+
+  auto fake = startGpsfake(flight + "/gps.nmea", port, dir + "/gpsfake.log");
+  ASSERT_TRUE(fake);
+  const CommandResult go = autoOnceTheLogHasAFix(socket, log);
+  ASSERT_EQ(go.output, "OK AUTO\n") << readFile(log);
+  std::this_thread::sleep_for(3s);
+  const std::string in_auto = ctl(socket, "status").output;
+  EXPECT_NE(in_auto.find("mode: AUTO"), std::string::npos) << in_auto;
+  EXPECT_LT(statusNumber(in_auto, R"(age ([-0-9.]+) s)"), 0.3) << in_auto;
+
+  fake->signal(SIGKILL);  // gpsfake and its gpsd
+  EXPECT_GE(fake->wait(10.0), 0);
+  std::this_thread::sleep_for(2s);
+  const std::string after_loss = ctl(socket, "status").output;
+  EXPECT_NE(after_loss.find("mode: MANUAL"), std::string::npos) << after_loss;
+  EXPECT_NE(after_loss.find("pitch_v: 2.500"), std::string::npos) << after_loss;
+  EXPECT_NE(after_loss.find("down: up"), std::string::npos) << after_loss;
+  EXPECT_NE(after_loss.find("  gps: gpsd 127.0.0.1:" + std::to_string(port)), std::string::npos) << after_loss;
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+
+  // The recording begins with the first frame at the first fix's time (the GPS's log begins a
+  // second before the frames: a fix before the first frame holds the clock there until the GPS
+  // reaches it), and goes on frame by frame.
+  auto recorded = readCsvColumns(rec + "/down.csv");
+  auto original = readCsvColumns(flight + "/down.csv");
+  ASSERT_GT(recorded["utc"].size(), 90U);
+  const double t_first_fix = logUtc(text, "", "playback: started by the GPS's first fix");
+  ASSERT_TRUE(std::isfinite(t_first_fix)) << text;
+  const auto first = static_cast<std::size_t>(
+      std::lower_bound(original["utc"].begin(), original["utc"].end(), t_first_fix) - original["utc"].begin());
+  ASSERT_LE(first + recorded["utc"].size(), original["utc"].size());
+  for (std::size_t i = 0; i < recorded["utc"].size(); ++i) {
+    ASSERT_EQ(recorded["utc"][i], original["utc"][first + i]) << i;
+  }
+  // Every pair before the loss had a speed from the fixes (none "gps: stale").
+  const double t_loss = logUtc(text, "mode AUTO", "ALARM gps:");
+  ASSERT_TRUE(std::isfinite(t_loss)) << text;
+  auto live = readCsvColumns(rec + "/live/altitude.csv");
+  std::size_t pairs = 0, with_speed = 0, valid = 0;
+  for (std::size_t i = 0; i < live["utc"].size(); ++i) {
+    if (live["frame"][i] < 1 || live["utc"][i] >= t_loss) continue;
+    ++pairs;
+    if (std::isfinite(live["speed_mps"][i])) ++with_speed;
+    if (live["valid"][i] == 1.0) ++valid;
+  }
+  std::printf("[ daemon   ] started 3 s before gpsfake: %zu pairs before the GPS loss, %zu with a speed, %zu valid\n",
+              pairs, with_speed, valid);
+  EXPECT_GT(pairs, 90U);
+  EXPECT_GE(with_speed, pairs * 95 / 100) << text;
+  EXPECT_GE(valid, pairs * 95 / 100) << text;
+  const std::vector<DacRow> rows = readDac(dir + "/dac.csv");
+  EXPECT_GT(expectNeutralManualBetween(rows, t_loss + kTick_s, INFINITY), 20U);
+}
+
+/// `nmea` from its first epoch (GGA) at or after `utc_s` (time of day from the GGA).
+std::string nmeaFrom(const std::string& nmea, double utc_s) {
+  const double day_s = std::fmod(utc_s, 86400.0);
+  std::string out;
+  bool on = false;
+  for (const std::string& line : splitLines(nmea)) {
+    if (!on && line.rfind("$GPGGA,", 0) == 0) {
+      const double hhmmss = std::stod(line.substr(7, line.find(',', 7) - 7));
+      const double t = std::floor(hhmmss / 1e4) * 3600 + std::fmod(std::floor(hhmmss / 1e2), 1e2) * 60 + std::fmod(hhmmss, 1e2);
+      on = t >= day_s - 1e-3;
+    }
+    if (on) out += line + "\r\n";
+  }
+  return out;
+}
+
+// gpsd killed in AUTO (gpsfake and its gpsd, SIGKILL) and started again a few seconds later: the
+// GPS alarm, AUTO ends with both outputs neutral; when the fixes come back the alarm clears and
+// the pairs are valid again, but the mode stays MANUAL until the operator asks for AUTO.
+TEST(Daemon, GpsdKilledAndRestartedInAutoAlarmsRecoversAndWaitsForTheOperator) {
+  if (!haveProgram("gpsfake")) GTEST_SKIP() << "gpsfake not installed (Debian package gpsd-clients)";
+  const std::string flight = flightBundle();
+  const std::string dir = scratchDir("daemon_gpsd_restart");
+  const std::string socket = dir + "/ctl.sock", log = dir + "/run.log";
+  const int port = freeLoopbackPort();
+  auto fake = startGpsfake(flight + "/gps.nmea", port, dir + "/gpsfake.log");
+  ASSERT_TRUE(fake);
+  ChildProcess daemon(gpsfakeDaemon(flight, dir, port), log);
+  ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
+  std::this_thread::sleep_for(1500ms);
+  fake->signal(SIGKILL);
+  EXPECT_GE(fake->wait(10.0), 0);
+  fake.reset();
+  const std::string lost = waitStatus(socket, 3.0, [](const std::string& s) {
+    return s.find("mode: MANUAL") != std::string::npos && s.find("  gps: gpsd") != std::string::npos;
+  });
+  ASSERT_NE(lost.find("mode: MANUAL"), std::string::npos) << lost << readFile(log);
+  EXPECT_NE(lost.find("pitch_v: 2.500"), std::string::npos) << lost;
+  std::this_thread::sleep_for(1s);
+  // A gpsd that starts again reports the present: the log from 2 s after now on (gpsfake takes
+  // about a second to start, the daemon reconnects within one).
+  const double now_utc_s = statusNumber(ctl(socket, "status").output, R"(utc: ([0-9.]+))");
+  ASSERT_TRUE(std::isfinite(now_utc_s));
+  const std::string tail = writeFile(dir + "/tail.nmea", nmeaFrom(readFile(flight + "/gps.nmea"), now_utc_s + 2.0));
+  ASSERT_GT(readFile(tail).size(), 1000U);
+  fake = startGpsfake(tail, port, dir + "/gpsfake2.log");
+  ASSERT_TRUE(fake);
+  const std::string back = waitStatus(socket, 8.0, [](const std::string& s) {
+    return s.find("gps: fix") != std::string::npos && s.find("  gps: ") == std::string::npos &&
+           statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
+  });
+  ASSERT_NE(back.find("gps: fix"), std::string::npos) << back << readFile(log);
+  EXPECT_EQ(back.find("  gps: "), std::string::npos) << back;  // the alarm cleared
+  EXPECT_LT(statusNumber(back, R"(age ([-0-9.]+) s)"), 0.3) << back;  // valid pairs again
+  EXPECT_NE(back.find("mode: MANUAL"), std::string::npos) << back;  // not resumed
+  EXPECT_NE(back.find("pitch_v: 2.500"), std::string::npos) << back;
+  const double t_back = statusNumber(back, R"(utc: ([0-9.]+))");
+  std::this_thread::sleep_for(500ms);
+  EXPECT_EQ(ctl(socket, "status").output.find("mode: AUTO"), std::string::npos);
+  EXPECT_EQ(ctl(socket, "auto").output, "OK AUTO\n") << readFile(log);  // the operator
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+  const double t_loss = logUtc(text, "mode AUTO", "ALARM gps:");
+  EXPECT_NE(text.find("mode MANUAL (GPS lost): AUTO needs the operator again"), std::string::npos) << text;
+  EXPECT_NE(text.find("alarm cleared gps"), std::string::npos) << text;
+  const std::vector<DacRow> rows = readDac(dir + "/dac.csv");
+  EXPECT_GT(expectNeutralManualBetween(rows, t_loss + kTick_s, t_back + 0.5), 50U);
+  EXPECT_EQ(rows.back().mode, "MANUAL");
+}
+
 TEST(Daemon, WithoutDevicesItRunsRaisesAlarmsNamingThemAndRefusesAuto) {
   const std::string dir = scratchDir("daemon_no_devices");
   const std::string socket = dir + "/ctl.sock", log = dir + "/run.log";
@@ -469,8 +681,7 @@ TEST(Daemon, WithoutAUsableDisplayItRunsHeadlessWithOneWarning) {
     for (const std::string& a : {monoaltBinary(), std::string("run"), std::string("--from-bundle"), flight,
                                  std::string("--socket"), socket, std::string("--set"), std::string("dac.kind=csv"),
                                  std::string("--set"), "dac.csv_path=" + dac, std::string("--set"),
-                                 std::string("gps.host=127.0.0.1"), std::string("--set"),
-                                 "gps.port=" + std::to_string(freeLoopbackPort())}) {
+                                 std::string("gps.source=nmea_log")}) {
       argv.push_back(a);
     }
     ChildProcess daemon(argv, log);
@@ -506,8 +717,7 @@ TEST(Daemon, WhereAWindowCanOpenTheViewOpens) {
   const std::string socket = dir + "/ctl.sock", log = dir + "/run.log";
   ChildProcess daemon({"env", "-u", "DISPLAY", "-u", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM=offscreen", monoaltBinary(),
                        "run", "--from-bundle", flight, "--socket", socket, "--set", "dac.kind=csv", "--set",
-                       "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.host=127.0.0.1", "--set",
-                       "gps.port=" + std::to_string(freeLoopbackPort())},
+                       "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
                       log);
   const std::string status =
       waitStatus(socket, 15.0, [](const std::string& s) { return s.find("down: up") != std::string::npos; });
@@ -527,8 +737,12 @@ TEST(Daemon, RefusesAutoWithoutGpsFix) {
                        "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.host=127.0.0.1", "--set",
                        "gps.port=" + std::to_string(freeLoopbackPort())},
                       log);
-  const std::string status = waitStatus(socket, 10.0, [](const std::string& s) { return s.find("down: up") != std::string::npos; });
+  // No GPS: the playback waits for its first fix, and says so.
+  const std::string status = waitStatus(socket, 10.0, [](const std::string& s) { return s.find("gps: lost") != std::string::npos; });
   EXPECT_NE(status.find("gps: lost"), std::string::npos) << status;
+  EXPECT_NE(status.find("down: DOWN, 0.000 fps, 0 frames"), std::string::npos) << status;
+  EXPECT_NE(status.find("  down camera: playback waits for the first fix from gpsd://127.0.0.1:"), std::string::npos)
+      << status;
   const CommandResult go = ctl(socket, "auto");
   EXPECT_EQ(go.exit_code, 1);
   EXPECT_EQ(go.output.rfind("REFUSED: no GPS fix", 0), 0U) << go.output;
@@ -540,24 +754,6 @@ TEST(Daemon, RefusesAutoWithoutGpsFix) {
     EXPECT_EQ(r.mode, "MANUAL");
     EXPECT_EQ(r.pitch_v, 2.5);
   }
-}
-
-/// With the fixes from the bundle's NMEA log: waits for a fresh fix, then asks for AUTO. The log's
-/// fixes are on the frames' time line from the first frame on: AUTO is granted as soon as a pair
-/// has an altitude (a loaded machine may need a few more frames for that). A missing fix is a
-/// test failure and an empty result.
-CommandResult autoOnceTheLogHasAFix(const std::string& socket, const std::string& log) {
-  const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
-    return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
-  });
-  EXPECT_NE(ready.find("gps: fix"), std::string::npos) << ready << readFile(log);
-  if (ready.find("gps: fix") == std::string::npos) return {};
-  CommandResult go = ctl(socket, "auto");
-  for (int i = 0; i < 10 && go.output.find("REFUSED: no valid altitude") == 0; ++i) {
-    std::this_thread::sleep_for(200ms);
-    go = ctl(socket, "auto");
-  }
-  return go;
 }
 
 TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {

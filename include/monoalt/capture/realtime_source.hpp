@@ -6,44 +6,93 @@
 
 #include <atomic>
 #include <chrono>
+#include <limits>
 #include <memory>
+#include <mutex>
+#include <optional>
 #include <stop_token>
 
 #include "monoalt/capture/frame_source.hpp"
 
 namespace monoalt::capture {
 
-/// The session's time: recorded UTC advancing with the steady clock from the moment of start.
-/// Shared by the streams of one bundle so that they stay in step as they were recorded.
+/// The session's time: recorded UTC advancing with the steady clock. Shared by the streams of one
+/// bundle so that they stay in step as they were recorded.
+///
+/// A clock led by the GPS (`--from-bundle` with gpsfake) holds at its start time until the first
+/// fix arrives, then runs from that fix's time (or from its start time once the GPS reaches it),
+/// whichever order the GPS and the daemon started in; a later fix ahead of it steps it forward,
+/// one behind it never takes it back. Without fixes it runs on at the steady rate, so a GPS that
+/// stops leaves the frames playing and the failsafe acting on their time.
 class PlaybackClock {
 public:
-  /// `start_utc_s` is the recorded time that plays at the moment of construction.
-  explicit PlaybackClock(double start_utc_s);
+  enum class Start {
+    now,          ///< runs from construction
+    at_first_fix  ///< holds until follow() first sees a fix within the recording
+  };
+  /// What follow() did with a fix.
+  enum class Followed {
+    kept,     ///< the clock was at or ahead of it
+    started,  ///< the first fix: the clock runs from now on
+    stepped,  ///< the fix was ahead: the clock moved forward to it
+    outside,  ///< the fix is not within the recording's time (see the constructor): ignored
+    fixed     ///< a clock of Start::now follows nothing
+  };
+  /// Recorded time this far before the first frame still belongs to the recording (a GPS log that
+  /// begins some seconds before the cameras); a fix earlier than that is another flight's.
+  static constexpr double kMaxLead_s = 60.0;
+  /// A step forward longer than this passes over the frames it jumps (the frames of a GPS gap).
+  static constexpr double kPassOver_s = 0.2;
+
+  /// `start_utc_s` is the recorded time that plays at the moment of construction (Start::now) or
+  /// that the clock holds until the first fix (Start::at_first_fix); `end_utc_s` the recording's
+  /// last time (fixes after it are ignored; infinity: no end).
+  explicit PlaybackClock(double start_utc_s, Start start = Start::now,
+                         double end_utc_s = std::numeric_limits<double>::infinity());
   [[nodiscard]] double nowUtc() const;
-  /// Sleeps until the playback time reaches `utc_s`; false if stopped first.
+  [[nodiscard]] bool started() const;
+  /// When the clock started running (steady time), nullopt before.
+  [[nodiscard]] std::optional<std::chrono::steady_clock::time_point> startedAt() const;
+  /// Frames recorded before this time were passed over by a start or a step (never played).
+  [[nodiscard]] double passedOverUntilUtc() const;
+  /// A GPS fix's time, as it arrives (Start::at_first_fix only).
+  Followed follow(double fix_utc_s);
+  /// Sleeps until the clock has started and reached `utc_s`; false if stopped first.
   bool sleepUntil(double utc_s, const std::stop_token& stop) const;
 
 private:
-  std::chrono::steady_clock::time_point start_;
-  double start_utc_s_;
+  [[nodiscard]] double nowLocked(std::chrono::steady_clock::time_point t) const;
+
+  mutable std::mutex mutex_;
+  double floor_utc_s_, end_utc_s_;
+  bool follows_;  ///< Start::at_first_fix
+  bool started_;
+  std::chrono::steady_clock::time_point started_at_;
+  std::chrono::steady_clock::time_point anchor_;  ///< when anchor_utc_s_ played
+  double anchor_utc_s_;
+  double passed_over_utc_s_;
 };
 
 class RealtimeFileSource final : public FrameSource {
 public:
   /// Opens the video and frames CSV (CaptureError as VideoFileSource) and decodes ahead on its
-  /// own thread. Each frame is delivered when `clock` reaches its recorded UTC.
+  /// own thread. Each frame is delivered when `clock` reaches its recorded UTC; frames the clock
+  /// passed over (before a GPS-led start, in a step forward) are skipped.
   RealtimeFileSource(const std::string& video_path, const std::string& frames_csv_path,
                      std::shared_ptr<const PlaybackClock> clock, std::stop_token stop);
   ~RealtimeFileSource() override;
   /// False at the end of the file or once stopped.
   bool next(core::Frame& frame) override;
   [[nodiscard]] std::string describe() const override { return description_; }
+  /// Frames skipped because the clock had passed them.
+  [[nodiscard]] std::size_t passedOver() const { return passed_over_; }
 
 private:
   std::unique_ptr<FrameSource> inner_;
   std::string description_;
   std::shared_ptr<const PlaybackClock> clock_;
   std::stop_token stop_;
+  std::size_t passed_over_ = 0;
 };
 
 }  // namespace monoalt::capture

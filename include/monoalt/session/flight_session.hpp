@@ -103,7 +103,10 @@ public:
   /// kGpsHistory_s of fixes before the next pair is measured. Replay gives the whole recorded log
   /// to the constructor instead and never calls this.
   void onGpsFix(const core::GpsFix& fix);
-  void onGpsLink(const GpsLink& link);
+  /// The GPS link's state. AUTO needs a GPS fix to be engaged; a link that loses it (gpsd lost
+  /// or silent, a receiver without a position) ends AUTO, so that when the GPS comes back the
+  /// operator engages AUTO again: it never resumes behind their back. True if it ended AUTO.
+  bool onGpsLink(const GpsLink& link);
 
   /// Measures the held frames whose wait is over at `utc_s` (the live clock moves on even when
   /// the forward camera does not).

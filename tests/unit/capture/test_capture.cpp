@@ -3,7 +3,9 @@
 // picks one from a CaptureConfig.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <thread>
 
@@ -94,6 +96,76 @@ TEST(RealtimeFileSource, StopsPromptlyWhenAskedEvenBeforeALongGap) {
   core::Frame frame;
   EXPECT_FALSE(source.next(frame));
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+}
+
+// --from-bundle with gpsfake: the clock waits for the first fix and follows the fixes forward,
+// never back, and runs on by itself when they stop.
+TEST(PlaybackClock, LedByTheGpsItHoldsUntilTheFirstFixThenFollowsItForwardOnly) {
+  using Followed = PlaybackClock::Followed;
+  constexpr double kStart = 1000.0, kEnd = 1100.0;
+  auto elapsedNear = [](double utc_s, double expected_s) { return std::abs(utc_s - expected_s) < 0.015; };
+  {
+    SCOPED_TRACE("the GPS starts after the frames' first time");
+    PlaybackClock c(kStart, PlaybackClock::Start::at_first_fix, kEnd);
+    EXPECT_FALSE(c.started());
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    EXPECT_EQ(c.nowUtc(), kStart);  // held
+    EXPECT_FALSE(c.startedAt().has_value());
+    EXPECT_EQ(c.follow(kStart + 5.0), Followed::started);
+    EXPECT_TRUE(c.startedAt().has_value());
+    EXPECT_EQ(c.passedOverUntilUtc(), kStart + 5.0);  // the frames before the first fix never play
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_PRED2(elapsedNear, c.nowUtc(), kStart + 5.1);
+    EXPECT_EQ(c.follow(kStart + 4.0), Followed::kept);  // behind: never back
+    EXPECT_PRED2(elapsedNear, c.nowUtc(), kStart + 5.1);
+    EXPECT_EQ(c.follow(kStart + 5.2), Followed::stepped);  // a little ahead: followed, nothing passed over
+    EXPECT_EQ(c.passedOverUntilUtc(), kStart + 5.0);
+    EXPECT_EQ(c.follow(kStart + 8.0), Followed::stepped);  // far ahead (the GPS back after a gap)
+    EXPECT_EQ(c.passedOverUntilUtc(), kStart + 8.0);
+    EXPECT_EQ(c.follow(kEnd + 1.0), Followed::outside);
+    EXPECT_EQ(c.follow(kStart - PlaybackClock::kMaxLead_s - 1.0), Followed::outside);
+    // No more fixes: it runs on at the steady rate.
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    EXPECT_PRED2(elapsedNear, c.nowUtc(), kStart + 8.2);
+  }
+  {
+    SCOPED_TRACE("the GPS's log begins before the frames");
+    PlaybackClock c(kStart, PlaybackClock::Start::at_first_fix, kEnd);
+    EXPECT_EQ(c.follow(kStart - 0.2), Followed::started);
+    EXPECT_EQ(c.nowUtc(), kStart);  // holds at the first frame until the GPS reaches it
+    EXPECT_EQ(c.passedOverUntilUtc(), kStart);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    EXPECT_PRED2(elapsedNear, c.nowUtc(), kStart + 0.1);
+  }
+  {
+    SCOPED_TRACE("a fixed clock");
+    PlaybackClock c(kStart);
+    EXPECT_TRUE(c.started());
+    EXPECT_EQ(c.follow(kStart + 10.0), Followed::fixed);
+    EXPECT_LT(c.nowUtc(), kStart + 1.0);
+  }
+}
+
+TEST(RealtimeFileSource, OnAGpsLedClockNoFrameComesBeforeTheFirstFixThenItsFramesOn) {
+  const std::string video = test::dataPath("sample_flight/down.mkv");
+  const std::string csv = test::dataPath("sample_flight/down.csv");
+  const std::vector<double> utc = readFramesCsv(csv);
+  ASSERT_GT(utc.size(), 40U);
+  std::stop_source stop;
+  auto clock = std::make_shared<PlaybackClock>(utc.front(), PlaybackClock::Start::at_first_fix, utc.back());
+  RealtimeFileSource source(video, csv, clock, stop.get_token());
+  std::atomic<bool> got{false};
+  core::Frame frame;
+  std::jthread reader([&] { got = source.next(frame); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_FALSE(got) << "a frame before any GPS fix";
+  clock->follow(utc[30] - 0.001);  // the GPS is a second into the flight
+  reader.join();
+  ASSERT_TRUE(got);
+  EXPECT_EQ(frame.utc_s, utc[30]);
+  EXPECT_EQ(source.passedOver(), 30U);
+  ASSERT_TRUE(source.next(frame));
+  EXPECT_EQ(frame.utc_s, utc[31]);
 }
 
 TEST(RealtimeFileSource, AMissingVideoNamesTheFile) {

@@ -342,6 +342,39 @@ TEST(FlightSession, ManualIsAcceptedFromAnyStateAndNeutralisesBothOutputs) {
   }
 }
 
+// A GPS that stops giving fixes in AUTO (gpsd killed, a silent receiver, one without a position)
+// ends AUTO; when it comes back the outputs stay neutral in MANUAL until the operator asks again.
+TEST(FlightSession, ALostGpsFixEndsAutoAndTheGpsReturningDoesNotResumeIt) {
+  struct Row {
+    GpsLink gps;
+    bool ends_auto;
+  };
+  const Row rows[] = {
+      {{true, "fix", true}, false},
+      {{false, "lost", false}, true},
+      {{false, "silent", false}, true},
+      {{false, "no fix", true}, true},
+      {{true, "fix", false}, true},  // a fix, but the link has stopped reporting
+  };
+  for (const Row& r : rows) {
+    SCOPED_TRACE(r.gps.state);
+    Measured m(20);
+    const double t = m.altitude_utc_s;
+    ASSERT_TRUE(m.session.requestMode(control::Mode::automatic, t, true, "csv").accepted);
+    EXPECT_EQ(m.session.onGpsLink(r.gps), r.ends_auto);
+    EXPECT_EQ(m.session.mode(), r.ends_auto ? control::Mode::manual : control::Mode::automatic);
+    // The GPS back, the altitude still fresh: AUTO only if it never ended.
+    EXPECT_FALSE(m.session.onGpsLink({true, "fix", true}));
+    const control::ControlOutput out = m.session.tick(t + 0.1);
+    EXPECT_EQ(out.mode, r.ends_auto ? control::Mode::manual : control::Mode::automatic);
+    if (r.ends_auto) {
+      EXPECT_EQ(out.pitch_v, control::kNeutral_v);
+      EXPECT_EQ(out.roll_v, control::kNeutral_v);
+      EXPECT_TRUE(m.session.requestMode(control::Mode::automatic, t + 0.1, true, "csv").accepted);  // the operator
+    }
+  }
+}
+
 /// The level flight with the forward view blank (fog, a covered lens) from 1.2 s on.
 std::vector<altitude::AltitudeSample> flySkylineLost(const SessionSettings& settings, double lost_utc) {
   Flight& f = flight();
