@@ -15,16 +15,20 @@ PlaybackClock::PlaybackClock(double start_utc_s, Start start, double end_utc_s)
     : floor_utc_s_(start_utc_s),
       end_utc_s_(end_utc_s),
       follows_(start == Start::at_first_fix),
-      started_(start == Start::now),
-      started_at_(SteadyClock::now()),
-      anchor_(SteadyClock::now()),
+      fixed_(start == Start::now),
+      run_at_(SteadyClock::now()),
+      anchor_(run_at_),
       anchor_utc_s_(start_utc_s),
       passed_over_utc_s_(-std::numeric_limits<double>::infinity()) {}
 
 double PlaybackClock::nowLocked(SteadyClock::time_point t) const {
-  if (!started_) return floor_utc_s_;
-  return std::max(floor_utc_s_, anchor_utc_s_ + std::chrono::duration<double>(t - anchor_).count());
+  if (!fixed_) return floor_utc_s_;
+  const double dt_s = std::chrono::duration<double>(t - anchor_).count();
+  const double slewed_s = std::clamp(dt_s, 0.0, slew_s_);
+  return std::max(floor_utc_s_, anchor_utc_s_ + rate_ * slewed_s + (dt_s - slewed_s));
 }
+
+bool PlaybackClock::runningLocked(SteadyClock::time_point t) const { return fixed_ && t >= run_at_; }
 
 double PlaybackClock::nowUtc() const {
   std::lock_guard lock(mutex_);
@@ -33,13 +37,13 @@ double PlaybackClock::nowUtc() const {
 
 bool PlaybackClock::started() const {
   std::lock_guard lock(mutex_);
-  return started_;
+  return runningLocked(SteadyClock::now());
 }
 
 std::optional<SteadyClock::time_point> PlaybackClock::startedAt() const {
   std::lock_guard lock(mutex_);
-  if (!started_) return std::nullopt;
-  return started_at_;
+  if (!runningLocked(SteadyClock::now())) return std::nullopt;
+  return run_at_;
 }
 
 double PlaybackClock::passedOverUntilUtc() const {
@@ -55,19 +59,33 @@ PlaybackClock::Followed PlaybackClock::follow(double fix_utc_s) {
     return Followed::outside;
   }
   const double now_utc_s = nowLocked(t);
-  if (!started_) {
-    started_ = true;
-    started_at_ = t;
+  const bool first = !fixed_;
+  auto runFrom = [&](double utc_s) {
     anchor_ = t;
-    anchor_utc_s_ = fix_utc_s;
-    passed_over_utc_s_ = nowLocked(t);  // the fix's time, or the first frame's if the fix is before it
-    return Followed::started;
+    anchor_utc_s_ = utc_s;
+    rate_ = 1.0;
+    slew_s_ = 0.0;
+  };
+  if (first || (now_utc_s <= floor_utc_s_ && fix_utc_s <= floor_utc_s_)) {
+    // Not yet at the first frame: hold there until the GPS reaches it.
+    fixed_ = true;
+    runFrom(fix_utc_s);
+    run_at_ = t + std::chrono::duration_cast<SteadyClock::duration>(
+                      std::chrono::duration<double>(std::max(0.0, floor_utc_s_ - fix_utc_s)));
+    if (first) passed_over_utc_s_ = std::max(floor_utc_s_, fix_utc_s);  // no frame before the first fix
+    return first ? Followed::started : Followed::slowed;
   }
-  if (fix_utc_s <= now_utc_s) return Followed::kept;
+  const double ahead_s = fix_utc_s - now_utc_s;
+  if (ahead_s > 0.0) {
+    runFrom(fix_utc_s);
+    if (ahead_s > kPassOver_s) passed_over_utc_s_ = fix_utc_s;
+    return Followed::stepped;
+  }
   anchor_ = t;
-  anchor_utc_s_ = fix_utc_s;
-  if (fix_utc_s - now_utc_s > kPassOver_s) passed_over_utc_s_ = fix_utc_s;
-  return Followed::stepped;
+  anchor_utc_s_ = now_utc_s;
+  rate_ = std::max(kMinRate, 1.0 + ahead_s / kSlewTau_s);
+  slew_s_ = kSlew_s;
+  return Followed::slowed;
 }
 
 bool PlaybackClock::sleepUntil(double utc_s, const std::stop_token& stop) const {
@@ -77,8 +95,9 @@ bool PlaybackClock::sleepUntil(double utc_s, const std::stop_token& stop) const 
     double left_s = 0.02;
     {
       std::lock_guard lock(mutex_);
-      if (started_) {
-        left_s = utc_s - nowLocked(SteadyClock::now());
+      const auto now = SteadyClock::now();
+      if (runningLocked(now)) {
+        left_s = utc_s - nowLocked(now);
         if (left_s <= 0.0) return true;
       }
     }

@@ -21,20 +21,22 @@ namespace monoalt::capture {
 ///
 /// A clock led by the GPS (`--from-bundle` with gpsfake) holds at its start time until the first
 /// fix arrives, then runs from that fix's time (or from its start time once the GPS reaches it),
-/// whichever order the GPS and the daemon started in; a later fix ahead of it steps it forward,
-/// one behind it never takes it back. Without fixes it runs on at the steady rate, so a GPS that
-/// stops leaves the frames playing and the failsafe acting on their time.
+/// whichever order the GPS and the daemon started in, and follows the fixes: one ahead steps it
+/// forward; one behind slows it (at most to kMinRate, for kSlew_s after that fix) until the GPS
+/// catches up, since gpsfake plays slower than real time (about 0.9x here) and the frames must
+/// not run away from the fixes. It never goes back, and without fixes it runs on at the steady
+/// rate, so a GPS that stops leaves the frames playing and the failsafe acting on their time.
 class PlaybackClock {
 public:
   enum class Start {
-    now,          ///< runs from construction
+    now,          ///< runs from construction at the steady rate
     at_first_fix  ///< holds until follow() first sees a fix within the recording
   };
   /// What follow() did with a fix.
   enum class Followed {
-    kept,     ///< the clock was at or ahead of it
-    started,  ///< the first fix: the clock runs from now on
+    started,  ///< the first fix: the clock runs from its time (or holds until the GPS reaches the start)
     stepped,  ///< the fix was ahead: the clock moved forward to it
+    slowed,   ///< the fix was behind (or the clock still holds at its start): the clock waits for the GPS
     outside,  ///< the fix is not within the recording's time (see the constructor): ignored
     fixed     ///< a clock of Start::now follows nothing
   };
@@ -43,6 +45,11 @@ public:
   static constexpr double kMaxLead_s = 60.0;
   /// A step forward longer than this passes over the frames it jumps (the frames of a GPS gap).
   static constexpr double kPassOver_s = 0.2;
+  /// Behind the GPS by e seconds, the clock runs at 1 - e / kSlewTau_s, never below kMinRate
+  /// (failsafe timeouts stretch by 1 / kMinRate at most), for kSlew_s after the fix.
+  static constexpr double kSlewTau_s = 0.25;
+  static constexpr double kMinRate = 0.85;
+  static constexpr double kSlew_s = 1.0;
 
   /// `start_utc_s` is the recorded time that plays at the moment of construction (Start::now) or
   /// that the clock holds until the first fix (Start::at_first_fix); `end_utc_s` the recording's
@@ -50,6 +57,7 @@ public:
   explicit PlaybackClock(double start_utc_s, Start start = Start::now,
                          double end_utc_s = std::numeric_limits<double>::infinity());
   [[nodiscard]] double nowUtc() const;
+  /// Running: a fix has come and the clock has left its start time (or it is a Start::now clock).
   [[nodiscard]] bool started() const;
   /// When the clock started running (steady time), nullopt before.
   [[nodiscard]] std::optional<std::chrono::steady_clock::time_point> startedAt() const;
@@ -62,14 +70,17 @@ public:
 
 private:
   [[nodiscard]] double nowLocked(std::chrono::steady_clock::time_point t) const;
+  [[nodiscard]] bool runningLocked(std::chrono::steady_clock::time_point t) const;
 
   mutable std::mutex mutex_;
   double floor_utc_s_, end_utc_s_;
-  bool follows_;  ///< Start::at_first_fix
-  bool started_;
-  std::chrono::steady_clock::time_point started_at_;
+  bool follows_;                                  ///< Start::at_first_fix
+  bool fixed_ = false;                            ///< a fix has come (or Start::now)
+  std::chrono::steady_clock::time_point run_at_;  ///< when it leaves floor_utc_s_
   std::chrono::steady_clock::time_point anchor_;  ///< when anchor_utc_s_ played
   double anchor_utc_s_;
+  double rate_ = 1.0;   ///< for slew_s_ after anchor_, then 1
+  double slew_s_ = 0.0;
   double passed_over_utc_s_;
 };
 

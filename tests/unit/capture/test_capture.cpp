@@ -98,12 +98,14 @@ TEST(RealtimeFileSource, StopsPromptlyWhenAskedEvenBeforeALongGap) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
 }
 
-// --from-bundle with gpsfake: the clock waits for the first fix and follows the fixes forward,
-// never back, and runs on by itself when they stop.
-TEST(PlaybackClock, LedByTheGpsItHoldsUntilTheFirstFixThenFollowsItForwardOnly) {
+// --from-bundle with gpsfake: the clock waits for the first fix, steps forward to a fix ahead,
+// slows for one behind (never back), and runs on by itself when they stop.
+TEST(PlaybackClock, LedByTheGpsItHoldsUntilTheFirstFixThenFollowsTheFixes) {
   using Followed = PlaybackClock::Followed;
+  using SteadyClock = std::chrono::steady_clock;
   constexpr double kStart = 1000.0, kEnd = 1100.0;
-  auto elapsedNear = [](double utc_s, double expected_s) { return std::abs(utc_s - expected_s) < 0.015; };
+  constexpr double kTol_s = 0.002;  // the clock is read a few microseconds after the elapsed time
+  auto since = [](SteadyClock::time_point t0) { return std::chrono::duration<double>(SteadyClock::now() - t0).count(); };
   {
     SCOPED_TRACE("the GPS starts after the frames' first time");
     PlaybackClock c(kStart, PlaybackClock::Start::at_first_fix, kEnd);
@@ -111,31 +113,56 @@ TEST(PlaybackClock, LedByTheGpsItHoldsUntilTheFirstFixThenFollowsItForwardOnly) 
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     EXPECT_EQ(c.nowUtc(), kStart);  // held
     EXPECT_FALSE(c.startedAt().has_value());
+    auto t0 = SteadyClock::now();
     EXPECT_EQ(c.follow(kStart + 5.0), Followed::started);
-    EXPECT_TRUE(c.startedAt().has_value());
+    EXPECT_TRUE(c.started());
     EXPECT_EQ(c.passedOverUntilUtc(), kStart + 5.0);  // the frames before the first fix never play
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    EXPECT_PRED2(elapsedNear, c.nowUtc(), kStart + 5.1);
-    EXPECT_EQ(c.follow(kStart + 4.0), Followed::kept);  // behind: never back
-    EXPECT_PRED2(elapsedNear, c.nowUtc(), kStart + 5.1);
-    EXPECT_EQ(c.follow(kStart + 5.2), Followed::stepped);  // a little ahead: followed, nothing passed over
+    EXPECT_NEAR(c.nowUtc(), kStart + 5.0 + since(t0), kTol_s);
+    // A fix a little ahead: followed, nothing passed over.
+    const double ahead = c.nowUtc() + 0.1;
+    t0 = SteadyClock::now();
+    EXPECT_EQ(c.follow(ahead), Followed::stepped);
+    EXPECT_NEAR(c.nowUtc(), ahead + since(t0), kTol_s);
     EXPECT_EQ(c.passedOverUntilUtc(), kStart + 5.0);
-    EXPECT_EQ(c.follow(kStart + 8.0), Followed::stepped);  // far ahead (the GPS back after a gap)
+    // A fix half a second behind: the clock slows to kMinRate for kSlew_s, then runs at 1 again.
+    const double behind = c.nowUtc();
+    t0 = SteadyClock::now();
+    EXPECT_EQ(c.follow(behind - 0.5), Followed::slowed);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    double dt = since(t0);
+    EXPECT_NEAR(c.nowUtc(), behind + PlaybackClock::kMinRate * dt, kTol_s);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    dt = since(t0);
+    EXPECT_NEAR(c.nowUtc(), behind + PlaybackClock::kMinRate * PlaybackClock::kSlew_s + (dt - PlaybackClock::kSlew_s),
+                kTol_s);
+    // Far ahead (the GPS back after a gap): the frames between are passed over.
+    EXPECT_EQ(c.follow(kStart + 8.0), Followed::stepped);
     EXPECT_EQ(c.passedOverUntilUtc(), kStart + 8.0);
     EXPECT_EQ(c.follow(kEnd + 1.0), Followed::outside);
     EXPECT_EQ(c.follow(kStart - PlaybackClock::kMaxLead_s - 1.0), Followed::outside);
     // No more fixes: it runs on at the steady rate.
+    t0 = SteadyClock::now();
+    const double last = c.nowUtc();
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    EXPECT_PRED2(elapsedNear, c.nowUtc(), kStart + 8.2);
+    EXPECT_NEAR(c.nowUtc(), last + since(t0), kTol_s);
   }
   {
     SCOPED_TRACE("the GPS's log begins before the frames");
     PlaybackClock c(kStart, PlaybackClock::Start::at_first_fix, kEnd);
+    const auto t0 = SteadyClock::now();
     EXPECT_EQ(c.follow(kStart - 0.2), Followed::started);
-    EXPECT_EQ(c.nowUtc(), kStart);  // holds at the first frame until the GPS reaches it
+    EXPECT_FALSE(c.started());  // holds at the first frame until the GPS reaches it
+    EXPECT_EQ(c.nowUtc(), kStart);
     EXPECT_EQ(c.passedOverUntilUtc(), kStart);
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    EXPECT_PRED2(elapsedNear, c.nowUtc(), kStart + 0.1);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_EQ(c.follow(kStart - 0.1), Followed::slowed);  // still before it: still held
+    EXPECT_EQ(c.nowUtc(), kStart);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    EXPECT_TRUE(c.started());
+    ASSERT_TRUE(c.startedAt().has_value());
+    EXPECT_NEAR(std::chrono::duration<double>(*c.startedAt() - t0).count(), 0.2, 0.01);
+    EXPECT_NEAR(c.nowUtc(), kStart + since(*c.startedAt()), kTol_s);
   }
   {
     SCOPED_TRACE("a fixed clock");
