@@ -259,6 +259,16 @@ void VideoFileWriter::write(const cv::Mat& image) {
   m.encode(m.picture);
 }
 
+void VideoFileWriter::flush() {
+  Impl& m = *impl_;
+  if (m.finished || !m.header_written) return;
+  int r = av_write_frame(m.format, nullptr);  // Matroska: ends the cluster, writing it out
+  if (r < 0) m.fail("cannot write", r);
+  avio_flush(m.format->pb);
+  r = m.format->pb->error;
+  if (r < 0) m.fail("cannot write", r);
+}
+
 void VideoFileWriter::finish() {
   Impl& m = *impl_;
   if (m.finished || !m.header_written) return;

@@ -564,7 +564,19 @@ struct Daemon::Impl final : session::SessionListener {
       if (dac_config.hasModeInput()) pollModeLine(mode_line, out.utc_s);
       checkStall(down, out.utc_s);
       checkStall(forward, out.utc_s);
+      checkRecording(out.utc_s);
     }
+  }
+
+  /// A recording that could not write (a full disk) has stopped, whole up to there: its alarm,
+  /// once; the control goes on.
+  bool recording_alarm = false;  ///< the control thread's
+  void checkRecording(double utc_s) {
+    if (!recorder || recording_alarm) return;
+    const std::string err = recorder->error();
+    if (err.empty()) return;
+    recording_alarm = true;
+    alarms.raise("recording", err + "; recording stopped (what was written replays), control goes on", utc_s);
   }
 
   std::string handleCtl(ControlCommand request) {
@@ -602,7 +614,7 @@ struct Daemon::Impl final : session::SessionListener {
     s.down = down.status();
     s.forward = forward.status();
     if (recorder) {
-      s.recording = recorder->dir();
+      s.recording = recorder->dir() + (recorder->error().empty() ? "" : " (stopped: write error)");
       s.down.record_drops = recorder->dropped("down");
       s.forward.record_drops = recorder->dropped("forward");
     }

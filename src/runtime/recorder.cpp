@@ -1,6 +1,8 @@
 // Session recording: one writer thread per camera, frames CSV flushed per row.
 #include "monoalt/runtime/recorder.hpp"
 
+#include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <condition_variable>
 #include <cstring>
@@ -38,13 +40,19 @@ struct StreamWriter {
   std::uint64_t dropped = 0;
   std::string error;
   std::thread worker;
+  std::atomic<bool>* failed = nullptr;  ///< the recording's: set on this stream's write error
 
   void run() {
     try {
       encode();
     } catch (const capture::MediaWriteError& e) {
-      std::lock_guard lock(mutex);
-      error = e.what();
+      {
+        std::lock_guard lock(mutex);
+        error = e.what();
+        dropped += queue.size();  // never written
+        queue.clear();
+      }
+      failed->store(true);
     }
   }
 
@@ -94,8 +102,10 @@ struct StreamWriter {
         std::fputs("frame,utc\n", csv.file);
       }
       video->write(image);
-      std::fprintf(csv.file, "%d,%.6f\n", index++, f.utc_s);
-      std::fflush(csv.file);
+      video->flush();  // the frame is in the file before its row: a killed daemon leaves a bundle that replays
+      if (std::fprintf(csv.file, "%d,%.6f\n", index++, f.utc_s) < 0 || std::fflush(csv.file) != 0) {
+        throw capture::MediaWriteError(dir + "/" + name + ".csv: cannot write: " + std::strerror(errno));
+      }
     }
     if (video) video->finish();  // the Matroska trailer
   }
@@ -112,15 +122,22 @@ struct Recorder::Impl {
   std::unique_ptr<CsvFile> live_altitude, live_skyline;
   bool closed = false;
   std::string error;
+  /// A write failed (a full disk): the recording stops there, whole up to it; the session goes on.
+  std::atomic<bool> failed{false};
 
-  /// Writes one row (mutex held); the first failure is kept, the session goes on.
+  void fail(const std::string& what) {
+    if (error.empty()) error = what;
+    failed = true;
+  }
+
+  /// Writes one row (mutex held); the first failure is kept and stops the recording.
   void writeRow(std::unique_ptr<CsvFile>& file, const char* name, const char* header, const std::string& row) {
-    if (closed) return;
+    if (closed || failed) return;
     try {
       if (!file) file = std::make_unique<CsvFile>(dir + "/live/" + name, header);
       file->writeLine(row);
     } catch (const std::exception& e) {
-      if (error.empty()) error = e.what();
+      fail(e.what());
     }
   }
 };
@@ -179,13 +196,14 @@ void Recorder::pushFrame(const std::string& stream, const core::Frame& frame, bo
       slot->dir = impl_->dir;
       slot->codec = impl_->codec;
       slot->luma_only = luma_only;
+      slot->failed = &impl_->failed;
       slot->worker = std::thread([s = slot.get()] { s->run(); });
     }
     w = slot.get();
   }
   {
     std::lock_guard lock(w->mutex);
-    if (w->queue.size() >= kMaxQueued) {
+    if (impl_->failed || w->queue.size() >= kMaxQueued) {
       ++w->dropped;
       return;
     }
@@ -196,10 +214,11 @@ void Recorder::pushFrame(const std::string& stream, const core::Frame& frame, bo
 
 void Recorder::pushNmea(const std::string& sentence) {
   std::lock_guard lock(impl_->mutex);
-  if (impl_->closed || impl_->nmea == nullptr) return;
-  std::fputs(sentence.c_str(), impl_->nmea);
-  std::fputs("\r\n", impl_->nmea);
-  std::fflush(impl_->nmea);
+  if (impl_->closed || impl_->failed || impl_->nmea == nullptr) return;
+  if (std::fputs(sentence.c_str(), impl_->nmea) < 0 || std::fputs("\r\n", impl_->nmea) < 0 ||
+      std::fflush(impl_->nmea) != 0) {
+    impl_->fail(impl_->dir + "/gps.nmea: cannot write: " + std::strerror(errno));
+  }
 }
 
 void Recorder::pushAltitude(int frame, const altitude::AltitudeSample& sample) {

@@ -879,6 +879,84 @@ TEST(Daemon, AStalledFileSourceRaisesItsCameraAlarmAndTheFailsafeUntilFramesRetu
   EXPECT_EQ(text.find("ALARM forward camera"), std::string::npos) << text;  // the forward video played on
 }
 
+/// `monoalt replay` of a recording made by a daemon that did not stop cleanly: it must exit 0 with
+/// one altitude row per frame of the recording's down.csv (at least `min_frames`); the number of rows.
+std::size_t expectReplaysWhole(const std::string& rec, const std::string& out, std::size_t min_frames) {
+  const CommandResult rep = runMonoalt("replay --quiet --no-plot '" + rec + "' --out '" + out + "'");
+  EXPECT_EQ(rep.exit_code, 0) << rep.output;
+  auto recorded = readCsvColumns(rec + "/down.csv");
+  auto replayed = readCsvColumns(out + "/altitude.csv");
+  EXPECT_GE(recorded["utc"].size(), min_frames);
+  EXPECT_EQ(replayed["utc"].size(), recorded["utc"].size());
+  EXPECT_EQ(replayed["utc"], recorded["utc"]);
+  std::size_t valid = 0;
+  for (const double v : replayed["valid"]) valid += v == 1.0 ? 1 : 0;
+  EXPECT_GE(valid, recorded["utc"].size() * 9 / 10) << "the replayed pairs";
+  return replayed["utc"].size();
+}
+
+// SIGKILL while recording (no chance to close anything): the bundle replays up to the kill, every
+// frame its down.csv lists.
+TEST(Daemon, SigkillDuringRecordLeavesABundleThatReplaysUpToTheKill) {
+  const std::string flight = flightBundle();
+  const std::string dir = scratchDir("daemon_sigkill_record");
+  const std::string socket = dir + "/ctl.sock", rec = dir + "/rec", log = dir + "/run.log";
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket,
+                       "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
+                      log);
+  ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
+  std::this_thread::sleep_for(3s);
+  daemon.signal(SIGKILL);
+  EXPECT_EQ(daemon.wait(10.0), 128 + SIGKILL);
+  const std::size_t frames = expectReplaysWhole(rec, dir + "/replay", 90);
+  // Up to the kill: the frames the daemon had seen, but for those in its writer's queue.
+  const std::string status_frames = readFile(log);
+  std::printf("[ daemon   ] SIGKILL after %zu recorded frames: replayed all of them\n", frames);
+}
+
+// The disk fills up during --record (each file limited to 20 MB with RLIMIT_FSIZE, as a full disk
+// refuses the next write: EFBIG instead of ENOSPC, SIGXFSZ ignored): the recording stops with an
+// alarm, the control goes on in AUTO, and what was recorded replays.
+TEST(Daemon, ADiskFullDuringRecordStopsTheRecordingWithAnAlarmAndControlGoesOn) {
+  const std::string flight = flightBundle();
+  const std::string dir = scratchDir("daemon_disk_full");
+  const std::string socket = dir + "/ctl.sock", rec = dir + "/rec", log = dir + "/run.log", dac = dir + "/dac.csv";
+  constexpr rlim_t kFileLimit = 20 << 20;
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  const rlimit limited{kFileLimit, saved.rlim_max};
+  auto* const saved_xfsz = std::signal(SIGXFSZ, SIG_IGN);
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limited), 0);
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket,
+                       "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log"},
+                      log);
+  setrlimit(RLIMIT_FSIZE, &saved);  // the test's own files: no limit (the child keeps its own)
+  std::signal(SIGXFSZ, saved_xfsz);
+  ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
+  const std::string full = waitStatus(socket, 12.0, [](const std::string& s) { return s.find("  recording: ") != std::string::npos; });
+  ASSERT_NE(full.find("  recording: "), std::string::npos) << full << readFile(log);
+  EXPECT_NE(full.find("File too large"), std::string::npos) << full;
+  EXPECT_NE(full.find("recording stopped"), std::string::npos) << full;
+  std::this_thread::sleep_for(2s);
+  const std::string later = ctl(socket, "status").output;
+  EXPECT_NE(later.find("mode: AUTO"), std::string::npos) << later;  // control goes on
+  EXPECT_LT(statusNumber(later, R"(age ([-0-9.]+) s)"), 0.3) << later;
+  EXPECT_EQ(later.find("pitch_v: 2.500"), std::string::npos) << later;
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+  EXPECT_NE(text.find("ALARM recording: "), std::string::npos) << text;
+  // The D/A rows went on after the recording stopped (the D/A CSV is far below the limit).
+  const std::vector<DacRow> rows = readDac(dac);
+  const double t_full = logUtc(text, "", "ALARM recording:");
+  ASSERT_TRUE(std::isfinite(t_full)) << text;
+  std::size_t auto_after = 0;
+  for (const DacRow& r : rows) auto_after += r.mode == "AUTO" && r.utc_s > t_full + 1.0 ? 1 : 0;
+  EXPECT_GT(auto_after, 50U);
+  const std::size_t frames = expectReplaysWhole(rec, dir + "/replay", 30);
+  std::printf("[ daemon   ] disk full after %zu recorded frames: replayed all of them\n", frames);
+}
+
 TEST(Daemon, AnUnreadableNmeaLogIsAOneLineErrorAtStart) {
   const std::string dir = scratchDir("daemon_bad_nmea_log");
   const CommandResult r = runMonoalt("run --headless --socket '" + dir + "/ctl.sock' --set dac.kind=csv --set dac.csv_path='" +

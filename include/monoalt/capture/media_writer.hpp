@@ -45,6 +45,10 @@ public:
 
   /// Encodes one frame (its size and type as opened). Throws MediaWriteError naming the file.
   void write(const cv::Mat& image);
+  /// Hands what the muxer holds (its open Matroska cluster) to the file, so that every frame
+  /// written so far survives a kill of the process: a recording flushes after each frame, before
+  /// its frames CSV row. Throws MediaWriteError naming the file.
+  void flush();
   /// Flushes the encoder and writes the trailer; later calls do nothing. Throws MediaWriteError.
   void finish();
   [[nodiscard]] const std::string& path() const;
