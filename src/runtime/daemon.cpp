@@ -162,7 +162,9 @@ std::string formatStatus(const DaemonStatus& s) {
   o << "roll_deg: " << fmt3(s.roll_deg) << "\n";
   o << "pitch_v: " << fmt3(s.pitch_v) << (s.pitch_failsafe ? " (failsafe)" : "") << "\n";
   o << "roll_v: " << fmt3(s.roll_v) << (s.roll_failsafe ? " (failsafe)" : "") << "\n";
-  o << "dac: " << (s.dac_ok ? "ok " : "FAILED ") << s.dac << "\n";
+  o << "dac: " << (s.dac_ok ? "ok " : "FAILED ") << s.dac;
+  if (s.dac_write_failures > 0) o << " (" << s.dac_write_failures << " failed writes, the last: " << s.dac_last_failure << ")";
+  o << "\n";
   o << "gps: " << s.gps_state << ", speed " << fmt3(s.gps_speed_mps) << " m/s, " << s.gps_fixes << " fixes\n";
   stream(s.down);
   stream(s.forward);
@@ -201,6 +203,8 @@ struct Daemon::Impl final : session::SessionListener {
   std::string fatal;
   bool dac_ok = false;
   std::string dac_text;
+  std::size_t dac_write_failures = 0;
+  std::string dac_last_failure;
   ViewState view;
   std::unique_ptr<dac::AnalogSink> sink;
 
@@ -507,6 +511,11 @@ struct Daemon::Impl final : session::SessionListener {
     } catch (const dac::DacError& e) {
       alarms.raise("dac", std::string(e.what()) + "; MANUAL, reopening", out.utc_s);
       setDac(false, e.what());
+      {
+        std::lock_guard lock(mutex);
+        ++dac_write_failures;
+        dac_last_failure = e.what();
+      }
       requestMode(control::Mode::manual, "D/A failure");
       sink.reset();
     }
@@ -609,6 +618,8 @@ struct Daemon::Impl final : session::SessionListener {
       }
       s.dac_ok = dac_ok;
       s.dac = dac_text;
+      s.dac_write_failures = dac_write_failures;
+      s.dac_last_failure = dac_last_failure;
     }
     s.target_altitude_m = settings().control.pitch.target_altitude_m;
     s.down = down.status();

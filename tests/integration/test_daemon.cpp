@@ -879,6 +879,21 @@ TEST(Daemon, AStalledFileSourceRaisesItsCameraAlarmAndTheFailsafeUntilFramesRetu
   EXPECT_EQ(text.find("ALARM forward camera"), std::string::npos) << text;  // the forward video played on
 }
 
+/// Starts `argv` with RLIMIT_FSIZE at `limit` bytes and SIGXFSZ ignored (a write past the limit
+/// fails with EFBIG, as one on a full disk fails with ENOSPC); the test process keeps its own.
+std::unique_ptr<ChildProcess> startWithFileSizeLimit(const std::vector<std::string>& argv, const std::string& log,
+                                                     rlim_t limit) {
+  rlimit saved{};
+  EXPECT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  const rlimit limited{limit, saved.rlim_max};
+  auto* const saved_xfsz = std::signal(SIGXFSZ, SIG_IGN);
+  EXPECT_EQ(setrlimit(RLIMIT_FSIZE, &limited), 0);
+  auto child = std::make_unique<ChildProcess>(argv, log);
+  setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, saved_xfsz);
+  return child;
+}
+
 /// `monoalt replay` of a recording made by a daemon that did not stop cleanly: it must exit 0 with
 /// one altitude row per frame of the recording's down.csv (at least `min_frames`); the number of rows.
 std::size_t expectReplaysWhole(const std::string& rec, const std::string& out, std::size_t min_frames) {
@@ -921,17 +936,11 @@ TEST(Daemon, ADiskFullDuringRecordStopsTheRecordingWithAnAlarmAndControlGoesOn) 
   const std::string flight = flightBundle();
   const std::string dir = scratchDir("daemon_disk_full");
   const std::string socket = dir + "/ctl.sock", rec = dir + "/rec", log = dir + "/run.log", dac = dir + "/dac.csv";
-  constexpr rlim_t kFileLimit = 20 << 20;
-  rlimit saved{};
-  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
-  const rlimit limited{kFileLimit, saved.rlim_max};
-  auto* const saved_xfsz = std::signal(SIGXFSZ, SIG_IGN);
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limited), 0);
-  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket,
-                       "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log"},
-                      log);
-  setrlimit(RLIMIT_FSIZE, &saved);  // the test's own files: no limit (the child keeps its own)
-  std::signal(SIGXFSZ, saved_xfsz);
+  auto daemon_process = startWithFileSizeLimit({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record",
+                                                rec, "--socket", socket, "--set", "dac.kind=csv", "--set",
+                                                "dac.csv_path=" + dac, "--set", "gps.source=nmea_log"},
+                                               log, 20 << 20);
+  ChildProcess& daemon = *daemon_process;
   ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
   const std::string full = waitStatus(socket, 12.0, [](const std::string& s) { return s.find("  recording: ") != std::string::npos; });
   ASSERT_NE(full.find("  recording: "), std::string::npos) << full << readFile(log);
@@ -955,6 +964,44 @@ TEST(Daemon, ADiskFullDuringRecordStopsTheRecordingWithAnAlarmAndControlGoesOn) 
   EXPECT_GT(auto_after, 50U);
   const std::size_t frames = expectReplaysWhole(rec, dir + "/replay", 30);
   std::printf("[ daemon   ] disk full after %zu recorded frames: replayed all of them\n", frames);
+}
+
+// D/A writes that fail in AUTO (the CSV D/A's file at its size limit, 8 kB, about 4 s of rows):
+// the D/A alarm, MANUAL at once, the D/A reopened (the CSV starts again, empty); AUTO is not
+// resumed by the reopen, and MANUAL is answered all along.
+TEST(Daemon, DacWritesThatFailInAutoForceManualAndTheDacIsReopened) {
+  const std::string flight = flightBundle();
+  const std::string dir = scratchDir("daemon_dac_write_fails");
+  const std::string socket = dir + "/ctl.sock", log = dir + "/run.log", dac = dir + "/dac.csv";
+  auto daemon = startWithFileSizeLimit({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket,
+                                        "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set",
+                                        "gps.source=nmea_log"},
+                                       log, 8 << 10);
+  ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
+  // The reopen follows at once (the CSV opens again): the status keeps the count and the error.
+  const std::string failed =
+      waitStatus(socket, 8.0, [](const std::string& s) { return s.find(" failed writes, the last: ") != std::string::npos; });
+  ASSERT_NE(failed.find(" failed writes, the last: " + dac + ": D/A CSV write failed: File too large"), std::string::npos)
+      << failed << readFile(log);
+  EXPECT_NE(failed.find("dac: ok"), std::string::npos) << failed;       // reopened
+  EXPECT_NE(failed.find("mode: MANUAL"), std::string::npos) << failed;  // and not resumed
+  EXPECT_NE(failed.find("pitch_v: 2.500"), std::string::npos) << failed;
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(ctl(socket, "manual").output, "OK MANUAL\n");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  std::this_thread::sleep_for(500ms);
+  EXPECT_NE(ctl(socket, "status").output.find("mode: MANUAL"), std::string::npos);
+  daemon->signal(SIGTERM);
+  ASSERT_EQ(daemon->wait(20.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+  EXPECT_NE(text.find("ALARM dac: " + dac + ": "), std::string::npos) << text;
+  EXPECT_NE(text.find("mode MANUAL (D/A failure)"), std::string::npos) << text;
+  EXPECT_LT(text.find("mode AUTO"), text.find("ALARM dac: ")) << text;
+  EXPECT_NE(text.find("alarm cleared dac"), std::string::npos) << text;
+  // The reopened D/A's rows: MANUAL, neutral, within range; the last the exit's neutral.
+  const std::vector<DacRow> rows = readDac(dac);
+  ASSERT_FALSE(rows.empty());
+  EXPECT_GT(expectNeutralManualBetween(rows, -INFINITY, INFINITY), 10U);
 }
 
 TEST(Daemon, AnUnreadableNmeaLogIsAOneLineErrorAtStart) {

@@ -47,6 +47,8 @@ struct DaemonStatus {
   bool pitch_failsafe = false, roll_failsafe = false;
   std::string dac;                 ///< describe() or the open error
   bool dac_ok = false;
+  std::size_t dac_write_failures = 0;  ///< writes that failed (each: MANUAL, the D/A reopened)
+  std::string dac_last_failure;        ///< the last one's error
   std::string gps_state;           ///< "fix", "no fix", "silent", "lost", "connecting"
   double gps_speed_mps = 0.0;
   std::size_t gps_fixes = 0;
