@@ -11,7 +11,8 @@ std::unique_ptr<FrameSource> openFrameSource(const CaptureConfig& config, std::s
   switch (config.kind) {
     case SourceKind::file:
       if (!clock) throw CaptureError("file:" + config.video + ": a file source needs a playback clock");
-      return std::make_unique<RealtimeFileSource>(config.video, config.frames_csv, std::move(clock), std::move(stop));
+      return std::make_unique<RealtimeFileSource>(config.video, config.frames_csv, std::move(clock), std::move(stop),
+                                                  config.play_from_utc_s);
     case SourceKind::v4l2: {
       V4l2Params p;
       p.device = config.device;

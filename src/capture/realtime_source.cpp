@@ -107,8 +107,9 @@ bool PlaybackClock::sleepUntil(double utc_s, const std::stop_token& stop) const 
 }
 
 RealtimeFileSource::RealtimeFileSource(const std::string& video_path, const std::string& frames_csv_path,
-                                       std::shared_ptr<const PlaybackClock> clock, std::stop_token stop)
-    : clock_(std::move(clock)), stop_(std::move(stop)) {
+                                       std::shared_ptr<const PlaybackClock> clock, std::stop_token stop,
+                                       double play_from_utc_s)
+    : clock_(std::move(clock)), stop_(std::move(stop)), play_from_utc_s_(play_from_utc_s) {
   auto file = std::make_unique<VideoFileSource>(video_path, frames_csv_path);
   description_ = "file:" + video_path + " (real time)";
   // Decoding ahead keeps the codec's time out of the frame's arrival time.
@@ -123,7 +124,7 @@ bool RealtimeFileSource::next(core::Frame& frame) {
     if (!inner_->next(frame)) return false;
     if (!clock_->sleepUntil(frame.utc_s, stop_)) return false;
     // Checked once the clock runs: a GPS-led start or step decides what was passed over.
-    if (frame.utc_s >= clock_->passedOverUntilUtc()) return true;
+    if (frame.utc_s >= std::max(play_from_utc_s_, clock_->passedOverUntilUtc())) return true;
     ++passed_over_;
   }
 }

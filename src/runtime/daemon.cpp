@@ -280,8 +280,11 @@ struct Daemon::Impl final : session::SessionListener {
   }
 
   // ---- capture -----------------------------------------------------------------------------
-  std::unique_ptr<capture::FrameSource> openSource(StreamState& st, const std::stop_token& stop) {
-    auto src = capture::openFrameSource(st.config, playback, stop);
+  /// `reopen`: after a fault, a file source starts at the present (a camera coming back).
+  std::unique_ptr<capture::FrameSource> openSource(StreamState& st, const std::stop_token& stop, bool reopen) {
+    capture::CaptureConfig config = st.config;
+    if (reopen) config.play_from_utc_s = now();
+    auto src = capture::openFrameSource(config, playback, stop);
     if (st.config.kind == capture::SourceKind::v4l2) spdlog::info("{}: {}", st.name, src->describe());
     return src;
   }
@@ -319,14 +322,14 @@ struct Daemon::Impl final : session::SessionListener {
 
   void captureLoop(StreamState& st, const std::stop_token& stop) {
     const std::string key = st.name + " camera";
-    // Across reopens: a stream's times only move on (a file source reopened after a fault starts
-    // again from its first frame; those frames were seen, and a bundle must not go back in time).
+    // Across reopens: a stream's times only move on (a file source reopened after a fault starts at
+    // the present, passing over what it missed; a bundle must not go back in time either way).
     double last_utc = -std::numeric_limits<double>::infinity();
     std::size_t stale = 0;
-    while (!stop.stop_requested()) {
+    for (bool reopen = false; !stop.stop_requested(); reopen = true) {
       std::unique_ptr<capture::FrameSource> source;
       try {
-        source = openSource(st, stop);
+        source = openSource(st, stop, reopen);
         {
           std::lock_guard lock(st.mutex);
           st.source = source->describe();

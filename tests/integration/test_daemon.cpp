@@ -1004,6 +1004,60 @@ TEST(Daemon, DacWritesThatFailInAutoForceManualAndTheDacIsReopened) {
   EXPECT_GT(expectNeutralManualBetween(rows, -INFINITY, INFINITY), 10U);
 }
 
+// A file source that fails and vanishes mid-flight, then comes back: its video cut short under the
+// reader (truncated in place: "video ends at frame N"), then gone ("cannot read video file"), then
+// put back. The camera's alarm and DOWN while it is out, the pitch neutral (AUTO stays: a camera
+// comes back by itself); once back, the alarm clears and the source plays from the present, with
+// no burst of the frames it missed (no queue drops).
+TEST(Daemon, AFileSourceThatErrorsAndVanishesComesBackAtThePresent) {
+  const std::string dir = scratchDir("daemon_source_vanishes");
+  const std::string flight = dir + "/flight", socket = dir + "/ctl.sock", log = dir + "/run.log", rec = dir + "/rec";
+  std::filesystem::copy(flightBundle(), flight, std::filesystem::copy_options::recursive);
+  const std::string video = flight + "/down.mkv", keep = dir + "/down.mkv.orig";
+  std::filesystem::copy_file(video, keep);
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket,
+                       "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
+                      log);
+  ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
+  // Cut to its first half under the open reader (about 6 s of the 12), then gone.
+  std::filesystem::resize_file(video, std::filesystem::file_size(keep) / 2);
+  const std::string errored = waitStatus(socket, 10.0, [](const std::string& s) { return s.find("video ends at frame") != std::string::npos; });
+  ASSERT_NE(errored.find("  down camera: " + video + ": video ends at frame"), std::string::npos) << errored << readFile(log);
+  EXPECT_NE(errored.find("down: DOWN"), std::string::npos) << errored;
+  std::filesystem::remove(video);
+  const std::string gone = waitStatus(socket, 3.0, [](const std::string& s) { return s.find("cannot read video file") != std::string::npos; });
+  ASSERT_NE(gone.find("  down camera: " + video + ": cannot read video file; retrying every 1 s"), std::string::npos) << gone;
+  EXPECT_NE(gone.find("mode: AUTO"), std::string::npos) << gone;
+  EXPECT_NE(gone.find("pitch_v: 2.500 (failsafe)"), std::string::npos) << gone;
+  const double t_back = statusNumber(ctl(socket, "status").output, R"(utc: ([0-9.]+))");
+  std::filesystem::copy_file(keep, video);
+  const std::string back = waitStatus(socket, 4.0, [](const std::string& s) {
+    return s.find("down: up") != std::string::npos && s.find("  down camera: ") == std::string::npos &&
+           statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
+  });
+  EXPECT_NE(back.find("down: up"), std::string::npos) << back << readFile(log);
+  EXPECT_EQ(back.find("  down camera: "), std::string::npos) << back;
+  EXPECT_LT(statusNumber(back, R"(age ([-0-9.]+) s)"), 0.3) << back;
+  EXPECT_NE(back.find("mode: AUTO"), std::string::npos) << back;
+  EXPECT_EQ(back.find("pitch_v: 2.500"), std::string::npos) << back;
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+  EXPECT_EQ(text.find("oldest queued frame dropped"), std::string::npos) << text;
+  EXPECT_EQ(text.find("is not after the last one"), std::string::npos) << text;
+  // The recording: the frames before the cut, then a gap, then frames from the present on.
+  auto recorded = readCsvColumns(rec + "/down.csv");
+  const std::vector<double>& utc = recorded["utc"];
+  std::size_t gap = 0;
+  for (std::size_t i = 1; i < utc.size(); ++i) {
+    if (utc[i] - utc[i - 1] > 0.5) gap = i;
+  }
+  ASSERT_GT(gap, 0U) << "no gap in the recording";
+  EXPECT_GE(utc[gap], t_back) << "frames of the outage came after it";
+  EXPECT_LT(utc[gap], t_back + 2.5);
+  expectReplaysWhole(rec, dir + "/replay", 150);
+}
+
 TEST(Daemon, AnUnreadableNmeaLogIsAOneLineErrorAtStart) {
   const std::string dir = scratchDir("daemon_bad_nmea_log");
   const CommandResult r = runMonoalt("run --headless --socket '" + dir + "/ctl.sock' --set dac.kind=csv --set dac.csv_path='" +

@@ -2,6 +2,7 @@
 // in real time), picked here so that callers need neither backend's header.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <stop_token>
 #include <string>
@@ -28,6 +29,10 @@ struct CaptureConfig {
   int height = 480;
   std::string video;                   ///< file: the video
   std::string frames_csv;              ///< file: its frames CSV (header "frame,utc")
+  /// file: frames recorded before this time are passed over, so that a source reopened after a
+  /// fault starts at the present, as a camera that comes back does (not with a burst of the
+  /// frames of its outage).
+  double play_from_utc_s = -std::numeric_limits<double>::infinity();
 };
 
 /// Opens the stream. A file plays on `clock` (the recorded time line its streams share) and ends

@@ -88,9 +88,11 @@ class RealtimeFileSource final : public FrameSource {
 public:
   /// Opens the video and frames CSV (CaptureError as VideoFileSource) and decodes ahead on its
   /// own thread. Each frame is delivered when `clock` reaches its recorded UTC; frames the clock
-  /// passed over (before a GPS-led start, in a step forward) are skipped.
+  /// passed over (before a GPS-led start, in a step forward) and those before `play_from_utc_s`
+  /// are skipped.
   RealtimeFileSource(const std::string& video_path, const std::string& frames_csv_path,
-                     std::shared_ptr<const PlaybackClock> clock, std::stop_token stop);
+                     std::shared_ptr<const PlaybackClock> clock, std::stop_token stop,
+                     double play_from_utc_s = -std::numeric_limits<double>::infinity());
   ~RealtimeFileSource() override;
   /// False at the end of the file or once stopped.
   bool next(core::Frame& frame) override;
@@ -103,6 +105,7 @@ private:
   std::string description_;
   std::shared_ptr<const PlaybackClock> clock_;
   std::stop_token stop_;
+  double play_from_utc_s_;
   std::size_t passed_over_ = 0;
 };
 

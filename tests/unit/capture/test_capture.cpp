@@ -195,6 +195,19 @@ TEST(RealtimeFileSource, OnAGpsLedClockNoFrameComesBeforeTheFirstFixThenItsFrame
   EXPECT_EQ(frame.utc_s, utc[31]);
 }
 
+// A source reopened after a fault starts at the present: the frames before play_from never come.
+TEST(RealtimeFileSource, FramesBeforePlayFromArePassedOver) {
+  const std::string csv = test::dataPath("sample_flight/down.csv");
+  const std::vector<double> utc = readFramesCsv(csv);
+  std::stop_source stop;
+  auto clock = std::make_shared<PlaybackClock>(utc[45]);
+  RealtimeFileSource source(test::dataPath("sample_flight/down.mkv"), csv, clock, stop.get_token(), utc[45] - 1e-4);
+  core::Frame frame;
+  ASSERT_TRUE(source.next(frame));
+  EXPECT_EQ(frame.utc_s, utc[45]);
+  EXPECT_EQ(source.passedOver(), 45U);
+}
+
 TEST(RealtimeFileSource, AMissingVideoNamesTheFile) {
   std::stop_source stop;
   try {
