@@ -2,9 +2,14 @@
 // (live/altitude.csv, live/skyline.csv) in replay's own columns.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <csignal>
 #include <filesystem>
+#include <thread>
 #include <string>
 #include <vector>
+
+#include <sys/resource.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -162,6 +167,45 @@ TEST(Recorder, DefaultCodecIsLosslessFfvhuffAndReplayReadsBackThePixelsTheDaemon
     ASSERT_EQ(forward[k].type(), CV_8UC3);
     EXPECT_EQ(cv::norm(forward[k], bgr[k], cv::NORM_INF), 0.0) << "forward frame " << k;
   }
+}
+
+// A full disk (here each file limited to 3 MB with RLIMIT_FSIZE: EFBIG, SIGXFSZ ignored): the
+// first failed write stops the whole recording, kept as an error, the frames after it counted as
+// not recorded; what was written is whole: every row of down.csv has its frame in down.mkv.
+TEST(Recorder, AWriteErrorStopsTheRecordingWholeUpToIt) {
+  const std::string dir = recordingDir();
+  cv::Mat noise(480, 640, CV_8UC1);  // about 300 kB a frame in FFVHuff
+  cv::RNG rng(3);
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  const rlimit limited{3 << 20, saved.rlim_max};
+  auto* const saved_xfsz = std::signal(SIGXFSZ, SIG_IGN);
+  std::string error;
+  std::uint64_t dropped = 0;
+  constexpr int kFrames = 40;
+  {
+    Recorder rec(dir, "");
+    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limited), 0);
+    for (int k = 0; k < kFrames; ++k) {
+      core::Frame frame;
+      frame.index = k;
+      frame.utc_s = 1780000000.0 + k * 0.0334;
+      rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+      frame.image = noise.clone();
+      rec.pushFrame("down", frame, true);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));  // the writer keeps up: drops are the error's
+    }
+    rec.close();
+    error = rec.error();
+    dropped = rec.dropped("down");
+  }
+  setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, saved_xfsz);
+  EXPECT_NE(error.find(dir + "/down.mkv: cannot write: File too large"), std::string::npos) << error;
+  const std::vector<cv::Mat> down = replayFrames(dir, "down", true);
+  EXPECT_GT(down.size(), 3U);
+  EXPECT_LT(down.size(), 12U);
+  EXPECT_EQ(down.size() + dropped, static_cast<std::size_t>(kFrames) - 1) << "the failed frame is neither";
 }
 
 TEST(Recorder, RefusesALossyCodec) {
