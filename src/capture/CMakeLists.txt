@@ -1,3 +1,3 @@
 monoalt_module(capture SOURCES file_source.cpp prefetch_source.cpp v4l2_source.cpp realtime_source.cpp
   open_frame_source.cpp media_writer.cpp
-  PUBLIC_DEPS monoalt::core Threads::Threads PRIVATE_DEPS opencv_imgproc PkgConfig::LIBAV)
+  PUBLIC_DEPS monoalt::core Threads::Threads PRIVATE_DEPS opencv_imgproc PkgConfig::LIBAV spdlog::spdlog)

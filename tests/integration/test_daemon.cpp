@@ -899,6 +899,8 @@ std::unique_ptr<ChildProcess> startWithFileSizeLimit(const std::vector<std::stri
 std::size_t expectReplaysWhole(const std::string& rec, const std::string& out, std::size_t min_frames) {
   const CommandResult rep = runMonoalt("replay --quiet --no-plot '" + rec + "' --out '" + out + "'");
   EXPECT_EQ(rep.exit_code, 0) << rep.output;
+  // FFmpeg's word on the cut file ("File ended prematurely") in monoalt's format, as every line.
+  for (const std::string& line : splitLines(rep.err)) EXPECT_EQ(line.rfind("monoalt: ", 0), 0U) << line;
   auto recorded = readCsvColumns(rec + "/down.csv");
   auto replayed = readCsvColumns(out + "/altitude.csv");
   EXPECT_GE(recorded["utc"].size(), min_frames);
