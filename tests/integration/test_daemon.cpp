@@ -926,8 +926,6 @@ TEST(Daemon, SigkillDuringRecordLeavesABundleThatReplaysUpToTheKill) {
   daemon.signal(SIGKILL);
   EXPECT_EQ(daemon.wait(10.0), 128 + SIGKILL);
   const std::size_t frames = expectReplaysWhole(rec, dir + "/replay", 90);
-  // Up to the kill: the frames the daemon had seen, but for those in its writer's queue.
-  const std::string status_frames = readFile(log);
   std::printf("[ daemon   ] SIGKILL after %zu recorded frames: replayed all of them\n", frames);
 }
 
