@@ -966,7 +966,7 @@ TEST(Daemon, ADiskFullDuringRecordStopsTheRecordingWithAnAlarmAndControlGoesOn) 
   std::printf("[ daemon   ] disk full after %zu recorded frames: replayed all of them\n", frames);
 }
 
-// D/A writes that fail in AUTO (the CSV D/A's file at its size limit, 8 kB, about 4 s of rows):
+// D/A writes that fail in AUTO (the CSV D/A's file at its size limit, 16 kB, about 9 s of rows):
 // the D/A alarm, MANUAL at once, the D/A reopened (the CSV starts again, empty); AUTO is not
 // resumed by the reopen, and MANUAL is answered all along.
 TEST(Daemon, DacWritesThatFailInAutoForceManualAndTheDacIsReopened) {
@@ -976,11 +976,11 @@ TEST(Daemon, DacWritesThatFailInAutoForceManualAndTheDacIsReopened) {
   auto daemon = startWithFileSizeLimit({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket,
                                         "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set",
                                         "gps.source=nmea_log"},
-                                       log, 8 << 10);
+                                       log, 16 << 10);
   ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
   // The reopen follows at once (the CSV opens again): the status keeps the count and the error.
   const std::string failed =
-      waitStatus(socket, 8.0, [](const std::string& s) { return s.find(" failed writes, the last: ") != std::string::npos; });
+      waitStatus(socket, 12.0, [](const std::string& s) { return s.find(" failed writes, the last: ") != std::string::npos; });
   ASSERT_NE(failed.find(" failed writes, the last: " + dac + ": D/A CSV write failed: File too large"), std::string::npos)
       << failed << readFile(log);
   EXPECT_NE(failed.find("dac: ok"), std::string::npos) << failed;       // reopened
