@@ -23,7 +23,7 @@ namespace monoalt::capture {
 /// fix arrives, then runs from that fix's time (or from its start time once the GPS reaches it),
 /// whichever order the GPS and the daemon started in, and follows the fixes: one ahead steps it
 /// forward; one behind slows it (at most to kMinRate, for kSlew_s after that fix) until the GPS
-/// catches up, since gpsfake plays slower than real time (about 0.9x here) and the frames must
+/// catches up, since gpsfake plays slower than real time (0.9x here, less when starved) and the frames must
 /// not run away from the fixes. It never goes back, and without fixes it runs on at the steady
 /// rate, so a GPS that stops leaves the frames playing and the failsafe acting on their time.
 class PlaybackClock {
@@ -45,10 +45,13 @@ public:
   static constexpr double kMaxLead_s = 60.0;
   /// A step forward longer than this passes over the frames it jumps (the frames of a GPS gap).
   static constexpr double kPassOver_s = 0.2;
-  /// Behind the GPS by e seconds, the clock runs at 1 - e / kSlewTau_s, never below kMinRate
-  /// (failsafe timeouts stretch by 1 / kMinRate at most), for kSlew_s after the fix.
+  /// Behind the GPS by e seconds, the clock runs at 1 - e / kSlewTau_s, never below kMinRate,
+  /// for kSlew_s after the fix. kMinRate is far below gpsfake's rate on a loaded machine (0.85 let
+  /// a starved gpsfake fall 1.5 s behind the frames, then catch up for 30 s, every pair stale);
+  /// while the GPS lags, failsafe timeouts on the session clock stretch by 1 / kMinRate at most,
+  /// and a GPS that stops has the clock at the steady rate again kSlew_s after its last fix.
   static constexpr double kSlewTau_s = 0.25;
-  static constexpr double kMinRate = 0.85;
+  static constexpr double kMinRate = 0.5;
   static constexpr double kSlew_s = 1.0;
 
   /// `start_utc_s` is the recorded time that plays at the moment of construction (Start::now) or
