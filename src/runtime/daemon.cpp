@@ -163,7 +163,8 @@ std::string formatStatus(const DaemonStatus& s) {
   o << "pitch_v: " << fmt3(s.pitch_v) << (s.pitch_failsafe ? " (failsafe)" : "") << "\n";
   o << "roll_v: " << fmt3(s.roll_v) << (s.roll_failsafe ? " (failsafe)" : "") << "\n";
   o << "dac: " << (s.dac_ok ? "ok " : "FAILED ") << s.dac;
-  if (s.dac_write_failures > 0) o << " (" << s.dac_write_failures << " failed writes, the last: " << s.dac_last_failure << ")";
+  if (s.dac_write_failures > 0)
+    o << " (" << s.dac_write_failures << " failed writes, the last: " << s.dac_last_failure << ")";
   o << "\n";
   o << "gps: " << s.gps_state << ", speed " << fmt3(s.gps_speed_mps) << " m/s, " << s.gps_fixes << " fixes\n";
   stream(s.down);
@@ -180,7 +181,7 @@ struct Daemon::Impl final : session::SessionListener {
   DaemonOptions options;
   const Settings& settings() const { return options.settings; }
   std::shared_ptr<capture::PlaybackClock> playback;  // file sources: the session runs on recorded time
-  bool gps_leads_playback = false;                    // ... led by a live GPS (see PlaybackClock)
+  bool gps_leads_playback = false;                   // ... led by a live GPS (see PlaybackClock)
   dac::DacConfig dac_config;
   Alarms alarms;
   StreamState down, forward;
@@ -422,26 +423,30 @@ struct Daemon::Impl final : session::SessionListener {
       const double before = playback->nowUtc();
       switch (playback->follow(f.utc_s)) {
         case capture::PlaybackClock::Followed::started:
-          spdlog::info("playback: started by the GPS's first fix (utc {:.3f}); the frames play from utc {:.3f} against "
-                       "the fix times",
-                       f.utc_s, playback->nowUtc());
+          spdlog::info(
+              "playback: started by the GPS's first fix (utc {:.3f}); the frames play from utc {:.3f} against "
+              "the fix times",
+              f.utc_s, playback->nowUtc());
           break;
         case capture::PlaybackClock::Followed::stepped:
           if (f.utc_s - before > capture::PlaybackClock::kPassOver_s) {
-            spdlog::warn("playback: the GPS is {:.3f} s ahead of the frames: stepped to utc {:.3f}, frames between "
-                         "passed over",
-                         f.utc_s - before, f.utc_s);
+            spdlog::warn(
+                "playback: the GPS is {:.3f} s ahead of the frames: stepped to utc {:.3f}, frames between "
+                "passed over",
+                f.utc_s - before, f.utc_s);
           }
           break;
         case capture::PlaybackClock::Followed::outside:
           if (!warned_outside) {
-            spdlog::warn("playback: the GPS's time (utc {:.3f}) is not within the bundle's frames: the playback does "
-                         "not follow it",
-                         f.utc_s);
+            spdlog::warn(
+                "playback: the GPS's time (utc {:.3f}) is not within the bundle's frames: the playback does "
+                "not follow it",
+                f.utc_s);
           }
           warned_outside = true;
           break;
-        default: break;
+        default:
+          break;
       }
     }
   }

@@ -5,9 +5,9 @@
 #include <cerrno>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
-#include <cstdio>
 #include <deque>
 #include <filesystem>
 #include <fstream>

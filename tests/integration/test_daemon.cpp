@@ -235,7 +235,8 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   ASSERT_FALSE(recorded["utc"].empty());
   const double t_first_fix = logUtc(text, "", "playback: started by the GPS's first fix");
   const auto skipped = static_cast<std::size_t>(
-      std::lower_bound(original["utc"].begin(), original["utc"].end(), recorded["utc"].front()) - original["utc"].begin());
+      std::lower_bound(original["utc"].begin(), original["utc"].end(), recorded["utc"].front()) -
+      original["utc"].begin());
   ASSERT_GT(skipped, 0U) << "the first frames, before the GPS's time, played";
   EXPECT_LT(original["utc"][skipped - 1], t_first_fix);
   EXPECT_LE(recorded["utc"].front() - t_first_fix, 0.034) << "the first frame after the first fix was passed over";
@@ -404,9 +405,23 @@ std::unique_ptr<ChildProcess> startGpsfake(const std::string& nmea, int port, co
 }
 
 std::vector<std::string> gpsfakeDaemon(const std::string& flight, const std::string& dir, int port) {
-  return {monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", dir + "/rec", "--socket",
-          dir + "/ctl.sock", "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set",
-          "gps.host=127.0.0.1", "--set", "gps.port=" + std::to_string(port)};
+  return {monoaltBinary(),
+          "run",
+          "--headless",
+          "--from-bundle",
+          flight,
+          "--record",
+          dir + "/rec",
+          "--socket",
+          dir + "/ctl.sock",
+          "--set",
+          "dac.kind=csv",
+          "--set",
+          "dac.csv_path=" + dir + "/dac.csv",
+          "--set",
+          "gps.host=127.0.0.1",
+          "--set",
+          "gps.port=" + std::to_string(port)};
 }
 
 /// Every D/A sample within 0.004-4.996 V, and neutral MANUAL in each row from `from_utc_s` to
@@ -510,7 +525,8 @@ std::string nmeaFrom(const std::string& nmea, double utc_s) {
   for (const std::string& line : splitLines(nmea)) {
     if (!on && line.rfind("$GPGGA,", 0) == 0) {
       const double hhmmss = std::stod(line.substr(7, line.find(',', 7) - 7));
-      const double t = std::floor(hhmmss / 1e4) * 3600 + std::fmod(std::floor(hhmmss / 1e2), 1e2) * 60 + std::fmod(hhmmss, 1e2);
+      const double t =
+          std::floor(hhmmss / 1e4) * 3600 + std::fmod(std::floor(hhmmss / 1e2), 1e2) * 60 + std::fmod(hhmmss, 1e2);
       on = t >= day_s - 1e-3;
     }
     if (on) out += line + "\r\n";
@@ -554,9 +570,9 @@ TEST(Daemon, GpsdKilledAndRestartedInAutoAlarmsRecoversAndWaitsForTheOperator) {
            statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
   });
   ASSERT_NE(back.find("gps: fix"), std::string::npos) << back << readFile(log);
-  EXPECT_EQ(back.find("  gps: "), std::string::npos) << back;  // the alarm cleared
+  EXPECT_EQ(back.find("  gps: "), std::string::npos) << back;         // the alarm cleared
   EXPECT_LT(statusNumber(back, R"(age ([-0-9.]+) s)"), 0.3) << back;  // valid pairs again
-  EXPECT_NE(back.find("mode: MANUAL"), std::string::npos) << back;  // not resumed
+  EXPECT_NE(back.find("mode: MANUAL"), std::string::npos) << back;    // not resumed
   EXPECT_NE(back.find("pitch_v: 2.500"), std::string::npos) << back;
   const double t_back = statusNumber(back, R"(utc: ([0-9.]+))");
   std::this_thread::sleep_for(500ms);
@@ -678,10 +694,10 @@ TEST(Daemon, WithoutAUsableDisplayItRunsHeadlessWithOneWarning) {
     const std::string socket = dir + "/ctl.sock", log = dir + "/run.log", dac = dir + "/dac.csv";
     std::vector<std::string> argv{"env", "-u", "QT_QPA_PLATFORM"};
     argv.insert(argv.end(), c.env.begin(), c.env.end());
-    for (const std::string& a : {monoaltBinary(), std::string("run"), std::string("--from-bundle"), flight,
-                                 std::string("--socket"), socket, std::string("--set"), std::string("dac.kind=csv"),
-                                 std::string("--set"), "dac.csv_path=" + dac, std::string("--set"),
-                                 std::string("gps.source=nmea_log")}) {
+    for (const std::string& a :
+         {monoaltBinary(), std::string("run"), std::string("--from-bundle"), flight, std::string("--socket"), socket,
+          std::string("--set"), std::string("dac.kind=csv"), std::string("--set"), "dac.csv_path=" + dac,
+          std::string("--set"), std::string("gps.source=nmea_log")}) {
       argv.push_back(a);
     }
     ChildProcess daemon(argv, log);
@@ -738,7 +754,8 @@ TEST(Daemon, RefusesAutoWithoutGpsFix) {
                        "gps.port=" + std::to_string(freeLoopbackPort())},
                       log);
   // No GPS: the playback waits for its first fix, and says so.
-  const std::string status = waitStatus(socket, 10.0, [](const std::string& s) { return s.find("gps: lost") != std::string::npos; });
+  const std::string status =
+      waitStatus(socket, 10.0, [](const std::string& s) { return s.find("gps: lost") != std::string::npos; });
   EXPECT_NE(status.find("gps: lost"), std::string::npos) << status;
   EXPECT_NE(status.find("down: DOWN, 0.000 fps, 0 frames"), std::string::npos) << status;
   EXPECT_NE(status.find("  down camera: playback waits for the first fix from gpsd://127.0.0.1:"), std::string::npos)
@@ -918,9 +935,10 @@ TEST(Daemon, SigkillDuringRecordLeavesABundleThatReplaysUpToTheKill) {
   const std::string flight = flightBundle();
   const std::string dir = scratchDir("daemon_sigkill_record");
   const std::string socket = dir + "/ctl.sock", rec = dir + "/rec", log = dir + "/run.log";
-  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket,
-                       "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
-                      log);
+  ChildProcess daemon(
+      {monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket, "--set",
+       "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
+      log);
   ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
   std::this_thread::sleep_for(3s);
   daemon.signal(SIGKILL);
@@ -936,13 +954,14 @@ TEST(Daemon, ADiskFullDuringRecordStopsTheRecordingWithAnAlarmAndControlGoesOn) 
   const std::string flight = flightBundle();
   const std::string dir = scratchDir("daemon_disk_full");
   const std::string socket = dir + "/ctl.sock", rec = dir + "/rec", log = dir + "/run.log", dac = dir + "/dac.csv";
-  auto daemon_process = startWithFileSizeLimit({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record",
-                                                rec, "--socket", socket, "--set", "dac.kind=csv", "--set",
-                                                "dac.csv_path=" + dac, "--set", "gps.source=nmea_log"},
-                                               log, 20 << 20);
+  auto daemon_process = startWithFileSizeLimit(
+      {monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket, "--set",
+       "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log"},
+      log, 20 << 20);
   ChildProcess& daemon = *daemon_process;
   ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
-  const std::string full = waitStatus(socket, 12.0, [](const std::string& s) { return s.find("  recording: ") != std::string::npos; });
+  const std::string full =
+      waitStatus(socket, 12.0, [](const std::string& s) { return s.find("  recording: ") != std::string::npos; });
   ASSERT_NE(full.find("  recording: "), std::string::npos) << full << readFile(log);
   EXPECT_NE(full.find("File too large"), std::string::npos) << full;
   EXPECT_NE(full.find("recording stopped"), std::string::npos) << full;
@@ -973,15 +992,16 @@ TEST(Daemon, DacWritesThatFailInAutoForceManualAndTheDacIsReopened) {
   const std::string flight = flightBundle();
   const std::string dir = scratchDir("daemon_dac_write_fails");
   const std::string socket = dir + "/ctl.sock", log = dir + "/run.log", dac = dir + "/dac.csv";
-  auto daemon = startWithFileSizeLimit({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket,
-                                        "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set",
-                                        "gps.source=nmea_log"},
-                                       log, 16 << 10);
+  auto daemon =
+      startWithFileSizeLimit({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket,
+                              "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log"},
+                             log, 16 << 10);
   ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
   // The reopen follows at once (the CSV opens again): the status keeps the count and the error.
-  const std::string failed =
-      waitStatus(socket, 12.0, [](const std::string& s) { return s.find(" failed writes, the last: ") != std::string::npos; });
-  ASSERT_NE(failed.find(" failed writes, the last: " + dac + ": D/A CSV write failed: File too large"), std::string::npos)
+  const std::string failed = waitStatus(
+      socket, 12.0, [](const std::string& s) { return s.find(" failed writes, the last: ") != std::string::npos; });
+  ASSERT_NE(failed.find(" failed writes, the last: " + dac + ": D/A CSV write failed: File too large"),
+            std::string::npos)
       << failed << readFile(log);
   EXPECT_NE(failed.find("dac: ok"), std::string::npos) << failed;       // reopened
   EXPECT_NE(failed.find("mode: MANUAL"), std::string::npos) << failed;  // and not resumed
@@ -1015,18 +1035,23 @@ TEST(Daemon, AFileSourceThatErrorsAndVanishesComesBackAtThePresent) {
   std::filesystem::copy(flightBundle(), flight, std::filesystem::copy_options::recursive);
   const std::string video = flight + "/down.mkv", keep = dir + "/down.mkv.orig";
   std::filesystem::copy_file(video, keep);
-  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket,
-                       "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
-                      log);
+  ChildProcess daemon(
+      {monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket, "--set",
+       "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
+      log);
   ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
   // Cut to its first half under the open reader (about 6 s of the 12), then gone.
   std::filesystem::resize_file(video, std::filesystem::file_size(keep) / 2);
-  const std::string errored = waitStatus(socket, 10.0, [](const std::string& s) { return s.find("video ends at frame") != std::string::npos; });
-  ASSERT_NE(errored.find("  down camera: " + video + ": video ends at frame"), std::string::npos) << errored << readFile(log);
+  const std::string errored =
+      waitStatus(socket, 10.0, [](const std::string& s) { return s.find("video ends at frame") != std::string::npos; });
+  ASSERT_NE(errored.find("  down camera: " + video + ": video ends at frame"), std::string::npos)
+      << errored << readFile(log);
   EXPECT_NE(errored.find("down: DOWN"), std::string::npos) << errored;
   std::filesystem::remove(video);
-  const std::string gone = waitStatus(socket, 3.0, [](const std::string& s) { return s.find("cannot read video file") != std::string::npos; });
-  ASSERT_NE(gone.find("  down camera: " + video + ": cannot read video file; retrying every 1 s"), std::string::npos) << gone;
+  const std::string gone = waitStatus(
+      socket, 3.0, [](const std::string& s) { return s.find("cannot read video file") != std::string::npos; });
+  ASSERT_NE(gone.find("  down camera: " + video + ": cannot read video file; retrying every 1 s"), std::string::npos)
+      << gone;
   EXPECT_NE(gone.find("mode: AUTO"), std::string::npos) << gone;
   EXPECT_NE(gone.find("pitch_v: 2.500 (failsafe)"), std::string::npos) << gone;
   const double t_back = statusNumber(ctl(socket, "status").output, R"(utc: ([0-9.]+))");

@@ -105,7 +105,9 @@ TEST(PlaybackClock, LedByTheGpsItHoldsUntilTheFirstFixThenFollowsTheFixes) {
   using SteadyClock = std::chrono::steady_clock;
   constexpr double kStart = 1000.0, kEnd = 1100.0;
   constexpr double kTol_s = 0.002;  // the clock is read a few microseconds after the elapsed time
-  auto since = [](SteadyClock::time_point t0) { return std::chrono::duration<double>(SteadyClock::now() - t0).count(); };
+  auto since = [](SteadyClock::time_point t0) {
+    return std::chrono::duration<double>(SteadyClock::now() - t0).count();
+  };
   {
     SCOPED_TRACE("the GPS starts after the frames' first time");
     PlaybackClock c(kStart, PlaybackClock::Start::at_first_fix, kEnd);

@@ -5,8 +5,8 @@
 #include <chrono>
 #include <csignal>
 #include <filesystem>
-#include <thread>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <sys/resource.h>
