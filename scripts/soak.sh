@@ -226,14 +226,17 @@ def worst(k):
     v = [num(r, k) for r in rows if r[k] not in ("", "nan")]
     return max(v) if v else float("nan")
 last = rows[-1]
+stale = sum(1 for r in rows if r["altitude_age_s"] in ("", "nan") or num(r, "altitude_age_s") > 0.5)
+missed = sum(1 for r in rows if not r["mode"])
 m = re.findall(r"(down|forward): (\d+) frames, (\d+) dropped, latency frame->D/A median ([0-9.]+) ms p99 ([0-9.]+) ms", log)
 final = "; ".join("%s %s frames %s dropped median %s p99 %s ms" % x for x in m)
 alarms = sorted(set(re.findall(r"ALARM ([a-z ]+):", log)))
 print("soak: %d min (%d samples), RSS %.1f -> %.1f MB (max %.1f, %+.1f MB/h over the second half), latency p99 "
-      "worst down %.3f ms forward %.3f ms, drops down %s forward %s, AUTO asked %s times, alarms seen: %s; "
-      "at stop: %s; daemon exit %d" % (minutes, len(rows), rss[0], rss[-1], max(rss), slope, worst("down_latency_p99_ms"),
-      worst("forward_latency_p99_ms"), last["down_drops"], last["forward_drops"], last["auto_requests"],
-      ", ".join(alarms) or "none", final or "none", code))
+      "worst down %.3f ms forward %.3f ms, drops down %s forward %s, AUTO asked %s times, %d samples with no altitude "
+      "for over 0.5 s, %d status requests unanswered, alarms seen: %s; at stop: %s; daemon exit %d"
+      % (minutes, len(rows), rss[0], rss[-1], max(rss), slope, worst("down_latency_p99_ms"),
+         worst("forward_latency_p99_ms"), last["down_drops"], last["forward_drops"], last["auto_requests"], stale,
+         missed, ", ".join(alarms) or "none", final or "none", code))
 EOF
 echo "soak.sh: figures in $csv" >&2
 exit $code
