@@ -101,6 +101,7 @@ struct StreamState {
   bool open = false;                 ///< a source is open and being read
   Clock::time_point last_frame;      ///< the last frame's arrival, or the source's opening
   bool stalled = false;              ///< its stall alarm is raised
+  int next_index = 0;                ///< the capture thread's: frames numbered as the recording numbers them
 
   void arrived(Clock::time_point t) {
     std::lock_guard lock(mutex);
@@ -164,7 +165,10 @@ std::string formatStatus(const DaemonStatus& s) {
   o << "roll_deg: " << fmt3(s.roll_deg) << "\n";
   o << "pitch_v: " << fmt3(s.pitch_v) << (s.pitch_failsafe ? " (failsafe)" : "") << "\n";
   o << "roll_v: " << fmt3(s.roll_v) << (s.roll_failsafe ? " (failsafe)" : "") << "\n";
-  o << "dac: " << (s.dac_ok ? "ok " : "FAILED ") << s.dac << "\n";
+  o << "dac: " << (s.dac_ok ? "ok " : "FAILED ") << s.dac;
+  if (s.dac_write_failures > 0)
+    o << " (" << s.dac_write_failures << " failed writes, the last: " << s.dac_last_failure << ")";
+  o << "\n";
   o << "gps: " << s.gps_state << ", speed " << fmt3(s.gps_speed_mps) << " m/s, " << s.gps_fixes << " fixes\n";
   stream(s.down);
   stream(s.forward);
@@ -181,6 +185,7 @@ struct Daemon::Impl final : session::SessionListener {
   DaemonOptions options;
   const Settings& settings() const { return options.settings; }
   std::shared_ptr<capture::PlaybackClock> playback;  // file sources: the session runs on recorded time
+  bool gps_leads_playback = false;                   // ... led by a live GPS (see PlaybackClock)
   dac::DacConfig dac_config;
   Alarms alarms;
   StreamState down, forward;
@@ -204,6 +209,8 @@ struct Daemon::Impl final : session::SessionListener {
   std::string fatal;
   bool dac_ok = false;
   std::string dac_text;
+  std::size_t dac_write_failures = 0;
+  std::string dac_last_failure;
   ViewState view;
   std::unique_ptr<dac::AnalogSink> sink;
 
@@ -280,8 +287,11 @@ struct Daemon::Impl final : session::SessionListener {
   }
 
   // ---- capture -----------------------------------------------------------------------------
-  std::unique_ptr<capture::FrameSource> openSource(StreamState& st, const std::stop_token& stop) {
-    auto src = capture::openFrameSource(st.config, playback, stop);
+  /// `reopen`: after a fault, a file source starts at the present (a camera coming back).
+  std::unique_ptr<capture::FrameSource> openSource(StreamState& st, const std::stop_token& stop, bool reopen) {
+    capture::CaptureConfig config = st.config;
+    if (reopen) config.play_from_utc_s = now();
+    auto src = capture::openFrameSource(config, playback, stop);
     if (st.config.kind == capture::SourceKind::v4l2) spdlog::info("{}: {}", st.name, src->describe());
     return src;
   }
@@ -301,6 +311,9 @@ struct Daemon::Impl final : session::SessionListener {
         continue;
       }
       last_utc = frame.utc_s;
+      // Numbered as received (and recorded), whatever the source skipped: live/altitude.csv's frame
+      // is the recording's.
+      frame.index = st.next_index++;
       const auto arrival = Clock::now();
       st.arrived(arrival);
       alarms.clear(key, frame.utc_s);
@@ -316,14 +329,14 @@ struct Daemon::Impl final : session::SessionListener {
 
   void captureLoop(StreamState& st, const std::stop_token& stop) {
     const std::string key = st.name + " camera";
-    // Across reopens: a stream's times only move on (a file source reopened after a fault starts
-    // again from its first frame; those frames were seen, and a bundle must not go back in time).
+    // Across reopens: a stream's times only move on (a file source reopened after a fault starts at
+    // the present, passing over what it missed; a bundle must not go back in time either way).
     double last_utc = -std::numeric_limits<double>::infinity();
     std::size_t stale = 0;
-    while (!stop.stop_requested()) {
+    for (bool reopen = false; !stop.stop_requested(); reopen = true) {
       std::unique_ptr<capture::FrameSource> source;
       try {
-        source = openSource(st, stop);
+        source = openSource(st, stop, reopen);
         {
           std::lock_guard lock(st.mutex);
           st.source = source->describe();
@@ -368,10 +381,18 @@ struct Daemon::Impl final : session::SessionListener {
   void checkStall(StreamState& st, double utc_s) {
     const double limit_s = settings().live.stall_alarm_s;
     if (!st.enabled || limit_s <= 0) return;
+    // A playback clock waiting for the GPS's first fix holds every frame back: no stall before it starts.
+    Clock::time_point since{};
+    if (playback) {
+      const auto started_at = playback->startedAt();
+      if (!started_at) return;
+      since = *started_at;
+    }
     std::string source;
     {
       std::lock_guard lock(st.mutex);
-      if (!st.open || st.ended || st.stalled || seconds(Clock::now() - st.last_frame) <= limit_s) return;
+      since = std::max(since, st.last_frame);
+      if (!st.open || st.ended || st.stalled || seconds(Clock::now() - since) <= limit_s) return;
       st.stalled = true;
       st.up = false;
       source = st.source;
@@ -402,11 +423,47 @@ struct Daemon::Impl final : session::SessionListener {
   }
 
   // ---- GPS -----------------------------------------------------------------------------------
+  /// --from-bundle with a live gpsd (gpsfake): the frames play against the fixes' times.
+  void followGps(const std::vector<core::GpsFix>& fixes, bool& warned_outside) {
+    for (const core::GpsFix& f : fixes) {
+      const double before = playback->nowUtc();
+      switch (playback->follow(f.utc_s)) {
+        case capture::PlaybackClock::Followed::started:
+          spdlog::info(
+              "playback: started by the GPS's first fix (utc {:.3f}); the frames play from utc {:.3f} against "
+              "the fix times",
+              f.utc_s, playback->nowUtc());
+          break;
+        case capture::PlaybackClock::Followed::stepped:
+          if (f.utc_s - before > capture::PlaybackClock::kPassOver_s) {
+            spdlog::warn(
+                "playback: the GPS is {:.3f} s ahead of the frames: stepped to utc {:.3f}, frames between "
+                "passed over",
+                f.utc_s - before, f.utc_s);
+          }
+          break;
+        case capture::PlaybackClock::Followed::outside:
+          if (!warned_outside) {
+            spdlog::warn(
+                "playback: the GPS's time (utc {:.3f}) is not within the bundle's frames: the playback does "
+                "not follow it",
+                f.utc_s);
+          }
+          warned_outside = true;
+          break;
+        default:
+          break;
+      }
+    }
+  }
+
   void gpsLoop(const std::stop_token& stop) {
     auto last_fix = Clock::now();
     LiveFixScreen screen(settings().gps_plausibility, [](const std::string& w) { spdlog::warn("{}", w); });
+    bool warned_outside = false;
     while (!stop.stop_requested()) {
       const gpsd::GpsPoll p = gps_source->poll(0.05);
+      if (playback && gps_leads_playback) followGps(p.fixes, warned_outside);
       if (recorder) {
         for (const auto& s : p.nmea) recorder->pushNmea(s);
       }
@@ -426,7 +483,11 @@ struct Daemon::Impl final : session::SessionListener {
           const bool position = p.fixes.back().has_position;
           link = {position, position ? "fix" : "no fix", true};
         }
-        session->onGpsLink(link);
+        if (session->onGpsLink(link)) {
+          spdlog::warn("mode MANUAL (GPS {}): AUTO needs the operator again once the GPS is back", link.state);
+          new_result = true;
+          wake.notify_all();
+        }
       }
       if (!p.error.empty()) alarms.raise("gps", p.error + "; reconnecting", t);
       if (silent) {
@@ -465,6 +526,11 @@ struct Daemon::Impl final : session::SessionListener {
     } catch (const dac::DacError& e) {
       alarms.raise("dac", std::string(e.what()) + "; MANUAL, reopening", out.utc_s);
       setDac(false, e.what());
+      {
+        std::lock_guard lock(mutex);
+        ++dac_write_failures;
+        dac_last_failure = e.what();
+      }
       requestMode(control::Mode::manual, "D/A failure");
       sink.reset();
     }
@@ -522,7 +588,19 @@ struct Daemon::Impl final : session::SessionListener {
       if (dac_config.hasModeInput()) pollModeLine(mode_line, out.utc_s);
       checkStall(down, out.utc_s);
       checkStall(forward, out.utc_s);
+      checkRecording(out.utc_s);
     }
+  }
+
+  /// A recording that could not write (a full disk) has stopped, whole up to there: its alarm,
+  /// once; the control goes on.
+  bool recording_alarm = false;  ///< the control thread's
+  void checkRecording(double utc_s) {
+    if (!recorder || recording_alarm) return;
+    const std::string err = recorder->error();
+    if (err.empty()) return;
+    recording_alarm = true;
+    alarms.raise("recording", err + "; recording stopped (what was written replays), control goes on", utc_s);
   }
 
   std::string handleCtl(ControlCommand request) {
@@ -555,12 +633,14 @@ struct Daemon::Impl final : session::SessionListener {
       }
       s.dac_ok = dac_ok;
       s.dac = dac_text;
+      s.dac_write_failures = dac_write_failures;
+      s.dac_last_failure = dac_last_failure;
     }
     s.target_altitude_m = settings().control.pitch.target_altitude_m;
     s.down = down.status();
     s.forward = forward.status();
     if (recorder) {
-      s.recording = recorder->dir();
+      s.recording = recorder->dir() + (recorder->error().empty() ? "" : " (stopped: write error)");
       s.down.record_drops = recorder->dropped("down");
       s.forward.record_drops = recorder->dropped("forward");
     }
@@ -600,12 +680,18 @@ void Daemon::start() {
   Impl& m = *impl_;
   if (m.started.exchange(true)) return;
   // File sources play on the recorded time line, from the first downward frame on.
+  // With a live gpsd (gpsfake of the bundle's log), the clock follows the GPS: frames wait for the
+  // first fix, whichever started first. An NMEA log plays on this clock: it cannot lead it.
   TimeSpan played_frames;
+  m.gps_leads_playback = m.settings().gps_source == gpsd::GpsSourceKind::gpsd;
   for (StreamState* st : {&m.down, &m.forward}) {
     if (!st->enabled || st->config.kind != capture::SourceKind::file || m.playback) continue;
     try {
       const std::vector<double> frames_utc_s = capture::readFramesCsv(st->config.frames_csv);
-      m.playback = std::make_shared<capture::PlaybackClock>(frames_utc_s.front());
+      m.playback = std::make_shared<capture::PlaybackClock>(
+          frames_utc_s.front(),
+          m.gps_leads_playback ? capture::PlaybackClock::Start::at_first_fix : capture::PlaybackClock::Start::now,
+          frames_utc_s.back());
       played_frames = spanOf(frames_utc_s);
     } catch (const capture::CaptureError& e) {
       throw std::runtime_error(e.what());
@@ -640,6 +726,15 @@ void Daemon::start() {
                                                 [this](ControlCommand r) { return impl_->handleCtl(r); });
   spdlog::info("control socket {}", expandSocketPath(m.settings().live.socket));
   m.openDac();
+  if (m.playback && m.gps_leads_playback) {
+    for (StreamState* st : {&m.down, &m.forward}) {
+      if (!st->enabled || st->config.kind != capture::SourceKind::file) continue;
+      m.alarms.raise(st->name + " camera",
+                     "playback waits for the first fix from " + m.gps_source->describe() +
+                         " (the frames play against the GPS's time)",
+                     m.now());
+    }
+  }
   const std::stop_token stop = m.stopper.get_token();
   auto guarded = [this](const char* name, auto body) {
     return [this, name, body](std::stop_token st) {

@@ -3,7 +3,9 @@
 // picks one from a CaptureConfig.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <thread>
 
@@ -94,6 +96,118 @@ TEST(RealtimeFileSource, StopsPromptlyWhenAskedEvenBeforeALongGap) {
   core::Frame frame;
   EXPECT_FALSE(source.next(frame));
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+}
+
+// --from-bundle with gpsfake: the clock waits for the first fix, steps forward to a fix ahead,
+// slows for one behind (never back), and runs on by itself when they stop.
+TEST(PlaybackClock, LedByTheGpsItHoldsUntilTheFirstFixThenFollowsTheFixes) {
+  using Followed = PlaybackClock::Followed;
+  using SteadyClock = std::chrono::steady_clock;
+  constexpr double kStart = 1000.0, kEnd = 1100.0;
+  constexpr double kTol_s = 0.002;  // the clock is read a few microseconds after the elapsed time
+  auto since = [](SteadyClock::time_point t0) {
+    return std::chrono::duration<double>(SteadyClock::now() - t0).count();
+  };
+  {
+    SCOPED_TRACE("the GPS starts after the frames' first time");
+    PlaybackClock c(kStart, PlaybackClock::Start::at_first_fix, kEnd);
+    EXPECT_FALSE(c.started());
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    EXPECT_EQ(c.nowUtc(), kStart);  // held
+    EXPECT_FALSE(c.startedAt().has_value());
+    auto t0 = SteadyClock::now();
+    EXPECT_EQ(c.follow(kStart + 5.0), Followed::started);
+    EXPECT_TRUE(c.started());
+    EXPECT_EQ(c.passedOverUntilUtc(), kStart + 5.0);  // the frames before the first fix never play
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_NEAR(c.nowUtc(), kStart + 5.0 + since(t0), kTol_s);
+    // A fix a little ahead: followed, nothing passed over.
+    const double ahead = c.nowUtc() + 0.1;
+    t0 = SteadyClock::now();
+    EXPECT_EQ(c.follow(ahead), Followed::stepped);
+    EXPECT_NEAR(c.nowUtc(), ahead + since(t0), kTol_s);
+    EXPECT_EQ(c.passedOverUntilUtc(), kStart + 5.0);
+    // A fix half a second behind: the clock slows to kMinRate for kSlew_s, then runs at 1 again.
+    const double behind = c.nowUtc();
+    t0 = SteadyClock::now();
+    EXPECT_EQ(c.follow(behind - 0.5), Followed::slowed);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    double dt = since(t0);
+    EXPECT_NEAR(c.nowUtc(), behind + PlaybackClock::kMinRate * dt, kTol_s);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    dt = since(t0);
+    EXPECT_NEAR(c.nowUtc(), behind + PlaybackClock::kMinRate * PlaybackClock::kSlew_s + (dt - PlaybackClock::kSlew_s),
+                kTol_s);
+    // Far ahead (the GPS back after a gap): the frames between are passed over.
+    EXPECT_EQ(c.follow(kStart + 8.0), Followed::stepped);
+    EXPECT_EQ(c.passedOverUntilUtc(), kStart + 8.0);
+    EXPECT_EQ(c.follow(kEnd + 1.0), Followed::outside);
+    EXPECT_EQ(c.follow(kStart - PlaybackClock::kMaxLead_s - 1.0), Followed::outside);
+    // No more fixes: it runs on at the steady rate.
+    t0 = SteadyClock::now();
+    const double last = c.nowUtc();
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    EXPECT_NEAR(c.nowUtc(), last + since(t0), kTol_s);
+  }
+  {
+    SCOPED_TRACE("the GPS's log begins before the frames");
+    PlaybackClock c(kStart, PlaybackClock::Start::at_first_fix, kEnd);
+    const auto t0 = SteadyClock::now();
+    EXPECT_EQ(c.follow(kStart - 0.2), Followed::started);
+    EXPECT_FALSE(c.started());  // holds at the first frame until the GPS reaches it
+    EXPECT_EQ(c.nowUtc(), kStart);
+    EXPECT_EQ(c.passedOverUntilUtc(), kStart);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_EQ(c.follow(kStart - 0.1), Followed::slowed);  // still before it: still held
+    EXPECT_EQ(c.nowUtc(), kStart);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    EXPECT_TRUE(c.started());
+    ASSERT_TRUE(c.startedAt().has_value());
+    EXPECT_NEAR(std::chrono::duration<double>(*c.startedAt() - t0).count(), 0.2, 0.01);
+    EXPECT_NEAR(c.nowUtc(), kStart + since(*c.startedAt()), kTol_s);
+  }
+  {
+    SCOPED_TRACE("a fixed clock");
+    PlaybackClock c(kStart);
+    EXPECT_TRUE(c.started());
+    EXPECT_EQ(c.follow(kStart + 10.0), Followed::fixed);
+    EXPECT_LT(c.nowUtc(), kStart + 1.0);
+  }
+}
+
+TEST(RealtimeFileSource, OnAGpsLedClockNoFrameComesBeforeTheFirstFixThenItsFramesOn) {
+  const std::string video = test::dataPath("sample_flight/down.mkv");
+  const std::string csv = test::dataPath("sample_flight/down.csv");
+  const std::vector<double> utc = readFramesCsv(csv);
+  ASSERT_GT(utc.size(), 40U);
+  std::stop_source stop;
+  auto clock = std::make_shared<PlaybackClock>(utc.front(), PlaybackClock::Start::at_first_fix, utc.back());
+  RealtimeFileSource source(video, csv, clock, stop.get_token());
+  std::atomic<bool> got{false};
+  core::Frame frame;
+  std::jthread reader([&] { got = source.next(frame); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_FALSE(got) << "a frame before any GPS fix";
+  clock->follow(utc[30] - 0.001);  // the GPS is a second into the flight
+  reader.join();
+  ASSERT_TRUE(got);
+  EXPECT_EQ(frame.utc_s, utc[30]);
+  EXPECT_EQ(source.passedOver(), 30U);
+  ASSERT_TRUE(source.next(frame));
+  EXPECT_EQ(frame.utc_s, utc[31]);
+}
+
+// A source reopened after a fault starts at the present: the frames before play_from never come.
+TEST(RealtimeFileSource, FramesBeforePlayFromArePassedOver) {
+  const std::string csv = test::dataPath("sample_flight/down.csv");
+  const std::vector<double> utc = readFramesCsv(csv);
+  std::stop_source stop;
+  auto clock = std::make_shared<PlaybackClock>(utc[45]);
+  RealtimeFileSource source(test::dataPath("sample_flight/down.mkv"), csv, clock, stop.get_token(), utc[45] - 1e-4);
+  core::Frame frame;
+  ASSERT_TRUE(source.next(frame));
+  EXPECT_EQ(frame.utc_s, utc[45]);
+  EXPECT_EQ(source.passedOver(), 45U);
 }
 
 TEST(RealtimeFileSource, AMissingVideoNamesTheFile) {
