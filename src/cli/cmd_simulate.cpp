@@ -1,5 +1,6 @@
 // `monoalt simulate`: renders a synthetic flight bundle from an aerial photograph.
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include <spdlog/spdlog.h>
@@ -34,6 +35,12 @@ struct SimulateArgs {
 
 int runSimulate(SimulateArgs& a) {
   // OpenCV's JPEG decoder (its pixels make the flight), loaded only here: see ui/cv_gui.hpp.
+  // A missing file is said here, in monoalt's words, not by OpenCV's own warning on the way.
+  for (const std::string* photo : {&a.texture, &a.horizon}) {
+    if (!photo->empty() && !std::filesystem::is_regular_file(*photo)) {
+      throw std::runtime_error(*photo + ": cannot read image (no such file)");
+    }
+  }
   ui::CvGui& images = ui::cvGui("reading the texture and horizon photographs");
   const cv::Mat texture = images.readColourImage(a.texture);
   if (texture.empty()) throw std::runtime_error(a.texture + ": cannot read texture image");

@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 
 #include <unistd.h>
 
@@ -27,18 +28,46 @@ extern "C" void onFatalSignal(int sig) {
   raise(sig);
 }
 
+/// A thread's own stack for the fatal-signal handler: a stack overflow is a SIGSEGV on a full
+/// stack, where the handler could not run. The handler needs little (one write or one ioctl).
+class SignalStack {
+public:
+  SignalStack() : memory_(std::make_unique<char[]>(kSize)) {
+    stack_t ss{};
+    ss.ss_sp = memory_.get();
+    ss.ss_size = kSize;
+    installed_ = sigaltstack(&ss, nullptr) == 0;
+  }
+  ~SignalStack() {
+    if (!installed_) return;
+    stack_t off{};
+    off.ss_flags = SS_DISABLE;
+    sigaltstack(&off, nullptr);
+  }
+  SignalStack(const SignalStack&) = delete;
+  SignalStack& operator=(const SignalStack&) = delete;
+
+private:
+  static constexpr std::size_t kSize = 64 * 1024;
+  std::unique_ptr<char[]> memory_;
+  bool installed_ = false;
+};
+
 }  // namespace
+
+void useFatalSignalStack() { thread_local const SignalStack stack; }
 
 void armFatalSignalNeutral(AnalogSink& sink) {
   static const bool installed = [] {
     struct sigaction sa {};
     sa.sa_handler = onFatalSignal;
     sigemptyset(&sa.sa_mask);
-    sa.sa_flags = SA_RESETHAND;
+    sa.sa_flags = SA_RESETHAND | SA_ONSTACK;
     for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) sigaction(sig, &sa, nullptr);
     return true;
   }();
   (void)installed;
+  useFatalSignalStack();
   g_armed.store(&sink);
 }
 

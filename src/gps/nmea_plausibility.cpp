@@ -51,6 +51,10 @@ std::optional<Implausibility> implausibility(const core::GpsFix& f, const core::
 }  // namespace
 
 std::optional<Implausibility> PlausibilityScreen::screen(const core::GpsFix& fix) {
+  // A fix not after the references (a receiver or gpsd that started again): they are no bound for
+  // it, it starts the comparison afresh. parseNmea never gets here: it skips such epochs first.
+  if (last_speed_ && !(fix.utc_s > last_speed_->utc_s)) last_speed_.reset();
+  if (last_position_ && !(fix.utc_s > last_position_->utc_s)) last_position_.reset();
   std::optional<Implausibility> bad = implausibility(fix, last_speed_ ? &*last_speed_ : nullptr,
                                                      last_position_ ? &*last_position_ : nullptr, params_);
   if (bad) {

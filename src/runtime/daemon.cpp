@@ -738,6 +738,7 @@ void Daemon::start() {
   const std::stop_token stop = m.stopper.get_token();
   auto guarded = [this](const char* name, auto body) {
     return [this, name, body](std::stop_token st) {
+      dac::useFatalSignalStack();  // a stack overflow here still drives the outputs neutral
       try {
         body(st);
       } catch (const std::exception& e) {

@@ -298,7 +298,7 @@ ImportReport importRecording(const ImportOptions& o) {
   }
   if (!flight["down"]["focal_length_px"]) {
     warn(report, "down.focal_length_px is not in " + (o.config.empty() ? std::string("a config (no --config)") : o.config) +
-                     ": replay takes the default; measure the camera for true altitudes (docs/operator-guide.md)");
+                     ": replay takes the default 800 px; measure the camera for true altitudes (docs/operator_guide.md)");
   }
   written.keep();
   return report;

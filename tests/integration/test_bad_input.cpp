@@ -2,6 +2,7 @@
 // exit, or is skipped and counted; nothing crashes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
@@ -177,10 +178,15 @@ TEST_F(BadInput, BadCommandLineOptionIsABadUsageError) {
   expectOneLineError(replay(b, "--mode sideways"), "sideways", 2);
   expectOneLineError(runMonoalt("simulate --out '" + root_ + "/x' --duration 1"), "--texture", 2);
   expectOneLineError(runMonoalt("frobnicate"), "frobnicate", 2);
+  // A photograph that is not there: monoalt's one line, not OpenCV's warning before it.
+  const CommandResult photo =
+      runMonoalt("simulate --texture '" + root_ + "/no.jpg' --out '" + root_ + "/x' --duration 1");
+  expectOneLineError(photo, "no.jpg: cannot read image", 1);
+  EXPECT_EQ(std::count(photo.err.begin(), photo.err.end(), '\n'), 1) << photo.err;
 }
 
 TEST_F(BadInput, EveryHelpDocumentsTheExitCodes) {
-  for (const char* cmd : {"", "simulate ", "replay ", "run ", "ctl "}) {
+  for (const char* cmd : {"", "simulate ", "replay ", "run ", "ctl ", "import "}) {
     const CommandResult r = runMonoalt(std::string(cmd) + "--help");
     EXPECT_EQ(r.exit_code, 0) << cmd << r.output;
     EXPECT_NE(r.out.find("Exit codes: 0 ok; 1 runtime failure; 2 bad usage or configuration"), std::string::npos)

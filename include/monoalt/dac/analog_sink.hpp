@@ -64,7 +64,12 @@ private:
 /// 2.5 V before the process dies of the signal (the handler runs once, SA_RESETHAND, then the
 /// signal's default action: exit status and core dump as without it). Installs the handlers on
 /// the first call; one sink is armed at a time, until its close().
+/// The handlers run on a stack of their own (sigaltstack), so that a stack overflow reaches them
+/// too: armFatalSignalNeutral gives the calling thread one; every other thread that may overflow
+/// calls useFatalSignalStack() once (the daemon's threads do, as they start).
 void armFatalSignalNeutral(AnalogSink& sink);
+/// Gives the calling thread its fatal-signal stack (64 KiB, freed when the thread ends); again: nothing.
+void useFatalSignalStack();
 
 /// CSV file with header "utc,mode,pitch_v,roll_v", one row per write, flushed at once.
 class CsvAnalogSink final : public AnalogSink {

@@ -5,6 +5,12 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <thread>
+#include <utility>
+
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "monoalt/dac/analog_sink.hpp"
 #include "monoalt/dac/open_analog_sink.hpp"
@@ -169,6 +175,68 @@ TEST(OpenModeInput, OnlyAComediCardWithALineHasOne) {
   } catch (const DacError& e) {
     EXPECT_EQ(std::string(e.what()).rfind("/dev/comedi99: ", 0), 0U) << e.what();
   }
+}
+
+}  // namespace
+}  // namespace monoalt::dac
+
+namespace monoalt::dac {
+namespace {
+
+volatile int g_depth_limit = std::numeric_limits<int>::max();
+
+[[gnu::noinline]] int deepRecursion(int n) {
+  volatile char frame[1024];
+  frame[0] = static_cast<char>(n);
+  if (n > g_depth_limit) return 0;
+  return deepRecursion(n + 1) + frame[0];
+}
+
+/// Runs a child process that arms a CSV sink in AUTO and overflows the stack of a second thread
+/// (which first took its fatal-signal stack when `own_stack`); returns the CSV's last line and how
+/// the child ended.
+std::pair<std::string, int> overflowInAThread(const std::string& csv, bool own_stack) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    rlimit no_core{0, 0};
+    setrlimit(RLIMIT_CORE, &no_core);
+    CsvAnalogSink sink(csv);
+    sink.write(1.0, Mode::automatic, 3.1, 1.9);
+    armFatalSignalNeutral(sink);
+    std::thread worker([own_stack] {
+      if (own_stack) useFatalSignalStack();
+      deepRecursion(0);
+    });
+    worker.join();
+    _exit(0);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  const std::vector<std::string> lines = test::splitLines(test::readFile(csv));
+  std::string last;
+  for (const std::string& l : lines) {
+    if (!l.empty()) last = l;
+  }
+  return {last, WIFSIGNALED(status) ? WTERMSIG(status) : -WEXITSTATUS(status)};
+}
+
+TEST(FatalSignal, AStackOverflowInAnyThreadStillDrivesTheOutputsNeutral) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "the sanitizers handle stack overflows themselves";
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+  GTEST_SKIP() << "the sanitizers handle stack overflows themselves";
+#endif
+#endif
+  const std::string dir = test::scratchDir("dac_stack_overflow");
+  const auto [last, signal] = overflowInAThread(dir + "/with.csv", true);
+  EXPECT_EQ(signal, SIGSEGV);
+  EXPECT_EQ(last, "1.000000,MANUAL,2.500,2.500");
+  // The same overflow on a thread without a stack of its own: the handler cannot run, the AUTO
+  // row stays the last. The daemon gives every thread its stack.
+  const auto [unprotected, signal2] = overflowInAThread(dir + "/without.csv", false);
+  EXPECT_EQ(signal2, SIGSEGV);
+  EXPECT_EQ(unprotected, "1.000000,AUTO,3.100,1.900");
 }
 
 }  // namespace

@@ -84,6 +84,14 @@ TEST(PlausibilityScreen, TheSameRuleAsTheLogReader) {
   ASSERT_TRUE(accel.has_value());
   EXPECT_EQ(accel->kind, gps::Implausible::acceleration);
   EXPECT_FALSE(screen.screen(fixAt(5)).has_value());
+  // gpsd started again on an earlier time: no bound from later fixes (no negative time steps in
+  // the message), the new stream is screened from its own first fix.
+  core::GpsFix restarted = fixAt(1);
+  restarted.lon_deg += 0.001;  // 79 m from the last reference, 0.4 s "before" it
+  EXPECT_FALSE(screen.screen(restarted).has_value());
+  core::GpsFix next = fixAt(2);
+  next.speed_mps = 75.0;
+  ASSERT_TRUE(screen.screen(next).has_value());
 }
 
 }  // namespace
