@@ -9,7 +9,12 @@ down:                          # downward camera and the altitude pipeline (SPEC
   interlaced: true             # use one field of each frame (NTSC); false for progressive cameras
   field: top                   # top (even rows, first in time) | bottom
   focal_length_px: 800.0       # f / W_pixel of the paper's eq. 3, full-frame pixels, (0, 1e5]
-  # principal_point_px: [319.5, 239.5]   # frame pixels; default the image centre
+  # principal_point_px: [319.5, 239.5]   # frame pixels; default camera_matrix's (cx, cy), else the image centre
+  camera_matrix: []            # [fx, 0, cx, 0, fy, cy, 0, 0, 1], frame pixels, from `monoalt calibrate`;
+                               #   [] = focal_length_px and principal_point_px (the lens model only)
+  dist_coeffs: []              # [k1, k2, p1, p2] or [k1, k2, p1, p2, k3] (OpenCV's model), from `monoalt
+                               #   calibrate`: block centres and vectors are undistorted before the direction
+                               #   and disparity use them; [] or all zero = a pinhole lens, nothing corrected
   block_size: 32               # feature block side, grid pixels (field rows vertically), [8, 64]
   feature_rule: adaptive       # adaptive | paper. paper: edge point if |Gx|+|Gy| >= sobel_threshold.
                                # adaptive (default): the threshold is the feature_quantile of the

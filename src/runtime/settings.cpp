@@ -84,6 +84,22 @@ cv::Point2d toPoint(const YAML::Node& n) {
   return {toDouble(n[0], -1e6, 1e6), toDouble(n[1], -1e6, 1e6)};
 }
 
+std::vector<double> toNumbers(const YAML::Node& n, const char* form, std::initializer_list<std::size_t> sizes) {
+  if (!n.IsSequence() || std::find(sizes.begin(), sizes.end(), n.size()) == sizes.end()) throw BadValue{form};
+  std::vector<double> out;
+  for (std::size_t i = 0; i < n.size(); ++i) out.push_back(toDouble(n[i], -1e6, 1e6));
+  return out;
+}
+
+std::vector<double> toCameraMatrix(const YAML::Node& n) {
+  const char* form = "expected [] or [fx, 0, cx, 0, fy, cy, 0, 0, 1]";
+  std::vector<double> k = toNumbers(n, form, {0, 9});
+  if (k.empty()) return k;
+  if (k[1] != 0.0 || k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0) throw BadValue{form};
+  if (!(k[0] > 0.0 && k[4] > 0.0)) throw BadValue{"fx and fy must be positive"};
+  return k;
+}
+
 void addCameraKeys(std::vector<KeySpec>& k, const std::string& prefix, CameraSettings Settings::*cam) {
   k.push_back({prefix + ".width", "int [16, 8192], 640: frame width, pixels",
                [cam](const YAML::Node& n, Settings& s) { (s.*cam).width = toInt(n, 16, 8192); }});
@@ -112,6 +128,17 @@ const std::vector<KeySpec>& registry() {
     std::vector<KeySpec> k;
     addCameraKeys(k, "down", &Settings::down);
     addCameraKeys(k, "forward", &Settings::forward);
+    k.push_back({"down.camera_matrix",
+                 "[fx, 0, cx, 0, fy, cy, 0, 0, 1] or [], []: camera matrix of the lens model, frame pixels "
+                 "(monoalt calibrate); [] = focal_length_px and principal_point_px",
+                 [](const YAML::Node& n, Settings& s) { s.down_lens.camera_matrix = toCameraMatrix(n); }});
+    k.push_back({"down.dist_coeffs",
+                 "[k1, k2, p1, p2(, k3)] or [], []: lens distortion (OpenCV's model); block centres and vectors "
+                 "are undistorted before the direction and disparity use them; [] or zeros = none",
+                 [](const YAML::Node& n, Settings& s) {
+                   s.down_lens.dist_coeffs = toNumbers(n, "expected [], [k1, k2, p1, p2] or [k1, k2, p1, p2, k3]",
+                                                       {0, 4, 5});
+                 }});
     k.push_back({"down.block_size", "int [8, 64], 32: feature block side, grid pixels",
                  [](const YAML::Node& n, Settings& s) { s.motion.features.block_size = toInt(n, 8, 64); }});
     k.push_back({"down.sobel_threshold", "int [1, 2040], 160: edge point if |Gx|+|Gy| >= this",
@@ -496,6 +523,18 @@ Settings SettingsLoader::load() const {
     }
   }
   s.finalise();
+  // The focal length of eq. 3 and the lens model's are two keys: a fragment of monoalt calibrate
+  // sets both, an edit by hand may leave one behind.
+  const std::vector<double>& k = s.down_lens.camera_matrix;
+  if (k.size() == 9) {
+    const double f = 0.5 * (k[0] + k[4]);
+    if (std::abs(s.down.focal_length_px - f) > 0.01 * f) {
+      std::ostringstream os;
+      os << "down.focal_length_px " << s.down.focal_length_px << " differs from down.camera_matrix's " << f
+         << " by more than 1%";
+      warnings_.push_back(os.str());
+    }
+  }
   return s;
 }
 

@@ -143,6 +143,8 @@ const MotionField& MotionAnalyser::analyse(const cv::Mat& previous, const cv::Ma
     lk_current = smooth_current_;
   }
   forEachPart([&](int part, int parts) { refinePart(lk_previous, lk_current, frame_floor, part, parts); });
+  // The matching ran on the distorted image; the geometry from here on is the pinhole camera's.
+  undistortMotion(field_, params_.lens);
   for (std::size_t i = 0; i < field_.blocks.size(); ++i) {
     const BlockMotion& b = field_.blocks[i];
     if (b.status != BlockStatus::trusted) continue;

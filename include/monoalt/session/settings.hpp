@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/control/supervisor.hpp"
@@ -76,9 +77,16 @@ struct AttitudeSettings {
   double level_time_s = 60.0;
 };
 
+/// The downward lens as `monoalt calibrate` measures it (SPEC section 6). Empty: a pinhole camera.
+struct LensSettings {
+  std::vector<double> camera_matrix;  ///< [fx, 0, cx, 0, fy, cy, 0, 0, 1], frame pixels; empty: from the camera keys
+  std::vector<double> dist_coeffs;    ///< [k1, k2, p1, p2(, k3)]; empty or all zero: no undistortion
+};
+
 /// What a FlightSession needs: everything but the devices of the live daemon.
 struct SessionSettings {
   CameraSettings down;
+  LensSettings down_lens;
   CameraSettings forward{640, 480, true, vision::FieldParity::top, 500.0, false, {319.5, 239.5}};
   vision::MotionParams motion;
   vision::SkylineParams skyline;  ///< row geometry follows `forward` (ForwardPipeline)
@@ -90,7 +98,8 @@ struct SessionSettings {
   gps::GroundSpeedParams speed;
   control::SupervisorParams control;
 
-  /// Copies the camera keys into the pipeline parameter structs (principal point default: centre).
+  /// Copies the camera keys into the pipeline parameter structs (principal point default: the
+  /// camera matrix's, else the centre).
   void finalise();
 };
 

@@ -12,6 +12,7 @@
 #include "monoalt/vision/direction.hpp"
 #include "monoalt/vision/feature_blocks.hpp"
 #include "monoalt/vision/field.hpp"
+#include "monoalt/vision/lens.hpp"
 #include "monoalt/vision/smoothing.hpp"
 #include "monoalt/vision/subpixel.hpp"
 #include "monoalt/vision/trust.hpp"
@@ -29,6 +30,9 @@ struct MotionParams {
   TrustParams trust;
   DirectionParams direction;
   cv::Point2d principal_point_px{319.5, 239.5};  ///< frame pixels
+  /// The lens: with distortion, block centres and vectors are undistorted before the direction
+  /// (and so before the disparity) uses them; without, nothing is touched.
+  LensModel lens;
   /// SAD_2 of every block as the reference has it, rather than only as far as the trust rule needs
   /// it (the statuses, and so every output, are the same either way; exact costs more time).
   bool exact_second_sad = false;

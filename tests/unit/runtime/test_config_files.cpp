@@ -36,6 +36,15 @@ std::string text(cv::Point2d p) {
   out += "]";
   return out;
 }
+std::string text(const std::vector<double>& values) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i > 0) out += ", ";
+    out += text(values[i]);
+  }
+  out += "]";
+  return out;
+}
 template <typename E>
   requires std::is_enum_v<E>
 std::string text(E e) {
@@ -69,6 +78,8 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   std::map<std::string, std::string> v;
   addCamera(v, "down", s.down);
   addCamera(v, "forward", s.forward);
+  v["down.camera_matrix"] = text(s.down_lens.camera_matrix);
+  v["down.dist_coeffs"] = text(s.down_lens.dist_coeffs);
   v["down.block_size"] = text(s.motion.features.block_size);
   v["down.sobel_threshold"] = text(s.motion.features.sobel_threshold);
   v["down.feature_rule"] = text(s.motion.features.rule);

@@ -892,3 +892,74 @@ TEST(SettingsKnownKeys, EveryListedKeyIsAcceptedWithoutWarning) {
 
 }  // namespace
 }  // namespace monoalt::runtime
+
+// ---------------------------------------------------------------------------------------------
+// The lens model of monoalt calibrate (SPEC section 6)
+
+namespace monoalt::runtime {
+namespace {
+
+TEST(SettingsLens, NoneByDefaultAndZerosAreNone) {
+  EXPECT_FALSE(SettingsLoader().load().motion.lens.distorted());
+  SettingsLoader l;
+  l.addOverride("down.dist_coeffs=[0, 0, 0, 0, 0]");
+  EXPECT_FALSE(l.load().motion.lens.distorted());
+}
+
+TEST(SettingsLens, MatrixAndCoefficientsReachThePipeline) {
+  SettingsLoader l;
+  l.addYaml("down.camera_matrix: [812, 0, 322.5, 0, 810, 236.25, 0, 0, 1]\ndown.dist_coeffs: [-0.2, 0.05, 0.001, "
+            "-0.002]\ndown.focal_length_px: 811\n",
+            "lens.yaml");
+  const Settings s = l.load();
+  EXPECT_TRUE(l.warnings().empty());
+  const vision::LensModel& lens = s.motion.lens;
+  EXPECT_TRUE(lens.distorted());
+  EXPECT_EQ(lens.fx_px, 812.0);
+  EXPECT_EQ(lens.fy_px, 810.0);
+  EXPECT_EQ(lens.cx_px, 322.5);
+  EXPECT_EQ(lens.cy_px, 236.25);
+  EXPECT_EQ(lens.dist[1], 0.05);
+  EXPECT_EQ(lens.dist[3], -0.002);
+  EXPECT_EQ(lens.dist[4], 0.0);
+  // The matrix's principal point is the pipeline's unless principal_point_px says otherwise.
+  EXPECT_EQ(s.motion.principal_point_px, cv::Point2d(322.5, 236.25));
+  EXPECT_EQ(s.altitude.principal_point_px, cv::Point2d(322.5, 236.25));
+}
+
+TEST(SettingsLens, CoefficientsWithoutMatrixUseTheCameraKeys) {
+  SettingsLoader l;
+  l.addYaml("down:\n  focal_length_px: 650\n  dist_coeffs: [-0.1, 0, 0, 0, 0.01]\n", "lens.yaml");
+  const vision::LensModel lens = l.load().motion.lens;
+  EXPECT_EQ(lens.fx_px, 650.0);
+  EXPECT_EQ(lens.fy_px, 650.0);
+  EXPECT_EQ(lens.cx_px, 319.5);
+  EXPECT_EQ(lens.dist[4], 0.01);
+}
+
+TEST(SettingsLens, FocalLengthFarFromTheMatrixIsAWarning) {
+  SettingsLoader l;
+  l.addYaml("down.camera_matrix: [812, 0, 320, 0, 810, 240, 0, 0, 1]\n", "lens.yaml");
+  (void)l.load();
+  ASSERT_EQ(l.warnings().size(), 1U);
+  EXPECT_TRUE(contains(l.warnings()[0], "down.focal_length_px 800 differs from down.camera_matrix's 811"))
+      << l.warnings()[0];
+}
+
+TEST(SettingsLens, MalformedValuesNameTheKey) {
+  for (const std::string bad : {"down.camera_matrix: [800, 0, 320, 0, 800, 240]",
+                                "down.camera_matrix: [800, 1, 320, 0, 800, 240, 0, 0, 1]",
+                                "down.camera_matrix: [800, 0, 320, 0, 800, 240, 0, 0, 2]"}) {
+    const std::string msg = loadError(bad + "\n");
+    expectOneLine(msg);
+    EXPECT_TRUE(contains(msg, "test.yaml: key 'down.camera_matrix': expected [] or [fx, 0, cx, 0, fy, cy, 0, 0, 1]"))
+        << msg;
+  }
+  EXPECT_TRUE(contains(loadError("down.camera_matrix: [-800, 0, 320, 0, 800, 240, 0, 0, 1]\n"), "must be positive"));
+  const std::string msg = loadError("down.dist_coeffs: [0.1, 0.2, 0.3]\n");
+  EXPECT_TRUE(contains(msg, "key 'down.dist_coeffs': expected [], [k1, k2, p1, p2] or [k1, k2, p1, p2, k3]")) << msg;
+  EXPECT_TRUE(contains(loadError("down.dist_coeffs: [a, 0, 0, 0]\n"), "expected a number"));
+}
+
+}  // namespace
+}  // namespace monoalt::runtime
