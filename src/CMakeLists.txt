@@ -7,6 +7,8 @@ add_subdirectory(altitude)
 add_subdirectory(control)
 add_subdirectory(sim)
 add_subdirectory(session)
+# Camera calibration (monoalt calibrate): no I/O, but OpenCV's calib3d, kept out of the core.
+add_subdirectory(calib)
 add_subdirectory(capture)
 add_subdirectory(dac)
 add_subdirectory(gpsd)

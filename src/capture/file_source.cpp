@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <thread>
 #include <utility>
@@ -226,7 +227,7 @@ VideoFileSource::VideoFileSource(const std::string& video_path, const std::strin
                                  const VideoReadOptions& options)
     : impl_(std::make_unique<Impl>()), video_path_(video_path), csv_path_(frames_csv_path) {
   impl_->options = options;
-  utc_ = readFramesCsv(frames_csv_path);
+  if (!frames_csv_path.empty()) utc_ = readFramesCsv(frames_csv_path);
   if (!std::ifstream(video_path)) throw CaptureError(video_path + ": cannot read video file");
   if (!impl_->open(video_path)) {
     throw CaptureError(video_path + ": cannot decode video (not a format FFmpeg reads?)");
@@ -238,6 +239,13 @@ VideoFileSource::~VideoFileSource() = default;
 bool VideoFileSource::next(core::Frame& frame) {
   cv::Mat img;
   const bool got = impl_->decode() && impl_->convert(img) && !img.empty();
+  if (csv_path_.empty()) {  // the video alone: every frame it holds, without times
+    if (!got) return false;
+    frame.index = next_index_++;
+    frame.utc_s = std::numeric_limits<double>::quiet_NaN();
+    frame.image = std::move(img);
+    return true;
+  }
   const auto expected = static_cast<int>(utc_.size());
   if (!got) {
     if (next_index_ < expected) {

@@ -15,5 +15,6 @@ void addSimulate(CLI::App& app, Commands& commands);
 void addReplay(CLI::App& app, Commands& commands);
 void addRun(CLI::App& app, Commands& commands);
 void addCtl(CLI::App& app, Commands& commands);
+void addCalibrate(CLI::App& app, Commands& commands);
 
 }  // namespace monoalt::cli

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   addReplay(app, commands);
   addRun(app, commands);
   addCtl(app, commands);
+  addCalibrate(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

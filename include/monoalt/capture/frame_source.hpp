@@ -49,7 +49,8 @@ struct VideoReadOptions {
 };
 
 /// Plays a video file with its frames CSV. The video and CSV must agree frame for frame:
-/// a video that ends early or runs on past the CSV is a CaptureError naming both files.
+/// a video that ends early or runs on past the CSV is a CaptureError naming both files. An empty
+/// CSV path reads the video alone: every frame it holds, utc_s NaN, frameCount() 0.
 /// Frames come from a small pool of buffers reused once the caller has let go of them.
 class VideoFileSource final : public FrameSource {
 public:

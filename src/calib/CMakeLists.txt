@@ -1,0 +1,1 @@
+monoalt_module(calib SOURCES chessboard.cpp PUBLIC_DEPS monoalt_opencv_core PRIVATE_DEPS opencv_calib3d)

@@ -1,0 +1,186 @@
+// `monoalt calibrate`: camera matrix and lens distortion from a video of a chessboard.
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include <spdlog/spdlog.h>
+
+#include "cli/commands.hpp"
+#include "cli/console_log.hpp"
+#include "monoalt/calib/chessboard.hpp"
+#include "monoalt/capture/frame_source.hpp"
+#include "monoalt/runtime/settings.hpp"
+#include "monoalt/vision/field.hpp"
+
+namespace monoalt::cli {
+namespace {
+
+struct CalibrateArgs {
+  std::string video, board, out, camera = "down", config;
+  int every = 5;
+  bool estimate_k3 = false;
+  calib::ViewParams views;
+};
+
+std::string number(double v, const char* format = "%.6g") {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+/// The YAML fragment: dotted keys, so that it can be appended to a flight.yaml that already has a
+/// `down:` mapping (a later key wins) as well as passed with --config.
+std::string fragment(const CalibrateArgs& a, const calib::CalibrationResult& r, const std::string& report,
+                     bool interlaced, vision::FieldParity field) {
+  const std::string p = a.camera;
+  const std::string px = "%.3f";
+  std::ostringstream os;
+  os << "# monoalt calibrate --video " << a.video << " --board " << a.board << "\n";
+  std::istringstream lines(report);
+  for (std::string line; std::getline(lines, line);) os << "# " << line << "\n";
+  os << "# " << (interlaced ? std::string("corners found on the ") + (field == vision::FieldParity::top ? "top" : "bottom") +
+                                  " field, their rows mapped to frame rows (2 r + " +
+                                  (field == vision::FieldParity::top ? "0" : "1") + "): frame pixels"
+                            : std::string("corners found on whole (progressive) frames: frame pixels"))
+     << "\n";
+  os << p << ".focal_length_px: " << number(0.5 * (r.fx_px + r.fy_px), px.c_str()) << "\n";
+  os << p << ".principal_point_px: [" << number(r.cx_px, px.c_str()) << ", " << number(r.cy_px, px.c_str()) << "]\n";
+  const std::string k = "[" + number(r.fx_px, px.c_str()) + ", 0, " + number(r.cx_px, px.c_str()) + ", 0, " +
+                        number(r.fy_px, px.c_str()) + ", " + number(r.cy_px, px.c_str()) + ", 0, 0, 1]";
+  std::string d = "[";
+  for (std::size_t i = 0; i < r.dist.size(); ++i) d += (i ? ", " : "") + number(r.dist[i], "%.7g");
+  d += "]";
+  // Only the downward pipeline takes a lens model; the forward camera's is kept for the record.
+  const std::string lens_prefix = p == "down" ? "" : "# (the forward pipeline does not undistort yet) ";
+  os << lens_prefix << p << ".camera_matrix: " << k << "\n";
+  os << lens_prefix << p << ".dist_coeffs: " << d << "\n";
+  return os.str();
+}
+
+int runCalibrate(const CalibrateArgs& a) {
+  calib::Chessboard board;
+  runtime::Settings settings;
+  try {
+    board = calib::parseBoard(a.board);
+    runtime::SettingsLoader loader;
+    if (!a.config.empty()) loader.addFile(a.config);
+    settings = loader.load();
+    for (const auto& w : loader.warnings()) spdlog::warn("{}", w);
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("--board: {}", e.what());
+    return kExitUsage;
+  } catch (const runtime::ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return kExitUsage;
+  }
+  const runtime::CameraSettings& cam = a.camera == "forward" ? settings.forward : settings.down;
+  const vision::FieldParams field{cam.interlaced, cam.field};
+  capture::VideoReadOptions read;
+  read.luma = true;
+  capture::VideoFileSource source(a.video, "", read);
+  calib::ViewCollector collector(board, a.views, vision::rowScale(field), vision::rowOffset(field));
+  core::Frame frame;
+  cv::Mat grid;
+  int frames = 0, examined = 0;
+  while (source.next(frame)) {
+    ++frames;
+    if ((frame.index % a.every) != 0) continue;
+    ++examined;
+    vision::extractField(frame.image, field, grid);
+    collector.add(grid, frame.index);
+  }
+  if (frames == 0) throw std::runtime_error(a.video + ": no frames in the video");
+  const cv::Size size = collector.frameSize();
+  if (size.width != cam.width || size.height != cam.height) {
+    spdlog::warn("{}: frames are {}x{}, {}.width/height say {}x{}", a.video, size.width, size.height, a.camera,
+                 cam.width, cam.height);
+  }
+  using calib::Verdict;
+  const int used = collector.count(Verdict::used);
+  std::ostringstream report;
+  report << frames << " frames, " << examined << " examined (every " << a.every << "), " << used << " views accepted";
+  report << "; rejected: " << collector.count(Verdict::no_board) << " no board, " << collector.count(Verdict::blurred)
+         << " blurred, " << collector.count(Verdict::too_small) << " too small (< "
+         << number(100.0 * a.views.min_coverage, "%.0f") << "% of the image), " << collector.count(Verdict::duplicate)
+         << " duplicate";
+  if (used < calib::kMinViews) {
+    std::string hint;
+    if (used == 0 && collector.count(Verdict::no_board) == examined) {
+      hint = "; no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
+             " chessboard found (COLSxROWS counts inner corners)";
+    }
+    throw calib::CalibrationError(a.video + ": " + report.str() + hint + "; at least " +
+                                  std::to_string(calib::kMinViews) + " views are needed");
+  }
+  const std::vector<calib::View> views = calib::spreadViews(collector.views(), a.views.max_views);
+  if (views.size() < collector.views().size()) {
+    report << "; " << views.size() << " of the accepted spread through the video are used";
+  }
+  const calib::CalibrationResult r = calib::calibrate(views, board, size, a.estimate_k3);
+  if (!r.outlier_frames.empty()) {
+    report << "; " << r.outlier_frames.size() << " dropped as outliers (frames";
+    for (const int f : r.outlier_frames) report << " " << f;
+    report << ")";
+  }
+  report << "\nRMS reprojection error " << number(r.rms_px, "%.3f") << " px over " << r.view_rms_px.size()
+         << " views; per view (frame: px):";
+  for (std::size_t i = 0; i < r.view_rms_px.size(); ++i) {
+    report << " " << r.frame_index[i] << ": " << number(r.view_rms_px[i], "%.3f");
+  }
+  report << "\nfx " << number(r.fx_px, "%.3f") << ", fy " << number(r.fy_px, "%.3f") << ", cx "
+         << number(r.cx_px, "%.3f") << ", cy " << number(r.cy_px, "%.3f") << " px; k1 " << number(r.dist[0]) << ", k2 "
+         << number(r.dist[1]) << ", p1 " << number(r.dist[2]) << ", p2 " << number(r.dist[3]) << ", k3 "
+         << number(r.dist[4]) << (a.estimate_k3 ? "" : " (fixed)");
+  std::istringstream lines(report.str());
+  for (std::string line; std::getline(lines, line);) spdlog::info("calibrate: {}", line);
+  if (std::abs(r.fx_px - r.fy_px) > 0.01 * r.fx_px) {
+    spdlog::warn("fx and fy differ by more than 1% (non-square pixels): the altitude uses their mean");
+  }
+  const std::string text = fragment(a, r, report.str(), field.interlaced, field.field);
+  if (a.out.empty()) {
+    std::cout << text << std::flush;
+  } else {
+    std::ofstream out(a.out);
+    out << text;
+    out.close();
+    if (!out) throw std::runtime_error(a.out + ": cannot write the calibration");
+    spdlog::info("wrote {}", a.out);
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void addCalibrate(CLI::App& app, Commands& commands) {
+  auto args = std::make_shared<CalibrateArgs>();
+  CLI::App* sub = app.add_subcommand("calibrate", "Camera matrix and lens distortion from a chessboard video");
+  sub->add_option("--video", args->video, "Video of a chessboard moved through the view (any FFmpeg-readable file)")
+      ->required();
+  sub->add_option("--board", args->board, "chessboard:COLSxROWS:SQUARE_M, inner corners and square side in m")
+      ->required();
+  sub->add_option("--out", args->out, "Config fragment to write (default: stdout); pass it with --config");
+  sub->add_option("--camera", args->camera, "Whose keys the fragment sets")->capture_default_str()
+      ->check(CLI::IsMember({"down", "forward"}));
+  sub->add_option("--config", args->config,
+                  "YAML config: the camera's interlaced and field keys (interlaced: corners found on one field)");
+  sub->add_option("--every", args->every, "Look for the board in every N-th frame")->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  sub->add_option("--max-views", args->views.max_views, "Views used at most, spread through the video")
+      ->capture_default_str()->check(CLI::Range(calib::kMinViews, 500));
+  sub->add_option("--min-coverage", args->views.min_coverage, "Least fraction of the image the board's corners span")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--max-edge-width", args->views.max_edge_width_px,
+                  "Blur limit: largest edge rise distance of the board, pixels")
+      ->capture_default_str()->check(CLI::Range(0.5, 50.0));
+  sub->add_option("--min-move", args->views.min_move_px,
+                  "A view whose corners moved less than this (mean, px) from an accepted one is a duplicate")
+      ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
+  sub->add_flag("--k3", args->estimate_k3, "Estimate k3 too (default: fixed at 0)");
+  sub->footer(kExitCodesHelp);
+  sub->callback([args, &commands] { commands.run = [args] { return runCalibrate(*args); }; });
+}
+
+}  // namespace monoalt::cli

@@ -1,0 +1,281 @@
+// `monoalt calibrate` on chessboard videos rendered through a known lens: it recovers the camera
+// matrix and the distortion, rejects the views it should, and refuses bad input in one line.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <regex>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "monoalt/capture/media_writer.hpp"
+#include "monoalt/runtime/settings.hpp"
+#include "support/process.hpp"
+#include "support/test_data.hpp"
+
+namespace monoalt::test {
+namespace {
+
+// The lens of the synthetic camera (OpenCV's model), frame pixels.
+constexpr double kFx = 780.0, kFy = 780.0, kCx = 322.5, kCy = 236.0;
+constexpr double kK1 = -0.25, kK2 = 0.08, kP1 = 0.0006, kP2 = -0.0004;
+constexpr int kW = 640, kH = 480;
+constexpr int kCols = 9, kRows = 6;  // inner corners
+constexpr double kSquare_m = 0.03;
+constexpr int kSuper = 4;  // samples per pixel side
+constexpr double kOpticsBlur_px = 1.0;
+
+cv::Mat cameraMatrix() { return (cv::Mat_<double>(3, 3) << kFx, 0, kCx, 0, kFy, kCy, 0, 0, 1); }
+cv::Mat distCoeffs() { return (cv::Mat_<double>(1, 5) << kK1, kK2, kP1, kP2, 0.0); }
+
+/// Renders chessboard views through the lens: each sample of the image is traced back (the lens
+/// undone with cv::undistortPoints, to convergence) onto the board's plane, kSuper^2 samples a pixel.
+class BoardRenderer {
+public:
+  BoardRenderer() {
+    std::vector<cv::Point2d> samples;
+    for (int r = 0; r < kH * kSuper; ++r) {
+      for (int c = 0; c < kW * kSuper; ++c) {
+        samples.emplace_back((c + 0.5) / kSuper - 0.5, (r + 0.5) / kSuper - 0.5);
+      }
+    }
+    cv::undistortPoints(samples, rays_, cameraMatrix(), distCoeffs(), cv::noArray(), cv::noArray(),
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-14));
+  }
+
+  /// The board at rotation `rvec` (radians) with its centre on the ray of pixel `centre` at depth z_m.
+  /// Empty when part of the board or its white margin would leave the image.
+  [[nodiscard]] cv::Mat render(cv::Vec3d rvec, cv::Point2d centre, double z_m) const {
+    cv::Matx33d rot;
+    cv::Rodrigues(rvec, rot);
+    const cv::Vec3d mid((kCols - 1) * kSquare_m / 2, (kRows - 1) * kSquare_m / 2, 0.0);
+    const cv::Vec3d ray((centre.x - kCx) / kFx, (centre.y - kCy) / kFy, 1.0);
+    const cv::Vec3d t = z_m * ray - rot * mid;
+    // The board with its margin must be in view (projected through the true lens).
+    std::vector<cv::Point3d> outline;
+    for (double x : {-2.0, kCols + 1.0}) {
+      for (double y : {-2.0, kRows + 1.0}) outline.emplace_back(x * kSquare_m, y * kSquare_m, 0.0);
+    }
+    std::vector<cv::Point2d> seen;
+    cv::projectPoints(outline, rvec, t, cameraMatrix(), distCoeffs(), seen);
+    for (const auto& p : seen) {
+      if (p.x < 4 || p.y < 4 || p.x > kW - 5 || p.y > kH - 5) return {};
+    }
+    // Normalised image point (x, y, 1) ~ [r1 r2 t] (X, Y, 1): invert that homography.
+    const cv::Matx33d h(rot(0, 0), rot(0, 1), t[0], rot(1, 0), rot(1, 1), t[1], rot(2, 0), rot(2, 1), t[2]);
+    const cv::Matx33d inv = h.inv();
+    cv::Mat fine(kH * kSuper, kW * kSuper, CV_8UC1);
+    for (int r = 0; r < fine.rows; ++r) {
+      auto* row = fine.ptr<std::uint8_t>(r);
+      for (int c = 0; c < fine.cols; ++c) {
+        const cv::Point2d& n = rays_[static_cast<std::size_t>(r) * fine.cols + c];
+        const cv::Vec3d b = inv * cv::Vec3d(n.x, n.y, 1.0);
+        const double x = b[0] / b[2] / kSquare_m, y = b[1] / b[2] / kSquare_m;
+        std::uint8_t v = 110;  // the room behind the board
+        if (x >= -2 && x < kCols + 1 && y >= -2 && y < kRows + 1) v = 230;  // white margin
+        if (x >= -1 && x < kCols && y >= -1 && y < kRows) {
+          const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
+          v = ((ix + iy) & 1) == 0 ? 25 : 230;
+        }
+        row[c] = v;
+      }
+    }
+    cv::Mat image;
+    cv::resize(fine, image, cv::Size(kW, kH), 0, 0, cv::INTER_AREA);
+    // The optics of a small analogue camera: without any blur, a field (every other row) of a
+    // board edge is aliased as no camera's is.
+    cv::GaussianBlur(image, image, cv::Size(), kOpticsBlur_px);
+    return image;
+  }
+
+private:
+  std::vector<cv::Point2d> rays_;
+};
+
+struct Video {
+  std::string path;
+  int poses = 0;
+};
+
+/// A calibration video as a person records one: the board held at many poses over the image
+/// (each for three frames), a few frames without it, one pose blurred, one far away.
+Video renderVideo(const std::string& dir) {
+  const BoardRenderer renderer;
+  Video v{dir + "/board.mkv", 0};
+  capture::VideoFileWriter writer(v.path, capture::VideoCodec::ffv1, 29.97, cv::Size(kW, kH), false);
+  const cv::Mat empty(kH, kW, CV_8UC1, cv::Scalar(110));
+  for (int i = 0; i < 3; ++i) writer.write(empty);
+  const double d = M_PI / 180.0;
+  int k = 0;
+  for (const double cy : {130.0, 240.0, 350.0}) {
+    for (const double cx : {170.0, 320.0, 470.0}) {
+      for (const double tilt : {-1.0, 1.0}) {
+        // Tilts alternate in direction so that focal length and depth are told apart.
+        const cv::Vec3d rvec(tilt * 28 * d * ((k % 3) - 1 + 0.5), tilt * 25 * d * (((k / 3) % 2) ? 1 : -1), 8 * d * tilt);
+        ++k;
+        cv::Mat image = renderer.render(rvec, {cx, cy}, 0.62);
+        for (double z = 0.58; image.empty() && z < 1.0; z += 0.04) image = renderer.render(rvec, {cx, cy}, z);
+        if (image.empty()) continue;
+        ++v.poses;
+        for (int i = 0; i < 3; ++i) writer.write(image);
+      }
+    }
+  }
+  cv::Mat blurred;
+  cv::GaussianBlur(renderer.render({0.1, -0.2, 0.0}, {320, 240}, 0.7), blurred, cv::Size(), 3.5);
+  writer.write(blurred);
+  writer.write(renderer.render({0.0, 0.2, 0.1}, {320, 240}, 1.6));  // too small
+  for (int i = 0; i < 3; ++i) writer.write(empty);
+  writer.finish();
+  return v;
+}
+
+class Calibrate : public ::testing::Test {
+protected:
+  static void SetUpTestSuite() {
+    dir_ = new std::string(scratchDir("calibrate"));
+    video_ = new Video(renderVideo(*dir_));
+    std::ofstream(*dir_ + "/progressive.yaml") << "down:\n  interlaced: false\n";
+  }
+  static void TearDownTestSuite() {
+    delete video_;
+    delete dir_;
+  }
+  static runtime::Settings loadFragment(const std::string& path) {
+    runtime::SettingsLoader loader;
+    loader.addFile(path);
+    runtime::Settings s = loader.load();
+    EXPECT_TRUE(loader.warnings().empty()) << loader.warnings().front();
+    return s;
+  }
+  static double rmsOf(const std::string& err) {
+    std::smatch m;
+    const std::regex re("RMS reprojection error ([0-9.]+) px");
+    return std::regex_search(err, m, re) ? std::stod(m[1]) : -1.0;
+  }
+  static int countOf(const std::string& err, const std::string& what) {
+    std::smatch m;
+    const std::regex re("([0-9]+) " + what);
+    return std::regex_search(err, m, re) ? std::stoi(m[1]) : -1;
+  }
+  static void expectLens(const runtime::Settings& s, double k_tol_1, double k_tol_2) {
+    const std::vector<double>& k = s.down_lens.camera_matrix;
+    ASSERT_EQ(k.size(), 9U);
+    EXPECT_NEAR(k[0], kFx, 0.01 * kFx);
+    EXPECT_NEAR(k[4], kFy, 0.01 * kFy);
+    EXPECT_NEAR(k[2], kCx, 0.01 * kCx);
+    EXPECT_NEAR(k[5], kCy, 0.01 * kCy);
+    EXPECT_NEAR(s.down.focal_length_px, 0.5 * (k[0] + k[4]), 1e-3);
+    EXPECT_NEAR(s.down.principal_point_px.x, k[2], 1e-3);
+    ASSERT_EQ(s.down_lens.dist_coeffs.size(), 5U);
+    EXPECT_NEAR(s.down_lens.dist_coeffs[0], kK1, k_tol_1);
+    EXPECT_NEAR(s.down_lens.dist_coeffs[1], kK2, k_tol_2);
+    EXPECT_NEAR(s.down_lens.dist_coeffs[2], kP1, 5e-4);
+    EXPECT_NEAR(s.down_lens.dist_coeffs[3], kP2, 5e-4);
+    EXPECT_EQ(s.down_lens.dist_coeffs[4], 0.0);
+    // The point of it all: undistorting with the fitted lens puts every point of the image where
+    // the true lens does (up to a common shift, a principal point the pose absorbs). The lens
+    // moves the corners of this image by 24 px.
+    std::vector<cv::Point2d> grid, truth, fitted;
+    for (int y = 0; y < kH; y += 40) {
+      for (int x = 0; x < kW; x += 40) grid.emplace_back(x, y);
+    }
+    grid.emplace_back(kW - 1, kH - 1);
+    const cv::Mat fit_k = (cv::Mat_<double>(3, 3) << k[0], 0, k[2], 0, k[4], k[5], 0, 0, 1);
+    const cv::TermCriteria converge(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-14);
+    cv::undistortPoints(grid, truth, cameraMatrix(), distCoeffs(), cv::noArray(), cameraMatrix(), converge);
+    cv::undistortPoints(grid, fitted, fit_k, s.down_lens.dist_coeffs, cv::noArray(), fit_k, converge);
+    cv::Point2d mean;
+    for (std::size_t i = 0; i < grid.size(); ++i) mean += (fitted[i] - truth[i]) / static_cast<double>(grid.size());
+    double worst = 0.0;
+    for (std::size_t i = 0; i < grid.size(); ++i) worst = std::max(worst, cv::norm(fitted[i] - truth[i] - mean));
+    EXPECT_LT(worst, 1.0) << "undistorted positions off by up to " << worst << " px";
+    std::cerr << "undistorted positions within " << worst << " px of the truth (common shift " << mean << ")\n";
+  }
+  static std::string* dir_;
+  static Video* video_;
+};
+std::string* Calibrate::dir_ = nullptr;
+Video* Calibrate::video_ = nullptr;
+
+TEST_F(Calibrate, RecoversTheLensFromProgressiveFrames) {
+  ASSERT_GE(video_->poses, 12);
+  const std::string out = *dir_ + "/progressive_lens.yaml";
+  const CommandResult r = runMonoalt("calibrate --video '" + video_->path + "' --board chessboard:9x6:0.03 --every 1 " +
+                                     "--out '" + out + "' --config '" + *dir_ + "/progressive.yaml'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::cerr << r.err;
+  const double rms = rmsOf(r.err);
+  EXPECT_GT(rms, 0.0) << r.err;
+  EXPECT_LT(rms, 0.5) << r.err;
+  // Every pose once; its repeats, the empty frames, the blurred and the distant board rejected.
+  EXPECT_EQ(countOf(r.err, "views accepted"), video_->poses) << r.err;
+  EXPECT_EQ(countOf(r.err, "duplicate"), 2 * video_->poses) << r.err;
+  EXPECT_EQ(countOf(r.err, "no board"), 6) << r.err;
+  EXPECT_EQ(countOf(r.err, "blurred"), 1) << r.err;
+  EXPECT_EQ(countOf(r.err, "too small"), 1) << r.err;
+  expectLens(loadFragment(out), 0.01, 0.03);
+}
+
+TEST_F(Calibrate, InterlacedCalibratesOnOneFieldInFramePixels) {
+  // The default camera is interlaced: the corners are found on the top field (every other row)
+  // and the result is still in frame pixels.
+  const std::string out = *dir_ + "/field_lens.yaml";
+  const CommandResult r = runMonoalt("calibrate --video '" + video_->path +
+                                     "' --board chessboard:9x6:0.03 --every 1 --out '" + out + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::cerr << r.err;
+  EXPECT_LT(rmsOf(r.err), 0.5) << r.err;
+  EXPECT_GE(countOf(r.err, "views accepted"), 10) << r.err;
+  expectLens(loadFragment(out), 0.02, 0.05);
+}
+
+TEST_F(Calibrate, FragmentOnStdoutAppendsToAFlightYaml) {
+  const CommandResult r = runMonoalt("calibrate --video '" + video_->path + "' --board chessboard:9x6:0.03 " +
+                                     "--config '" + *dir_ + "/progressive.yaml'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // A flight.yaml with a down: mapping of its own, the fragment appended: the fragment's keys win.
+  const std::string flight = *dir_ + "/flight.yaml";
+  std::ofstream(flight) << "down:\n  interlaced: false\n  focal_length_px: 500\n" << r.out;
+  runtime::SettingsLoader loader;
+  loader.addFile(flight);
+  const runtime::Settings s = loader.load();
+  EXPECT_TRUE(loader.warnings().empty());
+  expectLens(s, 0.01, 0.03);
+}
+
+void expectOneLineError(const CommandResult& r, const std::string& what, int exit_code) {
+  EXPECT_EQ(r.exit_code, exit_code) << r.output;
+  int errors = 0;
+  for (const std::string& line : splitLines(r.err)) {
+    if (line.find("error") == std::string::npos) continue;
+    ++errors;
+    EXPECT_EQ(line.rfind("monoalt: error: ", 0), 0U) << line;
+    EXPECT_NE(line.find(what), std::string::npos) << line;
+  }
+  EXPECT_EQ(errors, 1) << r.err;
+}
+
+TEST_F(Calibrate, WrongBoardSizeIsOneLine) {
+  const CommandResult r = runMonoalt("calibrate --video '" + video_->path + "' --board chessboard:8x5:0.03 --every 3");
+  expectOneLineError(r, "no 8x5 chessboard found", 1);
+  EXPECT_TRUE(r.out.empty());
+}
+
+TEST_F(Calibrate, UnreadableVideoIsOneLine) {
+  const std::string junk = *dir_ + "/junk.mkv";
+  std::ofstream(junk) << "not a video";
+  expectOneLineError(runMonoalt("calibrate --video '" + junk + "' --board chessboard:9x6:0.03"), junk, 1);
+  expectOneLineError(runMonoalt("calibrate --video '" + *dir_ + "/missing.mkv' --board chessboard:9x6:0.03"),
+                     "missing.mkv", 1);
+}
+
+TEST_F(Calibrate, BadBoardSpecIsUsage) {
+  expectOneLineError(runMonoalt("calibrate --video '" + video_->path + "' --board chess:9x6"), "chessboard:COLSxROWS",
+                     2);
+  expectOneLineError(runMonoalt("calibrate --video '" + video_->path + "' --board chessboard:9x6:-1"), "bad board", 2);
+}
+
+}  // namespace
+}  // namespace monoalt::test
