@@ -22,6 +22,7 @@ struct SimulateArgs {
   sim::GpsNoiseParams gps;
   bool progressive = false;
   bool quiet = false;
+  std::vector<double> dist;
   // Forward camera (present when --horizon is given).
   std::string horizon, forward_scene = "photo";
   sim::ForwardCameraParams forward;
@@ -39,6 +40,7 @@ int runSimulate(SimulateArgs& a) {
   if (texture.empty()) throw std::runtime_error(a.texture + ": cannot read texture image");
   a.terrain_params.kind = a.terrain == "hills" ? sim::TerrainKind::hills : sim::TerrainKind::flat;
   a.camera.interlaced = !a.progressive;
+  for (std::size_t i = 0; i < a.dist.size() && i < a.camera.dist.size(); ++i) a.camera.dist[i] = a.dist[i];
   a.camera.cx_px = (a.camera.width - 1) / 2.0;
   a.camera.cy_px = (a.camera.height - 1) / 2.0;
   if (a.flight.ground_sample_m <= 0.0) {
@@ -108,6 +110,9 @@ void addSimulate(CLI::App& app, Commands& commands) {
   sub->add_option("--width", args->camera.width, "Frame width, pixels")->capture_default_str();
   sub->add_option("--height", args->camera.height, "Frame height, pixels")->capture_default_str();
   sub->add_flag("--progressive", args->progressive, "Progressive camera (no interlacing)");
+  sub->add_option("--dist-coeffs", args->dist,
+                  "Lens distortion K1,K2[,P1,P2[,K3]] (OpenCV's model, flat terrain; written to flight.yaml)")
+      ->delimiter(',')->expected(1, 5);
   sub->add_option("--noise", args->camera.noise_sigma, "Sensor noise sigma, grey levels")->capture_default_str();
   sub->add_option("--blur", args->camera.blur_sigma_px, "Optics blur sigma, pixels")->capture_default_str();
   sub->add_option("--gsd", args->flight.ground_sample_m, "Texture metres per pixel (0: half an image pixel)")

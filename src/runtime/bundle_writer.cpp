@@ -1,6 +1,8 @@
 // Simulated flight -> bundle files.
 #include "monoalt/runtime/bundle_writer.hpp"
 
+#include <algorithm>
+
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -71,6 +73,13 @@ void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraPara
   std::string yaml = "# Cameras of this simulated session (a config fragment; SPEC section 8).\n" +
                      cameraYaml("down", camera.width, camera.height, camera.interlaced, camera.focal_length_px,
                                 camera.cx_px, camera.cy_px);
+  if (std::any_of(camera.dist.begin(), camera.dist.end(), [](double c) { return c != 0.0; })) {
+    // The lens the frames were rendered through, as monoalt calibrate would measure it.
+    char line[160];
+    std::snprintf(line, sizeof line, "down.dist_coeffs: [%.9g, %.9g, %.9g, %.9g, %.9g]\n", camera.dist[0],
+                  camera.dist[1], camera.dist[2], camera.dist[3], camera.dist[4]);
+    yaml += line;
+  }
   if (forward) {
     const sim::ForwardCameraParams& fc = forward->camera();
     capture::VideoFileWriter fwd(options.dir + "/forward.mkv", options.codec,

@@ -17,6 +17,7 @@
 
 #include "monoalt/core/time.hpp"
 #include "monoalt/core/units.hpp"
+#include "monoalt/vision/lens.hpp"
 #include "splitmix.hpp"
 
 namespace monoalt::sim {
@@ -204,6 +205,7 @@ struct FlightSimulator::Impl {
   double along_mid_m = 0;  ///< along-track distance flown at mid-flight, from frame 0
   int frame_count = 0;
   std::array<Drift, 3> drift{};  ///< GPS wander: east, north, up
+  std::vector<cv::Point2d> pinhole_px;  ///< with lens distortion: the undistorted position of every pixel
 
   Impl(Terrain t, CameraParams c, FlightParams f, GpsNoiseParams g)
       : terrain(std::move(t)), camera(c), flight(f), gps(g),
@@ -358,6 +360,16 @@ struct FlightSimulator::Impl {
     const double ty_p = -v.p.y * inv_gsd + tex_cy_px;
     const cv::Vec3d r0 = ray(v.axes, 0.0, static_cast<double>(y));
     const cv::Vec3d dr = v.axes.right * (1.0 / camera.focal_length_px);
+    if (!pinhole_px.empty()) {
+      // A distorted lens (flat ground): each pixel looks along the ray of its undistorted position.
+      const cv::Point2d* p = &pinhole_px[static_cast<std::size_t>(y) * static_cast<std::size_t>(camera.width)];
+      for (int x = 0; x < camera.width; ++x) {
+        const cv::Vec3d r = ray(v.axes, p[x].x, p[x].y);
+        const double k = flight.altitude_m * inv_gsd / std::max(-r[2], kMinRayDrop);
+        sample(tx_p + k * r[0], ty_p - k * r[1], dst + 3 * x);
+      }
+      return;
+    }
     const double fy = static_cast<double>(y % step) * step_frac;
     const double* g0 = hills ? &v.grid[static_cast<std::size_t>((y / step) * v.grid_w)] : nullptr;
     const double* g1 = hills ? g0 + v.grid_w : nullptr;
@@ -412,6 +424,16 @@ FlightSimulator::FlightSimulator(const cv::Mat& texture_bgr, TerrainParams terra
   if (!(gps.rate_hz > 0.0)) throw std::invalid_argument("flight simulator: gps rate_hz must be > 0");
 
   auto impl = std::make_shared<Impl>(Terrain(terrain), camera, flight, gps);
+  const vision::LensModel lens{camera.focal_length_px, camera.focal_length_px, camera.cx_px, camera.cy_px, camera.dist};
+  if (lens.distorted()) {
+    if (terrain.kind != TerrainKind::flat) {
+      throw std::invalid_argument("flight simulator: lens distortion needs flat terrain");
+    }
+    impl->pinhole_px.reserve(static_cast<std::size_t>(camera.width) * static_cast<std::size_t>(camera.height));
+    for (int y = 0; y < camera.height; ++y) {
+      for (int x = 0; x < camera.width; ++x) impl->pinhole_px.push_back(lens.undistort({static_cast<double>(x), static_cast<double>(y)}));
+    }
+  }
   const double track = (flight.heading_deg + flight.crab_deg) * core::kDegToRad;
   impl->track_dir = {std::sin(track), std::cos(track)};
   impl->level = flight.attitude.level();

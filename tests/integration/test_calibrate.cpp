@@ -277,5 +277,43 @@ TEST_F(Calibrate, BadBoardSpecIsUsage) {
   expectOneLineError(runMonoalt("calibrate --video '" + video_->path + "' --board chessboard:9x6:-1"), "bad board", 2);
 }
 
+/// The median raw altitude error of a replay summary, percent (-1: none).
+double medianErrorOf(const std::string& summary) {
+  std::smatch m;
+  const std::regex re("err altitude raw +median ([0-9.]+) %");
+  return std::regex_search(summary, m, re) ? std::stod(m[1]) : -1.0;
+}
+
+TEST(LensReplay, DistortedFlightNeedsItsLensUndone) {
+  // A wide NTSC lens (f = 560 px, the image corners pulled ~40 px inward) over flat ground: the
+  // simulator renders every pixel along its undistorted ray and writes down.dist_coeffs into
+  // flight.yaml, as monoalt calibrate would measure them.
+  const std::string dir = scratchDir("lens_replay");
+  const CommandResult sim =
+      runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_island_town_1.jpg") + "' --out '" + dir +
+                 "/b' --duration 4 --altitude 30 --speed 12 --focal 560 --dist-coeffs=-0.3,0.1");
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  ASSERT_NE(readFile(dir + "/b/flight.yaml").find("down.dist_coeffs: [-0.3, 0.1, 0, 0, 0]"), std::string::npos);
+  for (const std::string model : {"plane", "paper", "quadratic"}) {
+    const std::string set = " --set down.disparity_model=" + model;
+    const CommandResult with = runMonoalt("replay --quiet '" + dir + "/b' --no-plot --out '" + dir + "/w_" + model +
+                                          "'" + set);
+    const CommandResult without = runMonoalt("replay --quiet '" + dir + "/b' --no-plot --out '" + dir + "/o_" +
+                                             model + "'" + set + " --set 'down.dist_coeffs=[]'");
+    ASSERT_EQ(with.exit_code, 0) << with.output;
+    ASSERT_EQ(without.exit_code, 0) << without.output;
+    const double good = medianErrorOf(with.out), bad = medianErrorOf(without.out);
+    std::cerr << model << ": median altitude error " << good << " % undistorted, " << bad << " % without\n";
+    // Measured: plane 0.24 % / 4.5 %, paper 0.67 % / 7.7 % (the same flight through a pinhole
+    // lens: 0.22 %, 0.31 %). The quadratic model, read at the centre where the lens's scale is 1,
+    // absorbs a radial distortion on level flat ground (0.31 % / 0.29 %): only kept from harm.
+    EXPECT_GE(good, 0.0) << with.out;
+    EXPECT_LT(good, model == "paper" ? 1.0 : 0.5) << with.out;
+    if (model != "quadratic") {
+      EXPECT_GT(bad, 3.0) << without.out;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace monoalt::test

@@ -2,6 +2,8 @@
 // hilly ground, NTSC interlacing, sensor noise, and a noisy 10 Hz NMEA log. Pure and seeded.
 #pragma once
 
+#include <array>
+
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -47,6 +49,9 @@ struct CameraParams {
   bool interlaced = true;          ///< even rows at the frame time, odd rows one field later
   double blur_sigma_px = 0.7;      ///< optics + sensor MTF, in image pixels
   double noise_sigma = 2.0;        ///< additive Gaussian noise, 8-bit grey levels
+  /// Lens distortion (OpenCV's k1, k2, p1, p2, k3) about (cx, cy) with the focal length as fx = fy:
+  /// each pixel shows the ground the undistorted ray meets. Zero: the pinhole. Flat terrain only.
+  std::array<double, 5> dist{};
 };
 
 struct GpsNoiseParams {
