@@ -59,7 +59,7 @@ down:                          # downward camera and the altitude pipeline (SPEC
   filter: kalman               # none | median5 | kalman (altitude and climb rate); raw always logged
   min_altitude_m: 1.0          # an altitude outside [min_altitude_m, max_altitude_m] is implausible and never
   max_altitude_m: 1000.0       #   valid (e.g. a disparity too small for the GPS baseline), m, [0, 1e5]
-  calibration_table: ""        # CSV baseline_m,detected_m,actual_m (SPEC section 6); "" = none
+  calibration_table: ""        # CSV baseline_m,detected_m,actual_m (SPEC section 6, `monoalt calibrate --pairs`); "" = none
                                # e.g. data/calibration/example_calibration.csv
 
 forward:                       # forward camera (skyline -> roll law, attitude compensation); same camera keys as down

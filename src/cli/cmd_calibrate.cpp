@@ -1,6 +1,7 @@
 // `monoalt calibrate`: camera matrix and lens distortion from a video of a chessboard.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -10,16 +11,20 @@
 
 #include "cli/commands.hpp"
 #include "cli/console_log.hpp"
+#include "monoalt/altitude/calibration_table.hpp"
 #include "monoalt/calib/chessboard.hpp"
+#include "monoalt/calib/distance_table.hpp"
 #include "monoalt/capture/frame_source.hpp"
 #include "monoalt/runtime/settings.hpp"
+#include "monoalt/runtime/text_file.hpp"
+#include "monoalt/ui/cv_gui.hpp"
 #include "monoalt/vision/field.hpp"
 
 namespace monoalt::cli {
 namespace {
 
 struct CalibrateArgs {
-  std::string video, board, out, camera = "down", config;
+  std::string video, board, out, camera = "down", config, pairs;
   int every = 5;
   bool estimate_k3 = false;
   calib::ViewParams views;
@@ -60,11 +65,77 @@ std::string fragment(const CalibrateArgs& a, const calib::CalibrationResult& r, 
   return os.str();
 }
 
+void writeResult(const std::string& path, const std::string& text, const char* what) {
+  if (path.empty()) {
+    std::cout << text << std::flush;
+    return;
+  }
+  std::ofstream out(path);
+  out << text;
+  out.close();
+  if (!out) throw std::runtime_error(path + ": cannot write the " + what);
+  spdlog::info("wrote {}", path);
+}
+
+/// The SPEC section 6 table: each target pair measured as the pipeline measures a flight pair.
+int runDistanceTable(const CalibrateArgs& a, const runtime::Settings& settings) {
+  std::vector<calib::TargetPair> pairs;
+  try {
+    pairs = calib::parsePairsCsv(runtime::readTextFile(a.pairs, "pairs file"), a.pairs);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(e.what());
+  }
+  const std::filesystem::path base = std::filesystem::path(a.pairs).parent_path();
+  auto resolve = [&](const std::string& p) {
+    return std::filesystem::path(p).is_absolute() ? p : (base / p).string();
+  };
+  ui::CvGui& images = ui::cvGui("reading the target images");
+  std::vector<altitude::CalibrationRow> rows;
+  cv::Mat first, second;
+  for (const calib::TargetPair& p : pairs) {
+    const std::string where = a.pairs + ":" + std::to_string(p.line);
+    for (const auto& [path, grid] : {std::pair{resolve(p.first), &first}, std::pair{resolve(p.second), &second}}) {
+      const cv::Mat image = images.readColourImage(path);
+      if (image.empty()) throw std::runtime_error(where + ": " + path + ": cannot read image");
+      vision::extractField(image, settings.motion.field, *grid);
+    }
+    const calib::PairMeasurement m =
+        calib::measurePair(first, second, p.baseline_m, settings.motion, settings.altitude.disparity,
+                           settings.down.focal_length_px, settings.down.principal_point_px);
+    if (!m.valid) {
+      spdlog::warn("{}: pair left out: {}", where, m.why);
+      continue;
+    }
+    spdlog::info("calibrate: {}: baseline {} m, actual {} m: disparity {} px, detected {} m", where,
+                 number(p.baseline_m), number(p.actual_m), number(m.disparity_px, "%.3f"),
+                 number(m.detected_m, "%.3f"));
+    rows.push_back({p.baseline_m, m.detected_m, p.actual_m});
+  }
+  altitude::CalibrationTable table;
+  try {
+    table = altitude::CalibrationTable(rows);
+  } catch (const std::invalid_argument& e) {
+    throw calib::CalibrationError(a.pairs + ": " + std::to_string(rows.size()) + " of " +
+                                  std::to_string(pairs.size()) + " pairs measured: " + e.what());
+  }
+  spdlog::info("calibrate: {} of {} pairs in the table", rows.size(), pairs.size());
+  writeResult(a.out, table.toCsv(), "calibration table");
+  return kExitOk;
+}
+
 int runCalibrate(const CalibrateArgs& a) {
   calib::Chessboard board;
   runtime::Settings settings;
+  if (a.video.empty() == a.pairs.empty()) {
+    spdlog::error("give --video (with --board) or --pairs (see 'monoalt calibrate --help')");
+    return kExitUsage;
+  }
+  if (!a.video.empty() && a.board.empty()) {
+    spdlog::error("--video needs --board chessboard:COLSxROWS:SQUARE_M (see 'monoalt calibrate --help')");
+    return kExitUsage;
+  }
   try {
-    board = calib::parseBoard(a.board);
+    if (!a.video.empty()) board = calib::parseBoard(a.board);
     runtime::SettingsLoader loader;
     if (!a.config.empty()) loader.addFile(a.config);
     settings = loader.load();
@@ -76,6 +147,7 @@ int runCalibrate(const CalibrateArgs& a) {
     spdlog::error("{}", e.what());
     return kExitUsage;
   }
+  if (!a.pairs.empty()) return runDistanceTable(a, settings);
   const runtime::CameraSettings& cam = a.camera == "forward" ? settings.forward : settings.down;
   const vision::FieldParams field{cam.interlaced, cam.field};
   capture::VideoReadOptions read;
@@ -140,15 +212,7 @@ int runCalibrate(const CalibrateArgs& a) {
     spdlog::warn("fx and fy differ by more than 1% (non-square pixels): the altitude uses their mean");
   }
   const std::string text = fragment(a, r, report.str(), field.interlaced, field.field);
-  if (a.out.empty()) {
-    std::cout << text << std::flush;
-  } else {
-    std::ofstream out(a.out);
-    out << text;
-    out.close();
-    if (!out) throw std::runtime_error(a.out + ": cannot write the calibration");
-    spdlog::info("wrote {}", a.out);
-  }
+  writeResult(a.out, text, "calibration");
   return kExitOk;
 }
 
@@ -156,16 +220,24 @@ int runCalibrate(const CalibrateArgs& a) {
 
 void addCalibrate(CLI::App& app, Commands& commands) {
   auto args = std::make_shared<CalibrateArgs>();
-  CLI::App* sub = app.add_subcommand("calibrate", "Camera matrix and lens distortion from a chessboard video");
-  sub->add_option("--video", args->video, "Video of a chessboard moved through the view (any FFmpeg-readable file)")
-      ->required();
-  sub->add_option("--board", args->board, "chessboard:COLSxROWS:SQUARE_M, inner corners and square side in m")
-      ->required();
-  sub->add_option("--out", args->out, "Config fragment to write (default: stdout); pass it with --config");
+  CLI::App* sub = app.add_subcommand(
+      "calibrate", "Camera matrix and lens distortion from a chessboard video, or the calibration table (SPEC "
+                   "section 6) from image pairs of targets at known distances");
+  CLI::Option* video =
+      sub->add_option("--video", args->video, "Video of a chessboard moved through the view (any FFmpeg-readable file)");
+  sub->add_option("--board", args->board, "chessboard:COLSxROWS:SQUARE_M, inner corners and square side in m");
+  sub->add_option("--pairs", args->pairs,
+                  "CSV first,second,baseline_m,actual_m: image pairs of a target actual_m away taken baseline_m "
+                  "apart; writes the table baseline_m,detected_m,actual_m for down.calibration_table")
+      ->excludes(video);
+  sub->add_option("--out", args->out,
+                  "File to write (default: stdout): the config fragment (pass it with --config), or with --pairs "
+                  "the table CSV");
   sub->add_option("--camera", args->camera, "Whose keys the fragment sets")->capture_default_str()
       ->check(CLI::IsMember({"down", "forward"}));
   sub->add_option("--config", args->config,
-                  "YAML config: the camera's interlaced and field keys (interlaced: corners found on one field)");
+                  "YAML config: the camera's interlaced and field keys (interlaced: corners found on one field); "
+                  "with --pairs every downward key (focal length, lens, matcher, disparity model)");
   sub->add_option("--every", args->every, "Look for the board in every N-th frame")->capture_default_str()
       ->check(CLI::Range(1, 1000));
   sub->add_option("--max-views", args->views.max_views, "Views used at most, spread through the video")

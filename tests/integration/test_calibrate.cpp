@@ -9,8 +9,10 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "monoalt/altitude/calibration_table.hpp"
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/runtime/settings.hpp"
+#include "monoalt/sim/flight.hpp"
 #include "support/process.hpp"
 #include "support/test_data.hpp"
 
@@ -313,6 +315,76 @@ TEST(LensReplay, DistortedFlightNeedsItsLensUndone) {
       EXPECT_GT(bad, 3.0) << without.out;
     }
   }
+}
+
+TEST(DistanceTable, PairsAtKnownDistancesMakeTheTable) {
+  // The paper's calibration (section 4): a target photographed twice, the camera moved by a
+  // baseline between the shots, at known distances. Here the true focal length is 820 px and the
+  // config says 800 (as a lens's nominal value might): every distance is detected 800/820 short,
+  // and the table must map it back.
+  const std::string dir = scratchDir("distance_table");
+  const double true_focal_px = 820.0, ratio = 800.0 / true_focal_px;
+  std::string csv = "first,second,baseline_m,actual_m\n";
+  int n = 0;
+  for (const double b : {0.30, 0.40}) {
+    for (const double z : {20.0, 25.0, 30.0, 35.0, 40.0}) {
+      sim::CameraParams cam;
+      cam.focal_length_px = true_focal_px;
+      cam.interlaced = false;
+      sim::FlightParams flight;
+      flight.altitude_m = z;
+      flight.speed_wobble_mps = 0.0;
+      flight.speed_mps = b * flight.frame_rate_hz;  // one frame apart: the baseline
+      flight.duration_s = 2.0 / flight.frame_rate_hz;
+      flight.ground_sample_m = 0.5 * z / true_focal_px;
+      flight.heading_deg = 37.0 * n;  // the target seen from another side each time
+      const sim::FlightSimulator simulator(aerialTexture("aerial_island_town_1.jpg"), {}, cam, flight, {});
+      // Appends, not a chain of operator+: GCC 12 warns (-Wrestrict, falsely) on the chain here.
+      std::string a = "p", c = "p";
+      a += std::to_string(n);
+      a += "a.png";
+      c += std::to_string(n);
+      c += "b.png";
+      capture::writePng(dir + "/" + a, simulator.renderFrame(0));
+      capture::writePng(dir + "/" + c, simulator.renderFrame(1));
+      csv += a + "," + c + "," + std::to_string(b) + "," + std::to_string(z) + "\n";
+      ++n;
+    }
+  }
+  // A pair of a blank wall measures nothing: left out with a warning, not a row.
+  capture::writePng(dir + "/blank.png", cv::Mat(480, 640, CV_8UC3, cv::Scalar(120, 120, 120)));
+  csv += "blank.png,blank.png,0.3,22\n";
+  std::ofstream(dir + "/pairs.csv") << csv;
+  std::ofstream(dir + "/progressive.yaml") << "down:\n  interlaced: false\n";
+  const CommandResult r = runMonoalt("calibrate --pairs '" + dir + "/pairs.csv' --config '" + dir +
+                                     "/progressive.yaml' --out '" + dir + "/table.csv'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.err.find("pairs.csv:12: pair left out: no valid direction"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("10 of 11 pairs in the table"), std::string::npos) << r.err;
+  const std::string text = readFile(dir + "/table.csv");
+  const altitude::CalibrationTable table = altitude::CalibrationTable::parseCsv(text, "table.csv");
+  int rows = 0;
+  for (const std::string& line : splitLines(text)) {
+    double b = 0, detected = 0, actual = 0;
+    if (std::sscanf(line.c_str(), "%lf,%lf,%lf", &b, &detected, &actual) != 3) continue;
+    ++rows;
+    EXPECT_NEAR(detected, ratio * actual, 0.005 * actual) << line;
+  }
+  EXPECT_EQ(rows, 10);
+  // Between the rows and at the nearest baseline: a detected 27.0 * ratio m is 27 m.
+  EXPECT_NEAR(table.apply(0.33, 27.0 * ratio), 27.0, 0.15);
+  EXPECT_NEAR(table.apply(0.41, 37.5 * ratio), 37.5, 0.2);
+}
+
+TEST(DistanceTable, BadPairsFileIsOneLine) {
+  const std::string dir = scratchDir("distance_table_bad");
+  std::ofstream(dir + "/pairs.csv") << "first,second,baseline_m,actual_m\na.png,b.png,0.3,-2\n";
+  CommandResult r = runMonoalt("calibrate --pairs '" + dir + "/pairs.csv'");
+  expectOneLineError(r, "pairs.csv:2: actual_m must be a positive number, got '-2'", 1);
+  std::ofstream(dir + "/pairs.csv") << "first,second,baseline_m,actual_m\nmissing.png,b.png,0.3,20\n";
+  r = runMonoalt("calibrate --pairs '" + dir + "/pairs.csv'");
+  expectOneLineError(r, "missing.png: cannot read image", 1);
+  expectOneLineError(runMonoalt("calibrate --out x.csv"), "give --video (with --board) or --pairs", 2);
 }
 
 }  // namespace
