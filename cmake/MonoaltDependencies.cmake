@@ -1,5 +1,5 @@
 # Every dependency comes from a Debian 12 package; nothing is downloaded at build time.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui video calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui video calib3d aruco)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(spdlog REQUIRED)
 find_package(yaml-cpp REQUIRED)

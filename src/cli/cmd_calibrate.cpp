@@ -124,14 +124,14 @@ int runDistanceTable(const CalibrateArgs& a, const runtime::Settings& settings) 
 }
 
 int runCalibrate(const CalibrateArgs& a) {
-  calib::Chessboard board;
+  calib::Board board;
   runtime::Settings settings;
   if (a.video.empty() == a.pairs.empty()) {
     spdlog::error("give --video (with --board) or --pairs (see 'monoalt calibrate --help')");
     return kExitUsage;
   }
   if (!a.video.empty() && a.board.empty()) {
-    spdlog::error("--video needs --board chessboard:COLSxROWS:SQUARE_M (see 'monoalt calibrate --help')");
+    spdlog::error("--video needs --board chessboard:COLSxROWS:SQUARE_M or charuco:... (see 'monoalt calibrate --help')");
     return kExitUsage;
   }
   try {
@@ -182,7 +182,9 @@ int runCalibrate(const CalibrateArgs& a) {
     std::string hint;
     if (used == 0 && collector.count(Verdict::no_board) == examined) {
       hint = "; no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
-             " chessboard found (COLSxROWS counts inner corners)";
+             (board.kind == calib::Board::Kind::chessboard
+                  ? " chessboard found (COLSxROWS counts inner corners)"
+                  : " ChArUco board of dictionary " + board.dictionary_name + " found (COLSxROWS counts squares)");
     }
     throw calib::CalibrationError(a.video + ": " + report.str() + hint + "; at least " +
                                   std::to_string(calib::kMinViews) + " views are needed");
@@ -225,7 +227,9 @@ void addCalibrate(CLI::App& app, Commands& commands) {
                    "section 6) from image pairs of targets at known distances");
   CLI::Option* video =
       sub->add_option("--video", args->video, "Video of a chessboard moved through the view (any FFmpeg-readable file)");
-  sub->add_option("--board", args->board, "chessboard:COLSxROWS:SQUARE_M, inner corners and square side in m");
+  sub->add_option("--board", args->board,
+                  "chessboard:COLSxROWS:SQUARE_M (inner corners, square side in m) or "
+                  "charuco:COLSxROWS:SQUARE_M:MARKER_M[:DICT] (squares; DICT 4x4_50 (default), 5x5_100, 6x6_250...)");
   sub->add_option("--pairs", args->pairs,
                   "CSV first,second,baseline_m,actual_m: image pairs of a target actual_m away taken baseline_m "
                   "apart; writes the table baseline_m,detected_m,actual_m for down.calibration_table")

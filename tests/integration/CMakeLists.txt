@@ -16,6 +16,6 @@ add_dependencies(test_daemon monoalt)
 monoalt_test(test_gps_input SOURCES test_gps_input.cpp LIBS monoalt::gps LABELS integration)
 add_dependencies(test_gps_input monoalt)
 # monoalt calibrate on chessboard videos rendered through a known lens (issue 16).
-monoalt_test(test_calibrate SOURCES test_calibrate.cpp LIBS monoalt::runtime monoalt::capture monoalt::sim monoalt::altitude opencv_calib3d
+monoalt_test(test_calibrate SOURCES test_calibrate.cpp LIBS monoalt::runtime monoalt::capture monoalt::sim monoalt::altitude opencv_calib3d opencv_aruco
   LABELS "integration;slow" ONE_PROCESS TIMEOUT 300)
 add_dependencies(test_calibrate monoalt)

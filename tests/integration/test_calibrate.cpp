@@ -6,6 +6,7 @@
 #include <fstream>
 #include <regex>
 
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -27,6 +28,7 @@ constexpr int kCols = 9, kRows = 6;  // inner corners
 constexpr double kSquare_m = 0.03;
 constexpr int kSuper = 4;  // samples per pixel side
 constexpr double kOpticsBlur_px = 1.0;
+constexpr int kTexturePx = 60;  // a drawn board's square, texture pixels
 
 cv::Mat cameraMatrix() { return (cv::Mat_<double>(3, 3) << kFx, 0, kCx, 0, kFy, kCy, 0, 0, 1); }
 cv::Mat distCoeffs() { return (cv::Mat_<double>(1, 5) << kK1, kK2, kP1, kP2, 0.0); }
@@ -49,20 +51,33 @@ public:
   /// The board at rotation `rvec` (radians) with its centre on the ray of pixel `centre` at depth z_m.
   /// Empty when part of the board or its white margin would leave the image.
   [[nodiscard]] cv::Mat render(cv::Vec3d rvec, cv::Point2d centre, double z_m) const {
+    return render(rvec, centre, z_m, cv::Mat());
+  }
+
+  /// The same for a board drawn in `texture` (kTexturePx a square, origin its top-left corner)
+  /// instead of the kCols x kRows chessboard.
+  /// `whole`: empty unless the board and its margin are all in view (a ChArUco board need not be).
+  [[nodiscard]] cv::Mat render(cv::Vec3d rvec, cv::Point2d centre, double z_m, const cv::Mat& texture,
+                               bool whole = true) const {
+    // Board extent in squares, from the first inner corner (chessboard) or the board's corner.
+    const bool textured = !texture.empty();
+    const double x0 = textured ? 0.0 : -1.0, y0 = x0;
+    const double x1 = textured ? static_cast<double>(texture.cols) / kTexturePx : kCols;
+    const double y1 = textured ? static_cast<double>(texture.rows) / kTexturePx : kRows;
     cv::Matx33d rot;
     cv::Rodrigues(rvec, rot);
-    const cv::Vec3d mid((kCols - 1) * kSquare_m / 2, (kRows - 1) * kSquare_m / 2, 0.0);
+    const cv::Vec3d mid((x0 + x1) * kSquare_m / 2, (y0 + y1) * kSquare_m / 2, 0.0);
     const cv::Vec3d ray((centre.x - kCx) / kFx, (centre.y - kCy) / kFy, 1.0);
     const cv::Vec3d t = z_m * ray - rot * mid;
     // The board with its margin must be in view (projected through the true lens).
     std::vector<cv::Point3d> outline;
-    for (double x : {-2.0, kCols + 1.0}) {
-      for (double y : {-2.0, kRows + 1.0}) outline.emplace_back(x * kSquare_m, y * kSquare_m, 0.0);
+    for (double x : {x0 - 1.0, x1 + 1.0}) {
+      for (double y : {y0 - 1.0, y1 + 1.0}) outline.emplace_back(x * kSquare_m, y * kSquare_m, 0.0);
     }
     std::vector<cv::Point2d> seen;
     cv::projectPoints(outline, rvec, t, cameraMatrix(), distCoeffs(), seen);
     for (const auto& p : seen) {
-      if (p.x < 4 || p.y < 4 || p.x > kW - 5 || p.y > kH - 5) return {};
+      if (whole && (p.x < 4 || p.y < 4 || p.x > kW - 5 || p.y > kH - 5)) return {};
     }
     // Normalised image point (x, y, 1) ~ [r1 r2 t] (X, Y, 1): invert that homography.
     const cv::Matx33d h(rot(0, 0), rot(0, 1), t[0], rot(1, 0), rot(1, 1), t[1], rot(2, 0), rot(2, 1), t[2]);
@@ -75,10 +90,16 @@ public:
         const cv::Vec3d b = inv * cv::Vec3d(n.x, n.y, 1.0);
         const double x = b[0] / b[2] / kSquare_m, y = b[1] / b[2] / kSquare_m;
         std::uint8_t v = 110;  // the room behind the board
-        if (x >= -2 && x < kCols + 1 && y >= -2 && y < kRows + 1) v = 230;  // white margin
-        if (x >= -1 && x < kCols && y >= -1 && y < kRows) {
-          const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
-          v = ((ix + iy) & 1) == 0 ? 25 : 230;
+        if (x >= x0 - 1 && x < x1 + 1 && y >= y0 - 1 && y < y1 + 1) v = 230;  // white margin
+        if (x >= x0 && x < x1 && y >= y0 && y < y1) {
+          if (textured) {
+            const int tx = std::min(texture.cols - 1, static_cast<int>(x * kTexturePx));
+            const int ty = std::min(texture.rows - 1, static_cast<int>(y * kTexturePx));
+            v = texture.at<std::uint8_t>(ty, tx) > 127 ? 230 : 25;
+          } else {
+            const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
+            v = ((ix + iy) & 1) == 0 ? 25 : 230;
+          }
         }
         row[c] = v;
       }
@@ -99,6 +120,19 @@ struct Video {
   std::string path;
   int poses = 0;
 };
+
+/// The error is one line on stderr, "monoalt: error: ..." containing `what`; exit `exit_code`.
+void expectOneLineError(const CommandResult& r, const std::string& what, int exit_code) {
+  EXPECT_EQ(r.exit_code, exit_code) << r.output;
+  int errors = 0;
+  for (const std::string& line : splitLines(r.err)) {
+    if (line.find("error") == std::string::npos) continue;
+    ++errors;
+    EXPECT_EQ(line.rfind("monoalt: error: ", 0), 0U) << line;
+    EXPECT_NE(line.find(what), std::string::npos) << line;
+  }
+  EXPECT_EQ(errors, 1) << r.err;
+}
 
 /// A calibration video as a person records one: the board held at many poses over the image
 /// (each for three frames), a few frames without it, one pose blurred, one far away.
@@ -129,6 +163,32 @@ Video renderVideo(const std::string& dir) {
   writer.write(blurred);
   writer.write(renderer.render({0.0, 0.2, 0.1}, {320, 240}, 1.6));  // too small
   for (int i = 0; i < 3; ++i) writer.write(empty);
+  writer.finish();
+  return v;
+}
+
+/// A ChArUco board (8x6 squares of 30 mm, markers of 22 mm, DICT_4X4_50) at the same poses, once
+/// each, but nearer: where it leaves the image (most of the poses), only its corners in view count.
+Video renderCharucoVideo(const std::string& dir) {
+  const BoardRenderer renderer;
+  const auto board = cv::aruco::CharucoBoard::create(8, 6, 0.03f, 0.022f,
+                                                     cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50));
+  cv::Mat texture;
+  board->draw(cv::Size(8 * kTexturePx, 6 * kTexturePx), texture, 0, 1);
+  Video v{dir + "/charuco.mkv", 0};
+  capture::VideoFileWriter writer(v.path, capture::VideoCodec::ffv1, 29.97, cv::Size(kW, kH), false);
+  const double d = M_PI / 180.0;
+  int k = 0;
+  for (const double cy : {130.0, 240.0, 350.0}) {
+    for (const double cx : {170.0, 320.0, 470.0}) {
+      for (const double tilt : {-1.0, 1.0}) {
+        const cv::Vec3d rvec(tilt * 28 * d * ((k % 3) - 1 + 0.5), tilt * 25 * d * (((k / 3) % 2) ? 1 : -1), 8 * d * tilt);
+        ++k;
+        writer.write(renderer.render(rvec, {cx, cy}, 0.45, texture, false));
+        ++v.poses;
+      }
+    }
+  }
   writer.finish();
   return v;
 }
@@ -220,6 +280,22 @@ TEST_F(Calibrate, RecoversTheLensFromProgressiveFrames) {
   expectLens(loadFragment(out), 0.01, 0.03);
 }
 
+TEST_F(Calibrate, RecoversTheLensFromACharucoBoard) {
+  const Video charuco = renderCharucoVideo(*dir_);
+  ASSERT_GE(charuco.poses, 12);
+  const std::string out = *dir_ + "/charuco_lens.yaml";
+  const CommandResult r = runMonoalt("calibrate --video '" + charuco.path + "' --board charuco:8x6:0.03:0.022:4x4_50 " +
+                                     "--every 1 --out '" + out + "' --config '" + *dir_ + "/progressive.yaml'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::cerr << r.err;
+  EXPECT_LT(rmsOf(r.err), 0.5) << r.err;
+  EXPECT_EQ(countOf(r.err, "views accepted"), charuco.poses) << r.err;
+  expectLens(loadFragment(out), 0.01, 0.03);
+  // The chessboard's pattern is not a ChArUco board of another dictionary.
+  expectOneLineError(runMonoalt("calibrate --video '" + charuco.path + "' --board charuco:8x6:0.03:0.022:6x6_250"),
+                     "no 8x6 ChArUco board of dictionary 6x6_250 found", 1);
+}
+
 TEST_F(Calibrate, InterlacedCalibratesOnOneFieldInFramePixels) {
   // The default camera is interlaced: the corners are found on the top field (every other row)
   // and the result is still in frame pixels.
@@ -245,18 +321,6 @@ TEST_F(Calibrate, FragmentOnStdoutAppendsToAFlightYaml) {
   const runtime::Settings s = loader.load();
   EXPECT_TRUE(loader.warnings().empty());
   expectLens(s, 0.01, 0.03);
-}
-
-void expectOneLineError(const CommandResult& r, const std::string& what, int exit_code) {
-  EXPECT_EQ(r.exit_code, exit_code) << r.output;
-  int errors = 0;
-  for (const std::string& line : splitLines(r.err)) {
-    if (line.find("error") == std::string::npos) continue;
-    ++errors;
-    EXPECT_EQ(line.rfind("monoalt: error: ", 0), 0U) << line;
-    EXPECT_NE(line.find(what), std::string::npos) << line;
-  }
-  EXPECT_EQ(errors, 1) << r.err;
 }
 
 TEST_F(Calibrate, WrongBoardSizeIsOneLine) {
