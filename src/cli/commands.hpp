@@ -16,5 +16,6 @@ void addReplay(CLI::App& app, Commands& commands);
 void addRun(CLI::App& app, Commands& commands);
 void addCtl(CLI::App& app, Commands& commands);
 void addImport(CLI::App& app, Commands& commands);
+void addCalibrate(CLI::App& app, Commands& commands);
 
 }  // namespace monoalt::cli

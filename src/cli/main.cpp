@@ -1,4 +1,4 @@
-// monoalt: one executable, one subcommand per job (simulate, replay, run, ctl, import).
+// monoalt: one executable, one subcommand per job (simulate, replay, run, ctl, import, calibrate).
 #include <CLI/CLI.hpp>
 #include <opencv2/core/utility.hpp>
 #include <spdlog/spdlog.h>
@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   addRun(app, commands);
   addCtl(app, commands);
   addImport(app, commands);
+  addCalibrate(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -30,7 +31,7 @@ int main(int argc, char** argv) {
     std::string help = "monoalt";
     for (const CLI::App* sub : app.get_subcommands()) help += " " + sub->get_name();
     if (help == "monoalt" && argc > 1 && argv[1][0] != '-') {
-      spdlog::error("unknown command '{}' (simulate, replay, run, ctl, import; see 'monoalt --help')", argv[1]);
+      spdlog::error("unknown command '{}' (simulate, replay, run, ctl, import, calibrate; see 'monoalt --help')", argv[1]);
     } else {
       spdlog::error("{} (see '{} --help')", oneLine(e.what()), help);
     }

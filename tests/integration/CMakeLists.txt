@@ -21,3 +21,7 @@ add_dependencies(test_import monoalt)
 # The daemon's MAVLink output received on a loopback UDP socket (issue 16).
 monoalt_test(test_mavlink_daemon SOURCES test_mavlink_daemon.cpp LIBS monoalt::mavlink LABELS "integration;slow" TIMEOUT 120)
 add_dependencies(test_mavlink_daemon monoalt)
+# monoalt calibrate on chessboard videos rendered through a known lens (issue 16).
+monoalt_test(test_calibrate SOURCES test_calibrate.cpp LIBS monoalt::runtime monoalt::capture monoalt::sim monoalt::altitude opencv_calib3d opencv_aruco
+  LABELS "integration;slow" ONE_PROCESS TIMEOUT 300)
+add_dependencies(test_calibrate monoalt)
