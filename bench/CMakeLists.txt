@@ -26,3 +26,6 @@ target_link_libraries(bench_gyro PRIVATE monoalt::vision monoalt::sim benchmark:
   opencv_video monoalt_warnings)
 target_include_directories(bench_gyro PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(bench_gyro PRIVATE MONOALT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+add_executable(bench_gps bench_gps.cpp)
+target_link_libraries(bench_gps PRIVATE monoalt::gps benchmark::benchmark monoalt_warnings)
