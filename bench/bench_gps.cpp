@@ -72,6 +72,30 @@ void BM_LiveSpeedRebuild(benchmark::State& state) {
 }
 BENCHMARK(BM_LiveSpeedRebuild)->Unit(benchmark::kMicrosecond);
 
+/// Issue 14's incremental model: the new fix added to the live estimator, the fixes older than
+/// 120 s forgotten (FlightSession::onGpsFix); the estimator then holds 1201 fixes as above.
+void BM_LiveSpeedAdd(benchmark::State& state) {
+  const std::vector<core::GpsFix> fixes = flight(4.0 * kHistory_s);
+  const auto window = static_cast<std::size_t>(kHistory_s * kRate_hz);
+  gps::GroundSpeedEstimator live({}, gps::GroundSpeedParams{});
+  std::size_t next = 0;
+  for (; next < window; ++next) live.add(fixes[next]);
+  for (auto _ : state) {
+    if (next == fixes.size()) {
+      // Out of fixes: start the flight again (off the clock), 120 s in.
+      state.PauseTiming();
+      live = gps::GroundSpeedEstimator({}, gps::GroundSpeedParams{});
+      for (next = 0; next < window; ++next) live.add(fixes[next]);
+      state.ResumeTiming();
+    }
+    live.add(fixes[next]);
+    live.forgetBefore(fixes[next].utc_s - kHistory_s);
+    benchmark::DoNotOptimize(live.speedAt(fixes[next].utc_s));
+    ++next;
+  }
+}
+BENCHMARK(BM_LiveSpeedAdd)->Unit(benchmark::kMicrosecond);
+
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -46,28 +47,28 @@ bool hasSpeed(const core::GpsFix& f) { return std::isfinite(f.speed_mps) && f.sp
 
 bool hasVelocity(const core::GpsFix& f) { return hasSpeed(f) && std::isfinite(f.course_deg); }
 
-/// The paper's method: geodesic distance over the sliding window, divided by its duration.
-void geodesicSpeeds(const std::vector<core::GpsFix>& fixes, double window_s, std::vector<double>& speed,
-                    std::vector<double>& course) {
+/// The paper's method at fix i: geodesic distance over the sliding window that ends there, divided
+/// by its duration; a window holding no other positioned fix reaches back to `previous`, the
+/// positioned fix before i (none: no estimate).
+void geodesicSpeed(const std::vector<core::GpsFix>& fixes, std::size_t i, double window_s,
+                   const std::optional<core::GpsFix>& previous, double& speed, double& course) {
+  const core::GpsFix& newest = fixes[i];
+  if (!positioned(newest)) return;
+  const core::GpsFix* oldest = nullptr;
+  // Times increase strictly: the first fix beyond the window ends the search.
+  for (std::size_t j = i; j > 0 && newest.utc_s - fixes[j - 1].utc_s <= window_s + kTimeEps_s; --j) {
+    if (positioned(fixes[j - 1])) oldest = &fixes[j - 1];
+  }
+  if (oldest == nullptr && previous) oldest = &*previous;
+  if (oldest == nullptr) return;
   const GeographicLib::Geodesic& geod = GeographicLib::Geodesic::WGS84();
-  std::vector<std::size_t> with_position;
-  for (std::size_t i = 0; i < fixes.size(); ++i) {
-    if (positioned(fixes[i])) with_position.push_back(i);
-  }
-  for (std::size_t p = 1; p < with_position.size(); ++p) {
-    const core::GpsFix& newest = fixes[with_position[p]];
-    std::size_t q = p;
-    while (q > 0 && newest.utc_s - fixes[with_position[q - 1]].utc_s <= window_s + kTimeEps_s) --q;
-    if (q == p) q = p - 1;  // a window holding one fix: use the previous one
-    const core::GpsFix& oldest = fixes[with_position[q]];
-    double s12_m = 0.0;
-    double azi1_deg = 0.0;
-    double azi2_deg = 0.0;
-    geod.Inverse(oldest.lat_deg, oldest.lon_deg, newest.lat_deg, newest.lon_deg, s12_m, azi1_deg, azi2_deg);
-    // The azimuth at the newest fix is the track being flown now.
-    speed[with_position[p]] = s12_m / (newest.utc_s - oldest.utc_s);
-    course[with_position[p]] = s12_m > 0.0 ? core::wrap360(azi2_deg) : core::kNaN;
-  }
+  double s12_m = 0.0;
+  double azi1_deg = 0.0;
+  double azi2_deg = 0.0;
+  geod.Inverse(oldest->lat_deg, oldest->lon_deg, newest.lat_deg, newest.lon_deg, s12_m, azi1_deg, azi2_deg);
+  // The azimuth at the newest fix is the track being flown now.
+  speed = s12_m / (newest.utc_s - oldest->utc_s);
+  course = s12_m > 0.0 ? core::wrap360(azi2_deg) : core::kNaN;
 }
 
 /// Running estimate of the epoch-to-epoch position sigma from the third differences of evenly
@@ -537,8 +538,14 @@ std::string seconds(double s, int decimals) {
 
 }  // namespace
 
+struct GroundSpeedEstimator::Carry {
+  explicit Carry(const GroundSpeedParams& p) : fused(p) {}
+  ManoeuvreFilter fused;
+  std::optional<core::GpsFix> last_positioned;  ///< the newest positioned fix so far (geodesic)
+};
+
 GroundSpeedEstimator::GroundSpeedEstimator(std::vector<core::GpsFix> fixes, GroundSpeedParams params)
-    : fixes_(std::move(fixes)), params_(params) {
+    : fixes_(std::move(fixes)), params_(params), carry_(std::make_unique<Carry>(params_)) {
   // The readers deliver strictly increasing times; enforce it so the searches below hold.
   std::erase_if(fixes_, [](const core::GpsFix& f) { return !std::isfinite(f.utc_s); });
   std::stable_sort(fixes_.begin(), fixes_.end(),
@@ -546,36 +553,107 @@ GroundSpeedEstimator::GroundSpeedEstimator(std::vector<core::GpsFix> fixes, Grou
   fixes_.erase(std::unique(fixes_.begin(), fixes_.end(),
                            [](const core::GpsFix& a, const core::GpsFix& b) { return a.utc_s == b.utc_s; }),
                fixes_.end());
+  speed_mps_.reserve(fixes_.size());
+  course_deg_.reserve(fixes_.size());
+  accel_mps2_.reserve(fixes_.size());
+  for (std::size_t i = 0; i < fixes_.size(); ++i) estimate(i);
+}
 
-  speed_mps_.assign(fixes_.size(), core::kNaN);
-  course_deg_.assign(fixes_.size(), core::kNaN);
-  accel_mps2_.assign(fixes_.size(), core::kNaN);
+GroundSpeedEstimator::GroundSpeedEstimator(const GroundSpeedEstimator& other)
+    : fixes_(other.fixes_),
+      params_(other.params_),
+      speed_mps_(other.speed_mps_),
+      course_deg_(other.course_deg_),
+      accel_mps2_(other.accel_mps2_),
+      estimated_(other.estimated_),
+      carry_(std::make_unique<Carry>(*other.carry_)),
+      before_newest_(other.before_newest_ ? std::make_unique<Carry>(*other.before_newest_) : nullptr) {}
+
+GroundSpeedEstimator& GroundSpeedEstimator::operator=(const GroundSpeedEstimator& other) {
+  if (this != &other) *this = GroundSpeedEstimator(other);
+  return *this;
+}
+
+GroundSpeedEstimator::GroundSpeedEstimator(GroundSpeedEstimator&& other) noexcept = default;
+GroundSpeedEstimator& GroundSpeedEstimator::operator=(GroundSpeedEstimator&& other) noexcept = default;
+GroundSpeedEstimator::~GroundSpeedEstimator() = default;
+
+void GroundSpeedEstimator::estimate(std::size_t i) {
+  const core::GpsFix& f = fixes_[i];
+  double speed = core::kNaN;
+  double course = core::kNaN;
+  double accel = core::kNaN;
   switch (params_.source) {
     case SpeedSource::geodesic:
-      geodesicSpeeds(fixes_, params_.window_s, speed_mps_, course_deg_);
+      geodesicSpeed(fixes_, i, params_.window_s, carry_->last_positioned, speed, course);
       break;
     case SpeedSource::receiver:
-      for (std::size_t i = 0; i < fixes_.size(); ++i) {
-        if (!hasSpeed(fixes_[i])) continue;
-        speed_mps_[i] = fixes_[i].speed_mps;
-        course_deg_[i] = std::isfinite(fixes_[i].course_deg) ? core::wrap360(fixes_[i].course_deg) : core::kNaN;
+      if (hasSpeed(f)) {
+        speed = f.speed_mps;
+        course = std::isfinite(f.course_deg) ? core::wrap360(f.course_deg) : core::kNaN;
       }
       break;
     case SpeedSource::fused: {
-      ManoeuvreFilter filter(params_);
-      for (std::size_t i = 0; i < fixes_.size(); ++i) {
-        const Estimate e = filter.step(fixes_[i]);
-        speed_mps_[i] = e.speed_mps;
-        course_deg_[i] = e.course_deg;
-        // The smooth model alone keeps the straight-line interpolation of the rule before issue 14.
-        if (params_.manoeuvre_snap_noise_mps4 > 0.0) accel_mps2_[i] = e.accel_mps2;
-      }
+      const Estimate e = carry_->fused.step(f);
+      speed = e.speed_mps;
+      course = e.course_deg;
+      // The smooth model alone keeps the straight-line interpolation of the rule before issue 14.
+      if (params_.manoeuvre_snap_noise_mps4 > 0.0) accel = e.accel_mps2;
       break;
     }
   }
-  for (std::size_t i = 0; i < fixes_.size(); ++i) {
-    if (std::isfinite(speed_mps_[i])) estimated_.push_back(i);
+  if (positioned(f)) carry_->last_positioned = f;
+  speed_mps_.push_back(speed);
+  course_deg_.push_back(course);
+  accel_mps2_.push_back(accel);
+  if (std::isfinite(speed)) estimated_.push_back(i);
+}
+
+void GroundSpeedEstimator::add(const core::GpsFix& fix) {
+  if (!std::isfinite(fix.utc_s)) return;
+  const bool replaces = !fixes_.empty() && fix.utc_s == fixes_.back().utc_s;
+  if ((!fixes_.empty() && fix.utc_s < fixes_.back().utc_s) || (replaces && !before_newest_)) {
+    // Out of order, or a second report of an epoch the constructor was given: no state to step
+    // from, so build again (rare: receivers report in time order).
+    std::vector<core::GpsFix> all = fixes_;
+    if (replaces) {
+      all.back() = fix;
+    } else {
+      all.push_back(fix);
+    }
+    *this = GroundSpeedEstimator(std::move(all), params_);
+    return;
   }
+  if (replaces) {
+    *carry_ = *before_newest_;
+    fixes_.back() = fix;
+    speed_mps_.pop_back();
+    course_deg_.pop_back();
+    accel_mps2_.pop_back();
+    if (!estimated_.empty() && estimated_.back() == fixes_.size() - 1) estimated_.pop_back();
+  } else {
+    if (before_newest_) {
+      *before_newest_ = *carry_;
+    } else {
+      before_newest_ = std::make_unique<Carry>(*carry_);
+    }
+    fixes_.push_back(fix);
+  }
+  estimate(fixes_.size() - 1);
+}
+
+void GroundSpeedEstimator::forgetBefore(double utc_s) {
+  const auto keep = std::lower_bound(fixes_.begin(), fixes_.end(), utc_s,
+                                     [](const core::GpsFix& f, double t) { return f.utc_s < t; });
+  const auto n = keep - fixes_.begin();
+  if (n == 0) return;
+  fixes_.erase(fixes_.begin(), keep);
+  speed_mps_.erase(speed_mps_.begin(), speed_mps_.begin() + n);
+  course_deg_.erase(course_deg_.begin(), course_deg_.begin() + n);
+  accel_mps2_.erase(accel_mps2_.begin(), accel_mps2_.begin() + n);
+  const auto first = static_cast<std::size_t>(n);
+  std::erase_if(estimated_, [first](std::size_t i) { return i < first; });
+  for (std::size_t& i : estimated_) i -= first;
 }
 
 SpeedSample GroundSpeedEstimator::speedAt(double utc_s) const {

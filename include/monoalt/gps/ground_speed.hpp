@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -56,10 +57,30 @@ struct SpeedSample {
 
 /// Precomputes per-fix speed estimates once, then answers speedAt(t) by linear interpolation
 /// between the two fixes bracketing t (holding the last one up to max_age_s after it).
-/// The fused filter is causal (forward pass only), so replay equals what a live run would see.
+/// Every source is causal (a fix's estimate depends on it and the fixes before it only), so replay
+/// equals what a live run would see, and a live run extends the estimator fix by fix (add) at the
+/// cost of one step each, with the very results of a build from all its fixes.
 class GroundSpeedEstimator {
 public:
   GroundSpeedEstimator(std::vector<core::GpsFix> fixes, GroundSpeedParams params);
+  GroundSpeedEstimator(const GroundSpeedEstimator& other);
+  GroundSpeedEstimator& operator=(const GroundSpeedEstimator& other);
+  GroundSpeedEstimator(GroundSpeedEstimator&& other) noexcept;
+  GroundSpeedEstimator& operator=(GroundSpeedEstimator&& other) noexcept;
+  ~GroundSpeedEstimator();
+
+  /// Live: one more fix, as received. A fix later than the newest is one step of the estimate, and
+  /// every result is then that of the constructor given every fix added so far, forgotten ones
+  /// included. A fix at the newest fix's time replaces it (a receiver may report an epoch twice,
+  /// gpsd's TPV from GGA and then from RMC: the later report is the fuller one), also one step. A
+  /// fix older than the newest rebuilds the estimator from the fixes held and it, as the
+  /// constructor sorts them (the fused filter then starts again at the oldest held fix). A fix
+  /// without a finite time is ignored, as the constructor drops it.
+  void add(const core::GpsFix& fix);
+  /// Drops the fixes before utc_s (speedAt before the oldest fix left says "no fix before t"). The
+  /// estimates of later fixes keep what they taught them, so they do not change as long as utc_s is
+  /// at least window_s older than the next fix (the geodesic window reaches back that far).
+  void forgetBefore(double utc_s);
 
   [[nodiscard]] SpeedSample speedAt(double utc_s) const;
   [[nodiscard]] const GroundSpeedParams& params() const { return params_; }
@@ -68,12 +89,20 @@ public:
   [[nodiscard]] const std::vector<double>& speedAtFixes() const { return speed_mps_; }
 
 private:
+  /// What the estimate of the next fix needs from the fixes before it (the fused filter's state).
+  struct Carry;
+
+  /// Estimates fix i, the one after the last estimated, from *carry_ and appends its results.
+  void estimate(std::size_t i);
+
   std::vector<core::GpsFix> fixes_;
   GroundSpeedParams params_;
   std::vector<double> speed_mps_;
   std::vector<double> course_deg_;
   std::vector<double> accel_mps2_;  // fused: rate of change of the speed, for the interpolation
   std::vector<std::size_t> estimated_;  // indices of fixes with a finite speed, for speedAt's searches
+  std::unique_ptr<Carry> carry_;         // after the newest fix
+  std::unique_ptr<Carry> before_newest_;  // before it, for add()'s replacement; null until add()
 };
 
 }  // namespace monoalt::gps

@@ -384,6 +384,137 @@ TEST(GroundSpeed, UnsortedInputIsOrdered) {
   for (std::size_t i = 1; i < e.fixes().size(); ++i) EXPECT_GT(e.fixes()[i].utc_s, e.fixes()[i - 1].utc_s);
 }
 
+bool same(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+
+/// speedAt of two estimators, field by field, bit for bit.
+void expectSameSample(const GroundSpeedEstimator& live, const GroundSpeedEstimator& built, double t,
+                      const std::string& what) {
+  const SpeedSample a = live.speedAt(t);
+  const SpeedSample b = built.speedAt(t);
+  EXPECT_EQ(a.valid, b.valid) << what;
+  EXPECT_TRUE(same(a.speed_mps, b.speed_mps)) << what << ": " << a.speed_mps << " vs " << b.speed_mps;
+  EXPECT_TRUE(same(a.course_deg, b.course_deg)) << what << ": " << a.course_deg << " vs " << b.course_deg;
+  EXPECT_TRUE(same(a.age_s, b.age_s)) << what;
+  EXPECT_EQ(a.reason, b.reason) << what;
+}
+
+/// A 10 Hz flight with what a live receiver does to it: a speed change, noise, a 3 s outage (the
+/// fused filter starts again), epochs reported twice (position first, then with the Doppler
+/// velocity), fixes with speed but no course, and fixes without a position.
+std::vector<core::GpsFix> liveReports(double duration_s) {
+  const Flight f = flyGeodesic(
+      70.0, 10.0, duration_s, [](double t) { return 10.0 * t + 0.1 * t * t; }, [](double t) { return 10.0 + 0.2 * t; },
+      true, {1.0, 0.05, 0.5}, 21);
+  std::vector<core::GpsFix> out;
+  for (std::size_t i = 0; i < f.fixes.size(); ++i) {
+    core::GpsFix fix = f.fixes[i];
+    const double t = fix.utc_s - kStart_s;
+    if (t > 10.05 && t < 13.05) continue;  // outage
+    if (i % 11 == 3) fix.course_deg = core::kNaN;
+    if (i % 13 == 5) {
+      fix.has_position = false;
+      fix.lat_deg = fix.lon_deg = core::kNaN;
+    }
+    if (i % 7 == 2) {
+      core::GpsFix first = fix;  // the GGA report of the epoch
+      first.speed_mps = first.course_deg = core::kNaN;
+      out.push_back(first);
+    }
+    out.push_back(fix);
+  }
+  return out;
+}
+
+/// The fixes a live session holds: the later report of an epoch wins.
+void merge(std::vector<core::GpsFix>& held, const core::GpsFix& fix) {
+  if (!held.empty() && held.back().utc_s == fix.utc_s) {
+    held.back() = fix;
+  } else {
+    held.push_back(fix);
+  }
+}
+
+TEST(GroundSpeedLive, AddingFixesEqualsBuildingFromThemAfterEveryFix) {
+  const std::vector<core::GpsFix> reports = liveReports(20.0);
+  GroundSpeedParams smooth = paramsFor(SpeedSource::fused);
+  smooth.manoeuvre_snap_noise_mps4 = 0.0;
+  for (const GroundSpeedParams& params :
+       {paramsFor(SpeedSource::fused), smooth, paramsFor(SpeedSource::geodesic), paramsFor(SpeedSource::receiver)}) {
+    GroundSpeedEstimator live({}, params);
+    std::vector<core::GpsFix> held;
+    for (std::size_t k = 0; k < reports.size(); ++k) {
+      live.add(reports[k]);
+      merge(held, reports[k]);
+      const GroundSpeedEstimator built(held, params);
+      ASSERT_EQ(live.speedAtFixes().size(), built.speedAtFixes().size());
+      for (std::size_t i = 0; i < held.size(); ++i) {
+        ASSERT_TRUE(same(live.speedAtFixes()[i], built.speedAtFixes()[i]))
+            << "source " << static_cast<int>(params.source) << ", report " << k << ", fix " << i;
+      }
+      // Where the pipeline asks: between the two newest fixes and after the newest.
+      const double newest = held.back().utc_s;
+      for (const double t : {newest - 0.07, newest - 0.0001, newest, newest + 0.05, newest + 0.5}) {
+        expectSameSample(live, built, t, "report " + std::to_string(k));
+      }
+    }
+  }
+}
+
+TEST(GroundSpeedLive, ForgettingOldFixesKeepsTheNewestEstimatesOfTheWholeFlight) {
+  // 200 s of fixes, the live model keeping the last 60 s: every estimate is the one the whole
+  // flight gives (replay), at the fix when it came and at the times a pair asks after it.
+  const std::vector<core::GpsFix> reports = liveReports(200.0);
+  for (const SpeedSource source : {SpeedSource::fused, SpeedSource::geodesic}) {
+    std::vector<core::GpsFix> held;
+    for (const core::GpsFix& r : reports) merge(held, r);
+    const GroundSpeedEstimator whole(held, paramsFor(source));
+    GroundSpeedEstimator live({}, paramsFor(source));
+    std::size_t fix = 0;  // index in `whole` of live's newest fix
+    for (std::size_t k = 0; k < reports.size(); ++k) {
+      live.add(reports[k]);
+      live.forgetBefore(reports[k].utc_s - 60.0);
+      while (whole.fixes()[fix].utc_s < reports[k].utc_s) ++fix;
+      // The whole flight has an epoch's later report only.
+      if (k + 1 < reports.size() && reports[k + 1].utc_s == reports[k].utc_s) continue;
+      ASSERT_TRUE(same(live.speedAtFixes().back(), whole.speedAtFixes()[fix])) << "report " << k;
+      ASSERT_GE(live.fixes().front().utc_s, reports[k].utc_s - 60.0);
+      ASSERT_LT(live.fixes().size(), 620u);
+      // Up to a newest fix with an estimate (after it, the whole flight also knows the next one).
+      if (fix > 0 && std::isfinite(live.speedAtFixes().back())) {
+        expectSameSample(live, whole, 0.5 * (whole.fixes()[fix - 1].utc_s + reports[k].utc_s),
+                         "mid, report " + std::to_string(k));
+      }
+    }
+    EXPECT_GT(live.fixes().size(), 580u);
+    EXPECT_EQ(live.speedAt(reports.front().utc_s).reason, "no fix before t");
+  }
+}
+
+TEST(GroundSpeedLive, AFixOutOfOrderIsSortedIn) {
+  const std::vector<core::GpsFix> reports = liveReports(6.0);
+  GroundSpeedEstimator live({}, paramsFor(SpeedSource::fused));
+  std::vector<core::GpsFix> held;
+  for (const core::GpsFix& r : reports) {
+    if (&r == &reports[30]) continue;
+    live.add(r);
+    merge(held, r);
+  }
+  live.add(reports[30]);
+  held.push_back(reports[30]);
+  const GroundSpeedEstimator built(held, paramsFor(SpeedSource::fused));
+  ASSERT_EQ(live.fixes().size(), built.fixes().size());
+  for (std::size_t i = 0; i < built.fixes().size(); ++i) {
+    ASSERT_EQ(live.fixes()[i].utc_s, built.fixes()[i].utc_s);
+    ASSERT_TRUE(same(live.speedAtFixes()[i], built.speedAtFixes()[i])) << "fix " << i;
+  }
+  // And it carries on from there as a build would.
+  core::GpsFix next = reports.back();
+  next.utc_s += 0.1;
+  live.add(next);
+  held.push_back(next);
+  expectSameSample(live, GroundSpeedEstimator(held, paramsFor(SpeedSource::fused)), next.utc_s - 0.05, "next");
+}
+
 TEST(GroundSpeedRealLog, FusedAgreesWithTheGarminReceiver) {
   // 2 s fixes with gaps of up to 16 s: the filter restarts at every long gap.
   const NmeaLog log =
