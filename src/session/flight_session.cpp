@@ -48,6 +48,7 @@ FlightSession::FlightSession(const SessionSettings& settings, bool has_forward, 
       gyro_history_(smoothingFor(settings.attitude)),
       level_(settings.attitude.level_time_s),
       supervisor_(settings.control),
+      spare_speed_({}, settings.speed),
       last_tick_utc_s_(-std::numeric_limits<double>::infinity()),
       latest_forward_utc_s_(core::kNaN) {
   // With attitude compensation a downward frame waits for the skyline fixes up to attitudeLag()
@@ -56,13 +57,21 @@ FlightSession::FlightSession(const SessionSettings& settings, bool has_forward, 
   lag_s_ = holds_ ? down_.attitudeLag() : 0.0;
 }
 
+void FlightSession::goLive() {
+  if (live_gps_) return;
+  live_gps_ = true;
+  down_.setSpeed(gps::GroundSpeedEstimator({}, settings_.speed));
+  spare_speed_ = gps::GroundSpeedEstimator({}, settings_.speed);
+  pipeline_has_live_ = true;
+}
+
+gps::GroundSpeedEstimator& FlightSession::liveSpeed() { return pipeline_has_live_ ? down_.speed() : spare_speed_; }
+
+const gps::GroundSpeedEstimator& FlightSession::liveSpeed() const {
+  return pipeline_has_live_ ? down_.speed() : spare_speed_;
+}
+
 void FlightSession::measureDown(const core::Frame& frame) {
-  if (speed_stale_) {
-    // A link that stopped reporting gives no speed at all: its last fixes are not current.
-    down_.setSpeed(gps::GroundSpeedEstimator(gps_.reporting ? gps_history_ : std::vector<core::GpsFix>{},
-                                             settings_.speed));
-    speed_stale_ = false;
-  }
   const altitude::AltitudeSample s =
       down_.process(frame, has_forward_ ? &attitude_ : nullptr, has_forward_ ? &gyro_history_ : nullptr);
   if (s.valid) {
@@ -154,20 +163,23 @@ void FlightSession::finish() {
 }
 
 void FlightSession::onGpsLink(const GpsLink& link) {
-  if (link.reporting != gps_.reporting) speed_stale_ = true;
+  if (link.reporting != gps_.reporting) {
+    goLive();
+    // A link that stopped reporting gives no speed at all: its last fixes are not current.
+    if (link.reporting != pipeline_has_live_) {
+      std::swap(down_.speed(), spare_speed_);
+      pipeline_has_live_ = link.reporting;
+    }
+  }
   gps_ = link;
 }
 
 void FlightSession::onGpsFix(const core::GpsFix& fix) {
-  // A receiver may report one epoch twice (gpsd's TPV from GGA, then from RMC): the later wins.
-  if (!gps_history_.empty() && gps_history_.back().utc_s == fix.utc_s) {
-    gps_history_.back() = fix;
-  } else {
-    gps_history_.push_back(fix);
-  }
-  const double newest = gps_history_.back().utc_s;
-  std::erase_if(gps_history_, [&](const core::GpsFix& f) { return f.utc_s < newest - kGpsHistory_s; });
-  speed_stale_ = true;
+  goLive();
+  // One filter step; an epoch reported twice (gpsd's TPV from GGA, then from RMC): the later wins.
+  gps::GroundSpeedEstimator& speed = liveSpeed();
+  speed.add(fix);
+  if (!speed.fixes().empty()) speed.forgetBefore(speed.fixes().back().utc_s - kGpsHistory_s);
 }
 
 control::ControlOutput FlightSession::tick(double utc_s) {
@@ -193,8 +205,9 @@ SessionState FlightSession::state() const {
   s.mode = supervisor_.mode();
   s.altitude_reason = altitude_reason_;
   s.gps = gps_;
-  s.gps_fixes = gps_history_.size();
-  s.gps_speed_mps = gps_history_.empty() ? core::kNaN : gps_history_.back().speed_mps;
+  const std::vector<core::GpsFix>& fixes = liveSpeed().fixes();
+  s.gps_fixes = live_gps_ ? fixes.size() : 0;
+  s.gps_speed_mps = live_gps_ && !fixes.empty() ? fixes.back().speed_mps : core::kNaN;
   s.held_frames = held_.size();
   return s;
 }

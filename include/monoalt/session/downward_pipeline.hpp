@@ -31,8 +31,11 @@ public:
   /// attitude's pitch for the tilted geometry only.
   void setLevelPitch(double level_pitch_deg) { level_pitch_deg_ = level_pitch_deg; }
 
-  /// Replaces the GPS speed source (the daemon's fixes grow as gpsd delivers them).
+  /// Replaces the GPS speed source.
   void setSpeed(gps::GroundSpeedEstimator speed) { speed_ = std::move(speed); }
+  /// The GPS speed source, which a live session extends as the receiver's fixes come.
+  [[nodiscard]] gps::GroundSpeedEstimator& speed() { return speed_; }
+  [[nodiscard]] const gps::GroundSpeedEstimator& speed() const { return speed_; }
 
   /// With attitude compensation, process() is final for a frame once the skyline history holds
   /// a fix later than the frame's time plus this (its second field's time, or the fit's

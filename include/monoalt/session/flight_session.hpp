@@ -57,8 +57,9 @@ struct SessionState {
 /// altitude); expire() measures it then.
 inline constexpr double kMaxAttitudeHold_s = 0.035;
 
-/// GPS fixes the live speed model is built from. Longer than any test flight, so live and replay
-/// see the same fixes; on long flights the fused filter has long converged.
+/// GPS fixes the live speed model holds. It is extended fix by fix, and what older fixes taught it
+/// stays in its state, so its speeds are replay's (the whole log's) on a flight of any length;
+/// this bounds its memory and how far back speedAt answers.
 inline constexpr double kGpsHistory_s = 120.0;
 
 /// The held-frame rule, for a session that holds downward frames (attitude compensation with a
@@ -99,9 +100,9 @@ public:
   void onForwardFrame(const core::Frame& frame);
   /// The forward stream ended (end of a recording): held frames are measured, none is held again.
   void forwardEnded();
-  /// A GPS fix as received (live): kept for the speed model, which is rebuilt from the last
-  /// kGpsHistory_s of fixes before the next pair is measured. Replay gives the whole recorded log
-  /// to the constructor instead and never calls this.
+  /// A GPS fix as received (live): one step of the live speed model (the constructor's model is
+  /// dropped at the first), which forgets the fixes older than kGpsHistory_s. Replay gives the
+  /// whole recorded log to the constructor instead and never calls this.
   void onGpsFix(const core::GpsFix& fix);
   void onGpsLink(const GpsLink& link);
 
@@ -130,6 +131,11 @@ public:
 
 private:
   void measureDown(const core::Frame& frame);
+  /// From the first fix or link change on, the speed model is the live one, built from onGpsFix.
+  void goLive();
+  /// The live speed model, wherever it is held.
+  [[nodiscard]] gps::GroundSpeedEstimator& liveSpeed();
+  [[nodiscard]] const gps::GroundSpeedEstimator& liveSpeed() const;
   void addGyro(const SkylineSample& k);
   /// Measures held frames in order while `ready` says so for the oldest.
   template <typename Ready>
@@ -154,8 +160,12 @@ private:
   control::ControlOutput output_;
   std::string altitude_reason_;
   GpsLink gps_;
-  std::vector<core::GpsFix> gps_history_;  ///< live fixes, the last kGpsHistory_s
-  bool speed_stale_ = false;               ///< gps_history_ changed since the model was built
+  bool live_gps_ = false;  ///< onGpsFix or onGpsLink was called: goLive()
+  /// While the link reports, the pipeline holds the live speed model and this an empty one; while
+  /// it does not, the pipeline holds the empty one (no speed at all: the last fixes are not
+  /// current) and this the live one, which goes on learning from the fixes.
+  gps::GroundSpeedEstimator spare_speed_;
+  bool pipeline_has_live_ = true;
   double last_tick_utc_s_;
   double latest_forward_utc_s_;
   std::deque<core::Frame> held_;

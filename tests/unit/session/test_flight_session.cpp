@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -436,6 +437,53 @@ TEST(FlightSession, LiveFixesGiveTheSpeedAndALostLinkStopsTheAltitudeAtOnce) {
   session.onGpsLink({true, "fix", true});
   feedUpTo(13);
   EXPECT_TRUE(rec.altitudes.back().valid) << rec.altitudes.back().reason;
+}
+
+TEST(FlightSession, TheLiveSpeedModelGivesReplaysSpeedsOnAFlightLongerThanItsHistory) {
+  // 200 s of 10 Hz fixes, one by one, with the link lost for 5 s at 150 s (the fixes still come):
+  // at every fix the pipeline's speed at the newest fixes is, bit for bit, what the whole log
+  // gives, although the session holds only the last kGpsHistory_s of fixes.
+  std::vector<core::GpsFix> fixes;
+  for (int k = 0; k <= 2000; ++k) {
+    core::GpsFix fix;
+    fix.utc_s = kStart_s + 0.1 * k;
+    fix.has_position = true;
+    fix.quality = 1;
+    // 15 m/s north-east with a metre of deterministic scatter; the receiver's speed and course.
+    const double d_m = 1.5 * k;
+    fix.lat_deg = 48.2 + (d_m * 0.7071 + std::sin(1.7 * k)) / 111200.0;
+    fix.lon_deg = 8.4 + (d_m * 0.7071 + std::cos(2.3 * k)) / 74100.0;
+    fix.speed_mps = 15.0 + 0.05 * std::sin(0.9 * k);
+    fix.course_deg = 45.0 + 0.5 * std::cos(1.3 * k);
+    fixes.push_back(fix);
+  }
+  const gps::GroundSpeedEstimator replay(fixes, defaults().speed);
+  FlightSession session(defaults(), false, gps::GroundSpeedEstimator({}, defaults().speed), {});
+  session.onGpsLink({true, "fix", true});
+  for (std::size_t k = 0; k < fixes.size(); ++k) {
+    const double t = fixes[k].utc_s;
+    const bool lost = t >= kStart_s + 150.0 && t < kStart_s + 155.0;
+    if (t == kStart_s + 150.0) session.onGpsLink({false, "lost", false});
+    if (t == kStart_s + 155.0) session.onGpsLink({true, "fix", true});
+    session.onGpsFix(fixes[k]);
+    const gps::GroundSpeedEstimator& live = session.downward().speed();
+    for (const double at : {t - 0.05, t, t + 0.05}) {
+      const gps::SpeedSample a = live.speedAt(at);
+      if (lost) {
+        ASSERT_FALSE(a.valid) << k;
+        continue;
+      }
+      const gps::SpeedSample b = replay.speedAt(at);
+      ASSERT_EQ(a.valid, b.valid) << k;
+      // After the newest fix the live model holds it, the whole log interpolates to the next.
+      if (a.valid && at <= t) {
+        ASSERT_EQ(a.speed_mps, b.speed_mps) << k;
+        ASSERT_EQ(a.course_deg, b.course_deg) << k;
+      }
+    }
+    ASSERT_EQ(session.state().gps_fixes, std::min<std::size_t>(k + 1, 1201)) << k;
+  }
+  EXPECT_TRUE(session.downward().speed().speedAt(fixes.back().utc_s).valid);
 }
 
 }  // namespace
