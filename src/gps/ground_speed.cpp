@@ -566,7 +566,7 @@ GroundSpeedEstimator::GroundSpeedEstimator(const GroundSpeedEstimator& other)
       course_deg_(other.course_deg_),
       accel_mps2_(other.accel_mps2_),
       estimated_(other.estimated_),
-      carry_(std::make_unique<Carry>(*other.carry_)),
+      carry_(other.carry_ ? std::make_unique<Carry>(*other.carry_) : nullptr),
       before_newest_(other.before_newest_ ? std::make_unique<Carry>(*other.before_newest_) : nullptr) {}
 
 GroundSpeedEstimator& GroundSpeedEstimator::operator=(const GroundSpeedEstimator& other) {
@@ -612,9 +612,9 @@ void GroundSpeedEstimator::estimate(std::size_t i) {
 void GroundSpeedEstimator::add(const core::GpsFix& fix) {
   if (!std::isfinite(fix.utc_s)) return;
   const bool replaces = !fixes_.empty() && fix.utc_s == fixes_.back().utc_s;
-  if ((!fixes_.empty() && fix.utc_s < fixes_.back().utc_s) || (replaces && !before_newest_)) {
-    // Out of order, or a second report of an epoch the constructor was given: no state to step
-    // from, so build again (rare: receivers report in time order).
+  if ((!fixes_.empty() && fix.utc_s < fixes_.back().utc_s) || (replaces && !before_newest_) || !carry_) {
+    // Out of order, or a second report of an epoch the constructor was given (or a moved-from
+    // estimator): no state to step from, so build again (rare: receivers report in time order).
     std::vector<core::GpsFix> all = fixes_;
     if (replaces) {
       all.back() = fix;
