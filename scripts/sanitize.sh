@@ -50,12 +50,13 @@ run_tsan() {
   cmake --build build-tsan -j"$jobs" --target monoalt test_daemon test_runtime test_capture test_video_file_source
   stamp "tsan: daemon and threaded unit tests"
   # One at a time: TSan slows the code 5-15x and the real-time file source is held to its
-  # schedule. Left out: the one daemon test that asserts real-time figures (60 frames compared
-  # with a live GPS speed, which a TSan-slowed pipeline does not reach); the same threads run
-  # under TSan in the other Daemon tests.
+  # schedule. Left out: the daemon tests that assert real-time figures a TSan-slowed pipeline
+  # does not reach: 60 frames compared with a live GPS speed, and no frame dropped by a pipeline
+  # catching up after its source came back; the same threads run under TSan in the other Daemon
+  # tests.
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/sanitizers/tsan.supp \
     ctest --test-dir build-tsan -R '^(Daemon|ControlSocket|Recorder|RealtimeFileSource|OpenFrameSource|VideoFileSource)\.' \
-    -E '^Daemon\.AutoOverGpsfakeMatchesReplay' --output-on-failure -j1 --timeout 900
+    -E '^Daemon\.(AutoOverGpsfakeMatchesReplay|AFileSourceThatErrorsAndVanishesComesBackAtThePresent)' --output-on-failure -j1 --timeout 900
   stamp "tsan: done"
 }
 
