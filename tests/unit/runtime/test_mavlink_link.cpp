@@ -225,7 +225,12 @@ TEST(MavlinkLink, SendsAHeartbeatAtOnceThenEverySecondAndADistancePerValidSample
   EXPECT_EQ(rest[0].sequence, static_cast<std::uint8_t>(first[0].sequence + 1));
   EXPECT_EQ(rest[1].sequence, static_cast<std::uint8_t>(first[0].sequence + 2));
   EXPECT_EQ(rest[2].sequence, static_cast<std::uint8_t>(first[0].sequence + 3));
-  const MavlinkCounters n = link.counters();
+  // The sender counts a message after its sendto returns: the datagram may be read first.
+  MavlinkCounters n = link.counters();
+  for (const auto until = std::chrono::steady_clock::now() + 1s;
+       n.heartbeats < 2 && std::chrono::steady_clock::now() < until; n = link.counters()) {
+    std::this_thread::sleep_for(1ms);
+  }
   EXPECT_EQ(n.heartbeats, 2U);
   EXPECT_EQ(n.distances, 2U);
   EXPECT_EQ(n.send_errors, 0U);
