@@ -12,7 +12,9 @@ namespace ml = monoalt::mavlink;
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::span<const std::uint8_t> bytes(data, size);
   const ml::Decoded d = ml::decodeAll(bytes);
-  if (d.frames.size() * (ml::kHeaderLength + 1 + ml::kChecksumLength) > size) std::abort();
+  // Each frame takes at least a header and a checksum: a zero-length payload is a frame too (an
+  // all-zero message, as the decoder pads what a sender truncated), though our encoder keeps one byte.
+  if (d.frames.size() * (ml::kHeaderLength + ml::kChecksumLength) > size) std::abort();
   for (const ml::Frame& f : d.frames) {
     (void)ml::decodeHeartbeat(f);
     (void)ml::decodeDistanceSensor(f);
