@@ -235,8 +235,10 @@ ImportReport importRecording(const ImportOptions& o) {
   // The start, and a first look at the overlap from the container's duration.
   std::string start_from;
   double start_utc_s = 0.0;
+  std::string down_created;  // the downward file's creation_time tag, for the forward video's start
   {
     const capture::RecordingReader down(o.down_video);
+    down_created = down.creationTime();
     start_utc_s = chooseStart(o, down, parseLog(nmea_text, core::kNaN), start_from, report);
     const double duration = down.duration_s();
     if (std::isfinite(duration)) {
@@ -261,9 +263,8 @@ ImportReport importRecording(const ImportOptions& o) {
     double forward_start = start_utc_s;
     std::string forward_from = start_from;
     {
-      const capture::RecordingReader down(o.down_video);
       const capture::RecordingReader fwd(o.forward_video);
-      const std::optional<double> a = core::parseUtc(down.creationTime());
+      const std::optional<double> a = core::parseUtc(down_created);
       const std::optional<double> b = core::parseUtc(fwd.creationTime());
       if (a && b) {
         forward_start = start_utc_s + (*b - *a);
