@@ -769,10 +769,11 @@ void Daemon::stop() noexcept {
     if (t.joinable()) t.join();
   }
   m.threads.clear();
+  // The control socket's thread reads the status, which reads everything below: it goes first.
+  m.ctl.reset();
   m.mavlink.reset();
   m.gps_source.reset();  // a gpsd client leaves gpsd (WATCH_DISABLE) when the daemon stops
   if (m.sink) m.sink->close(m.now());  // neutral 2.5 V on both outputs
-  m.ctl.reset();
   if (m.recorder) {
     m.recorder->close();
     const std::string err = m.recorder->error();
