@@ -20,6 +20,7 @@
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/capture/open_frame_source.hpp"
 #include "monoalt/capture/realtime_source.hpp"
+#include "monoalt/core/time.hpp"
 #include "monoalt/core/statistics.hpp"
 #include "monoalt/core/units.hpp"
 #include "monoalt/dac/open_analog_sink.hpp"
@@ -186,6 +187,7 @@ struct Daemon::Impl final : session::SessionListener {
   const Settings& settings() const { return options.settings; }
   std::shared_ptr<capture::PlaybackClock> playback;  // file sources: the session runs on recorded time
   bool gps_leads_playback = false;                   // ... led by a live GPS (see PlaybackClock)
+  TimeSpan played_frames;                            // ... the span of its frames
   dac::DacConfig dac_config;
   Alarms alarms;
   StreamState down, forward;
@@ -424,6 +426,20 @@ struct Daemon::Impl final : session::SessionListener {
 
   // ---- GPS -----------------------------------------------------------------------------------
   /// --from-bundle with a live gpsd (gpsfake): the frames play against the fixes' times.
+  /// A live GPS whose time is not the recording's (a log a day off): the frames cannot follow it.
+  /// One line with both spans, and the cameras' alarms say why nothing plays.
+  void warnGpsOutsideFrames(double fix_utc_s) {
+    std::string why = timeOverlapProblem({fix_utc_s, fix_utc_s}, played_frames);
+    if (why.empty()) {  // within the frames' span but before the recording's lead-in ends
+      why = "the GPS's time (" + core::isoUtc(fix_utc_s) + ") is not within the bundle's frames";
+    }
+    spdlog::warn("playback: {} ({}): the playback does not follow it", why, gps_source->describe());
+    for (StreamState* st : {&down, &forward}) {
+      if (!st->enabled || st->config.kind != capture::SourceKind::file) continue;
+      alarms.raise(st->name + " camera", "playback waits for a GPS fix within the frames' time: " + why, now());
+    }
+  }
+
   void followGps(const std::vector<core::GpsFix>& fixes, bool& warned_outside) {
     for (const core::GpsFix& f : fixes) {
       const double before = playback->nowUtc();
@@ -443,12 +459,7 @@ struct Daemon::Impl final : session::SessionListener {
           }
           break;
         case capture::PlaybackClock::Followed::outside:
-          if (!warned_outside) {
-            spdlog::warn(
-                "playback: the GPS's time (utc {:.3f}) is not within the bundle's frames: the playback does "
-                "not follow it",
-                f.utc_s);
-          }
+          if (!warned_outside) warnGpsOutsideFrames(f.utc_s);
           warned_outside = true;
           break;
         default:
@@ -682,7 +693,6 @@ void Daemon::start() {
   // File sources play on the recorded time line, from the first downward frame on.
   // With a live gpsd (gpsfake of the bundle's log), the clock follows the GPS: frames wait for the
   // first fix, whichever started first. An NMEA log plays on this clock: it cannot lead it.
-  TimeSpan played_frames;
   m.gps_leads_playback = m.settings().gps_source == gpsd::GpsSourceKind::gpsd;
   for (StreamState* st : {&m.down, &m.forward}) {
     if (!st->enabled || st->config.kind != capture::SourceKind::file || m.playback) continue;
@@ -692,7 +702,7 @@ void Daemon::start() {
           frames_utc_s.front(),
           m.gps_leads_playback ? capture::PlaybackClock::Start::at_first_fix : capture::PlaybackClock::Start::now,
           frames_utc_s.back());
-      played_frames = spanOf(frames_utc_s);
+      m.played_frames = spanOf(frames_utc_s);
     } catch (const capture::CaptureError& e) {
       throw std::runtime_error(e.what());
     }
@@ -705,7 +715,7 @@ void Daemon::start() {
   }
   // A recorded log beside recorded frames (--from-bundle): they must share a time line.
   const auto [first_fix_utc_s, last_fix_utc_s] = m.gps_source->recordedSpan();
-  const std::string apart = timeOverlapProblem({first_fix_utc_s, last_fix_utc_s}, played_frames);
+  const std::string apart = timeOverlapProblem({first_fix_utc_s, last_fix_utc_s}, m.played_frames);
   if (!apart.empty()) spdlog::warn("{}: {}", m.settings().gps_nmea_log, apart);
   if (m.settings().gps_source == gpsd::GpsSourceKind::nmea_log && !m.playback) {
     spdlog::warn("gps.source: nmea_log on the system clock (no file capture source): the log's fixes are in the "

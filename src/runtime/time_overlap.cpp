@@ -45,9 +45,13 @@ std::string timeOverlapProblem(const TimeSpan& fixes, const TimeSpan& frames) {
   const bool before = fixes.last_utc_s < frames.first_utc_s;
   if (!after && !before) return "";
   const double gap_s = after ? fixes.first_utc_s - frames.last_utc_s : frames.first_utc_s - fixes.last_utc_s;
-  return "the GPS fixes (" + core::isoUtc(fixes.first_utc_s) + " to " + core::isoUtc(fixes.last_utc_s) +
-         ") and the frames (" + core::isoUtc(frames.first_utc_s) + " to " + core::isoUtc(frames.last_utc_s) +
-         ") do not overlap in time (the fixes " + (after ? "begin " : "end ") + duration(gap_s) +
+  const bool one = fixes.first_utc_s == fixes.last_utc_s;  // a live GPS: the fix just received
+  const std::string gps = one ? "the GPS fix (" + core::isoUtc(fixes.first_utc_s) + ")"
+                              : "the GPS fixes (" + core::isoUtc(fixes.first_utc_s) + " to " +
+                                    core::isoUtc(fixes.last_utc_s) + ")";
+  const std::string which = one ? "the fix is " : after ? "the fixes begin " : "the fixes end ";
+  return gps + " and the frames (" + core::isoUtc(frames.first_utc_s) + " to " + core::isoUtc(frames.last_utc_s) +
+         ") do not overlap in time (" + which + duration(gap_s) +
          (after ? " after the last frame" : " before the first frame") + "): no pair can have a GPS speed";
 }
 

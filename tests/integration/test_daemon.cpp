@@ -1097,16 +1097,11 @@ TEST(Daemon, BadConfigValueIsOneLineNamingTheKey) {
   EXPECT_NE(r.output.find("key 'dac.kind'"), std::string::npos) << r.output;
 }
 
-TEST(Daemon, AnNmeaLogOffTheFramesTimeSaysSoAtStart) {
-  const std::string dir = scratchDir("daemon_nmea_log_a_year_off");
-  const std::string flight = dir + "/flight", socket = dir + "/ctl.sock", log = dir + "/run.log";
-  ASSERT_EQ(runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_construction_roads_1.jpg") +
-                       "' --out '" + flight + "' --duration 1")
-                .exit_code,
-            0);
-  // Every RMC a year earlier (its checksum recomputed): the log no longer meets the frames.
+/// Every RMC of the log `path` a year earlier (its checksum recomputed): the log no longer meets
+/// the frames.
+void shiftRmcDatesAYearBack(const std::string& path) {
   std::string shifted;
-  for (std::string line : splitLines(readFile(flight + "/gps.nmea"))) {
+  for (std::string line : splitLines(readFile(path))) {
     if (line.rfind("$GPRMC,", 0) == 0) {
       std::size_t at = 0;
       for (int comma = 0; comma < 9; ++comma) at = line.find(',', at) + 1;
@@ -1121,7 +1116,17 @@ TEST(Daemon, AnNmeaLogOffTheFramesTimeSaysSoAtStart) {
     }
     shifted += line + "\r\n";
   }
-  writeFile(flight + "/gps.nmea", shifted);
+  writeFile(path, shifted);
+}
+
+TEST(Daemon, AnNmeaLogOffTheFramesTimeSaysSoAtStart) {
+  const std::string dir = scratchDir("daemon_nmea_log_a_year_off");
+  const std::string flight = dir + "/flight", socket = dir + "/ctl.sock", log = dir + "/run.log";
+  ASSERT_EQ(runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_construction_roads_1.jpg") +
+                       "' --out '" + flight + "' --duration 1")
+                .exit_code,
+            0);
+  shiftRmcDatesAYearBack(flight + "/gps.nmea");
   ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket, "--set",
                        "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
                       log);
@@ -1135,6 +1140,47 @@ TEST(Daemon, AnNmeaLogOffTheFramesTimeSaysSoAtStart) {
     ++lines;
     EXPECT_NE(line.find(flight + "/gps.nmea: the GPS fixes (2025-"), std::string::npos) << line;
     EXPECT_NE(line.find("and the frames (2026-"), std::string::npos) << line;
+  }
+  EXPECT_EQ(lines, 1U) << readFile(log);
+}
+
+// The same log a year off served live by gpsd to --from-bundle: the frames cannot follow a GPS
+// that is not on their time line. One warning line with both spans, and the camera's alarm says
+// why nothing plays (not "waits for the first fix" for ever).
+TEST(Daemon, AGpsdLogOffTheBundlesTimeSaysSoWithBothSpans) {
+  if (!haveProgram("gpsfake")) GTEST_SKIP() << "gpsfake not installed (Debian package gpsd-clients)";
+  const std::string dir = scratchDir("daemon_gpsd_a_year_off");
+  const std::string flight = dir + "/flight", socket = dir + "/ctl.sock", log = dir + "/run.log";
+  ASSERT_EQ(runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_construction_roads_1.jpg") +
+                       "' --out '" + flight + "' --duration 3")
+                .exit_code,
+            0);
+  shiftRmcDatesAYearBack(flight + "/gps.nmea");
+  const int port = freeLoopbackPort();
+  auto fake = startGpsfake(flight + "/gps.nmea", port, dir + "/gpsfake.log");
+  ASSERT_TRUE(fake);
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket, "--set",
+                       "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.host=127.0.0.1",
+                       "--set", "gps.port=" + std::to_string(port)},
+                      log);
+  const std::string status = waitStatus(socket, 15.0, [](const std::string& s) {
+    return s.find("waits for a GPS fix within the frames' time") != std::string::npos;
+  });
+  EXPECT_NE(status.find("down camera: playback waits for a GPS fix within the frames' time: the GPS fix (2025-"),
+            std::string::npos)
+      << status << readFile(log);
+  EXPECT_NE(status.find("down: DOWN, 0.000 fps, 0 frames"), std::string::npos) << status;
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  std::size_t lines = 0;
+  for (const std::string& line : splitLines(readFile(log))) {
+    if (line.find("warning: playback:") == std::string::npos) continue;
+    ++lines;
+    EXPECT_NE(line.find("playback: the GPS fix (2025-"), std::string::npos) << line;
+    EXPECT_NE(line.find("do not overlap in time (the fix is 365.0 days before the first frame)"), std::string::npos)
+        << line;
+    EXPECT_NE(line.find("and the frames (2026-"), std::string::npos) << line;
+    EXPECT_NE(line.find("(gpsd://127.0.0.1:" + std::to_string(port) + ")"), std::string::npos) << line;
   }
   EXPECT_EQ(lines, 1U) << readFile(log);
 }
