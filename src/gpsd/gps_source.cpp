@@ -13,7 +13,7 @@ std::unique_ptr<GpsSource> openGpsSource(const GpsConfig& config, LogClock clock
       return NmeaLogSource::open(config.nmea_log, std::move(clock), config.nmea);
     case GpsSourceKind::gpsd: break;
   }
-  return std::make_unique<GpsdClient>(GpsdParams{config.host, config.port, config.reconnect_s});
+  return std::make_unique<GpsdClient>(GpsdParams{config.host, config.port, config.reconnect_s, std::move(clock.now_utc_s)});
 }
 
 }  // namespace monoalt::gpsd

@@ -5,9 +5,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <optional>
+#include <string_view>
 #include <thread>
 
 #include <gps.h>
+
+#include "monoalt/core/time.hpp"
+#include "monoalt/gps/nmea.hpp"
 
 namespace monoalt::gpsd {
 namespace {
@@ -48,6 +53,15 @@ core::GpsFix toFix(const gps_data_t& d) {
   return f;
 }
 
+/// A GGA or GLL sentence (any talker), the ones that carry a time of day but no date.
+bool undatedTimeSentence(std::string_view s) {
+  return s.size() > 7 && s[0] == '$' && (s.substr(3, 4) == "GGA," || s.substr(3, 4) == "GLL,");
+}
+
+double systemUtc() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
 }  // namespace
 
 void mergeFix(std::vector<core::GpsFix>& history, const core::GpsFix& fix) {
@@ -62,6 +76,14 @@ struct GpsdClient::Impl {
   GpsdParams p;
   gps_data_t data{};
   bool open = false;
+  /// The UTC of the last GGA/GLL, dated by the reference clock (NaN: none valid yet).
+  double undated_utc_s = core::kNaN;
+  /// Undated reports on this connection: until a whole epoch has passed without a dated one the
+  /// receiver may still send its RMC (gpsd dates the epoch then); the undated one waits here.
+  bool seen_dated = false;
+  bool undated_stream = false;
+  std::optional<core::GpsFix> pending;
+  bool warned_undated = false;
   std::chrono::steady_clock::time_point next_attempt{};
   std::string where() const { return "gpsd " + p.host + ":" + std::to_string(p.port); }
 
@@ -74,6 +96,40 @@ struct GpsdClient::Impl {
     open = false;
   }
 
+  /// Dates a GGA/GLL's time of day as replay dates a log without a date: parseNmea, on the day
+  /// nearest the reference clock.
+  void noteTimeOfDay(const std::string& sentence) {
+    gps::NmeaParams params;
+    params.frames_utc_s = p.reference_utc_s ? p.reference_utc_s() : systemUtc();
+    const gps::NmeaLog one = gps::parseNmea(sentence + "\n", params);
+    undated_utc_s = one.fixes.empty() ? core::kNaN : one.fixes.back().utc_s;
+  }
+
+  /// A TPV without a time (gpsd has no date): from a receiver that sends dates, the epoch's GGA
+  /// before its RMC (gpsd dates the RMC's report: this one is dropped). From one that sends none
+  /// (a whole epoch passed undated), its fix at the last GGA/GLL's time dated by the reference
+  /// clock, with a warning the first time. None without a valid GGA/GLL time.
+  void undated(GpsPoll& out) {
+    if (seen_dated || !std::isfinite(undated_utc_s)) return;
+    core::GpsFix f = toFix(data);
+    f.utc_s = undated_utc_s;
+    if (!undated_stream && pending && pending->utc_s != f.utc_s) {
+      undated_stream = true;
+      out.fixes.push_back(*pending);
+      if (!warned_undated) {
+        warned_undated = true;
+        out.warning = where() + ": reports without a date (GGA without RMC or ZDA): each dated by its GGA time of " +
+                      "day on the day nearest the session clock (" + core::isoUtc(pending->utc_s) + ")";
+      }
+    }
+    pending.reset();
+    if (undated_stream) {
+      out.fixes.push_back(f);
+    } else {
+      pending = f;
+    }
+  }
+
   std::string connect() {
     const auto now = std::chrono::steady_clock::now();
     if (now < next_attempt) return {};
@@ -83,6 +139,8 @@ struct GpsdClient::Impl {
       return where() + ": cannot connect: " + gps_errstr(errno);
     }
     open = true;
+    seen_dated = undated_stream = false;
+    pending.reset();
     if (gps_stream(&data, WATCH_ENABLE | WATCH_JSON | WATCH_NMEA, nullptr) != 0) {
       close();
       return where() + ": WATCH refused: " + gps_errstr(errno);
@@ -127,9 +185,19 @@ GpsPoll GpsdClient::poll(double timeout_s) {
     }
     std::string text(message);
     while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
-    if (!text.empty() && text.front() == '$') out.nmea.push_back(text);
-    if ((m.data.set & TIME_SET) && (m.data.set & MODE_SET) && text.rfind("{\"class\":\"TPV\"", 0) == 0) {
-      out.fixes.push_back(toFix(m.data));
+    if (!text.empty() && text.front() == '$') {
+      if (undatedTimeSentence(text)) m.noteTimeOfDay(text);
+      out.nmea.push_back(text);
+    }
+    if ((m.data.set & MODE_SET) && text.rfind("{\"class\":\"TPV\"", 0) == 0) {
+      if (m.data.set & TIME_SET) {
+        m.seen_dated = true;
+        m.undated_stream = false;
+        m.pending.reset();
+        out.fixes.push_back(toFix(m.data));
+      } else {
+        m.undated(out);
+      }
     }
     if (std::chrono::steady_clock::now() >= deadline) break;
   }

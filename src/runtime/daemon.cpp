@@ -426,8 +426,9 @@ struct Daemon::Impl final : session::SessionListener {
 
   // ---- GPS -----------------------------------------------------------------------------------
   /// --from-bundle with a live gpsd (gpsfake): the frames play against the fixes' times.
-  /// A live GPS whose time is not the recording's (a log a day off): the frames cannot follow it.
-  /// One line with both spans, and the cameras' alarms say why nothing plays.
+  /// A live GPS whose time is not the recording's (a log a day off) before the playback started:
+  /// the frames cannot follow it. One line with both spans, and the cameras' alarms say why
+  /// nothing plays.
   void warnGpsOutsideFrames(double fix_utc_s) {
     std::string why = timeOverlapProblem({fix_utc_s, fix_utc_s}, played_frames);
     if (why.empty()) {  // within the frames' span but before the recording's lead-in ends
@@ -459,7 +460,15 @@ struct Daemon::Impl final : session::SessionListener {
           }
           break;
         case capture::PlaybackClock::Followed::outside:
-          if (!warned_outside) warnGpsOutsideFrames(f.utc_s);
+          // Before the start, nothing can play; after it (the GPS goes on past the last frame, or
+          // jumps off the recording) the clock just stops following.
+          if (!warned_outside && !playback->started()) {
+            warnGpsOutsideFrames(f.utc_s);
+          } else if (!warned_outside) {
+            spdlog::warn("playback: the GPS's time ({}) is not within the bundle's frames: the playback does not "
+                         "follow it",
+                         core::isoUtc(f.utc_s));
+          }
           warned_outside = true;
           break;
         default:
@@ -500,6 +509,7 @@ struct Daemon::Impl final : session::SessionListener {
           wake.notify_all();
         }
       }
+      if (!p.warning.empty()) spdlog::warn("{}", p.warning);
       if (!p.error.empty()) alarms.raise("gps", p.error + "; reconnecting", t);
       if (silent) {
         alarms.raise("gps", "no report from " + gps_source->describe() + " for more than " +

@@ -1185,5 +1185,72 @@ TEST(Daemon, AGpsdLogOffTheBundlesTimeSaysSoWithBothSpans) {
   EXPECT_EQ(lines, 1U) << readFile(log);
 }
 
+// A receiver that sends GGA only, served by gpsd to --from-bundle: gpsd has no date, its reports
+// carry no time. The daemon dates them by the session clock (the frames' day), with one warning:
+// the playback starts, the pairs have a speed (from the positions), and the recording replays.
+TEST(Daemon, AGgaOnlyReceiverOverGpsdIsDatedByTheFramesAndItsRecordingReplays) {
+  if (!haveProgram("gpsfake")) GTEST_SKIP() << "gpsfake not installed (Debian package gpsd-clients)";
+  const std::string dir = scratchDir("daemon_gpsd_gga_only");
+  const std::string flight = dir + "/flight", socket = dir + "/ctl.sock", log = dir + "/run.log", rec = dir + "/rec";
+  ASSERT_EQ(runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_construction_roads_1.jpg") +
+                       "' --out '" + flight + "' --duration 6")
+                .exit_code,
+            0);
+  std::string gga_only;
+  for (const std::string& line : splitLines(readFile(flight + "/gps.nmea"))) {
+    if (line.find("GGA,") != std::string::npos) gga_only += line + "\r\n";
+  }
+  writeFile(flight + "/gps.nmea", gga_only);
+  const int port = freeLoopbackPort();
+  std::vector<std::string> args = gpsfakeDaemon(flight, dir, port);
+  ChildProcess daemon(args, log);
+  ASSERT_FALSE(waitStatus(socket, 10.0, [](const std::string& s) { return !s.empty(); }).empty()) << readFile(log);
+  // One sentence per 0.1 s epoch now: gpsfake at 0.1 s a sentence keeps the log's own time.
+  ChildProcess fake({"gpsfake", "-1", "-q", "-c", "0.1", "-P", std::to_string(port), flight + "/gps.nmea"},
+                    dir + "/gpsfake.log");
+  const std::string playing = waitStatus(socket, 30.0, [](const std::string& s) {
+    return s.find("end of the recorded video") != std::string::npos;
+  });
+  daemon.signal(SIGTERM);
+  ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
+  const std::string text = readFile(log);
+  std::size_t warnings = 0;
+  for (const std::string& line : splitLines(text)) {
+    if (line.find("reports without a date (GGA without RMC or ZDA)") != std::string::npos) ++warnings;
+  }
+  EXPECT_EQ(warnings, 1U) << text;
+  EXPECT_NE(text.find("playback: started by the GPS's first fix"), std::string::npos) << text;
+
+  auto live = readCsvColumns(rec + "/live/altitude.csv");
+  auto truth = readCsvColumns(flight + "/truth.csv");
+  std::map<double, double> true_altitude;
+  for (std::size_t i = 0; i < truth["utc"].size(); ++i) true_altitude[truth["utc"][i]] = truth["altitude_true_m"][i];
+  std::size_t pairs = 0, valid = 0;
+  std::vector<double> errors;
+  for (std::size_t i = 0; i < live["utc"].size(); ++i) {
+    if (live["frame"][i] < 1) continue;
+    ++pairs;
+    if (live["valid"][i] != 1.0) continue;
+    ++valid;
+    const auto t = true_altitude.lower_bound(live["utc"][i] - 1e-4);
+    ASSERT_NE(t, true_altitude.end());
+    errors.push_back(std::abs(live["altitude_m"][i] / t->second - 1.0));
+  }
+  std::printf("[ daemon   ] GGA only over gpsd: %zu pairs, %zu valid\n", pairs, valid);
+  EXPECT_GT(pairs, 100U) << playing << text;
+  EXPECT_GE(valid, pairs * 90 / 100) << text;
+  ASSERT_FALSE(errors.empty());
+  std::sort(errors.begin(), errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.01);
+
+  // Its recording replays: the log without a date is dated by the frames, as live.
+  const CommandResult replay = runMonoalt("replay '" + rec + "' --out '" + dir + "/replay'");
+  ASSERT_EQ(replay.exit_code, 0) << replay.output;
+  auto replayed = readCsvColumns(dir + "/replay/altitude.csv");
+  std::size_t replay_valid = 0;
+  for (double v : replayed["valid"]) replay_valid += v == 1.0 ? 1 : 0;
+  EXPECT_GE(replay_valid, valid * 95 / 100) << replay.output;
+}
+
 }  // namespace
 }  // namespace monoalt::test

@@ -29,6 +29,7 @@ struct GpsPoll {
   std::vector<std::string> nmea;  ///< raw sentences as received, without line ending
   bool connected = false;         ///< the source delivers (connected to gpsd, a log open)
   std::string error;              ///< a connection problem in this poll (one line, names host:port)
+  std::string warning;            ///< something the operator should know, said once (one line)
 };
 
 class GpsSource {

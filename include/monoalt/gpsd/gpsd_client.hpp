@@ -2,6 +2,7 @@
 // replay, the raw NMEA kept for recording (WATCH_NMEA), reconnection after a gpsd restart.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -15,6 +16,10 @@ struct GpsdParams {
   std::string host = "localhost";
   int port = 2947;
   double reconnect_s = 1.0;  ///< wait between connection attempts
+  /// The session's time (UTC s; empty: the system clock): a receiver that sends no date (GGA
+  /// without RMC or ZDA) leaves gpsd's reports undated; they take the day that puts their GGA
+  /// time of day nearest this, as replay dates such a log by the frames.
+  std::function<double()> reference_utc_s;
 };
 
 /// gpsd's reports as a GpsSource: one TPV per sentence (see GpsPoll::fixes), connected after the

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <csignal>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <thread>
 
@@ -23,17 +24,19 @@ struct Received {
   std::vector<std::string> nmea;
   bool lost = false;
   std::string error;
+  std::vector<std::string> warnings;
 };
 
 /// Serves `log` through gpsfake (one pass, `cycle_s` between sentences), collects everything up
 /// to the log's last epoch (or 10 s of silence: a loaded machine can stall gpsfake for seconds),
 /// then stops gpsfake and its gpsd and waits for the client to notice.
-Received serveAndCollect(const std::string& log, double cycle_s, double last_epoch_utc_s, const std::string& scratch) {
+Received serveAndCollect(const std::string& log, double cycle_s, double last_epoch_utc_s, const std::string& scratch,
+                         std::function<double()> reference_utc_s = {}) {
   Received r;
   const int port = test::freeLoopbackPort();
   test::ChildProcess fake({"gpsfake", "-1", "-q", "-c", std::to_string(cycle_s), "-P", std::to_string(port), log},
                           scratch + "/gpsfake.log");
-  GpsdClient client({"127.0.0.1", port, 0.05});
+  GpsdClient client({"127.0.0.1", port, 0.05, std::move(reference_utc_s)});
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   auto last_news = std::chrono::steady_clock::now();
   bool was_connected = false;
@@ -42,6 +45,7 @@ Received serveAndCollect(const std::string& log, double cycle_s, double last_epo
     GpsPoll p = client.poll(0.05);
     for (const auto& f : p.fixes) mergeFix(r.epochs, f);
     r.nmea.insert(r.nmea.end(), p.nmea.begin(), p.nmea.end());
+    if (!p.warning.empty()) r.warnings.push_back(p.warning);
     if (!p.fixes.empty()) last_news = std::chrono::steady_clock::now();
     if (p.connected) was_connected = true;
     if (was_connected && !p.connected) {
@@ -122,9 +126,48 @@ INSTANTIATE_TEST_SUITE_P(Logs, GpsdClientTest,
                          ::testing::Values(std::pair{"sample_flight/gps.nmea", 0.0333},
                                            std::pair{"nmea/nmea_static_ublox_neo_m9n.log", 0.005}));
 
+// A receiver that sends GGA only: gpsd has no date, so its TPVs carry no time. The client dates
+// each by its GGA's time of day on the day nearest the session clock (the frames' time in a
+// replay), exactly as the NMEA reader dates such a log, and says so once.
+TEST(GpsdClient, ReportsWithoutADateAreDatedByTheSessionClockWithOneWarning) {
+  if (!test::haveProgram("gpsfake")) GTEST_SKIP() << "gpsfake not installed (Debian package gpsd-clients)";
+  const std::string scratch = test::scratchDir("gpsd_gga_only");
+  std::string gga_only;
+  for (const std::string& line : test::splitLines(test::readFile(test::dataPath("sample_flight/gps.nmea")))) {
+    if (line.find("GGA,") != std::string::npos) gga_only += line + "\r\n";
+  }
+  const std::string log = scratch + "/gga_only.nmea";
+  test::writeFile(log, gga_only);
+  // The session's clock a few hours into the flight's day: the GGA times of day land on that day.
+  const gps::NmeaLog dated = gps::parseNmea(test::readFile(test::dataPath("sample_flight/gps.nmea")));
+  ASSERT_GT(dated.fixes.size(), 10U);
+  const double session_utc_s = dated.fixes.front().utc_s + 3.0 * 3600.0;
+  gps::NmeaParams params;
+  params.frames_utc_s = session_utc_s;
+  const gps::NmeaLog truth = gps::parseNmea(gga_only, params);
+  ASSERT_EQ(truth.dated_by, gps::DateSource::frames);
+  ASSERT_EQ(truth.fixes.front().utc_s, dated.fixes.front().utc_s);
+  const Received got =
+      serveAndCollect(log, 0.0333, truth.fixes.back().utc_s, scratch, [session_utc_s] { return session_utc_s; });
+  ASSERT_GE(got.epochs.size(), 3U) << "no fix from a GGA-only log";
+  std::map<double, const core::GpsFix*> by_time;
+  for (const auto& f : truth.fixes) by_time[f.utc_s] = &f;
+  for (const core::GpsFix& g : got.epochs) {
+    auto it = by_time.find(g.utc_s);
+    ASSERT_NE(it, by_time.end()) << "epoch " << std::fixed << g.utc_s << " not dated as the NMEA reader dates it";
+    EXPECT_TRUE(g.has_position);
+    EXPECT_NEAR(g.lat_deg, it->second->lat_deg, 1e-8);
+    EXPECT_NEAR(g.lon_deg, it->second->lon_deg, 1e-8);
+  }
+  ASSERT_EQ(got.warnings.size(), 1U);
+  EXPECT_NE(got.warnings[0].find("127.0.0.1:"), std::string::npos) << got.warnings[0];
+  EXPECT_NE(got.warnings[0].find("reports without a date (GGA without RMC or ZDA)"), std::string::npos)
+      << got.warnings[0];
+}
+
 TEST(GpsdClient, NoGpsdGivesAnErrorNamingHostAndPortAndNeverThrows) {
   const int port = test::freeLoopbackPort();
-  GpsdClient client({"127.0.0.1", port, 0.05});
+  GpsdClient client({"127.0.0.1", port, 0.05, {}});
   const GpsPoll p = client.poll(0.1);
   EXPECT_FALSE(p.connected);
   EXPECT_NE(p.error.find("127.0.0.1:" + std::to_string(port)), std::string::npos) << p.error;
