@@ -52,11 +52,11 @@ run_tsan() {
   # One at a time: TSan slows the code 5-15x and the real-time file source is held to its
   # schedule. Left out: the daemon tests that assert real-time figures a TSan-slowed pipeline
   # does not reach: 60 frames compared with a live GPS speed, and no frame dropped by a pipeline
-  # catching up after its source came back; the same threads run under TSan in the other Daemon
-  # tests.
+  # catching up after its source came back, and live altitudes from a GGA-only log that ends with
+  # the video; the same threads run under TSan in the other Daemon tests.
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/sanitizers/tsan.supp \
     ctest --test-dir build-tsan -R '^(Daemon|ControlSocket|Recorder|RealtimeFileSource|OpenFrameSource|VideoFileSource)\.' \
-    -E '^Daemon\.(AutoOverGpsfakeMatchesReplay|AFileSourceThatErrorsAndVanishesComesBackAtThePresent)' --output-on-failure -j1 --timeout 900
+    -E '^Daemon\.(AutoOverGpsfakeMatchesReplay|AFileSourceThatErrorsAndVanishesComesBackAtThePresent|AGgaOnlyReceiverOverGpsd)' --output-on-failure -j1 --timeout 900
   stamp "tsan: done"
 }
 
