@@ -99,6 +99,9 @@ int runDaemon(const RunArgs& a) {
     for (const auto& s : a.sets) loader.addOverride(s);
     if (!a.socket.empty()) loader.addOverride("control.socket=" + a.socket);
     settings = loader.load();
+    if (settings.gps_source == gpsd::GpsSourceKind::nmea_log && settings.gps_nmea_log.empty()) {
+      throw runtime::ConfigError("gps.nmea_log: required with gps.source: nmea_log (or use --from-bundle)");
+    }
   } catch (const runtime::ConfigError& e) {
     spdlog::error("{}", e.what());
     return kExitUsage;

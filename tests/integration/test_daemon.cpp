@@ -1097,6 +1097,13 @@ TEST(Daemon, BadConfigValueIsOneLineNamingTheKey) {
   EXPECT_NE(r.output.find("key 'dac.kind'"), std::string::npos) << r.output;
 }
 
+TEST(Daemon, AnNmeaLogSourceWithoutALogIsAUsageErrorNamingTheKey) {
+  const CommandResult r = runMonoalt("run --headless --set gps.source=nmea_log --set dac.kind=csv --set dac.csv_path=" +
+                                     scratchDir("daemon_nmea_log_without_log") + "/dac.csv");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_EQ(r.output, "monoalt: error: gps.nmea_log: required with gps.source: nmea_log (or use --from-bundle)\n");
+}
+
 /// Every RMC of the log `path` a year earlier (its checksum recomputed): the log no longer meets
 /// the frames.
 void shiftRmcDatesAYearBack(const std::string& path) {
