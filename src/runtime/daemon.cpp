@@ -47,6 +47,10 @@ constexpr std::size_t kFrameQueueDepth = 4;
 constexpr double kReopen_s = 1.0;
 // The control loop writes at least this often (failsafes act between frames too).
 constexpr auto kControlTick = std::chrono::milliseconds(20);
+// A D/A write that has not returned for this long hangs in its driver: the outputs are frozen.
+constexpr double kDacWriteHang_s = 0.25;
+// At stop, a write still hanging after this long: the process exits without the neutral write.
+constexpr double kStopWriteWait_s = 2.0;
 constexpr std::size_t kLatencySamples = 20000;
 
 double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
@@ -198,6 +202,9 @@ struct Daemon::Impl final : session::SessionListener {
   std::stop_source stopper;
   std::vector<std::jthread> threads;
   std::atomic<bool> started{false}, stopped{false};
+  /// When the D/A write in progress began (steady clock, ns since its epoch); 0: none.
+  std::atomic<std::int64_t> dac_write_since_ns{0};
+  std::atomic<bool> control_exited{false};
 
   // Everything below is guarded by `mutex`, but `sink`, which only the control thread uses
   // (start() and stop() run when it does not).
@@ -540,9 +547,27 @@ struct Daemon::Impl final : session::SessionListener {
     return c;
   }
 
-  /// Writes one output; a failed write is MANUAL and a reopen.
+  static std::int64_t steadyNs(Clock::time_point t) {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+  }
+
+  /// How long the D/A write in progress has been running (0: none).
+  double dacWriteRunning_s() const {
+    const std::int64_t since = dac_write_since_ns.load();
+    return since == 0 ? 0.0 : 1e-9 * static_cast<double>(steadyNs(Clock::now()) - since);
+  }
+
+  /// Writes one output; a failed write is MANUAL and a reopen. Watched by dacWatchLoop.
   void writeDac(const control::ControlOutput& out) {
+    struct Watched {
+      std::atomic<std::int64_t>& since;
+      explicit Watched(std::atomic<std::int64_t>& s) : since(s) { since = std::max<std::int64_t>(1, steadyNs(Clock::now())); }
+      ~Watched() { since = 0; }
+      Watched(const Watched&) = delete;
+      Watched& operator=(const Watched&) = delete;
+    };
     try {
+      const Watched watched(dac_write_since_ns);
       sink->write(out.utc_s, out.mode, out.pitch_v, out.roll_v);
     } catch (const dac::DacError& e) {
       alarms.raise("dac", std::string(e.what()) + "; MANUAL, reopening", out.utc_s);
@@ -554,6 +579,38 @@ struct Daemon::Impl final : session::SessionListener {
       }
       requestMode(control::Mode::manual, "D/A failure");
       sink.reset();
+    }
+  }
+
+  /// A D/A write that does not return (a driver or a USB device that hangs) freezes the outputs
+  /// at their last voltages and nothing here can unfreeze them: the alarm tells the operator to
+  /// take over on the transmitter, and the mode goes MANUAL, so that the write after it (if the
+  /// driver ever returns) is neutral.
+  void dacWatchLoop(const std::stop_token& stop) {
+    bool hung = false;
+    std::string dac_where;  // the D/A that hangs
+    while (!stop.stop_requested()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      const double running_s = dacWriteRunning_s();
+      if (!hung && running_s > kDacWriteHang_s) {
+        hung = true;
+        std::string where;
+        {
+          std::lock_guard lock(mutex);
+          where = dac_text;
+        }
+        alarms.raise("dac", where + ": a write has not returned for " + fmt3(running_s) +
+                                " s (the driver hangs): the outputs are frozen at their last voltages; take over on "
+                                "the transmitter",
+                     now());
+        setDac(false, where + ": a write hangs");  // AUTO refused until it returns
+        requestMode(control::Mode::manual, "D/A write hangs");
+        dac_where = where;
+      } else if (hung && running_s == 0.0) {
+        hung = false;
+        setDac(true, dac_where);
+        alarms.clear("dac", now());
+      }
     }
   }
 
@@ -756,6 +813,13 @@ void Daemon::start() {
     }
   }
   const std::stop_token stop = m.stopper.get_token();
+  struct ExitFlag {  // set when the thread's body leaves, by return or by exception
+    std::atomic<bool>& flag;
+    explicit ExitFlag(std::atomic<bool>& f) : flag(f) {}
+    ~ExitFlag() { flag = true; }
+    ExitFlag(const ExitFlag&) = delete;
+    ExitFlag& operator=(const ExitFlag&) = delete;
+  };
   auto guarded = [this](const char* name, auto body) {
     return [this, name, body](std::stop_token st) {
       dac::useFatalSignalStack();  // a stack overflow here still drives the outputs neutral
@@ -766,7 +830,13 @@ void Daemon::start() {
       }
     };
   };
-  m.threads.emplace_back(guarded("control", [this](std::stop_token st) { impl_->controlLoop(st); }), stop);
+  m.threads.emplace_back(guarded("control",
+                                 [this](std::stop_token st) {
+                                   const ExitFlag exited(impl_->control_exited);
+                                   impl_->controlLoop(st);
+                                 }),
+                         stop);
+  m.threads.emplace_back(guarded("dac watch", [this](std::stop_token st) { impl_->dacWatchLoop(st); }), stop);
   m.threads.emplace_back(guarded("gps", [this](std::stop_token st) { impl_->gpsLoop(st); }), stop);
   if (m.down.enabled) {
     m.threads.emplace_back(guarded("down pipeline", [this](std::stop_token st) { impl_->downLoop(st); }), stop);
@@ -785,6 +855,19 @@ void Daemon::stop() noexcept {
   if (!m.started || m.stopped.exchange(true)) return;
   m.stopper.request_stop();
   m.wake.notify_all();
+  // A control thread stuck in a D/A write that never returns cannot be joined: rather than hang,
+  // close the recording and exit (the outputs stay where the driver froze them).
+  while (!m.threads.empty() && !m.control_exited) {
+    if (m.dacWriteRunning_s() > kStopWriteWait_s) {
+      spdlog::critical("stopping: a D/A write has not returned for {:.3f} s (the driver hangs): exiting without the "
+                       "neutral write, the outputs stay frozen",
+                       m.dacWriteRunning_s());
+      if (m.recorder) m.recorder->close();
+      spdlog::default_logger()->flush();
+      std::_Exit(1);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   for (auto& t : m.threads) {
     if (t.joinable()) t.join();
   }

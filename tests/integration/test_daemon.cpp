@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -19,6 +20,7 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <fcntl.h>
 #include <poll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
@@ -1266,6 +1268,91 @@ TEST(Daemon, AGgaOnlyReceiverOverGpsdIsDatedByTheFramesAndItsRecordingReplays) {
   std::size_t replay_valid = 0;
   for (double v : replayed["valid"]) replay_valid += v == 1.0 ? 1 : 0;
   EXPECT_GE(replay_valid, (replayed["valid"].size() - 1) * 95 / 100) << replay.output;
+}
+
+/// The read end of a FIFO with a 4 KiB buffer, drained by a thread while `draining` is set: a D/A
+/// "device" whose writes block as soon as the test stops reading.
+class StallingReader {
+public:
+  explicit StallingReader(const std::string& path) {
+    EXPECT_EQ(::mkfifo(path.c_str(), 0600), 0) << path;
+    fd_ = ::open(path.c_str(), O_RDONLY | O_NONBLOCK);  // the writer's open then does not block
+    EXPECT_GE(fd_, 0) << path;
+    EXPECT_GT(::fcntl(fd_, F_SETPIPE_SZ, 4096), 0);
+    thread_ = std::thread([this] {
+      char buf[4096];
+      while (!done_) {
+        if (draining_) {
+          const ssize_t n = ::read(fd_, buf, sizeof buf);
+          if (n > 0) read_ += static_cast<std::size_t>(n);
+        }
+        std::this_thread::sleep_for(5ms);
+      }
+    });
+  }
+  ~StallingReader() {
+    done_ = true;
+    thread_.join();
+    ::close(fd_);
+  }
+  StallingReader(const StallingReader&) = delete;
+  StallingReader& operator=(const StallingReader&) = delete;
+  void drain(bool on) { draining_ = on; }
+  [[nodiscard]] std::size_t bytesRead() const { return read_; }
+
+private:
+  int fd_ = -1;
+  std::atomic<bool> draining_{true}, done_{false};
+  std::atomic<std::size_t> read_{0};
+  std::thread thread_;
+};
+
+// A D/A write that never returns (a driver or a USB device that hangs; here a FIFO nobody reads):
+// the alarm says the outputs are frozen and to take over on the transmitter, the mode goes MANUAL
+// and `ctl manual` still answers at once. When the write returns, the alarm clears. A stop while
+// a write hangs does not hang: the daemon exits (1) within seconds, saying why.
+TEST(Daemon, ADacWriteThatHangsRaisesItsAlarmGoesManualAndNeverHangsTheStop) {
+  const std::string flight = flightBundle();
+  const std::string dir = scratchDir("daemon_dac_write_hangs");
+  const std::string socket = dir + "/ctl.sock", log = dir + "/run.log", fifo = dir + "/dac.fifo";
+  StallingReader reader(fifo);
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket, "--set",
+                       "dac.kind=csv", "--set", "dac.csv_path=" + fifo, "--set", "gps.source=nmea_log"},
+                      log);
+  ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
+  reader.drain(false);
+  const std::string hung = waitStatus(
+      socket, 15.0, [](const std::string& s) { return s.find("a write has not returned for") != std::string::npos; });
+  ASSERT_NE(hung.find("dac: csv:" + fifo + ": a write has not returned for"), std::string::npos) << hung << readFile(log);
+  EXPECT_NE(hung.find("the outputs are frozen at their last voltages; take over on the transmitter"), std::string::npos)
+      << hung;
+  EXPECT_NE(hung.find("mode: MANUAL"), std::string::npos) << hung;
+  // The whole ctl process, start to exit, as in the other tests (the socket's own answer is timed
+  // to the millisecond in test_control_socket): the hung write holds no lock the answer needs.
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(ctl(socket, "manual").output, "OK MANUAL\n");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  const std::string refused = ctl(socket, "auto").output;
+  EXPECT_EQ(refused.rfind("REFUSED", 0), 0U) << refused;
+
+  reader.drain(true);  // the driver returns
+  const std::string back = waitStatus(socket, 10.0, [](const std::string& s) {
+    return s.find("a write has not returned") == std::string::npos && s.find("pitch_v: 2.500") != std::string::npos;
+  });
+  EXPECT_EQ(back.find("a write has not returned"), std::string::npos) << back << readFile(log);
+  EXPECT_NE(back.find("mode: MANUAL"), std::string::npos) << back;
+
+  reader.drain(false);  // hangs again, and the operator stops the daemon
+  waitStatus(socket, 15.0,
+             [](const std::string& s) { return s.find("a write has not returned for") != std::string::npos; });
+  const auto stop0 = std::chrono::steady_clock::now();
+  daemon.signal(SIGTERM);
+  EXPECT_EQ(daemon.wait(10.0), 1) << readFile(log);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - stop0).count(), 5.0);
+  const std::string text = readFile(log);
+  EXPECT_NE(text.find("mode MANUAL (D/A write hangs)"), std::string::npos) << text;
+  EXPECT_NE(text.find("alarm cleared dac"), std::string::npos) << text;
+  EXPECT_NE(text.find("exiting without the neutral write, the outputs stay frozen"), std::string::npos) << text;
 }
 
 }  // namespace
