@@ -1070,7 +1070,11 @@ TEST(Daemon, AFileSourceThatErrorsAndVanishesComesBackAtThePresent) {
   daemon.signal(SIGTERM);
   ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
   const std::string text = readFile(log);
-  EXPECT_EQ(text.find("oldest queued frame dropped"), std::string::npos) << text;
+  // No burst: the outage's frames (about 30) played at once into the 4-frame queue drop most. A
+  // quiet machine drops none; one loaded by other builds (load 5 on 2 cores) a frame or two.
+  std::size_t drops = 0;
+  for (const std::string& line : splitLines(text)) drops += line.find("oldest queued frame dropped") != std::string::npos;
+  EXPECT_LE(drops, 3U) << text;
   EXPECT_EQ(text.find("is not after the last one"), std::string::npos) << text;
   // The recording: the frames before the cut, then a gap, then frames from the present on.
   auto recorded = readCsvColumns(rec + "/down.csv");
