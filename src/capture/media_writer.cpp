@@ -280,10 +280,10 @@ void VideoFileWriter::finish() {
   if (r < 0) m.fail("cannot close", r);
 }
 
-void writePng(const std::string& path, const cv::Mat& image) {
+std::vector<std::uint8_t> encodePng(const cv::Mat& image, const std::string& what, PngOptions options) {
   quietFfmpeg();
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
-    throw MediaWriteError(path + ": cannot write this image as PNG (8-bit grey or BGR only)");
+    throw MediaWriteError(what + ": cannot write this image as PNG (8-bit grey or BGR only)");
   }
   struct Resources {
     AVCodecContext* codec = nullptr;
@@ -295,7 +295,7 @@ void writePng(const std::string& path, const cv::Mat& image) {
       avcodec_free_context(&codec);
     }
   } res;
-  auto fail = [&](const std::string& what, int code) { capture::fail(path, what, code); };
+  auto fail = [&](const std::string& why, int code) { capture::fail(what, why, code); };
   const AVCodec* encoder = avcodec_find_encoder(AV_CODEC_ID_PNG);
   if (encoder == nullptr) fail("this FFmpeg has no PNG encoder", 0);
   res.codec = avcodec_alloc_context3(encoder);
@@ -307,8 +307,11 @@ void writePng(const std::string& path, const cv::Mat& image) {
   res.codec->height = image.rows;
   res.codec->pix_fmt = colour ? AV_PIX_FMT_RGB24 : AV_PIX_FMT_GRAY8;
   res.codec->time_base = AVRational{1, 1};
-  res.codec->compression_level = 1;  // zlib's fastest, as cv::imwrite's default
-  int r = avcodec_open2(res.codec, encoder, nullptr);
+  res.codec->compression_level = options.compression_level;
+  AVDictionary* encoder_options = nullptr;
+  if (options.predict) av_dict_set(&encoder_options, "pred", "mixed", 0);
+  int r = avcodec_open2(res.codec, encoder, &encoder_options);
+  av_dict_free(&encoder_options);
   if (r < 0) fail("cannot open the PNG encoder", r);
   res.frame->format = res.codec->pix_fmt;
   res.frame->width = image.cols;
@@ -324,17 +327,23 @@ void writePng(const std::string& path, const cv::Mat& image) {
   r = avcodec_send_frame(res.codec, res.frame);
   if (r >= 0) r = avcodec_send_frame(res.codec, nullptr);
   if (r < 0) fail("cannot encode PNG", r);
-  std::FILE* out = std::fopen(path.c_str(), "wb");
-  if (out == nullptr) fail(std::string("cannot create: ") + std::strerror(errno), 0);
-  bool ok = true;
+  std::vector<std::uint8_t> png;
   while ((r = avcodec_receive_packet(res.codec, res.packet)) == 0) {
-    ok = ok && std::fwrite(res.packet->data, 1, static_cast<std::size_t>(res.packet->size), out) ==
-                   static_cast<std::size_t>(res.packet->size);
+    png.insert(png.end(), res.packet->data, res.packet->data + res.packet->size);
     av_packet_unref(res.packet);
   }
-  ok = std::fclose(out) == 0 && ok;
   if (r != AVERROR_EOF) fail("cannot encode PNG", r);
-  if (!ok) fail("cannot write", 0);
+  return png;
+}
+
+void writePng(const std::string& path, const cv::Mat& image) {
+  // zlib's fastest and no filter, as cv::imwrite's defaults.
+  const std::vector<std::uint8_t> png = encodePng(image, path, PngOptions{1, false});
+  std::FILE* out = std::fopen(path.c_str(), "wb");
+  if (out == nullptr) capture::fail(path, std::string("cannot create: ") + std::strerror(errno), 0);
+  bool ok = std::fwrite(png.data(), 1, png.size(), out) == png.size();
+  ok = std::fclose(out) == 0 && ok;
+  if (!ok) capture::fail(path, "cannot write", 0);
 }
 
 }  // namespace monoalt::capture

@@ -17,6 +17,7 @@ struct ReplayArgs {
   std::string bundle, out, config, mode = "auto";
   std::vector<std::string> sets;
   bool no_plot = false;
+  bool no_report = false;
   bool overlay = false;
   bool quiet = false;
 };
@@ -40,6 +41,7 @@ int runReplayCommand(const ReplayArgs& a) {
   options.out_dir = a.out;
   options.manual_mode = a.mode == "manual";
   options.plot = !a.no_plot;
+  options.report = !a.no_report;
   options.overlay = a.overlay;
   if (!a.quiet) {
     options.progress = [](std::size_t done, std::size_t total) {
@@ -63,13 +65,15 @@ void addReplay(CLI::App& app, Commands& commands) {
   auto args = std::make_shared<ReplayArgs>();
   CLI::App* sub = app.add_subcommand("replay", "Re-run a recorded or simulated flight bundle");
   sub->add_option("FLIGHT_DIR", args->bundle, "Flight bundle directory")->required();
-  sub->add_option("--out", args->out, "Output directory (altitude.csv, skyline.csv, control.csv, altitude.png)")->required();
+  sub->add_option("--out", args->out, "Output directory (altitude.csv, skyline.csv, control.csv, altitude.png, report.html)")->required();
   sub->add_option("--config", args->config, "YAML config (over the bundle's flight.yaml)");
   sub->add_option("--set", args->sets, "KEY=VALUE override, e.g. --set down.focal_length_px=812")
       ->take_all()->allow_extra_args(false);
   sub->add_option("--mode", args->mode, "Control laws as in auto or manual")->capture_default_str()
       ->check(CLI::IsMember({"auto", "manual"}));
   sub->add_flag("--no-plot", args->no_plot, "Skip the PNG plot");
+  sub->add_flag("--no-report", args->no_report,
+                "Skip report.html (one self-contained page: summary, withheld pairs, plots, overlay stills)");
   sub->add_flag("--overlay", args->overlay, "Write overlay.mkv: both cameras with block vectors and skyline drawn");
   sub->add_flag("--quiet", args->quiet, "No progress lines (warnings and errors are still shown)");
   sub->footer(kExitCodesHelp);

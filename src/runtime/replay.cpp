@@ -18,6 +18,7 @@
 #include "monoalt/core/statistics.hpp"
 #include "monoalt/core/time.hpp"
 #include "monoalt/runtime/parts_pool.hpp"
+#include "monoalt/runtime/replay_report.hpp"
 #include "monoalt/runtime/text_file.hpp"
 #include "monoalt/session/flight_session.hpp"
 #include "monoalt/runtime/telemetry.hpp"
@@ -206,18 +207,21 @@ Settings effectiveSettings(const Settings& settings, const BundleStreams& stream
 class ReplayWriter final : public session::SessionListener {
 public:
   ReplayWriter(session::FlightSession& session, const Settings& settings, const Settings& effective,
-               const ReplayOptions& options, bool has_forward, double t0, ReplaySummary& summary)
+               const ReplayOptions& options, const BundleStreams& streams, double t0, ReplaySummary& summary)
       : session_(session),
         effective_(effective),
         options_(options),
         summary_(summary),
-        has_forward_(has_forward),
+        has_forward_(streams.forward != nullptr),
+        down_count_(streams.down->count()),
+        forward_count_(has_forward_ ? streams.forward->count() : 0),
         vertical_(settings.attitude.control_height == AttitudeSettings::ControlHeight::vertical),
         target_altitude_m_(settings.control.pitch.target_altitude_m),
         t0_(t0),
         altitude_csv_(options.out_dir + "/altitude.csv", kAltitudeHeader),
         control_csv_(options.out_dir + "/control.csv", kControlHeader) {
     const FlightBundle& bundle = options.bundle;
+    const bool has_forward = has_forward_;
     if (has_forward) skyline_csv_.emplace(options.out_dir + "/skyline.csv", kSkylineHeader);
     truth_ = loadTruth(bundle.path("truth.csv"));
     if (has_forward) forward_truth_ = loadTruth(bundle.path("forward_truth.csv"));
@@ -248,6 +252,7 @@ public:
       ++summary_.invalid_reasons[s.reason.substr(0, s.reason.find(" ("))];
     }
     if (truth_) scoreAltitude(frame.index, s);
+    if (options_.report) keepDownStill(frame, s, motion);
     if (overlay_) drawDown(frame, s, motion, out);
   }
 
@@ -270,6 +275,9 @@ public:
       if (r.valid && std::isfinite(roll_true)) err_roll_.push_back(std::abs(r.roll_deg - roll_true));
       const double offset_true = forward_truth_->get(frame.index, "horizon_offset_true_px");
       if (r.valid && std::isfinite(offset_true)) err_offset_.push_back(std::abs(r.horizon_offset_px - offset_true));
+    }
+    if (options_.report && isStillFrame(frame.index, forward_count_, 1)) {
+      forward_stills_.push_back(forwardStill(frame, r, effective_.forward.principal_point_px, fwd_t_.back()));
     }
     if (overlay_) {
       forward_overlay_ = ui::toBgr(frame.image);
@@ -306,7 +314,8 @@ public:
     summary_.disparity_err_pct = errorStats(err_disp_);
     summary_.roll_err_deg = errorStats(err_roll_);
     summary_.offset_err_px = errorStats(err_offset_);
-    if (options_.plot) writePlot();
+    if (options_.plot) ui::writePlot(options_.out_dir + "/altitude.png", plotPanels());
+    if (options_.report) writeReport();
   }
 
 private:
@@ -331,7 +340,10 @@ private:
   void scoreAltitude(int frame, const altitude::AltitudeSample& s) {
     const double h_true = truth_->get(frame, "altitude_true_m");
     truth_alt_.push_back(h_true);
-    if (!s.valid || !std::isfinite(h_true)) return;
+    const bool scored = s.valid && std::isfinite(h_true);
+    signed_err_raw_.push_back(scored ? 100.0 * (s.altitude_raw_m - h_true) / h_true : core::kNaN);
+    signed_err_filt_.push_back(scored ? 100.0 * (s.altitude_m - h_true) / h_true : core::kNaN);
+    if (!scored) return;
     err_raw_.push_back(100.0 * std::abs(s.altitude_raw_m - h_true) / h_true);
     err_filt_.push_back(100.0 * std::abs(s.altitude_m - h_true) / h_true);
     const double dir_true = truth_->get(frame, "direction_true_deg");
@@ -376,7 +388,8 @@ private:
     }
   }
 
-  void writePlot() const {
+  /// The panels of altitude.png (altitude, roll, control voltages).
+  [[nodiscard]] std::vector<ui::PlotPanel> plotPanels() const {
     std::vector<ui::PlotSeries> series;
     const std::vector<double> target(down_t_.size(), target_altitude_m_);
     series.push_back({"target", down_t_, target, {170, 170, 170}, false});
@@ -396,7 +409,34 @@ private:
                       "volts",
                       {{"pitch (Table 1)", tick_t_, pitch_v_, {30, 30, 200}, false},
                        {"roll", tick_t_, roll_v_, {200, 120, 30}, false}}});
-    ui::writePlot(options_.out_dir + "/altitude.png", panels);
+    return panels;
+  }
+
+  /// Evenly spread stills, and the first pair that was withheld (why is the interesting part).
+  void keepDownStill(const core::Frame& frame, const altitude::AltitudeSample& s, const vision::MotionField& motion) {
+    const bool first_withheld = !s.valid && frame.index > 0 && !withheld_still_;
+    if (!first_withheld && !isStillFrame(frame.index, down_count_, 3)) return;
+    withheld_still_ = withheld_still_ || first_withheld;
+    const double truth_m = truth_ ? truth_alt_.back() : core::kNaN;
+    down_stills_.push_back(downwardStill(frame, s, motion, vision::rowScale(effective_.motion.field), down_t_.back(),
+                                         truth_m));
+  }
+
+  /// report.html: the PNG's panels, the altitude error against the truth, the stills.
+  void writeReport() {
+    std::vector<ui::PlotPanel> panels = plotPanels();
+    if (truth_) {
+      panels.insert(panels.begin() + 1,
+                    ui::PlotPanel{"Altitude error against the truth (valid pairs)",
+                                  "time (s)",
+                                  "error (% of true altitude)",
+                                  {{"raw (eq. 3)", down_t_, signed_err_raw_, {200, 120, 30}, true},
+                                   {"filtered", down_t_, signed_err_filt_, {30, 30, 200}, false}}});
+    }
+    std::vector<ui::ReportStill> stills = std::move(down_stills_);
+    for (ui::ReportStill& still : forward_stills_) stills.push_back(std::move(still));
+    writeReplayReport(options_.out_dir + "/report.html", options_.bundle.dir, summary_, std::move(panels),
+                      std::move(stills));
   }
 
   session::FlightSession& session_;
@@ -404,6 +444,7 @@ private:
   const ReplayOptions& options_;
   ReplaySummary& summary_;
   bool has_forward_;
+  std::size_t down_count_, forward_count_;  ///< frames in each stream, to spread the report's stills
   bool vertical_;
   double target_altitude_m_;
   double t0_;  ///< plot time origin: the first downward frame
@@ -415,6 +456,9 @@ private:
   double first_utc_ = core::kNaN, last_utc_ = core::kNaN;
   std::vector<double> down_t_, raw_, filt_, truth_alt_, valid_alt_, tick_t_, pitch_v_, roll_v_;
   std::vector<double> fwd_t_, roll_, roll_truth_, all_roll_;
+  std::vector<double> signed_err_raw_, signed_err_filt_;  ///< percent, NaN where not scored (the report's plot)
+  std::vector<ui::ReportStill> down_stills_, forward_stills_;
+  bool withheld_still_ = false;
   std::vector<double> err_raw_, err_filt_, err_dir_, err_speed_, err_disp_, err_roll_, err_offset_;
 };
 
@@ -443,7 +487,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
                                  std::move(calibration), makePartsExecutor(effective.motion.threads));
   if (!options.manual_mode) session.assumeAuto();
   const double t0 = std::isfinite(first_frame_utc_s) ? first_frame_utc_s : 0.0;
-  ReplayWriter writer(session, settings, effective, options, forward != nullptr, t0, summary);
+  ReplayWriter writer(session, settings, effective, options, streams, t0, summary);
   session.setListener(&writer);
 
   const std::size_t frame_total = down.count() + (forward ? forward->count() : 0);

@@ -1,4 +1,4 @@
-monoalt_module(ui SOURCES plot.cpp overlay.cpp operator_view.cpp cv_gui_loader.cpp display.cpp
+monoalt_module(ui SOURCES plot.cpp svg_plot.cpp html_report.cpp overlay.cpp operator_view.cpp cv_gui_loader.cpp display.cpp
   PUBLIC_DEPS monoalt_opencv_core monoalt::vision PRIVATE_DEPS monoalt::capture opencv_imgproc ${CMAKE_DL_LIBS})
 
 # OpenCV's imgcodecs and highgui live only in this module, loaded with dlopen when used (simulate's

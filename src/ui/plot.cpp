@@ -9,25 +9,13 @@
 #include <opencv2/imgproc.hpp>
 
 #include "monoalt/capture/media_writer.hpp"
+#include "plot_axes.hpp"
 
 namespace monoalt::ui {
 namespace {
 
-double niceStep(double range, int target_ticks) {
-  const double raw = range / std::max(1, target_ticks);
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  for (double m : {1.0, 2.0, 5.0, 10.0}) {
-    if (raw <= m * mag) return m * mag;
-  }
-  return 10.0 * mag;
-}
-
-std::string tickLabel(double v, double step) {
-  char buf[32];
-  const int decimals = step >= 1.0 ? 0 : static_cast<int>(std::ceil(-std::log10(step)));
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
-}
+using detail::niceStep;
+using detail::tickLabel;
 
 void drawPanel(cv::Mat& img, const PlotPanel& p) {
   const int left = 80, right = 20, top = 40, bottom = 50;

@@ -3,9 +3,11 @@
 // hundreds of libraries they pull in (docs/performance_history.md, issue 5).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -57,6 +59,16 @@ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// How hard a PNG is compressed: the defaults make the smallest file (for embedding in a page).
+struct PngOptions {
+  int compression_level = 9;  ///< zlib's, 0-9
+  bool predict = true;        ///< per-row filter chosen by the encoder ("mixed"); false: none
+};
+
+/// An 8UC3 BGR or 8UC1 image as the bytes of a PNG file (lossless). Throws MediaWriteError naming
+/// `what`.
+std::vector<std::uint8_t> encodePng(const cv::Mat& image, const std::string& what, PngOptions options = {});
 
 /// Writes an 8UC3 BGR or 8UC1 image as a PNG (lossless: the file decodes to exactly `image`).
 /// Throws MediaWriteError naming the file.

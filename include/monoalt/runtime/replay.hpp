@@ -23,6 +23,7 @@ struct ReplayOptions {
   std::string out_dir;
   bool manual_mode = false;  ///< run the control laws as in MANUAL (default: AUTO)
   bool plot = true;
+  bool report = true;        ///< write report.html: summary, withheld pairs, plots, overlay stills
   bool overlay = false;      ///< write overlay.mkv: both cameras with their detections drawn
   /// FFmpeg decoder threads per stream: 1 decodes on the stream's own thread only (SPEC section 9:
   /// decoding on one core, the pipelines on the other), 0 one per core (frame threads: more CPU in
