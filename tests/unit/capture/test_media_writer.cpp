@@ -222,5 +222,22 @@ TEST(WritePng, DecodesToExactlyTheImage) {
   }
 }
 
+TEST(EncodePng, InMemoryDecodesToExactlyTheImageAndTheFilterMakesItSmaller) {
+  const cv::Mat bgr = flightFrames(1, {320, 240}, true).front();
+  const std::vector<std::uint8_t> small = encodePng(bgr, "still");
+  const std::vector<std::uint8_t> fast = encodePng(bgr, "still", PngOptions{1, false});
+  const cv::Mat back = cv::imdecode(small, cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(back.type(), CV_8UC3);
+  EXPECT_EQ(maxAbsDiff(back, bgr), 0.0);
+  EXPECT_EQ(maxAbsDiff(cv::imdecode(fast, cv::IMREAD_UNCHANGED), bgr), 0.0);
+  EXPECT_LT(small.size(), fast.size());
+  try {
+    (void)encodePng(cv::Mat(4, 4, CV_32FC1, cv::Scalar::all(0)), "still");
+    FAIL() << "encoded a float image";
+  } catch (const MediaWriteError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("still: cannot write this image as PNG", 0), 0u) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace monoalt::capture
