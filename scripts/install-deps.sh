@@ -8,6 +8,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libavformat-dev libavcodec-dev libswscale-dev
   gpsd gpsd-clients ffmpeg
+  chromium  # tests/integration/test_report.cpp: replay's report.html loaded in a headless browser
   python3 bc  # scripts/bench.sh: its table and timings
   # scripts/sanitize.sh and scripts/fuzz.sh: clang 14, its sanitizer and libFuzzer runtimes
   # (libclang_rt.{asan,ubsan,tsan,fuzzer}), llvm-symbolizer for the reports' stacks.

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <stdexcept>
 
+#include <opencv2/imgproc.hpp>
+
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/ui/overlay.hpp"
 
@@ -56,6 +58,14 @@ void addForwardRows(const ReplaySummary& s, std::vector<std::vector<std::string>
     rows.push_back({"error roll", stats(s.roll_err_deg, " deg")});
     if (s.offset_err_px.count > 0) rows.push_back({"error horizon offset", stats(s.offset_err_px, " px")});
   }
+}
+
+/// A drawn frame at three quarters of its size (the page shows two side by side: nothing visible
+/// is lost, and five stills stay under 2 MB), as a PNG.
+ui::ReportStill still(const cv::Mat& drawn, std::string caption) {
+  cv::Mat small;
+  cv::resize(drawn, small, cv::Size(), 0.75, 0.75, cv::INTER_AREA);
+  return {std::move(caption), capture::encodePng(small, "report still"), small.cols, small.rows};
 }
 
 }  // namespace
@@ -118,7 +128,7 @@ ui::ReportStill downwardStill(const core::Frame& frame, const altitude::Altitude
   }
   caption += "; " + std::to_string(motion.feature_blocks) + " feature blocks, " +
              std::to_string(motion.trusted_blocks) + " trusted.";
-  return {caption, capture::encodePng(bgr, "report still"), bgr.cols, bgr.rows};
+  return still(bgr, caption);
 }
 
 ui::ReportStill forwardStill(const core::Frame& frame, const vision::SkylineResult& r, cv::Point2d principal_point_px,
@@ -129,7 +139,7 @@ ui::ReportStill forwardStill(const core::Frame& frame, const vision::SkylineResu
   caption += r.valid ? "roll " + fixed(r.roll_deg, 2, " deg") + ", horizon offset " +
                            fixed(r.horizon_offset_px, 1, " px") + ", confidence " + fixed(r.confidence, 2)
                      : std::string("no skyline (") + vision::skylineStatusName(r.status) + ")";
-  return {caption + ".", capture::encodePng(bgr, "report still"), bgr.cols, bgr.rows};
+  return still(bgr, caption + ".");
 }
 
 void writeReplayReport(const std::string& path, const std::string& bundle_dir, const ReplaySummary& summary,

@@ -25,3 +25,6 @@ add_dependencies(test_mavlink_daemon monoalt)
 monoalt_test(test_calibrate SOURCES test_calibrate.cpp LIBS monoalt::runtime monoalt::capture monoalt::sim monoalt::altitude opencv_calib3d opencv_aruco
   LABELS "integration;slow" ONE_PROCESS TIMEOUT 300)
 add_dependencies(test_calibrate monoalt)
+# report.html loaded by headless Chromium (issue 16): no console error, plots, tables, stills.
+monoalt_test(test_report SOURCES test_report.cpp LIBS opencv_imgcodecs LABELS "integration;slow" TIMEOUT 240)
+add_dependencies(test_report monoalt)

@@ -180,7 +180,7 @@ TEST(Replay, IsByteIdenticalRunToRun) {
             0);
   ASSERT_EQ(runMonoalt("replay --quiet '" + bundle + "' --out '" + dir + "/a'").exit_code, 0);
   ASSERT_EQ(runMonoalt("replay --quiet '" + bundle + "' --out '" + dir + "/b'").exit_code, 0);
-  for (const char* f : {"altitude.csv", "control.csv"}) {
+  for (const char* f : {"altitude.csv", "control.csv", "report.html"}) {
     const std::string a = readFile(dir + "/a/" + f);
     EXPECT_FALSE(a.empty());
     EXPECT_EQ(a, readFile(dir + "/b/" + f)) << f;

@@ -103,7 +103,7 @@ TEST(ForwardStream, KnownHorizonLineIsRecoveredAndDrivesTheRollLaw) {
 
   // Same input, same config: byte-identical outputs, the forward stream included.
   ASSERT_EQ(runMonoalt("replay --quiet --no-plot '" + bundle + "' --out '" + dir + "/again'").exit_code, 0);
-  for (const char* f : {"altitude.csv", "skyline.csv", "control.csv"}) {
+  for (const char* f : {"altitude.csv", "skyline.csv", "control.csv", "report.html"}) {
     EXPECT_EQ(readFile(dir + "/out/" + f), readFile(dir + "/again/" + f)) << f;
   }
 }
