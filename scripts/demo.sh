@@ -5,4 +5,4 @@ cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh
 ./build/monoalt replay data/sample_flight --out out/sample
-echo "plot: out/sample/altitude.png, telemetry: out/sample/altitude.csv, out/sample/control.csv"
+echo "report: out/sample/report.html (open in a browser), plot: out/sample/altitude.png, telemetry: out/sample/altitude.csv, out/sample/control.csv"
