@@ -146,15 +146,18 @@ void writeReplayReport(const std::string& path, const std::string& bundle_dir, c
                        std::vector<ui::PlotPanel> plots, std::vector<ui::ReportStill> stills) {
   ui::HtmlReport report;
   report.title = "monoalt replay: " + bundle_dir;
-  report.subtitle =
-      "Height above ground from the downward camera (eq. 3), roll from the forward camera's skyline, "
-      "and the control voltages (Table 1), re-run from the flight bundle.";
+  report.subtitle = summary.has_forward ? "Height above ground from the downward camera (eq. 3), roll from the forward "
+                                          "camera's skyline, and the control voltages (Table 1), re-run from the "
+                                          "flight bundle."
+                                        : "Height above ground from the downward camera (eq. 3) and the control "
+                                          "voltages (Table 1), re-run from the flight bundle (no forward camera).";
   report.tables = {summaryTable(summary), withheldTable(summary)};
   report.plots = std::move(plots);
   report.stills_note =
       "Downward blocks after the paper's figure 7: green = direction vectors (along theta_max), light green = other "
       "trusted vectors, red = matched but not trusted, grey = featureless (too few edge points); arrows are twice the "
-      "motion. Forward frames: the detected skyline in yellow.";
+      "motion.";
+  if (summary.has_forward) report.stills_note += " Forward frames: the detected skyline in yellow.";
   report.stills = std::move(stills);
   const std::string html = ui::renderHtmlReport(report);
   std::ofstream out(path, std::ios::binary);
