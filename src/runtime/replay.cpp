@@ -221,15 +221,14 @@ public:
         altitude_csv_(options.out_dir + "/altitude.csv", kAltitudeHeader),
         control_csv_(options.out_dir + "/control.csv", kControlHeader) {
     const FlightBundle& bundle = options.bundle;
-    const bool has_forward = has_forward_;
-    if (has_forward) skyline_csv_.emplace(options.out_dir + "/skyline.csv", kSkylineHeader);
+    if (has_forward_) skyline_csv_.emplace(options.out_dir + "/skyline.csv", kSkylineHeader);
     truth_ = loadTruth(bundle.path("truth.csv"));
-    if (has_forward) forward_truth_ = loadTruth(bundle.path("forward_truth.csv"));
+    if (has_forward_) forward_truth_ = loadTruth(bundle.path("forward_truth.csv"));
     summary.has_truth = truth_.has_value();
     summary.has_forward_truth = forward_truth_.has_value();
     if (options.overlay) {
-      const cv::Size size(effective.down.width + (has_forward ? effective.forward.width : 0),
-                          std::max(effective.down.height, has_forward ? effective.forward.height : 0));
+      const cv::Size size(effective.down.width + (has_forward_ ? effective.forward.width : 0),
+                          std::max(effective.down.height, has_forward_ ? effective.forward.height : 0));
       overlay_ = openOverlayWriter(options.out_dir + "/overlay.mkv", size, summary.warnings);
     }
   }

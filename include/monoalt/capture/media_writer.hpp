@@ -62,7 +62,7 @@ private:
 
 /// How hard a PNG is compressed: the defaults make the smallest file (for embedding in a page).
 struct PngOptions {
-  int compression_level = 9;  ///< zlib's, 0-9
+  int compression_level = 6;  ///< zlib's, 0-9 (9: 4 % smaller, twice the time)
   bool predict = true;        ///< per-row filter chosen by the encoder ("mixed"); false: none
 };
 
