@@ -24,6 +24,7 @@
 #include "monoalt/core/units.hpp"
 #include "monoalt/dac/open_analog_sink.hpp"
 #include "monoalt/gpsd/gps_source.hpp"
+#include "monoalt/mavlink/boot_clock.hpp"
 #include "monoalt/runtime/control_socket.hpp"
 #include "monoalt/runtime/daemon_queues.hpp"
 #include "monoalt/runtime/live_fix_screen.hpp"
@@ -213,6 +214,8 @@ struct Daemon::Impl final : session::SessionListener {
   std::string dac_last_failure;
   ViewState view;
   std::unique_ptr<dac::AnalogSink> sink;
+  mavlink::BootClock boot_clock;        ///< the autopilot's time_boot_ms on now()'s line
+  std::uint64_t autopilot_samples = 0;  ///< ATTITUDE given to the session
 
   double now() const { return playback ? playback->nowUtc() : systemUtc(); }
 
@@ -239,6 +242,18 @@ struct Daemon::Impl final : session::SessionListener {
     resultReady(down, arrival);
     if (recorder) recorder->pushAltitude(frame.index, s);
     if (mavlink) mavlink->publish(s, now() - s.utc_s);  // queued for the link's thread
+    if (autopilotCompensation()) {
+      if (session->downward().usedAutopilot()) {
+        alarms.clear("autopilot attitude", s.utc_s);
+      } else if (s.valid) {
+        alarms.raise("autopilot attitude",
+                     std::string(autopilot_samples == 0 ? "no ATTITUDE received from the autopilot yet"
+                                                        : "the autopilot's ATTITUDE does not cover the pair (late, "
+                                                          "stale or sparser than 10 Hz)") +
+                         ": pairs measured as with down.attitude_compensation: off",
+                     s.utc_s);
+      }
+    }
     if (options.keep_view_frames) {
       view.down = frame;
       view.motion = motion;
@@ -399,6 +414,25 @@ struct Daemon::Impl final : session::SessionListener {
     }
     alarms.raise(st.name + " camera",
                  source + ": no frame for more than " + fmt3(limit_s) + " s (capture.stall_alarm_s)", utc_s);
+  }
+
+  // ---- the autopilot's attitude into the session ---------------------------------------------
+  [[nodiscard]] bool autopilotCompensation() const {
+    return settings().attitude.mode == session::AttitudeSettings::Mode::mavlink;
+  }
+
+  /// Each ATTITUDE the link received, its time_boot_ms on the session's time line (the receive
+  /// time is taken on the steady clock by the link's thread and carried to now()'s line here).
+  void attitudeLoop(const std::stop_token& stop) {
+    while (const std::optional<AttitudeReport> r = mavlink->nextAttitude(stop)) {
+      const double receive_utc_s = now() - seconds(Clock::now() - r->received);
+      std::lock_guard lock(mutex);
+      const std::optional<double> utc_s = boot_clock.map(r->attitude.time_boot_ms, receive_utc_s);
+      if (!utc_s) continue;  // reordered or repeated
+      ++autopilot_samples;
+      if (recorder) recorder->pushAutopilotAttitude(r->attitude, *utc_s, receive_utc_s);
+      session->onAutopilotAttitude(autopilotAttitude(r->attitude, *utc_s));
+    }
   }
 
   // ---- pipelines: frames into the session ---------------------------------------------------
@@ -654,6 +688,13 @@ struct Daemon::Impl final : session::SessionListener {
                      " deg, " + fmt3(seconds(Clock::now() - a->received)) + " s ago (" +
                      std::to_string(c.attitudes) + " received)";
       }
+      if (autopilotCompensation()) {
+        std::lock_guard lock(mutex);
+        const std::optional<double> offset = boot_clock.offset_s();
+        s.mavlink += "; attitude compensation: " + std::to_string(autopilot_samples) + " ATTITUDE used" +
+                     (offset ? ", time_boot 0 at utc " + fmt3(*offset) : std::string()) + ", " +
+                     std::to_string(boot_clock.reboots()) + " autopilot reboots";
+      }
     }
     s.alarms = alarms.list();
     return s;
@@ -753,6 +794,9 @@ void Daemon::start() {
     m.threads.emplace_back(guarded("down capture", [this](std::stop_token st) { impl_->captureLoop(impl_->down, st); }), stop);
   } else {
     m.alarms.raise("down camera", "capture.down.source: none: no altitude, AUTO impossible", m.now());
+  }
+  if (m.mavlink && m.autopilotCompensation()) {
+    m.threads.emplace_back(guarded("attitude", [this](std::stop_token st) { impl_->attitudeLoop(st); }), stop);
   }
   if (m.forward.enabled) {
     m.threads.emplace_back(guarded("forward pipeline", [this](std::stop_token st) { impl_->forwardLoop(st); }), stop);

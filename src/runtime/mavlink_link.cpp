@@ -6,9 +6,13 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <deque>
+#include <fstream>
+#include <limits>
 #include <mutex>
+#include <stdexcept>
 #include <stop_token>
 #include <thread>
 
@@ -17,6 +21,10 @@
 #include <unistd.h>
 
 #include <spdlog/spdlog.h>
+
+#include "monoalt/core/units.hpp"
+#include "monoalt/runtime/daemon_queues.hpp"
+#include "monoalt/session/flight_session.hpp"
 
 namespace monoalt::runtime {
 namespace {
@@ -30,6 +38,8 @@ constexpr auto kResolveRetry = std::chrono::seconds(1);
 constexpr std::size_t kQueueDepth = 16;
 // The link thread looks at its socket for received frames at least this often.
 constexpr auto kReceivePoll = std::chrono::milliseconds(10);
+// ATTITUDE frames waiting for the daemon's attitude thread: 5 s at 50 Hz.
+constexpr std::size_t kAttitudeQueueDepth = 256;
 // HEARTBEAT says ACTIVE while valid pairs come at least this often, else STANDBY.
 constexpr auto kActiveWithin = std::chrono::seconds(1);
 
@@ -109,6 +119,59 @@ mavlink::DistanceSensor distanceSensorFor(const altitude::AltitudeSample& s, dou
   return d;
 }
 
+session::AutopilotAttitude autopilotAttitude(const mavlink::Attitude& m, double utc_s) {
+  return {utc_s, core::kRadToDeg * static_cast<double>(m.roll_rad), core::kRadToDeg * static_cast<double>(m.pitch_rad),
+          core::kRadToDeg * static_cast<double>(m.yaw_rad)};
+}
+
+std::string autopilotAttitudeRow(const mavlink::Attitude& m, double utc_s, double receive_utc_s) {
+  char row[256];
+  std::snprintf(row, sizeof row, "%.9f,%.9f,%u,%.9g,%.9g,%.9g", utc_s, receive_utc_s, m.time_boot_ms,
+                static_cast<double>(m.roll_rad), static_cast<double>(m.pitch_rad), static_cast<double>(m.yaw_rad));
+  return row;
+}
+
+std::vector<RecordedAttitude> readAutopilotAttitudeCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::vector<RecordedAttitude> out;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (number == 1) {
+      if (line != kAutopilotAttitudeHeader) {
+        throw std::runtime_error(path + ":1: expected the header " + std::string(kAutopilotAttitudeHeader));
+      }
+      continue;
+    }
+    if (line.empty()) continue;
+    RecordedAttitude r;
+    unsigned boot = 0;
+    char tail = 0;
+    if (std::sscanf(line.c_str(), "%lf,%lf,%u,%f,%f,%f%c", &r.utc_s, &r.receive_utc_s, &boot, &r.attitude.roll_rad,
+                    &r.attitude.pitch_rad, &r.attitude.yaw_rad, &tail) != 6) {
+      throw std::runtime_error(path + ":" + std::to_string(number) + ": expected " + kAutopilotAttitudeHeader);
+    }
+    r.attitude.time_boot_ms = boot;
+    out.push_back(r);
+  }
+  return out;
+}
+
+void AutopilotAttitudeReplay::before(session::FlightSession& session, double utc_s) {
+  for (; next_ < samples_.size() && samples_[next_].receive_utc_s < utc_s; ++next_) {
+    const RecordedAttitude& r = samples_[next_];
+    session.expire(r.receive_utc_s);
+    session.onAutopilotAttitude(autopilotAttitude(r.attitude, r.utc_s));
+  }
+  session.expire(utc_s);
+}
+
+void AutopilotAttitudeReplay::rest(session::FlightSession& session) {
+  before(session, std::numeric_limits<double>::infinity());
+}
+
 struct MavlinkLink::Impl {
   MavlinkConfig config;
   Clock::time_point boot = Clock::now();
@@ -121,6 +184,8 @@ struct MavlinkLink::Impl {
   bool any_valid = false;
   MavlinkCounters counters;
   std::optional<AttitudeReport> attitude;
+  /// Every ATTITUDE received, for the attitude compensation (nextAttitude); its own lock.
+  DropOldestQueue<AttitudeReport> attitudes{kAttitudeQueueDepth};
 
   // The link thread's alone.
   int fd = -1;
@@ -195,6 +260,7 @@ struct MavlinkLink::Impl {
           std::lock_guard lock(mutex);
           attitude = AttitudeReport{*a, f.system_id, f.component_id, at};
           ++counters.attitudes;
+          attitudes.push(*attitude);
         }
       }
     }
@@ -282,6 +348,10 @@ MavlinkCounters MavlinkLink::counters() const {
 std::optional<AttitudeReport> MavlinkLink::latestAttitude() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->attitude;
+}
+
+std::optional<AttitudeReport> MavlinkLink::nextAttitude(const std::stop_token& stop) {
+  return impl_->attitudes.pop(stop);
 }
 
 std::string MavlinkLink::describe() const { return impl_->text; }

@@ -21,6 +21,7 @@
 
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/core/time.hpp"
+#include "monoalt/runtime/mavlink_link.hpp"
 #include "monoalt/runtime/telemetry.hpp"
 
 namespace monoalt::runtime {
@@ -119,7 +120,7 @@ struct Recorder::Impl {
   mutable std::mutex mutex;
   std::map<std::string, std::unique_ptr<StreamWriter>> streams;
   std::FILE* nmea = nullptr;
-  std::unique_ptr<CsvFile> live_altitude, live_skyline;
+  std::unique_ptr<CsvFile> live_altitude, live_skyline, autopilot_attitude;
   bool closed = false;
   std::string error;
   /// A write failed (a full disk): the recording stops there, whole up to it; the session goes on.
@@ -233,6 +234,22 @@ void Recorder::pushSkyline(const session::SkylineSample& sample) {
   impl_->writeRow(impl_->live_skyline, "skyline.csv", kSkylineHeader, row);
 }
 
+void Recorder::pushAutopilotAttitude(const mavlink::Attitude& attitude, double utc_s, double receive_utc_s) {
+  const std::string row = autopilotAttitudeRow(attitude, utc_s, receive_utc_s);
+  std::lock_guard lock(impl_->mutex);
+  Impl& m = *impl_;
+  if (m.closed || m.failed) return;
+  try {
+    // An input of the flight, as gps.nmea is: beside it, not among live/'s results.
+    if (!m.autopilot_attitude) {
+      m.autopilot_attitude = std::make_unique<CsvFile>(m.dir + "/" + kAutopilotAttitudeFile, kAutopilotAttitudeHeader);
+    }
+    m.autopilot_attitude->writeLine(row);
+  } catch (const std::exception& e) {
+    m.fail(e.what());
+  }
+}
+
 void Recorder::close() noexcept {
   std::map<std::string, std::unique_ptr<StreamWriter>> streams;
   {
@@ -244,6 +261,7 @@ void Recorder::close() noexcept {
     impl_->nmea = nullptr;
     impl_->live_altitude.reset();
     impl_->live_skyline.reset();
+    impl_->autopilot_attitude.reset();
   }
   for (auto& [name, w] : streams) {
     {

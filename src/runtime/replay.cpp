@@ -17,6 +17,7 @@
 #include "monoalt/capture/prefetch_source.hpp"
 #include "monoalt/core/statistics.hpp"
 #include "monoalt/core/time.hpp"
+#include "monoalt/runtime/mavlink_link.hpp"
 #include "monoalt/runtime/parts_pool.hpp"
 #include "monoalt/runtime/text_file.hpp"
 #include "monoalt/session/flight_session.hpp"
@@ -446,6 +447,16 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   ReplayWriter writer(session, settings, effective, options, forward != nullptr, t0, summary);
   session.setListener(&writer);
 
+  // down.attitude_compensation: mavlink: the autopilot's ATTITUDE as the daemon recorded it.
+  std::optional<AutopilotAttitudeReplay> autopilot;
+  if (effective.attitude.mode == session::AttitudeSettings::Mode::mavlink) {
+    const std::string path = bundle.path(kAutopilotAttitudeFile);
+    if (fs::exists(path)) {
+      autopilot.emplace(readAutopilotAttitudeCsv(path));
+    } else {
+      summary.warnings.push_back(path + ": missing: every pair measured as with down.attitude_compensation: off");
+    }
+  }
   const std::size_t frame_total = down.count() + (forward ? forward->count() : 0);
   std::size_t frames_done = 0;
   try {
@@ -454,10 +465,12 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
     if (forward && !forward->has()) session.forwardEnded();
     while (down.has() || (forward && forward->has())) {
       if (forward && forward->has() && (!down.has() || forward->frame().utc_s < down.frame().utc_s)) {
+        if (autopilot) autopilot->before(session, forward->frame().utc_s);
         session.onForwardFrame(forward->frame());
         forward->advance();
         if (!forward->has()) session.forwardEnded();
       } else {
+        if (autopilot) autopilot->before(session, down.frame().utc_s);
         session.onDownFrame(down.frame());
         down.advance();
       }
@@ -467,6 +480,7 @@ ReplaySummary runReplay(const Settings& settings, const ReplayOptions& options) 
   } catch (const capture::CaptureError& e) {
     summary.error = e.what();
   }
+  if (autopilot) autopilot->rest(session);
   session.finish();  // frames read before a fault are measured too
   writer.finish();
   return summary;

@@ -163,12 +163,14 @@ const std::vector<KeySpec>& registry() {
     k.push_back({"down.subpixel", "bool, true: sub-pixel refinement of each match",
                  [](const YAML::Node& n, Settings& s) { s.motion.subpixel = toBool(n); }});
     k.push_back({"down.attitude_compensation",
-                 "skyline|off, skyline: remove the aircraft's rotation between the fields from the vectors "
-                 "(roll and pitch from the forward camera's skyline, yaw from the vectors); off: level-camera "
-                 "geometry as in the paper",
+                 "skyline|off|mavlink, skyline: remove the aircraft's rotation between the fields from the "
+                 "vectors (roll and pitch from the forward camera's skyline, yaw from the vectors); off: "
+                 "level-camera geometry as in the paper; mavlink: roll, pitch and yaw from the autopilot's "
+                 "ATTITUDE on mavlink.endpoint (a pair without it: as off)",
                  [](const YAML::Node& n, Settings& s) {
-                   s.attitude.mode = toEnum<AttitudeSettings::Mode>(
-                       n, {{"skyline", AttitudeSettings::Mode::skyline}, {"off", AttitudeSettings::Mode::off}});
+                   s.attitude.mode = toEnum<AttitudeSettings::Mode>(n, {{"skyline", AttitudeSettings::Mode::skyline},
+                                                                        {"off", AttitudeSettings::Mode::off},
+                                                                        {"mavlink", AttitudeSettings::Mode::mavlink}});
                  }});
     k.push_back({"down.rotation_source",
                  "gyro|skyline, gyro: the rotation between two downward fields from the forward visual gyro, "
@@ -601,7 +603,14 @@ gpsd::GpsConfig gpsConfig(const Settings& settings) {
 }
 
 std::optional<MavlinkConfig> mavlinkConfig(const Settings& settings) {
-  if (settings.mavlink.endpoint.empty()) return std::nullopt;
+  if (settings.mavlink.endpoint.empty()) {
+    if (settings.attitude.mode == AttitudeSettings::Mode::mavlink) {
+      throw ConfigError(
+          "down.attitude_compensation: mavlink needs mavlink.endpoint (the link the autopilot's "
+          "ATTITUDE comes back on)");
+    }
+    return std::nullopt;
+  }
   std::string why;
   const std::optional<UdpEndpoint> endpoint = parseUdpEndpoint(settings.mavlink.endpoint, why);
   if (!endpoint) throw ConfigError("mavlink.endpoint: " + why + ", got '" + settings.mavlink.endpoint + "'");

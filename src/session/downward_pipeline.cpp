@@ -29,6 +29,7 @@ DownwardPipeline::DownwardPipeline(const SessionSettings& settings, gps::GroundS
 }
 
 double DownwardPipeline::attitudeLag() const {
+  if (attitude_.mode == AttitudeSettings::Mode::mavlink) return fieldTime(0.0);  // the sample after the second field
   if (attitude_.mode != AttitudeSettings::Mode::skyline) return 0.0;
   // The fix that covers the second field: the first forward field after it.
   return attitude_.wait == AttitudeSettings::Wait::window ? attitude_.smoothing.half_window_s : fieldTime(0.0);
@@ -40,7 +41,9 @@ double DownwardPipeline::fieldTime(double frame_utc_s) const {
 }
 
 altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, const vision::AttitudeHistory* attitude,
-                                                  const vision::AttitudeHistory* gyro) {
+                                                   const vision::AttitudeHistory* gyro,
+                                                   const AutopilotAttitudeTrack* autopilot) {
+  used_autopilot_ = false;
   vision::extractField(frame.image, field_, current_);
   const double t = fieldTime(frame.utc_s);
   altitude::AltitudeSample s;
@@ -61,6 +64,20 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
     std::optional<vision::Attitude> a0, a1;
     std::optional<std::pair<vision::Attitude, vision::Attitude>> rotation;
     compensation_result_ = {};
+    const bool from_autopilot = attitude_.mode == AttitudeSettings::Mode::mavlink;
+    if (from_autopilot && autopilot) {
+      // The autopilot's attitude, absolute in roll and pitch (its own horizon: no level to learn)
+      // and with its yaw. Without it the pair is measured as with compensation off, not even yaw
+      // removed: never worse than ignoring the autopilot.
+      if (const auto both = autopilot->between(previous_utc_s_, t)) {
+        a1 = both->second;
+        vision::CompensationParams c = attitude_.compensation;
+        c.yaw_from_attitude = true;
+        compensation_result_ =
+            vision::compensateRotation(motion, &both->first, &both->second, camera_, analyser_.params().direction, c);
+        used_autopilot_ = true;
+      }
+    }
     if (attitude_.mode == AttitudeSettings::Mode::skyline) {
       if (attitude) {
         if (const auto both = attitude->between(previous_utc_s_, t)) {
@@ -114,15 +131,15 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
     }
     // The tilt of the geometry is measured from the level-flight position of the skyline; the
     // rotation removed above is a difference, untouched by it.
-    if (a1) a1->pitch_deg -= level_pitch_deg_;
+    if (a1 && !from_autopilot) a1->pitch_deg -= level_pitch_deg_;
     s = estimator_.update(motion, previous_utc_s_, t, speed, a1 ? &*a1 : nullptr);
     s.utc_s = frame.utc_s;
-    if (attitude_.mode == AttitudeSettings::Mode::skyline) {
+    if (attitude_.mode == AttitudeSettings::Mode::skyline || used_autopilot_) {
       const double dt = t - previous_utc_s_;
       const vision::CompensationResult& c = compensation_result_;
       s.roll_rate_deg_s = c.roll_pitch ? c.roll_change_deg / dt : core::kNaN;
       s.pitch_rate_deg_s = c.roll_pitch ? c.pitch_change_deg / dt : core::kNaN;
-      s.yaw_rate_deg_s = attitude_.compensation.estimate_yaw ? c.yaw_change_deg / dt : core::kNaN;
+      s.yaw_rate_deg_s = attitude_.compensation.estimate_yaw || used_autopilot_ ? c.yaw_change_deg / dt : core::kNaN;
     }
   }
   std::swap(previous_, current_);

@@ -55,6 +55,23 @@ FlightSession::FlightSession(const SessionSettings& settings, bool has_forward, 
   // after it; without a forward camera there is nothing to wait for.
   holds_ = has_forward_ && down_.waitsForAttitude();
   lag_s_ = holds_ ? down_.attitudeLag() : 0.0;
+  // With the autopilot's attitude a downward frame waits for its sample after the second field
+  // while that stream is live (autopilotFrameReady), forward camera or not.
+  autopilot_mode_ = settings.attitude.mode == AttitudeSettings::Mode::mavlink;
+  if (autopilot_mode_) {
+    holds_ = true;
+    lag_s_ = down_.attitudeLag();
+  }
+}
+
+bool FlightSession::downReady(const core::Frame& d, double now_utc_s) const {
+  if (autopilot_mode_) return autopilotFrameReady(d.utc_s + lag_s_, autopilot_.latestUtc(), now_utc_s);
+  return downFrameReady(d.utc_s, lag_s_, latest_forward_utc_s_, now_utc_s);
+}
+
+void FlightSession::onAutopilotAttitude(const AutopilotAttitude& a) {
+  autopilot_.add(a);
+  if (autopilot_mode_) releaseHeld([&](const core::Frame& d) { return downReady(d, core::kNaN); });
 }
 
 void FlightSession::goLive() {
@@ -73,7 +90,7 @@ const gps::GroundSpeedEstimator& FlightSession::liveSpeed() const {
 
 void FlightSession::measureDown(const core::Frame& frame) {
   const altitude::AltitudeSample s =
-      down_.process(frame, has_forward_ ? &attitude_ : nullptr, has_forward_ ? &gyro_history_ : nullptr);
+      down_.process(frame, has_forward_ ? &attitude_ : nullptr, has_forward_ ? &gyro_history_ : nullptr, &autopilot_);
   if (s.valid) {
     input_.altitude_m = vertical_height_ ? s.height_m : s.altitude_m;
     input_.altitude_utc_s = s.utc_s;
@@ -95,8 +112,7 @@ void FlightSession::releaseHeld(Ready ready) {
 }
 
 void FlightSession::onDownFrame(const core::Frame& frame) {
-  if (held_.empty() &&
-      (!holds_ || forward_ended_ || downFrameReady(frame.utc_s, lag_s_, latest_forward_utc_s_, core::kNaN))) {
+  if (held_.empty() && (!holds_ || (forward_ended_ && !autopilot_mode_) || downReady(frame, core::kNaN))) {
     measureDown(frame);
   } else {
     held_.push_back(frame);  // behind older held frames: measured in time order
@@ -119,7 +135,7 @@ void FlightSession::onForwardFrame(const core::Frame& frame) {
   addGyro(k);
   if (listener_) listener_->skylineMeasured(frame, k);
   // Then the held downward frames this frame makes final: its own fix may be the one they need.
-  releaseHeld([&](const core::Frame& d) { return downFrameReady(d.utc_s, lag_s_, frame.utc_s, core::kNaN); });
+  if (!autopilot_mode_) releaseHeld([&](const core::Frame& d) { return downReady(d, core::kNaN); });
 }
 
 void FlightSession::addGyro(const SkylineSample& k) {
@@ -151,11 +167,11 @@ void FlightSession::addGyro(const SkylineSample& k) {
 
 void FlightSession::forwardEnded() {
   forward_ended_ = true;
-  finish();
+  if (!autopilot_mode_) finish();  // the autopilot's frames do not wait for the forward camera
 }
 
 void FlightSession::expire(double utc_s) {
-  releaseHeld([&](const core::Frame& d) { return downFrameReady(d.utc_s, lag_s_, latest_forward_utc_s_, utc_s); });
+  releaseHeld([&](const core::Frame& d) { return downReady(d, utc_s); });
 }
 
 void FlightSession::finish() {

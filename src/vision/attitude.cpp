@@ -113,6 +113,7 @@ CompensationResult compensateRotation(MotionField& field, const Attitude* previo
   if (!result.roll_pitch && !params.estimate_yaw) return result;
   Attitude a0 = result.roll_pitch ? *previous : Attitude{};
   Attitude a1 = result.roll_pitch ? *current : Attitude{};
+  const double given_yaw_deg = result.roll_pitch && params.yaw_from_attitude ? a1.yaw_deg - a0.yaw_deg : 0.0;
   a0.yaw_deg = 0.0;
   a1.yaw_deg = 0.0;
   result.roll_change_deg = a1.roll_deg - a0.roll_deg;
@@ -142,9 +143,10 @@ CompensationResult compensateRotation(MotionField& field, const Attitude* previo
       vectors[k] = {w.x, w.y, p[k]};
     }
   };
-  compensate(0.0);
+  compensate(given_yaw_deg);
+  result.yaw_change_deg = given_yaw_deg;
 
-  if (params.estimate_yaw && n >= 6) {
+  if (params.estimate_yaw && !(result.roll_pitch && params.yaw_from_attitude) && n >= 6) {
     // Translation moves every block along the track, however far its ground; yaw moves blocks
     // ahead and behind the centre across it, in opposite senses. The across-track components
     // therefore measure yaw: r_k + yaw * j_k = 0, solved robustly.

@@ -7,10 +7,18 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <stop_token>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/mavlink/messages.hpp"
+#include "monoalt/session/autopilot_attitude.hpp"
+
+namespace monoalt::session {
+class FlightSession;
+}  // namespace monoalt::session
 
 namespace monoalt::runtime {
 
@@ -55,6 +63,43 @@ struct AttitudeReport {
   std::chrono::steady_clock::time_point received;
 };
 
+/// An ATTITUDE as the session takes it, at `utc_s` (its time_boot_ms on the session's time line):
+/// the one conversion live and replay share, so that a recorded bundle replays as it flew.
+session::AutopilotAttitude autopilotAttitude(const mavlink::Attitude& m, double utc_s);
+
+/// The bundle's record of the autopilot's ATTITUDE (down.attitude_compensation: mavlink), one row
+/// per message given to the session: utc (its time_boot_ms on the session's line, as the daemon
+/// mapped it), receive_utc, time_boot_ms, and the message's angles in radians as sent (9
+/// significant digits: the float exactly), so that replay converts them as the daemon did.
+inline constexpr const char* kAutopilotAttitudeFile = "autopilot_attitude.csv";
+inline constexpr const char* kAutopilotAttitudeHeader = "utc,receive_utc,time_boot_ms,roll_rad,pitch_rad,yaw_rad";
+std::string autopilotAttitudeRow(const mavlink::Attitude& m, double utc_s, double receive_utc_s);
+
+/// A recorded autopilot_attitude.csv row by row; std::runtime_error naming file and line for a
+/// malformed one.
+struct RecordedAttitude {
+  double utc_s = 0.0, receive_utc_s = 0.0;
+  mavlink::Attitude attitude;
+};
+std::vector<RecordedAttitude> readAutopilotAttitudeCsv(const std::string& path);
+
+/// Replay's side of down.attitude_compensation: mavlink: the recorded samples given to a session
+/// as the daemon gave them, each once the time line passes its receive time, after the held
+/// frames the daemon's clock would have given up on by then (FlightSession::expire).
+class AutopilotAttitudeReplay {
+ public:
+  explicit AutopilotAttitudeReplay(std::vector<RecordedAttitude> samples) : samples_(std::move(samples)) {}
+  /// The samples received before `utc_s` (the next frame's time), then expire(utc_s).
+  void before(session::FlightSession& session, double utc_s);
+  /// The samples left (the end of the recording).
+  void rest(session::FlightSession& session);
+  [[nodiscard]] std::size_t size() const { return samples_.size(); }
+
+ private:
+  std::vector<RecordedAttitude> samples_;
+  std::size_t next_ = 0;
+};
+
 class MavlinkLink {
  public:
   /// Starts the link thread, which resolves the host (again every second until it resolves),
@@ -73,8 +118,11 @@ class MavlinkLink {
   [[nodiscard]] MavlinkCounters counters() const;
   /// The newest ATTITUDE received on the link's socket from system mavlink.system_id (a router
   /// sends the autopilot's traffic back to the address monoalt sends from); nullopt before one.
-  /// TODO(issue 16): feed it to the attitude compensation (down.attitude_compensation: mavlink).
   [[nodiscard]] std::optional<AttitudeReport> latestAttitude() const;
+  /// Every ATTITUDE latestAttitude() shows, in the order received, for the attitude compensation
+  /// (down.attitude_compensation: mavlink): waits for the next; nullopt once `stop` is requested.
+  /// The oldest are dropped if nobody takes them.
+  [[nodiscard]] std::optional<AttitudeReport> nextAttitude(const std::stop_token& stop);
   [[nodiscard]] std::string describe() const;  ///< "udp:HOST:PORT, system 1 component 158"
 
  private:

@@ -11,6 +11,7 @@
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/core/frame.hpp"
+#include "monoalt/mavlink/messages.hpp"
 #include "monoalt/session/forward_pipeline.hpp"
 
 namespace monoalt::runtime {
@@ -39,6 +40,10 @@ public:
   void pushAltitude(int frame, const altitude::AltitudeSample& sample);
   /// Appends the daemon's skyline result to live/skyline.csv (made on the first one, flushed).
   void pushSkyline(const session::SkylineSample& sample);
+  /// Appends one ATTITUDE of the autopilot to autopilot_attitude.csv (made on the first one,
+  /// flushed): as received, with its time on the session's line (`utc_s`) and its receive time,
+  /// so that replay gives the session the same samples in the same order (kAutopilotAttitudeHeader).
+  void pushAutopilotAttitude(const mavlink::Attitude& attitude, double utc_s, double receive_utc_s);
   /// Writes out every queued frame and closes the files: nothing queued is lost. Idempotent.
   void close() noexcept;
   [[nodiscard]] std::uint64_t dropped(const std::string& stream) const;

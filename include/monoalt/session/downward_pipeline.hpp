@@ -5,6 +5,7 @@
 #include "monoalt/altitude/estimator.hpp"
 #include "monoalt/core/frame.hpp"
 #include "monoalt/gps/ground_speed.hpp"
+#include "monoalt/session/autopilot_attitude.hpp"
 #include "monoalt/session/settings.hpp"
 #include "monoalt/vision/motion_field.hpp"
 
@@ -24,8 +25,12 @@ public:
   /// `gyro` the visual gyro's track; the rotation between the fields comes from one of them
   /// (AttitudeSettings::rotation_source first), the tilted geometry from the skyline only. Neither
   /// near the pair: roll and pitch are not removed, yaw still is, and the sample says so.
+  /// With AttitudeSettings::Mode::mavlink, `autopilot` alone gives the attitude at the two field
+  /// times (roll, pitch and yaw; the geometry tilts by its roll and pitch); a pair it does not
+  /// cover is measured exactly as with compensation off.
   altitude::AltitudeSample process(const core::Frame& frame, const vision::AttitudeHistory* attitude = nullptr,
-                                   const vision::AttitudeHistory* gyro = nullptr);
+                                   const vision::AttitudeHistory* gyro = nullptr,
+                                   const AutopilotAttitudeTrack* autopilot = nullptr);
 
   /// The skyline pitch of level flight (a terrain skyline or the mounting): subtracted from the
   /// attitude's pitch for the tilted geometry only.
@@ -42,6 +47,8 @@ public:
   /// half-window with AttitudeSettings::Wait::window): the FlightSession holds the frame until then.
   [[nodiscard]] double attitudeLag() const;
   [[nodiscard]] bool waitsForAttitude() const { return attitude_.mode == AttitudeSettings::Mode::skyline; }
+  /// The last pair was compensated with the autopilot's attitude (Mode::mavlink).
+  [[nodiscard]] bool usedAutopilot() const { return used_autopilot_; }
   [[nodiscard]] const vision::CompensationResult& compensation() const { return compensation_result_; }
 
   /// The last pair's motion field, after attitude compensation when it is on.
@@ -60,6 +67,7 @@ private:
   vision::CompensationResult compensation_result_;
   vision::MotionField motion_;
   double level_pitch_deg_ = 0.0;
+  bool used_autopilot_ = false;
   double last_rate_deg_s_ = core::kNaN;  ///< largest roll/pitch rate of the last pair with skyline attitude
   double last_rate_utc_s_ = core::kNaN;
   cv::Mat previous_, current_;

@@ -12,6 +12,7 @@
 #include "monoalt/core/frame.hpp"
 #include "monoalt/core/gps_fix.hpp"
 #include "monoalt/gps/ground_speed.hpp"
+#include "monoalt/session/autopilot_attitude.hpp"
 #include "monoalt/session/downward_pipeline.hpp"
 #include "monoalt/session/forward_pipeline.hpp"
 #include "monoalt/session/settings.hpp"
@@ -98,6 +99,9 @@ public:
   void onDownFrame(const core::Frame& frame);
   /// A forward frame: its skyline, then the held downward frames it makes final.
   void onForwardFrame(const core::Frame& frame);
+  /// One ATTITUDE of the autopilot, on the session's time line (down.attitude_compensation:
+  /// mavlink), then the held downward frames it makes final. Samples come in time order.
+  void onAutopilotAttitude(const AutopilotAttitude& a);
   /// The forward stream ended (end of a recording): held frames are measured, none is held again.
   void forwardEnded();
   /// A GPS fix as received (live): one step of the live speed model (the constructor's model is
@@ -131,9 +135,12 @@ public:
   [[nodiscard]] double attitudeLag() const { return lag_s_; }
   [[nodiscard]] const DownwardPipeline& downward() const { return down_; }
   [[nodiscard]] const vision::AttitudeHistory& attitudeHistory() const { return attitude_; }
+  [[nodiscard]] const AutopilotAttitudeTrack& autopilotAttitude() const { return autopilot_; }
 
 private:
   void measureDown(const core::Frame& frame);
+  /// Whether held frame `d` is final at `now_utc_s` (NaN: no clock) for the attitude it waits for.
+  [[nodiscard]] bool downReady(const core::Frame& d, double now_utc_s) const;
   /// From the first fix or link change on, the speed model is the live one, built from onGpsFix.
   void goLive();
   /// The live speed model, wherever it is held.
@@ -148,11 +155,13 @@ private:
   bool has_forward_;
   bool forward_ended_ = false;
   bool holds_ = false;
+  bool autopilot_mode_ = false;  ///< down.attitude_compensation: mavlink
   double lag_s_ = 0.0;
   bool vertical_height_;
   DownwardPipeline down_;
   ForwardPipeline forward_;
   vision::AttitudeHistory attitude_;
+  AutopilotAttitudeTrack autopilot_;
   /// The visual gyro's rotations summed since its last gap, as roll and pitch fixes.
   vision::AttitudeHistory gyro_history_;
   vision::Attitude gyro_track_;

@@ -45,7 +45,9 @@ struct SkylineGate {
 
 /// Attitude compensation of the downward motion (issues 6 and 13; beyond the paper).
 struct AttitudeSettings {
-  enum class Mode { skyline, off };
+  /// skyline: the forward camera's; mavlink: the autopilot's ATTITUDE (FlightSession::
+  /// onAutopilotAttitude), a pair without it measured as with `off`; off: nothing removed.
+  enum class Mode { skyline, off, mavlink };
   enum class ControlHeight { vertical, depth };
   /// How long a downward frame waits for the forward camera: `frame` until the forward field
   /// that covers its second field time (one forward frame, ~33 ms); `window` until the skyline

@@ -81,6 +81,9 @@ struct CompensationParams {
   double max_yaw_deg = 5.0;   ///< larger yaw estimates between two fields are not believed
   int iterations = 3;
   double tukey_c = 4.685;
+  /// The attitudes given carry the yaw too (an autopilot's): their yaw change is removed as it is
+  /// and none is estimated from the vectors.
+  bool yaw_from_attitude = false;
 };
 
 struct CompensationResult {

@@ -231,6 +231,81 @@ TEST(FlightSession, NoHoldWithoutCompensationOrAfterTheForwardStreamEnded) {
   EXPECT_EQ(rec.order, (std::vector<std::string>{"D0", "D1"}));
 }
 
+SessionSettings autopilotMode() {
+  SessionSettings s = defaults();
+  s.attitude.mode = AttitudeSettings::Mode::mavlink;
+  return s;
+}
+
+TEST(FlightSession, AutopilotModeWithoutAttitudeMeasuresAsOffAtOnce) {
+  // No ATTITUDE ever (a link that is down, an autopilot that does not stream it): every frame at
+  // once, and every pair exactly as with compensation off.
+  Flight& f = flight();
+  SessionSettings off = defaults();
+  off.attitude.mode = AttitudeSettings::Mode::off;
+  Recorder rec_off, rec_mav;
+  FlightSession with_off = makeSession(off, true, rec_off);
+  FlightSession with_mav = makeSession(autopilotMode(), true, rec_mav);
+  for (std::size_t k = 0; k < 12; ++k) {
+    with_off.onDownFrame(f.down(k));
+    with_mav.onDownFrame(f.down(k));
+    ASSERT_EQ(rec_mav.order.size(), k + 1) << "not held";
+  }
+  ASSERT_EQ(rec_mav.altitudes.size(), rec_off.altitudes.size());
+  int valid = 0;
+  for (std::size_t k = 0; k < rec_off.altitudes.size(); ++k) {
+    EXPECT_EQ(rec_mav.altitudes[k].valid, rec_off.altitudes[k].valid) << k;
+    if (!rec_off.altitudes[k].valid) continue;
+    ++valid;
+    EXPECT_EQ(rec_mav.altitudes[k].altitude_m, rec_off.altitudes[k].altitude_m) << k;
+    EXPECT_FALSE(rec_mav.altitudes[k].attitude_known);
+  }
+  EXPECT_GE(valid, 10);
+}
+
+TEST(FlightSession, AutopilotModeHoldsAFrameForTheSampleAfterItsSecondField) {
+  // ATTITUDE at 50 Hz (level), each given as soon as it was measured, merged with the frames.
+  Flight& f = flight();
+  Recorder rec;
+  FlightSession session = makeSession(autopilotMode(), false, rec);
+  ASSERT_TRUE(session.holdsDownFrames());
+  double next_sample_s = kStart_s - 0.5;
+  const auto samplesBefore = [&](double utc_s) {
+    for (; next_sample_s < utc_s; next_sample_s += 0.02) {
+      const std::size_t before = rec.order.size();
+      session.onAutopilotAttitude({next_sample_s, 0.0, 0.0, 0.0});
+      for (std::size_t k = before; k < rec.order.size(); ++k) {
+        // Released by the first sample at or after the frame's second field, not before.
+        const std::size_t frame = static_cast<std::size_t>(std::stoi(rec.order[k].substr(1)));
+        const double t1 = f.downUtc(frame) + session.attitudeLag();
+        EXPECT_GE(next_sample_s, t1) << rec.order[k];
+        EXPECT_LT(next_sample_s - 0.02, t1) << rec.order[k];
+      }
+    }
+  };
+  for (std::size_t k = 0; k < 10; ++k) {
+    samplesBefore(f.downUtc(k));
+    session.onDownFrame(f.down(k));
+    EXPECT_EQ(rec.order.size(), k) << "held until the sample after its second field";
+  }
+  samplesBefore(f.downUtc(9) + 0.03);  // the last sample is after frame 9's second field
+  ASSERT_EQ(rec.order.size(), 10U);
+  for (std::size_t k = 1; k < 10; ++k) {
+    EXPECT_TRUE(rec.altitudes[k].valid) << k;
+    EXPECT_TRUE(rec.altitudes[k].attitude_known) << "the autopilot's roll and pitch entered the geometry";
+    EXPECT_EQ(rec.altitudes[k].roll_rate_deg_s, 0.0);
+  }
+  // The stream stops: a frame waits at most kMaxAutopilotHold_s on the clock, and once the newest
+  // sample is kAutopilotStale_s old not at all.
+  session.onDownFrame(f.down(10));
+  EXPECT_EQ(rec.order.size(), 10U);
+  session.expire(f.downUtc(10) + session.attitudeLag() + kMaxAutopilotHold_s);
+  EXPECT_EQ(rec.order.size(), 11U);
+  EXPECT_FALSE(rec.altitudes.back().attitude_known) << "measured as with compensation off";
+  session.onDownFrame(f.down(18));  // the newest sample 0.29 s before its second field
+  EXPECT_EQ(rec.order.size(), 12U);
+}
+
 /// A session that has measured the first `frames` downward frames of the level flight (no
 /// forward camera), with its last valid altitude.
 struct Measured {
