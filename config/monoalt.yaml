@@ -32,6 +32,8 @@ down:                          # downward camera and the altitude pipeline (SPEC
   lk_presmooth_sigma: 1.5      # Gaussian smoothing before Lucas-Kanade, grid pixels, [0, 5]
   attitude_compensation: skyline  # skyline (default): remove the aircraft's rotation between the two
                                #   fields (roll, pitch from the forward skyline; yaw from the vectors) | off
+                               #   | mavlink: roll, pitch, yaw from the autopilot's ATTITUDE on
+                               #   mavlink.endpoint (needs it); a pair without ATTITUDE is measured as off
   estimate_yaw: true           # with compensation, yaw from the curl of the vectors (the horizon cannot see it)
   attitude_window_s: 0.1       # skyline fixes within this of a field are smoothed, s, [0.02, 1]; the
                                #   altitude waits this long for the later fixes

@@ -99,6 +99,7 @@ int runDaemon(const RunArgs& a) {
     for (const auto& s : a.sets) loader.addOverride(s);
     if (!a.socket.empty()) loader.addOverride("control.socket=" + a.socket);
     settings = loader.load();
+    (void)runtime::mavlinkConfig(settings);  // keys that need each other, before anything opens
   } catch (const runtime::ConfigError& e) {
     spdlog::error("{}", e.what());
     return kExitUsage;

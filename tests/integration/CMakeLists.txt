@@ -25,3 +25,7 @@ add_dependencies(test_mavlink_daemon monoalt)
 monoalt_test(test_calibrate SOURCES test_calibrate.cpp LIBS monoalt::runtime monoalt::capture monoalt::sim monoalt::altitude opencv_calib3d opencv_aruco
   LABELS "integration;slow" ONE_PROCESS TIMEOUT 300)
 add_dependencies(test_calibrate monoalt)
+# down.attitude_compensation: mavlink: the daemon with a UDP peer in the autopilot's place (issue 16).
+monoalt_test(test_mavlink_attitude SOURCES test_mavlink_attitude.cpp LIBS monoalt::mavlink monoalt::sim monoalt::runtime
+  LABELS "integration;slow" TIMEOUT 240)
+add_dependencies(test_mavlink_attitude monoalt)

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <fstream>
+#include <stdexcept>
+#include <stop_token>
 #include <string>
 #include <thread>
 #include <vector>
@@ -283,6 +286,65 @@ TEST(MavlinkLink, KeepsTheAircraftsNewestAttitudeSentBackToItsSocket) {
   EXPECT_FLOAT_EQ(got->attitude.roll_rad, 0.1F);
   EXPECT_FLOAT_EQ(got->attitude.pitch_rad, -0.02F);
   EXPECT_EQ(link.counters().attitudes, 2U);
+  // And every one of them, in order, for the attitude compensation.
+  std::stop_source stop;
+  const std::optional<AttitudeReport> first = link.nextAttitude(stop.get_token());
+  const std::optional<AttitudeReport> next = link.nextAttitude(stop.get_token());
+  ASSERT_TRUE(first && next);
+  EXPECT_EQ(first->attitude.time_boot_ms, 1000U);
+  EXPECT_EQ(next->attitude.time_boot_ms, 1100U);
+  EXPECT_LE(first->received, next->received);
+  stop.request_stop();
+  EXPECT_FALSE(link.nextAttitude(stop.get_token()).has_value());
+}
+
+TEST(MavlinkSettings, AutopilotAttitudeCompensationNeedsTheLink) {
+  SettingsLoader alone;
+  alone.addOverride("down.attitude_compensation=mavlink");
+  const Settings s = alone.load();
+  EXPECT_EQ(s.attitude.mode, AttitudeSettings::Mode::mavlink);
+  try {
+    (void)mavlinkConfig(s);
+    ADD_FAILURE() << "down.attitude_compensation: mavlink was accepted without mavlink.endpoint";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "down.attitude_compensation: mavlink needs mavlink.endpoint (the link the autopilot's ATTITUDE comes "
+              "back on)");
+  }
+  SettingsLoader with_link;
+  with_link.addOverride("down.attitude_compensation=mavlink");
+  with_link.addOverride("mavlink.endpoint=udp:127.0.0.1:14550");
+  EXPECT_TRUE(mavlinkConfig(with_link.load()).has_value());
+}
+
+TEST(AutopilotAttitudeCsv, ARowReadsBackAsTheDaemonGaveIt) {
+  // Replay must give the session the very numbers the daemon did: the mapped time and the float
+  // angles exactly, so that the rotation removed is the same bit for bit.
+  const mavlink::Attitude a{4294967, 0.123456789F, -0.0000123F, -3.14159F, 0.0F, 0.0F, 0.0F};
+  const double utc_s = 1780000001.0216432, receive_utc_s = 1780000001.0271234;
+  const std::string path = ::testing::TempDir() + "autopilot_attitude_roundtrip.csv";
+  {
+    std::ofstream out(path);
+    out << kAutopilotAttitudeHeader << "\n" << autopilotAttitudeRow(a, utc_s, receive_utc_s) << "\n";
+  }
+  const std::vector<RecordedAttitude> rows = readAutopilotAttitudeCsv(path);
+  ASSERT_EQ(rows.size(), 1U);
+  EXPECT_EQ(rows[0].utc_s, utc_s);
+  EXPECT_EQ(rows[0].receive_utc_s, receive_utc_s);
+  EXPECT_EQ(rows[0].attitude.time_boot_ms, a.time_boot_ms);
+  EXPECT_EQ(rows[0].attitude.roll_rad, a.roll_rad);
+  EXPECT_EQ(rows[0].attitude.pitch_rad, a.pitch_rad);
+  EXPECT_EQ(rows[0].attitude.yaw_rad, a.yaw_rad);
+  {
+    std::ofstream out(path);
+    out << kAutopilotAttitudeHeader << "\n1780000001.0,1780000001.0,12,0.1,0.2\n";
+  }
+  try {
+    (void)readAutopilotAttitudeCsv(path);
+    ADD_FAILURE() << "a short row was read";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), path + ":2: expected " + kAutopilotAttitudeHeader);
+  }
 }
 
 }  // namespace
