@@ -48,6 +48,8 @@ constexpr double kReopen_s = 1.0;
 // The control loop writes at least this often (failsafes act between frames too).
 constexpr auto kControlTick = std::chrono::milliseconds(20);
 constexpr std::size_t kLatencySamples = 20000;
+// Pairs compensated with the autopilot's attitude in a row that clear its alarm (one second).
+constexpr int kAutopilotClearPairs = 30;
 
 double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
@@ -216,6 +218,7 @@ struct Daemon::Impl final : session::SessionListener {
   std::unique_ptr<dac::AnalogSink> sink;
   mavlink::BootClock boot_clock;        ///< the autopilot's time_boot_ms on now()'s line
   std::uint64_t autopilot_samples = 0;  ///< ATTITUDE given to the session
+  int autopilot_streak = 0;             ///< compensated pairs in a row
 
   double now() const { return playback ? playback->nowUtc() : systemUtc(); }
 
@@ -243,9 +246,12 @@ struct Daemon::Impl final : session::SessionListener {
     if (recorder) recorder->pushAltitude(frame.index, s);
     if (mavlink) mavlink->publish(s, now() - s.utc_s);  // queued for the link's thread
     if (autopilotCompensation()) {
+      // Cleared after a second of compensated pairs, not by each: a stream on the edge of the
+      // rate (10 Hz) would raise and clear it pair by pair.
       if (session->downward().usedAutopilot()) {
-        alarms.clear("autopilot attitude", s.utc_s);
+        if (++autopilot_streak >= kAutopilotClearPairs) alarms.clear("autopilot attitude", s.utc_s);
       } else if (s.valid) {
+        autopilot_streak = 0;
         alarms.raise("autopilot attitude",
                      std::string(autopilot_samples == 0 ? "no ATTITUDE received from the autopilot yet"
                                                         : "the autopilot's ATTITUDE does not cover the pair (late, "

@@ -40,7 +40,7 @@ struct AltitudeSample {
   std::string reason;                  ///< empty when valid
   // Attitude (beyond SPEC section 8's columns; issue 6).
   double height_m = core::kNaN;        ///< filtered, vertically: altitude_m * cos(tilt of the optical axis)
-  bool attitude_known = false;         ///< roll and pitch from the skyline entered the geometry
+  bool attitude_known = false;         ///< roll and pitch (the skyline's or the autopilot's) entered the geometry
   double roll_rate_deg_s = core::kNaN;  ///< rotation removed from the vectors (NaN: none)
   double pitch_rate_deg_s = core::kNaN;
   double yaw_rate_deg_s = core::kNaN;
