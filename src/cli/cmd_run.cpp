@@ -102,6 +102,7 @@ int runDaemon(const RunArgs& a) {
     if (settings.gps_source == gpsd::GpsSourceKind::nmea_log && settings.gps_nmea_log.empty()) {
       throw runtime::ConfigError("gps.nmea_log: required with gps.source: nmea_log (or use --from-bundle)");
     }
+    (void)runtime::mavlinkConfig(settings);  // keys that need each other, before anything opens
   } catch (const runtime::ConfigError& e) {
     spdlog::error("{}", e.what());
     return kExitUsage;

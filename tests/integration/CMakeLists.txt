@@ -28,3 +28,7 @@ add_dependencies(test_calibrate monoalt)
 # report.html loaded by headless Chromium (issue 16): no console error, plots, tables, stills.
 monoalt_test(test_report SOURCES test_report.cpp LIBS opencv_imgcodecs LABELS "integration;slow" TIMEOUT 240)
 add_dependencies(test_report monoalt)
+# down.attitude_compensation: mavlink: the daemon with a UDP peer in the autopilot's place (issue 16).
+monoalt_test(test_mavlink_attitude SOURCES test_mavlink_attitude.cpp LIBS monoalt::mavlink monoalt::sim monoalt::runtime
+  LABELS "integration;slow" TIMEOUT 240)
+add_dependencies(test_mavlink_attitude monoalt)
