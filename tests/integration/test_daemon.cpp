@@ -1066,7 +1066,8 @@ TEST(Daemon, AFileSourceThatErrorsAndVanishesComesBackAtThePresent) {
   EXPECT_EQ(back.find("  down camera: "), std::string::npos) << back;
   EXPECT_LT(statusNumber(back, R"(age ([-0-9.]+) s)"), 0.3) << back;
   EXPECT_NE(back.find("mode: AUTO"), std::string::npos) << back;
-  EXPECT_EQ(back.find("pitch_v: 2.500"), std::string::npos) << back;
+  // The law again, not the failsafe (near the target the law itself gives 2.500 V).
+  EXPECT_EQ(back.find("pitch_v: 2.500 (failsafe)"), std::string::npos) << back;
   daemon.signal(SIGTERM);
   ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
   const std::string text = readFile(log);

@@ -205,6 +205,10 @@ TEST(MavlinkLink, SendsAHeartbeatAtOnceThenEverySecondAndADistancePerValidSample
   EXPECT_EQ(first[0].system_id, 7);
   EXPECT_EQ(first[0].component_id, 158);
 
+  // Halfway to the second heartbeat: it then comes 0.5 s after the pairs, well within the second
+  // that keeps the link ACTIVE (pairs sent right after the first heartbeat were ~1.0 s old at the
+  // second, ACTIVE or not by the scheduler's whim).
+  std::this_thread::sleep_until(start + 500ms);
   altitude::AltitudeSample invalid;
   invalid.altitude_m = 31.0;  // not valid: never sent
   link.publish(invalid, 0.0);
