@@ -1,4 +1,6 @@
 // monoalt: one executable, one subcommand per job (simulate, replay, run, ctl, import, calibrate).
+#include <csignal>
+
 #include <CLI/CLI.hpp>
 #include <opencv2/core/utility.hpp>
 #include <spdlog/spdlog.h>
@@ -13,6 +15,9 @@ int main(int argc, char** argv) {
   // The pipeline is one thread per stream by design; OpenCV's own worker pool would only add
   // scheduling noise (and latency) to each stage.
   cv::setNumThreads(1);
+  // A write past a file-size limit (ulimit -f, systemd LimitFSIZE) is then an error its writer
+  // reports (EFBIG: the recording stops with its alarm), not a silent death by SIGXFSZ.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"monoalt: vision-based terrain hold for small fixed-wing UAVs (ground-station daemon)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "monoalt 0.1.0");

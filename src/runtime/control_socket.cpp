@@ -104,16 +104,19 @@ struct ControlSocketServer::Impl {
     }
   }
 
-  /// Takes every pending connection; past max_clients, one is told so and closed.
+  /// Takes every pending connection. Past max_clients, the client idle the longest (one that
+  /// stalls: a ctl sends its request as it connects) is closed to make room, so that clients that
+  /// connect and say nothing can never keep `monoalt ctl manual` out.
   void acceptAll() {
     for (;;) {
       const int c = accept4(fd, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
       if (c < 0) return;  // EAGAIN: none left (or an error the next poll will show again)
-      if (clients.size() >= limits.max_clients) {
-        constexpr std::string_view busy = "ERROR: busy (too many control clients)\n";
-        (void)!send(c, busy.data(), busy.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-        close(c);
-        continue;
+      if (!clients.empty() && clients.size() >= limits.max_clients) {
+        const auto oldest = std::min_element(clients.begin(), clients.end(), [](const Client& a, const Client& b) {
+          return a.idle_since < b.idle_since;
+        });
+        close(oldest->fd);
+        clients.erase(oldest);
       }
       clients.push_back({c, {}, {}, false, Clock::now()});
     }

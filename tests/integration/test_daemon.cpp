@@ -898,14 +898,15 @@ TEST(Daemon, AStalledFileSourceRaisesItsCameraAlarmAndTheFailsafeUntilFramesRetu
   EXPECT_EQ(text.find("ALARM forward camera"), std::string::npos) << text;  // the forward video played on
 }
 
-/// Starts `argv` with RLIMIT_FSIZE at `limit` bytes and SIGXFSZ ignored (a write past the limit
-/// fails with EFBIG, as one on a full disk fails with ENOSPC); the test process keeps its own.
+/// Starts `argv` with RLIMIT_FSIZE at `limit` bytes and SIGXFSZ at its default (as from a shell
+/// with `ulimit -f`: monoalt ignores it itself, so that a write past the limit fails with EFBIG,
+/// as one on a full disk fails with ENOSPC); the test process keeps its own.
 std::unique_ptr<ChildProcess> startWithFileSizeLimit(const std::vector<std::string>& argv, const std::string& log,
                                                      rlim_t limit) {
   rlimit saved{};
   EXPECT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
   const rlimit limited{limit, saved.rlim_max};
-  auto* const saved_xfsz = std::signal(SIGXFSZ, SIG_IGN);
+  auto* const saved_xfsz = std::signal(SIGXFSZ, SIG_DFL);
   EXPECT_EQ(setrlimit(RLIMIT_FSIZE, &limited), 0);
   auto child = std::make_unique<ChildProcess>(argv, log);
   setrlimit(RLIMIT_FSIZE, &saved);

@@ -18,7 +18,7 @@ std::string expandSocketPath(const std::string& path);
 struct ControlSocketLimits {
   std::size_t max_request_bytes = 256;  ///< a longer line is answered with an ERROR and closed
   double idle_timeout_s = 5.0;          ///< a client that sends or reads nothing for this long is closed
-  std::size_t max_clients = 64;         ///< one more is answered "ERROR: busy" and closed
+  std::size_t max_clients = 64;         ///< one more closes the client idle the longest
 };
 
 class ControlSocketServer {

@@ -198,25 +198,29 @@ TEST_F(ControlSocket, AnIdleClientIsClosedAfterTheIdleTimeout) {
   EXPECT_EQ(handled_.load(), 0);  // half a request is never acted on
 }
 
-TEST_F(ControlSocket, PastTheClientLimitOneIsToldBusy) {
+// Past the limit, clients that connect and say nothing never keep a request out: the one idle
+// the longest is closed to make room (a trial held 70 stalled clients and `ctl manual` was
+// refused "busy" until their idle timeout).
+TEST_F(ControlSocket, PastTheClientLimitTheLongestIdleMakesRoomAndManualIsServed) {
   ControlSocketLimits limits;
   limits.max_clients = 2;
   auto server = serve(limits);
-  // Connections are taken in the order they came: a and b hold the two slots before c, however
-  // late the server thread runs.
-  const int a = connectClient(), b = connectClient();
+  const int a = connectClient();
+  std::this_thread::sleep_for(50ms);  // a is the longest idle, whatever the server thread's pace
+  const int b = connectClient();
+  std::this_thread::sleep_for(50ms);
   bool closed = false;
   const int c = connectClient("manual\n");
-  EXPECT_EQ(readUntilClosed(c, 3000ms, closed), "ERROR: busy (too many control clients)\n");
+  EXPECT_EQ(readUntilClosed(c, 3000ms, closed), "OK manual\n");
   close(c);
-  close(a);  // a slot frees: requests are served again, once the server has seen a go
-  std::string reply;
-  for (int attempt = 0; attempt < 100; ++attempt) {
-    reply = controlRequest(path_, "manual", 1.0);
-    if (reply != "ERROR: busy (too many control clients)\n") break;
-    std::this_thread::sleep_for(20ms);
-  }
-  EXPECT_EQ(reply, "OK manual\n");
+  bool a_closed = false;
+  EXPECT_EQ(readUntilClosed(a, 1000ms, a_closed), "");
+  EXPECT_TRUE(a_closed) << "the longest idle client was not closed";
+  // b keeps its slot and is served when it speaks.
+  ASSERT_EQ(send(b, "status\n", 7, MSG_NOSIGNAL), 7);
+  bool b_closed = false;
+  EXPECT_EQ(readUntilClosed(b, 1000ms, b_closed), "OK status\n");
+  close(a);
   close(b);
 }
 
