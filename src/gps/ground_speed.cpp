@@ -209,6 +209,12 @@ SpeedSample GroundSpeedEstimator::speedAt(double utc_s) const {
   }
   out.speed_mps = speed_mps_[i0];
   out.course_deg = course_deg_[i0];
+  if (after == estimated_.end() && std::isfinite(accel_mps2_[i0])) {
+    // After the newest fix (live, every pair; in replay, past the log's end or where later fixes
+    // were rejected), the fused speed goes on at its acceleration: held, a speed changing at
+    // 2 m/s2 is 2 m/s (15 % at 13 m/s) off within gps.max_age_s.
+    out.speed_mps = std::max(0.0, speed_mps_[i0] + accel_mps2_[i0] * out.age_s);
+  }
   if (after != estimated_.end()) {
     const std::size_t i1 = *after;
     const double span_s = fixes_[i1].utc_s - fixes_[i0].utc_s;

@@ -318,6 +318,28 @@ TEST(GroundSpeedFused, FollowsASpeedChange) {
   EXPECT_LT(worst, 0.25) << "lag through a 1 m/s^2 acceleration with the default tuning";
 }
 
+// After the newest fix (every live pair; in replay, past the log's end or where later fixes were
+// rejected) the fused speed goes on at its acceleration rather than being held: a trial saw held
+// speeds 10-12 % off within gps.max_age_s on a flight accelerating from 8 to 18 m/s.
+TEST(GroundSpeedFused, PastTheNewestFixTheSpeedGoesOnAtItsAcceleration) {
+  // 8 m/s accelerating at 2 m/s^2; the log stops at t = 3 s (14 m/s).
+  const auto distance = [](double t) { return 8.0 * t + t * t; };
+  const auto speed = [](double t) { return 8.0 + 2.0 * t; };
+  const Flight f = flyGeodesic(200.0, 10.0, 3.0, distance, speed, true, {2.0, 0.05, 0.5}, 11);
+  const GroundSpeedEstimator fused(f.fixes, paramsFor(SpeedSource::fused));
+  const GroundSpeedEstimator receiver(f.fixes, paramsFor(SpeedSource::receiver));
+  const double last = f.fixes.back().utc_s;
+  for (const double after_s : {0.05, 0.5, 1.0}) {
+    const double truth = speed(last - f.fixes.front().utc_s + after_s);
+    const SpeedSample s = fused.speedAt(last + after_s);
+    ASSERT_TRUE(s.valid) << after_s;
+    EXPECT_LT(std::abs(s.speed_mps / truth - 1.0), 0.01) << after_s << " s after the last fix: " << s.speed_mps;
+    // The receiver's speed has no acceleration: held, as before.
+    EXPECT_EQ(receiver.speedAt(last + after_s).speed_mps, receiver.speedAt(last).speed_mps);
+  }
+  EXPECT_GT(std::abs(receiver.speedAt(last + 1.0).speed_mps / speed(last - f.fixes.front().utc_s + 1.0) - 1.0), 0.1);
+}
+
 TEST(GroundSpeedFused, AGapLongerThanTwoSecondsRestarts) {
   // 12 m/s at 37 degrees, then silence, then 20 m/s at 90 degrees from the same start point.
   const auto run = [](double gap_s) {
