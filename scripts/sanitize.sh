@@ -47,7 +47,8 @@ run_asan() {
 run_tsan() {
   stamp "tsan: configure and build build-tsan"
   configure build-tsan thread -DMONOALT_BUILD_TESTS=ON
-  cmake --build build-tsan -j"$jobs" --target monoalt test_daemon test_runtime test_capture test_video_file_source
+  cmake --build build-tsan -j"$jobs" --target monoalt test_daemon test_runtime test_capture test_video_file_source \
+    test_mavlink_daemon test_mavlink_attitude
   stamp "tsan: daemon and threaded unit tests"
   # One at a time: TSan slows the code 5-15x and the real-time file source is held to its
   # schedule. Left out: the daemon tests that assert real-time figures a TSan-slowed pipeline
@@ -55,7 +56,8 @@ run_tsan() {
   # catching up after its source came back, and live altitudes from a GGA-only log that ends with
   # the video; the same threads run under TSan in the other Daemon tests.
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/sanitizers/tsan.supp \
-    ctest --test-dir build-tsan -R '^(Daemon|ControlSocket|Recorder|RealtimeFileSource|OpenFrameSource|VideoFileSource)\.' \
+    ctest --test-dir build-tsan \
+    -R '^(Daemon|ControlSocket|Recorder|RealtimeFileSource|OpenFrameSource|VideoFileSource|MavlinkLink|MavlinkDaemon|MavlinkAttitude)\.' \
     -E '^Daemon\.(AutoOverGpsfakeMatchesReplay|AFileSourceThatErrorsAndVanishesComesBackAtThePresent|AGgaOnlyReceiverOverGpsd)' --output-on-failure -j1 --timeout 900
   stamp "tsan: done"
 }

@@ -220,23 +220,32 @@ TEST(MavlinkAttitude, TheAutopilotsAttitudeCompensatesTheDownwardPairs) {
                                      "/replay' --set down.attitude_compensation=mavlink");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const Columns replayed = readCsvColumns(dir + "/replay/altitude.csv");
-  ASSERT_EQ(replayed.at("frame").size(), on.altitude.at("frame").size());
-  // Pair by pair: the rotation removed and what the vision made of it (direction, disparity) are
-  // the daemon's; the altitude is too wherever the two had the same GPS speed.
+  // Pair by pair, by frame number: a loaded machine (or TSan) can drop a frame or two in the live
+  // pipeline, which the recording still holds. The rotation removed and what the vision made of
+  // it (direction, disparity) are the daemon's; the altitude is too wherever the two had the same
+  // GPS speed.
+  std::map<double, std::size_t> live_row;
+  for (std::size_t j = 0; j < on.altitude.at("frame").size(); ++j) live_row[on.altitude.at("frame")[j]] = j;
+  ASSERT_GE(live_row.size(), replayed.at("frame").size() * 95 / 100);
   std::size_t rows = 0, same = 0, same_speed = 0, same_altitude = 0;
   for (std::size_t i = 0; i < replayed.at("frame").size(); ++i) {
-    if (on.altitude.at("valid")[i] != 1.0 && replayed.at("valid")[i] != 1.0) continue;
+    const double frame = replayed.at("frame")[i];
+    const auto found = live_row.find(frame);
+    // Dropped live, or its pair's first frame was (live then paired it with an older one).
+    if (found == live_row.end() || (frame > 0 && live_row.count(frame - 1) == 0)) continue;
+    const std::size_t j = found->second;
+    if (on.altitude.at("valid")[j] != 1.0 && replayed.at("valid")[i] != 1.0) continue;
     ++rows;
     bool equal = true;
     for (const char* c : {"valid", "attitude", "roll_rate_deg_s", "pitch_rate_deg_s", "yaw_rate_deg_s", "direction_deg",
                           "disparity_px"}) {
-      const double a = replayed.at(c)[i], b = on.altitude.at(c)[i];
+      const double a = replayed.at(c)[i], b = on.altitude.at(c)[j];
       equal = equal && (a == b || (std::isnan(a) && std::isnan(b)));
     }
     same += equal ? 1 : 0;
-    if (replayed.at("speed_mps")[i] == on.altitude.at("speed_mps")[i]) {
+    if (replayed.at("speed_mps")[i] == on.altitude.at("speed_mps")[j]) {
       ++same_speed;
-      same_altitude += replayed.at("altitude_raw_m")[i] == on.altitude.at("altitude_raw_m")[i] ? 1 : 0;
+      same_altitude += replayed.at("altitude_raw_m")[i] == on.altitude.at("altitude_raw_m")[j] ? 1 : 0;
     }
   }
   std::printf(
