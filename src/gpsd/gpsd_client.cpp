@@ -186,7 +186,8 @@ GpsPoll GpsdClient::poll(double timeout_s) {
     std::string text(message);
     while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
     if (!text.empty() && text.front() == '$') {
-      if (undatedTimeSentence(text)) m.noteTimeOfDay(text);
+      // Only while no dated report has come: a receiver that sends RMC is dated by gpsd.
+      if (!m.seen_dated && undatedTimeSentence(text)) m.noteTimeOfDay(text);
       out.nmea.push_back(text);
     }
     if ((m.data.set & MODE_SET) && text.rfind("{\"class\":\"TPV\"", 0) == 0) {
