@@ -31,10 +31,13 @@ down:                          # downward camera and the altitude pipeline (SPEC
   subpixel_fit: lucas_kanade   # lucas_kanade (default) | equiangular | parabola
   lk_presmooth_sigma: 1.5      # Gaussian smoothing before Lucas-Kanade, grid pixels, [0, 5]
   attitude_compensation: skyline  # skyline (default): remove the aircraft's rotation between the two
-                               #   fields (roll, pitch from the forward skyline; yaw from the vectors) | off
+                               #   fields (roll, pitch from the forward camera; yaw from the vectors and
+                               #   the forward gyro) | off
                                #   | mavlink: roll, pitch, yaw from the autopilot's ATTITUDE on
                                #   mavlink.endpoint (needs it); a pair without ATTITUDE is measured as off
   estimate_yaw: true           # with compensation, yaw from the curl of the vectors (the horizon cannot see it)
+  gyro_yaw_sigma_deg: 0.003    # the forward visual gyro's yaw over a pair, 1 sigma, [0, 1]: fused with the
+                               #   vectors' yaw where the two agree (3 sigma) | 0: the vectors' yaw alone
   attitude_window_s: 0.1       # skyline fixes within this of a field are smoothed, s, [0.02, 1]; the
                                #   altitude waits this long for the later fixes
   attitude_wait: frame         # frame (default): a frame waits for the forward field covering its second

@@ -183,6 +183,10 @@ const std::vector<KeySpec>& registry() {
     k.push_back({"forward.gyro", "bool, true: run the visual gyro (the rotation between forward fields) on every "
                                  "forward field",
                  [](const YAML::Node& n, Settings& s) { s.attitude.gyro = toBool(n); }});
+    k.push_back({"down.gyro_yaw_sigma_deg",
+                 "number [0, 1], 0.003: the forward visual gyro's yaw change over a downward pair, its 1-sigma "
+                 "error; fused with the vectors' yaw where the two agree; 0: the vectors' yaw alone",
+                 [](const YAML::Node& n, Settings& s) { s.attitude.gyro_yaw_sigma_deg = toDouble(n, 0.0, 1.0); }});
     k.push_back({"down.estimate_yaw", "bool, true: with attitude compensation, estimate yaw from the vectors' curl",
                  [](const YAML::Node& n, Settings& s) { s.attitude.compensation.estimate_yaw = toBool(n); }});
     k.push_back({"down.attitude_window_s",

@@ -86,8 +86,14 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
         }
       }
       std::optional<std::pair<vision::Attitude, vision::Attitude>> turned;
+      std::optional<vision::YawPrior> yaw_prior;
       if (gyro) {
         if (const auto both = gyro->between(previous_utc_s_, t)) {
+          // The gyro's yaw change too, where its track saw yaw: fused with the vectors' own.
+          const double yaw_change = both->second.yaw_deg - both->first.yaw_deg;
+          if (std::isfinite(yaw_change) && attitude_.gyro_yaw_sigma_deg > 0.0) {
+            yaw_prior = vision::YawPrior{yaw_change, attitude_.gyro_yaw_sigma_deg};
+          }
           vision::Attitude r0;
           r0.roll_deg = both->first.roll_deg - both->second.roll_deg;
           r0.pitch_deg = both->first.pitch_deg - both->second.pitch_deg;
@@ -104,9 +110,9 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
       } else if (turned) {
         rotation = turned;
       }
-      compensation_result_ = vision::compensateRotation(motion, rotation ? &rotation->first : nullptr,
-                                                        rotation ? &rotation->second : nullptr, camera_,
-                                                        analyser_.params().direction, attitude_.compensation);
+      compensation_result_ = vision::compensateRotation(
+          motion, rotation ? &rotation->first : nullptr, rotation ? &rotation->second : nullptr, camera_,
+          analyser_.params().direction, attitude_.compensation, yaw_prior ? &*yaw_prior : nullptr);
     }
     // No skyline attitude for this pair although a forward camera is there (its first frames, a
     // dropout, fog). By default the pair is measured as level (yaw removed), never worse than no

@@ -153,7 +153,7 @@ void FlightSession::addGyro(const SkylineSample& k) {
   }
   if (!(g.previous_utc_s == gyro_track_utc_s_)) {
     restart();
-    gyro_history_.add({g.previous_utc_s, 0.0, 0.0});
+    gyro_history_.add({g.previous_utc_s, 0.0, 0.0, 0.0});
   }
   // The body-axis rotation as Euler-angle changes at the attitude the skyline last gave (level
   // without one): what the compensation's homography is built from.
@@ -161,8 +161,11 @@ void FlightSession::addGyro(const SkylineSample& k) {
   const vision::EulerChange e = vision::eulerChange(roll, 0.0, g.rotation);
   gyro_track_.roll_deg += e.roll_deg;
   gyro_track_.pitch_deg += e.pitch_deg;
+  // Yaw only while every field of the track saw it (a straight horizon alone cannot: degenerate);
+  // once lost it stays NaN until the track restarts, so a pair's yaw never spans a blind field.
+  gyro_track_.yaw_deg += g.valid ? e.yaw_deg : std::numeric_limits<double>::quiet_NaN();
   gyro_track_utc_s_ = k.field_utc_s;
-  gyro_history_.add({k.field_utc_s, gyro_track_.roll_deg, gyro_track_.pitch_deg});
+  gyro_history_.add({k.field_utc_s, gyro_track_.roll_deg, gyro_track_.pitch_deg, gyro_track_.yaw_deg});
 }
 
 void FlightSession::forwardEnded() {

@@ -55,7 +55,7 @@ ForwardCameraSimulator::ForwardCameraSimulator(HorizonScene scene, const cv::Mat
     throw std::invalid_argument("forward camera: the horizon photo must be a non-empty 8-bit BGR image");
   if (camera.width < 16 || camera.height < 16 || !(camera.focal_length_px > 0.0) || !(camera.frame_rate_hz > 0.0))
     throw std::invalid_argument("forward camera: needs width, height >= 16 and focal_length_px, frame_rate_hz > 0");
-  // The view reaches this far from its centre at any roll, plus the pitch shift.
+  // The view reaches this far from its centre at any roll, plus the pitch (or yaw) shift.
   const double reach = std::hypot(0.5 * camera.width, 0.5 * camera.height) +
                        camera.focal_length_px * std::tan(kPhotoPitchMargin_deg * core::kDegToRad) + 4.0;
   if (scene == HorizonScene::photo) {
@@ -85,9 +85,12 @@ double ForwardCameraSimulator::frameUtc(int k) const { return camera_.start_utc_
 cv::Mat ForwardCameraSimulator::renderView(double utc_s) const {
   const double roll = attitude_.rollAt(utc_s) * core::kDegToRad;
   const double shift = camera_.focal_length_px * std::tan(attitude_.pitchAt(utc_s) * core::kDegToRad);
+  // Yaw turns the distant scene along the horizon: nose right, the scene moves left in the view.
+  const double pan = camera_.focal_length_px * std::tan(attitude_.yawAt(utc_s) * core::kDegToRad);
   const double c = std::cos(roll), s = std::sin(roll);
   const double cx = (camera_.width - 1) / 2.0, cy = (camera_.height - 1) / 2.0;
-  // View pixel -> level scene: rotate by -roll about the centre, then undo the pitch shift.
+  // View pixel -> level scene: rotate by -roll about the centre, then undo the pitch shift and
+  // the yaw pan.
   cv::Mat map(camera_.height, camera_.width, CV_32FC2);
   cv::Mat ground_weight(camera_.height, camera_.width, CV_32FC1);
   for (int y = 0; y < camera_.height; ++y) {
@@ -96,7 +99,7 @@ cv::Mat ForwardCameraSimulator::renderView(double utc_s) const {
     const double dy = y - cy;
     for (int x = 0; x < camera_.width; ++x) {
       const double dx = x - cx;
-      const double qx = dx * c - dy * s;
+      const double qx = dx * c - dy * s + pan;
       const double qy = dx * s + dy * c - shift;  // signed distance below the horizon line
       m[x] = cv::Vec2f(static_cast<float>(photo_centre_.x + qx), static_cast<float>(photo_centre_.y + qy));
       w[x] = static_cast<float>(pixelAreaBeyond(qy, s, c));  // pixel area below the line

@@ -82,8 +82,8 @@ int AttitudeHistory::fixesNear(double utc_s, double within_s) const {
 
 std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_s, double t1_s) const {
   const double tm = 0.5 * (t0_s + t1_s), reach = params_.half_window_s + 0.5 * std::abs(t1_s - t0_s);
-  std::vector<double> dt, roll, pitch;
-  bool before = false, after = false;
+  std::vector<double> dt, roll, pitch, yaw;
+  bool before = false, after = false, has_yaw = true;
   int left = 0, right = 0;
   for (const AttitudeFix& f : fixes_) {
     const double d = f.utc_s - tm;
@@ -94,6 +94,8 @@ std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_
     dt.push_back(d);
     roll.push_back(f.roll_deg);
     pitch.push_back(f.pitch_deg);
+    yaw.push_back(f.yaw_deg);
+    has_yaw = has_yaw && std::isfinite(f.yaw_deg);
   }
   if (!before || !after || left < 2 || right < params_.min_fixes_after || left + right < 4) return std::nullopt;
   const cv::Vec3d r = localFit(dt, roll), p = localFit(dt, pitch);
@@ -102,12 +104,18 @@ std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_
   a0.pitch_deg = evaluate(p, t0_s - tm);
   a1.roll_deg = evaluate(r, t1_s - tm);
   a1.pitch_deg = evaluate(p, t1_s - tm);
+  a0.yaw_deg = a1.yaw_deg = std::numeric_limits<double>::quiet_NaN();
+  if (has_yaw) {
+    const cv::Vec3d y = localFit(dt, yaw);
+    a0.yaw_deg = evaluate(y, t0_s - tm);
+    a1.yaw_deg = evaluate(y, t1_s - tm);
+  }
   return std::make_pair(a0, a1);
 }
 
 CompensationResult compensateRotation(MotionField& field, const Attitude* previous, const Attitude* current,
                                       const DownwardCamera& camera, const DirectionParams& direction,
-                                      const CompensationParams& params) {
+                                      const CompensationParams& params, const YawPrior* yaw_prior) {
   CompensationResult result;
   result.roll_pitch = previous != nullptr && current != nullptr;
   if (!result.roll_pitch && !params.estimate_yaw) return result;
@@ -146,7 +154,10 @@ CompensationResult compensateRotation(MotionField& field, const Attitude* previo
   compensate(given_yaw_deg);
   result.yaw_change_deg = given_yaw_deg;
 
-  if (params.estimate_yaw && !(result.roll_pitch && params.yaw_from_attitude) && n >= 6) {
+  const bool estimate = params.estimate_yaw && !(result.roll_pitch && params.yaw_from_attitude);
+  const bool prior = estimate && yaw_prior != nullptr && std::isfinite(yaw_prior->change_deg) &&
+                     yaw_prior->sigma_deg > 0.0 && std::abs(yaw_prior->change_deg) <= params.max_yaw_deg;
+  if (estimate && n >= 6) {
     // Translation moves every block along the track, however far its ground; yaw moves blocks
     // ahead and behind the centre across it, in opposite senses. The across-track components
     // therefore measure yaw: r_k + yaw * j_k = 0, solved robustly.
@@ -172,11 +183,12 @@ CompensationResult compensateRotation(MotionField& field, const Attitude* previo
         r[k] = across.dot(cv::Point2d(base[k].u_px, base[k].v_px));
         j[k] = across.dot(jacobian[k]);
       }
-      // Tukey-weighted least squares through the origin, from the plain fit.
-      double estimate = 0.0;
+      // Tukey-weighted least squares through the origin, from the plain fit; its standard error
+      // from the robust scale of the residuals and the weighted information.
+      double estimate_deg = 0.0, sigma_deg = std::numeric_limits<double>::quiet_NaN();
       for (int irls = 0; irls < 6; ++irls) {
         std::vector<double> residual(n);
-        for (std::size_t k = 0; k < n; ++k) residual[k] = std::abs(r[k] + estimate * j[k]);
+        for (std::size_t k = 0; k < n; ++k) residual[k] = std::abs(r[k] + estimate_deg * j[k]);
         const double scale = std::max(1.4826 * median(residual), 1e-3);
         double num = 0.0, den = 0.0;
         for (std::size_t k = 0; k < n; ++k) {
@@ -187,12 +199,36 @@ CompensationResult compensateRotation(MotionField& field, const Attitude* previo
           den += w * j[k] * j[k];
         }
         if (!(den > 0.0)) break;
-        estimate = -num / den;
+        estimate_deg = -num / den;
+        sigma_deg = scale / std::sqrt(den);
       }
-      yaw = std::abs(estimate) <= params.max_yaw_deg ? estimate : 0.0;
+      const bool believed = std::abs(estimate_deg) <= params.max_yaw_deg && std::isfinite(sigma_deg);
+      yaw = believed ? estimate_deg : 0.0;
+      result.vector_yaw_deg = believed ? estimate_deg : std::numeric_limits<double>::quiet_NaN();
+      result.vector_yaw_sigma_deg = believed ? sigma_deg : std::numeric_limits<double>::quiet_NaN();
+      result.yaw_prior = CompensationResult::Prior::none;
+      if (prior && !believed) {
+        yaw = yaw_prior->change_deg;  // the vectors cannot tell: the gyro's alone
+        result.yaw_prior = CompensationResult::Prior::alone;
+      } else if (prior) {
+        // Two measurements of one rotation (both cameras sit on one body): averaged by inverse
+        // variance where they agree; where they do not, one is wrong, and the vectors see the pair.
+        const double vv = sigma_deg * sigma_deg, gg = yaw_prior->sigma_deg * yaw_prior->sigma_deg;
+        if (std::abs(estimate_deg - yaw_prior->change_deg) <= params.yaw_agreement_sigmas * std::sqrt(vv + gg)) {
+          yaw = (estimate_deg * gg + yaw_prior->change_deg * vv) / (vv + gg);
+          result.yaw_prior = CompensationResult::Prior::fused;
+        } else {
+          result.yaw_prior = CompensationResult::Prior::refused;
+        }
+      }
       compensate(yaw);
     }
     result.yaw_change_deg = yaw;
+  } else if (prior) {
+    // Too few vectors to see the yaw: the gyro's alone.
+    compensate(yaw_prior->change_deg);
+    result.yaw_change_deg = yaw_prior->change_deg;
+    result.yaw_prior = CompensationResult::Prior::alone;
   }
 
   for (std::size_t k = 0; k < n; ++k) {

@@ -2,7 +2,8 @@
 // motion (roll +-3, pitch +-1.7, yaw +-0.9 degrees) seen by both cameras, replayed with
 // compensation on and off in one run, against the simulator's truth. The forward view is a known
 // horizon line, or a landscape photograph whose skyline is no straight horizon (a mountain
-// ridge) or hardly visible (a hazy oblique city): there the visual gyro carries the rotation.
+// ridge) or hardly visible (a hazy oblique city): there the visual gyro carries the rotation. The
+// yaw is measured twice, by the downward vectors and by the forward gyro, and fused.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -71,6 +72,10 @@ TEST_P(AttitudeFlights, CompensationMeetsTheIssueBounds) {
                                        "' --set down.attitude_compensation=" + mode);
     ASSERT_EQ(r.exit_code, 0) << r.output;
   }
+  // The yaw from the downward vectors alone, without the forward gyro's.
+  const CommandResult vectors_only = runMonoalt("replay --quiet --no-plot --no-report '" + bundle + "' --out '" + dir +
+                                                "/vectors_yaw' --set down.gyro_yaw_sigma_deg=0");
+  ASSERT_EQ(vectors_only.exit_code, 0) << vectors_only.output;
   const Figures on = figures(dir + "/skyline", bundle), off = figures(dir + "/off", bundle);
   // One line per flight and mode, quoted in the closing note's tables.
   for (const auto& [mode, fig] : {std::pair{"skyline", on}, std::pair{"off", off}}) {
@@ -87,22 +92,40 @@ TEST_P(AttitudeFlights, CompensationMeetsTheIssueBounds) {
   EXPECT_GT(off.dir_med, 3.0 * on.dir_med);
 
   // The rotation removed is reported per pair and follows the truth's attitude rates.
-  auto alt = readCsvColumns(dir + "/skyline/altitude.csv");
   auto truth = readCsvColumns(bundle + "/truth.csv");
-  std::vector<double> roll_err, pitch_err, yaw_err;
-  for (std::size_t i = 1; i < alt["frame"].size(); ++i) {
-    // Every pair whose roll and pitch change was removed (from the gyro or the skyline).
-    if (!std::isfinite(alt["roll_rate_deg_s"][i])) continue;
-    roll_err.push_back(std::abs(alt["roll_rate_deg_s"][i] - truth["roll_rate_true_deg_s"][i]));
-    pitch_err.push_back(std::abs(alt["pitch_rate_deg_s"][i] - truth["pitch_rate_true_deg_s"][i]));
-    yaw_err.push_back(std::abs(alt["yaw_rate_deg_s"][i] - truth["yaw_rate_true_deg_s"][i]));
-  }
-  std::printf("[attitude] %-12s rate err median roll %.3f pitch %.3f yaw %.3f deg/s\n", f.name,
-              quantile(roll_err, 0.5), quantile(pitch_err, 0.5), quantile(yaw_err, 0.5));
-  EXPECT_GE(roll_err.size(), alt["frame"].size() * 9 / 10);
-  EXPECT_LE(quantile(roll_err, 0.5), 0.3);
-  EXPECT_LE(quantile(pitch_err, 0.5), 0.3);
-  EXPECT_LE(quantile(yaw_err, 0.5), 0.3);
+  struct RateErrors {
+    std::vector<double> roll, pitch, yaw;
+    std::size_t pairs = 0;
+  };
+  const auto rateErrors = [&](const std::string& out) {
+    auto alt = readCsvColumns(out + "/altitude.csv");
+    RateErrors e;
+    e.pairs = alt["frame"].size();
+    for (std::size_t i = 1; i < alt["frame"].size(); ++i) {
+      // Every pair whose roll and pitch change was removed (from the gyro or the skyline).
+      if (!std::isfinite(alt["roll_rate_deg_s"][i])) continue;
+      e.roll.push_back(std::abs(alt["roll_rate_deg_s"][i] - truth["roll_rate_true_deg_s"][i]));
+      e.pitch.push_back(std::abs(alt["pitch_rate_deg_s"][i] - truth["pitch_rate_true_deg_s"][i]));
+      e.yaw.push_back(std::abs(alt["yaw_rate_deg_s"][i] - truth["yaw_rate_true_deg_s"][i]));
+    }
+    return e;
+  };
+  const RateErrors e = rateErrors(dir + "/skyline"), v = rateErrors(dir + "/vectors_yaw");
+  std::printf("[attitude] %-12s rate err median roll %.3f pitch %.3f yaw %.3f deg/s (p95 %.3f); yaw from the "
+              "vectors alone median %.3f p95 %.3f deg/s\n",
+              f.name, quantile(e.roll, 0.5), quantile(e.pitch, 0.5), quantile(e.yaw, 0.5), quantile(e.yaw, 0.95),
+              quantile(v.yaw, 0.5), quantile(v.yaw, 0.95));
+  EXPECT_GE(e.roll.size(), e.pairs * 9 / 10);
+  EXPECT_LE(quantile(e.roll, 0.5), 0.3);
+  EXPECT_LE(quantile(e.pitch, 0.5), 0.3);
+  EXPECT_LE(quantile(e.yaw, 0.5), 0.3);
+  // Both cameras see the yaw: the two measurements together are better than the vectors' alone
+  // (0.036-0.044 against 0.042-0.080 deg/s median on these flights), and the altitude no worse.
+  EXPECT_LT(quantile(e.yaw, 0.5), quantile(v.yaw, 0.5));
+  EXPECT_LT(quantile(e.yaw, 0.95), quantile(v.yaw, 0.95));
+  const Figures vf = figures(dir + "/vectors_yaw", bundle);
+  EXPECT_LE(on.alt_p95, vf.alt_p95 * 1.05);
+  EXPECT_LE(on.alt_med, vf.alt_med * 1.05);
 
   // The pitch law flies the vertical height: delta_h = target - height_m, said in control.csv.
   auto ctl = readCsvColumns(dir + "/skyline/control.csv");

@@ -67,6 +67,9 @@ struct AttitudeSettings {
   WithoutSkyline without_skyline = WithoutSkyline::level;
   RotationSource rotation_source = RotationSource::gyro;
   bool gyro = true;  ///< run the visual gyro on every forward field
+  /// The visual gyro's yaw change over a downward pair, its 1-sigma error: fused with the vectors'
+  /// own estimate (CompensationParams::yaw_agreement_sigmas). 0: the vectors' yaw alone.
+  double gyro_yaw_sigma_deg = 0.003;
   vision::AttitudeSmoothingParams smoothing;
   vision::CompensationParams compensation;
   double max_rate_without_skyline_deg_s = 1.0;  ///< WithoutSkyline::withhold only

@@ -4,6 +4,7 @@
 // disparity. Pure: no I/O, no clocks.
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <utility>
 #include <vector>
@@ -41,6 +42,8 @@ struct AttitudeFix {
   double utc_s = 0.0;  ///< exposure time of the forward field
   double roll_deg = 0.0;
   double pitch_deg = 0.0;
+  /// Relative yaw (the visual gyro's track); NaN where not measured (a skyline cannot see yaw).
+  double yaw_deg = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct AttitudeSmoothingParams {
@@ -63,7 +66,8 @@ public:
   /// Roll and pitch at two field times from ONE local quadratic fit centred between them, so that
   /// their difference is the fitted rate times the interval: the rotation between the fields is
   /// what the compensation needs, and a single fit halves its noise. Needs a fix at or before
-  /// t0 and one at or after t1 (no extrapolation), two on each side of the middle.
+  /// t0 and one at or after t1 (no extrapolation), two on each side of the middle. Yaw is fitted
+  /// the same way where every fix of the fit has one, else it is NaN at both times.
   [[nodiscard]] std::optional<std::pair<Attitude, Attitude>> between(double t0_s, double t1_s) const;
   /// True once fixes later than utc_s + half_window_s have arrived: a pair ending at utc_s is then final.
   [[nodiscard]] bool settled(double utc_s) const;
@@ -84,19 +88,37 @@ struct CompensationParams {
   /// The attitudes given carry the yaw too (an autopilot's): their yaw change is removed as it is
   /// and none is estimated from the vectors.
   bool yaw_from_attitude = false;
+  /// A second measurement of the yaw change (the visual gyro's, YawPrior) that agrees with the
+  /// vectors' within this many combined sigmas is averaged with it, each weighted by its inverse
+  /// variance; one that does not is left out (the vectors see the pair itself).
+  double yaw_agreement_sigmas = 3.0;
+};
+
+/// The yaw change between the two fields measured by another sensor (the forward camera's visual
+/// gyro, from the same rigid body), and its 1-sigma error.
+struct YawPrior {
+  double change_deg = 0.0;
+  double sigma_deg = 0.0;
 };
 
 struct CompensationResult {
   bool roll_pitch = false;  ///< roll and pitch came from the skyline
   double roll_change_deg = 0.0, pitch_change_deg = 0.0, yaw_change_deg = 0.0;  ///< current - previous
   int vectors = 0;
+  /// The vectors' own yaw estimate and its 1-sigma error (NaN when they gave none).
+  double vector_yaw_deg = std::numeric_limits<double>::quiet_NaN();
+  double vector_yaw_sigma_deg = std::numeric_limits<double>::quiet_NaN();
+  /// How a YawPrior was used: not given, averaged in, left out (disagreed), or alone (the vectors
+  /// gave no estimate).
+  enum class Prior { none, fused, refused, alone } yaw_prior = Prior::none;
 };
 
 /// Removes the rotation between the previous and the current field from every trusted vector of
 /// `field` and re-runs the direction stage on the result. `previous`/`current` are the skyline
-/// attitudes at the two field times, or null when unknown (then only yaw is removed).
+/// attitudes at the two field times, or null when unknown (then only yaw is removed). `yaw_prior`
+/// (optional): the gyro's yaw change, fused with the vectors' estimate (CompensationParams).
 CompensationResult compensateRotation(MotionField& field, const Attitude* previous, const Attitude* current,
                                       const DownwardCamera& camera, const DirectionParams& direction,
-                                      const CompensationParams& params);
+                                      const CompensationParams& params, const YawPrior* yaw_prior = nullptr);
 
 }  // namespace monoalt::vision

@@ -152,6 +152,73 @@ TEST(Compensation, YawIsFoundFromTheVectorsAlone) {
   EXPECT_LT(medianResidual(m.field), 1.6 * staticFloor());
 }
 
+TEST(Compensation, AGyroYawThatAgreesIsAveragedInAndOneThatDoesNotIsLeftOut) {
+  // As above; the forward camera's visual gyro measures the same yaw change (one rigid body).
+  const sim::FlightSimulator sim = hovering(3.0, -2.0, 4.0);
+  const PairMotion m = measure(sim);
+  const double dt = m.t1 - m.t0, truth = 4.0 * dt;
+  const Attitude a0{2.0, -1.0, 0.0}, a1{2.0 + 3.0 * dt, -1.0 - 2.0 * dt, 0.0};
+  const DownwardCamera cam{800.0, {319.5, 239.5}};
+  const auto run = [&](const YawPrior* prior, int keep_vectors = 1 << 30) {
+    MotionField f = m.field;
+    int kept = 0;
+    for (BlockMotion& b : f.blocks) {
+      b.v_px -= 3.0;  // a slow forward drift defines the flight direction
+      if (b.status == BlockStatus::trusted && ++kept > keep_vectors) b.status = BlockStatus::featureless;
+    }
+    return compensateRotation(f, &a0, &a1, cam, {}, {}, prior);
+  };
+  const CompensationResult alone = run(nullptr);
+  ASSERT_TRUE(std::isfinite(alone.vector_yaw_deg));
+  ASSERT_GT(alone.vector_yaw_sigma_deg, 0.0);
+  EXPECT_EQ(alone.yaw_prior, CompensationResult::Prior::none);
+  // The vectors' error is within a few of their own sigmas of the truth.
+  EXPECT_LT(std::abs(alone.yaw_change_deg - truth), 4.0 * alone.vector_yaw_sigma_deg + 1e-4);
+
+  // An agreeing gyro: the average lies between the two, weighted by inverse variance.
+  const YawPrior good{truth, alone.vector_yaw_sigma_deg};
+  const CompensationResult fused = run(&good);
+  EXPECT_EQ(fused.yaw_prior, CompensationResult::Prior::fused);
+  EXPECT_LE(std::abs(fused.yaw_change_deg - truth), std::abs(alone.yaw_change_deg - truth) + 1e-12);
+  const double vv = fused.vector_yaw_sigma_deg * fused.vector_yaw_sigma_deg, gg = good.sigma_deg * good.sigma_deg;
+  EXPECT_NEAR(fused.yaw_change_deg, (fused.vector_yaw_deg * gg + truth * vv) / (vv + gg), 1e-12);
+
+  // A gyro that disagrees (a cloud drifting, a loose mount) is left out: exactly the vectors'.
+  const YawPrior wrong{truth + 0.05, 0.002};
+  const CompensationResult refused = run(&wrong);
+  EXPECT_EQ(refused.yaw_prior, CompensationResult::Prior::refused);
+  EXPECT_EQ(refused.yaw_change_deg, alone.yaw_change_deg);
+
+  // Too few vectors to see yaw (under six): the gyro's alone; without it, none at all.
+  const CompensationResult few = run(&good, 4);
+  EXPECT_EQ(few.yaw_prior, CompensationResult::Prior::alone);
+  EXPECT_EQ(few.yaw_change_deg, truth);
+  EXPECT_EQ(run(nullptr, 4).yaw_change_deg, 0.0);
+  std::printf("yaw %.5f true: vectors %.5f (sigma %.5f), fused %.5f, refused prior -> %.5f\n", truth,
+              alone.yaw_change_deg, alone.vector_yaw_sigma_deg, fused.yaw_change_deg, refused.yaw_change_deg);
+}
+
+TEST(AttitudeHistory, YawIsFittedOnlyWhereEveryFixHasIt) {
+  AttitudeHistory h;
+  const double period = 1001.0 / 30000.0;
+  auto yaw = [](double t) { return 0.5 + 1.5 * t; };
+  for (int k = 0; k < 40; ++k) {
+    const double t = 0.0137 + k * period;
+    h.add({t, 0.0, 0.0, k == 30 ? std::nan("") : yaw(t)});  // one field blind in yaw
+  }
+  const auto both = h.between(0.5, 0.5 + period);
+  ASSERT_TRUE(both.has_value());
+  EXPECT_NEAR(both->second.yaw_deg - both->first.yaw_deg, 1.5 * period, 1e-9);
+  const double t_blind = 0.0137 + 30 * period;
+  const auto near_blind = h.between(t_blind - 0.5 * period, t_blind + 0.5 * period);
+  ASSERT_TRUE(near_blind.has_value());  // roll and pitch still
+  EXPECT_TRUE(std::isnan(near_blind->first.yaw_deg));
+  // A skyline fix has no yaw at all.
+  AttitudeHistory skyline;
+  for (int k = 0; k < 40; ++k) skyline.add({0.0137 + k * period, 1.0, 0.0});
+  EXPECT_TRUE(std::isnan(skyline.between(0.5, 0.5 + period)->second.yaw_deg));
+}
+
 TEST(AttitudeHistory, OneFitBetweenTwoFieldsRecoversTheRotation) {
   AttitudeHistory h;
   // Fixes every 1/29.97 s offset from the query times, on a smooth quadratic motion.

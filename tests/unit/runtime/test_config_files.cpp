@@ -94,6 +94,7 @@ std::map<std::string, std::string> valuesByKey(const Settings& s) {
   v["down.lk_presmooth_sigma"] = text(s.motion.lk_presmooth_sigma);
   v["down.attitude_compensation"] = text(s.attitude.mode);
   v["down.estimate_yaw"] = text(s.attitude.compensation.estimate_yaw);
+  v["down.gyro_yaw_sigma_deg"] = text(s.attitude.gyro_yaw_sigma_deg);
   v["down.attitude_window_s"] =
       text(s.attitude.smoothing.half_window_s) + " gap " + text(s.attitude.smoothing.max_gap_s);
   v["down.max_rate_without_skyline_deg_s"] = text(s.attitude.max_rate_without_skyline_deg_s);

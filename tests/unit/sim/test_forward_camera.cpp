@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include <opencv2/imgproc.hpp>
+
 #include "monoalt/core/time.hpp"
 #include "monoalt/core/units.hpp"
 #include "monoalt/sim/forward_camera.hpp"
@@ -68,6 +70,36 @@ TEST(ForwardCamera, PositiveRollPutsTheHorizonsRightEndHigher) {
     // Box-filtered anti-aliasing: the edge is where the geometry says, to 8-bit rounding.
     for (int x : {120, 320, 520}) EXPECT_NEAR(crossingRow(img, x), expectedRow(roll, offset, x), 0.02) << roll;
   }
+}
+
+TEST(ForwardCamera, YawPansTheDistantSceneAlongTheHorizon) {
+  // Both cameras sit on one body: a yaw the downward camera sees, the forward one sees too. Nose
+  // right by 1 degree moves the distant scene f tan(1 deg) = 8.7 px to the left.
+  cv::Mat photo(900, 1200, CV_8UC3);
+  cv::RNG rng(5);
+  cv::Mat grey(90, 120, CV_8UC1);
+  rng.fill(grey, cv::RNG::UNIFORM, 0, 255);
+  cv::Mat big;
+  cv::resize(grey, big, photo.size(), 0, 0, cv::INTER_CUBIC);
+  cv::cvtColor(big, photo, cv::COLOR_GRAY2BGR);
+  ForwardCameraParams cam;
+  cam.blur_sigma_px = 0.0;
+  cam.noise_sigma = 0.0;
+  cam.interlaced = false;
+  AttitudeProfile level, turned;
+  level.start_utc_s = turned.start_utc_s = cam.start_utc_s;
+  turned.yaw_bias_deg = 1.0;
+  const ForwardCameraSimulator a(HorizonScene::photo, photo, cv::Mat(), cam, level);
+  const ForwardCameraSimulator b(HorizonScene::photo, photo, cv::Mat(), cam, turned);
+  cv::Mat ga, gb;
+  cv::cvtColor(a.renderAt(a.frameUtc(0)), ga, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(b.renderAt(b.frameUtc(0)), gb, cv::COLOR_BGR2GRAY);
+  ga.convertTo(ga, CV_64F);
+  gb.convertTo(gb, CV_64F);
+  const cv::Point2d shift = cv::phaseCorrelate(ga, gb);
+  EXPECT_NEAR(shift.x, -500.0 * std::tan(1.0 * core::kDegToRad), 0.1);
+  EXPECT_NEAR(shift.y, 0.0, 0.1);
+  EXPECT_EQ(b.truth(0).roll_true_deg, 0.0);  // a level horizon stays where it was
 }
 
 TEST(ForwardCamera, EachFieldIsRenderedAtItsOwnExposureTime) {

@@ -32,18 +32,21 @@ void drawLine(cv::Mat& image, double roll_deg, double offset_px, const cv::Scala
 
 /// Writes frames whose line is false, and frames with a horizon the detector missed, as PNG: the
 /// detected line red, the truth green (on photos the truth roll through the detected foot point,
-/// their offset being unknown); at most two of each kind per sequence.
+/// their offset being unknown); at most two of each kind per sequence. MONOALT_CORPUS_DUMP_ALL set
+/// as well: frames with a right line too.
 class Dumper {
 public:
   Dumper() {
     if (const char* dir = std::getenv("MONOALT_CORPUS_DUMP")) dir_ = dir;
+    all_ = std::getenv("MONOALT_CORPUS_DUMP_ALL") != nullptr;
   }
   [[nodiscard]] bool on() const { return !dir_.empty(); }
   void operator()(const CorpusSequence& s, const CorpusFrame& f, const FrameOutcome& raw, const FrameOutcome& gated) {
     const bool wrong = isFalseLine(raw) || isFalseLine(gated);
     const bool missed = f.horizon_visible && !raw.valid;
-    if (!wrong && !missed) return;
-    int& n = written_[s.name + (wrong ? "/false" : "/missed")];
+    if (!wrong && !missed && !all_) return;
+    const char* kind = wrong ? "false" : (missed ? "missed" : "right");
+    int& n = written_[s.name + "/" + kind];
     if (n >= 2) return;
     ++n;
     cv::Mat out = f.image.clone();
@@ -58,7 +61,7 @@ public:
                   raw.offset_px, raw.confidence, gated.valid ? "valid" : (gated.unconfirmed ? "unconfirmed" : "-"));
     cv::putText(out, label, {4, 14}, cv::FONT_HERSHEY_PLAIN, 0.8, {0, 0, 0}, 3);
     cv::putText(out, label, {4, 14}, cv::FONT_HERSHEY_PLAIN, 0.8, {255, 255, 255}, 1);
-    std::string file = s.name + (wrong ? "_false_" : "_missed_") + std::to_string(f.index) + ".png";
+    std::string file = s.name + "_" + kind + "_" + std::to_string(f.index) + ".png";
     for (char& c : file)
       if (c == '/') c = '_';
     cv::imwrite(dir_ + "/" + file, out);
@@ -66,6 +69,7 @@ public:
 
 private:
   std::string dir_;
+  bool all_ = false;  ///< MONOALT_CORPUS_DUMP_ALL: right lines too
   std::map<std::string, int> written_;
 };
 
