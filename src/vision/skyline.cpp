@@ -94,6 +94,7 @@ void describe(const Radial& radial, const SkylineParams& params, const SkylineCa
   res.edge_points = fit.edge_points;
   res.inliers = fit.inliers;
   res.rms_px = fit.rms_px;
+  res.residual_correlation = fit.residual_correlation;
   res.roll_deg = fit.line.phi * kDegPerRad;
   res.horizon_offset_px = fit.line.rho;
   res.coverage = win.coverage;
@@ -124,7 +125,8 @@ void classify(const SkylineParams& params, SkylineResult& res) {
     res.status = SkylineStatus::sky_textured;
   } else if (res.confidence < params.min_confidence) {
     res.status = SkylineStatus::low_confidence;
-  } else if (res.rms_px > (res.samples > 0 ? 1.0 : 2.0) * params.max_rms_px) {
+  } else if (res.rms_px > (res.samples > 0 ? 1.0 : 2.0) * params.max_rms_px ||
+             (res.rms_px > params.wander_rms_px && res.residual_correlation > params.max_residual_correlation)) {
     res.status = SkylineStatus::not_straight;
   } else if (res.ground_smooth_fraction > params.max_ground_smooth_fraction) {
     res.status = SkylineStatus::not_horizon;

@@ -75,19 +75,40 @@ Line adaptiveTukeyFit(const std::vector<cv::Point2d>& pts, const std::vector<dou
   return line;
 }
 
-/// Inliers (within scale_px) of ws.points_ to `line` and their residual RMS.
-void inlierStats(const Line& line, const cv::Point2d& centre, double scale_px, const SkylineWorkspace& ws, Refit& r) {
+/// Inliers (within scale_px) of ws.points_ to `line`, their residual RMS and the lag-one
+/// correlation of their residuals along the line (samples `stride_px` apart).
+void inlierStats(const Line& line, const cv::Point2d& centre, double scale_px, double stride_px,
+                 SkylineWorkspace& ws, Refit& r) {
   double sq = 0.0;
   int inl = 0;
+  std::vector<cv::Point2d>& along = ws.along_;  // (position along the line, residual) of the inliers
+  along.clear();
+  const cv::Point2d dir(std::cos(line.phi), -std::sin(line.phi));
   for (const cv::Point2d& p : ws.points_) {
     const double res = residual(p, line, centre);
     if (std::abs(res) < scale_px) {
       ++inl;
       sq += res * res;
+      along.emplace_back((p - centre).dot(dir), res);
     }
   }
   r.inliers = inl;
   r.rms_px = inl > 0 ? std::sqrt(sq / inl) : 0.0;
+  std::sort(along.begin(), along.end(), [](const cv::Point2d& a, const cv::Point2d& b) { return a.x < b.x; });
+  double mean = 0.0;
+  for (const cv::Point2d& a : along) mean += a.y;
+  mean = along.empty() ? 0.0 : mean / static_cast<double>(along.size());
+  double num = 0.0, den = 0.0;
+  int pairs = 0;
+  for (std::size_t k = 0; k < along.size(); ++k) {
+    const double dk = along[k].y - mean;
+    den += dk * dk;
+    if (k > 0 && along[k].x - along[k - 1].x <= 1.5 * stride_px) {
+      num += dk * (along[k - 1].y - mean);
+      ++pairs;
+    }
+  }
+  r.residual_correlation = pairs >= 8 && den > 0.0 ? num / den * static_cast<double>(along.size()) / pairs : 0.0;
 }
 
 }  // namespace
@@ -122,7 +143,7 @@ Refit refitOnInput(const cv::Mat& image, const Geometry& geo, const Radial& radi
   }
   // Without a pass (a texture-only boundary), the points are those the candidates' scoring left.
   r.edge_points = static_cast<int>(ws.points_.size());
-  inlierStats(line, geo.centre, scale_px, ws, r);
+  inlierStats(line, geo.centre, scale_px, kStrides.back(), ws, r);
   r.line = line;
   return r;
 }

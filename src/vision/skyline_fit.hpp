@@ -20,6 +20,10 @@ struct Refit {
   Line line;
   int samples = 0, edge_points = 0, inliers = 0;
   double rms_px = 0.0;
+  /// Lag-one correlation of the inliers' residuals in order along the line (neighbouring samples
+  /// only): about 0 for a straight edge seen through noise, near 1 for one that wanders (a
+  /// treeline's crowns, a ridge). 0 with fewer than 8 neighbouring pairs.
+  double residual_correlation = 0.0;
 };
 
 /// The winner's line refitted to sub-pixel edge points of the full-resolution input in its own

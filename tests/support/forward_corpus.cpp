@@ -260,6 +260,23 @@ std::vector<CorpusSequence> forwardCorpus(const CorpusOptions& o) {
     s.attitude = rolledProfile(0.0, seed);
     add(std::move(s));
   }
+  {
+    // Woods over a meadow, no sky in view (the mountain photo below its ridge), through a lossy
+    // codec: the smoothed treeline is nearly straight, with smooth-looking woods above it and
+    // rougher grass below (a trial's H.264 forward video gave such a false line at confidence 1).
+    CorpusSequence s;
+    s.name = "ground/meadow_woods/compressed";
+    s.group = "ground meadow_woods (jpeg)";
+    s.scene = CorpusScene::ground_only;
+    s.profile = "compressed";
+    s.horizon_visible = false;
+    s.photo_file = "horizon/horizon_mountains_meadow_1.jpg";
+    s.camera = baseCamera(o, ++seed);
+    s.camera.photo_centre_row = 0.5;
+    s.attitude = rolledProfile(0.0, seed);
+    s.jpeg_quality = 40;
+    add(std::move(s));
+  }
   for (const std::string& texture : textures) {
     CorpusSequence s;
     s.name = "ground/" + texture.substr(0, texture.size() - 4);
@@ -283,6 +300,11 @@ CorpusFrame CorpusRenderer::frame(int k) const {
   f.index = k;
   f.utc_s = simulator_.frameUtc(k);
   f.image = simulator_.renderFrame(k);
+  if (sequence_.jpeg_quality > 0) {
+    std::vector<uchar> jpeg;
+    cv::imencode(".jpg", f.image, jpeg, {cv::IMWRITE_JPEG_QUALITY, sequence_.jpeg_quality});
+    f.image = cv::imdecode(jpeg, cv::IMREAD_COLOR);
+  }
   f.horizon_visible = sequence_.horizon_visible;
   // The top field's exposure is the frame time; the truth is the attitude then.
   const sim::ForwardTruthRow t = simulator_.truth(k);

@@ -58,6 +58,9 @@ struct CorpusSequence {
   cv::Rect2d sky;       ///< photo fractions used as the sky (line and sky-only scenes)
   sim::ForwardCameraParams camera;
   sim::AttitudeProfile attitude;
+  /// Over 0: each frame through JPEG at this quality, as a lossy capture or video codec leaves it
+  /// (blocks, fine texture smoothed away).
+  int jpeg_quality = 0;
 };
 
 struct CorpusOptions {

@@ -27,7 +27,8 @@ namespace monoalt::vision {
 ///    parabola) by Tukey IRLS with a MAD scale.
 /// 4. Valid only with enough coverage and separation, not dark, and a smooth strip (sky) at the
 ///    top of the support circle, smooth more often than the part below the line; straight at the
-///    pixel (a ridge, a dune crest or a field edge is not) and with ground below it, not more
+///    pixel (a ridge, a dune crest or a field edge is not, nor a treeline that wanders smoothly
+///    about its line) and with ground below it, not more
 ///    sky (a cable or a bridge across the sky). A winner refused for either of the last two
 ///    gives way to the next candidates by score (the horizon below a cable).
 /// Evidence is weighted by distance from the image centre only (`support_radius_px`), so the
@@ -67,6 +68,12 @@ struct SkylineParams {
   /// boundary seen in texture only, fitted on the 4-px grid) is a terrain skyline (a ridge, a dune
   /// crest) or a boundary on the ground, not the horizon.
   double max_rms_px = 2.5;
+  /// ... and a boundary that wanders smoothly is not one either: an inlier RMS over
+  /// wander_rms_px with residuals correlated from sample to sample (lag-one correlation over
+  /// max_residual_correlation) is a treeline or a field edge smoothed by a lossy codec, which an
+  /// edge seen through noise, as far off the line but at random, is not.
+  double wander_rms_px = 2.0;
+  double max_residual_correlation = 0.3;
   /// Below a horizon lies ground: smooth (sky-like) cells below the line more often than this are
   /// sky under an object (a cable, a bridge, a branch), not ground.
   double max_ground_smooth_fraction = 0.45;
@@ -84,7 +91,7 @@ enum class SkylineStatus {
   low_contrast,    ///< the two sides' colours overlap
   sky_textured,    ///< the side above holds no smooth sky, or no more than below: ground or sky only
   low_confidence,
-  not_straight,    ///< the boundary is not a straight line (max_rms_px): a ridge, a crest, a field edge
+  not_straight,    ///< the boundary is not a straight line (max_rms_px, wander_rms_px): a ridge, a crest, a field edge
   not_horizon      ///< sky below the line too (max_ground_smooth_fraction): a cable or a branch in the sky
 };
 const char* skylineStatusName(SkylineStatus s);
@@ -117,6 +124,9 @@ struct SkylineResult {
   int samples = 0;                 ///< positions searched along the line
   double coverage = 0.0;           ///< inliers / samples
   double rms_px = 0.0;             ///< inlier residual RMS, full-frame px
+  /// Lag-one correlation of the inlier residuals along the line: ~0 for a straight edge in noise,
+  /// near 1 for a boundary that wanders (treeline crowns, a ridge).
+  double residual_correlation = 0.0;
   double separation = 0.0;         ///< sky/ground step over the sides' spread, sigmas
   double sky_mean_grey = 0.0, ground_mean_grey = 0.0;
   double sky_texture = 0.0, ground_texture = 0.0;  ///< mean |gradient| on the 4-px grid
@@ -162,6 +172,7 @@ struct SkylineWorkspace {
   std::vector<cv::Point3d> foot_;          ///< positions along a line and their radial weight
   std::vector<cv::Point2d> points_;
   std::vector<double> weights_, strengths_, residuals_;
+  std::vector<cv::Point2d> along_;  ///< the final fit's inliers: position along the line, residual
 };
 
 /// Finds the sky/ground boundary and fits a line to it. `image` is 8-bit grey or BGR: a whole

@@ -81,18 +81,18 @@ void writeDiagnostics(const char* path, const std::vector<SequenceRun>& runs) {
   std::fprintf(out,
                "sequence,frame,visible,roll_true,offset_true,valid,false_line,status,roll,offset,confidence,"
                "coverage,separation,rms,edge_points,inliers,samples,sky_grey,ground_grey,sky_texture,"
-               "ground_texture,sky_smooth,ground_smooth,candidates,gated_valid,gated_false,off_track\n");
+               "ground_texture,sky_smooth,ground_smooth,candidates,gated_valid,gated_false,off_track,residual_correlation\n");
   for (const SequenceRun& run : runs) {
     for (std::size_t k = 0; k < run.raw.size(); ++k) {
       const FrameOutcome& o = run.raw[k];
       const vision::SkylineResult& r = o.result;
-      std::fprintf(out, "%s,%zu,%d,%.3f,%.2f,%d,%d,%s,%.3f,%.2f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d,%d\n",
+      std::fprintf(out, "%s,%zu,%d,%.3f,%.2f,%d,%d,%s,%.3f,%.2f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d,%.1f,%.1f,%.3f,%.3f,%.3f,%.3f,%d,%d,%d,%d,%.3f\n",
                    run.sequence->name.c_str(), k, o.visible ? 1 : 0, o.roll_true_deg, o.offset_true_px, o.valid ? 1 : 0,
                    isFalseLine(o) ? 1 : 0, vision::skylineStatusName(r.status), r.roll_deg, r.horizon_offset_px,
                    r.confidence, r.coverage, r.separation, r.rms_px, r.edge_points, r.inliers, r.samples,
                    r.sky_mean_grey, r.ground_mean_grey, r.sky_texture, r.ground_texture, r.sky_smooth_fraction,
                    r.ground_smooth_fraction, r.candidates, run.gated[k].valid ? 1 : 0, isFalseLine(run.gated[k]) ? 1 : 0,
-                   run.gated[k].off_track ? 1 : 0);
+                   run.gated[k].off_track ? 1 : 0, r.residual_correlation);
     }
   }
   std::fclose(out);
@@ -178,9 +178,11 @@ struct RowBound {
 // build/tests/unit/skyline/test_skyline_corpus). A change of the detector that improves a row
 // tightens its bound here; one that makes a row worse fails.
 const RowBound kBounds[] = {
-    // TODO(issue 13): target >= 90 % found (gated), median <= 0.3 degree; today 221 / 211 right,
-    // median 0.32 (the photo's own tilt is known to about 0.1 degree).
-    {"photo sea_island", {221, 0, 0.33, 1.0}, {211, 0, 0.33, 1.0}},
+    // TODO(issue 13): target >= 90 % found (gated), median <= 0.3 degree; today 218 / 208 right,
+    // median 0.32 (the photo's own tilt is known to about 0.1 degree). 221 / 211 before the
+    // wandering-boundary rule, which refuses three noised frames of the island's shore (rms 2.1-
+    // 2.2 px, residual correlation 0.31-0.50) with every smoothed treeline of "ground meadow_woods".
+    {"photo sea_island", {218, 0, 0.33, 1.0}, {208, 0, 0.33, 1.0}},
     {"line sea_island", kMet, kMet},
     {"sky only", kBlind, kBlind},
     // TODO(issue 13): target >= 90 % found; today none: the ridge is the only skyline in view and
@@ -212,18 +214,19 @@ const RowBound kBounds[] = {
     {"line earth_limb_orbit", kMet, kMet},
     {"ground aerial_city_tilted_haze", kBlind, kBlind},
     {"line aerial_city_tilted_haze", kMet, kMet},
+    {"ground meadow_woods (jpeg)", kBlind, kBlind},
     {"ground textures", kBlind, kBlind},
-    // TODO(issue 13): target >= 90 % found, median <= 0.3, p95 <= 1 degree; today 701 / 603 right
-    // of 1200, no false line, median 0.32 / 0.29, p95 1.37 / 1.36 degree.
-    {"TOTAL plain photos", {701, 0, 0.33, 1.4}, {603, 0, 0.3, 1.4}},
+    // TODO(issue 13): target >= 90 % found, median <= 0.3, p95 <= 1 degree; today 698 / 600 right
+    // of 1200, no false line, median 0.32 / 0.30, p95 1.37 / 1.36 degree.
+    {"TOTAL plain photos", {698, 0, 0.33, 1.4}, {600, 0, 0.3, 1.4}},
     // TODO(issue 13): no false line (raw); today 1 (on the bridge cables' sky).
     {"TOTAL line composites", {kTarget, 1, 0.3, 1.0}, kMet},
     {"TOTAL no horizon", kBlind, kBlind},
     // TODO(issue 13): target >= 90 % found, no false line; today 0 right of 720, 9 / 0 false.
     {"TOTAL hard photos", {0, 9, kFree, kFree}, {0, 0, kFree, kFree}},
-    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2317 / 2165 right
+    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2314 / 2162 right
     // of 3540, 10 / 0 false, p95 1.28 / 1.16 degrees.
-    {"TOTAL all with a horizon", {2317, 10, 0.3, 1.3}, {2165, 0, 0.3, 1.2}},
+    {"TOTAL all with a horizon", {2314, 10, 0.3, 1.3}, {2162, 0, 0.3, 1.2}},
 };
 
 void expectSide(const std::string& what, const CorpusScore& s, const SideBound& b) {
