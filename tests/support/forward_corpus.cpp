@@ -155,12 +155,12 @@ const std::vector<CorpusPhoto>& corpusPhotos() {
   static const std::vector<CorpusPhoto> photos = {
       {"sea_island", "horizon_sea_island_1.jpg", false, true, 0.50, tiltDeg(106, 1643, 5099, 1650),
        0.0, 0.0, 1.0, 0.30},
-      {"mountains_meadow", "horizon_mountains_meadow_1.jpg", false, true, 0.20, 0.0, 0.0, 0.0, 1.0, 0.10},
+      {"mountains_meadow", "horizon_mountains_meadow_1.jpg", false, true, 0.20, 0.0, 0.0, 0.0, 1.0, 0.10, true},
       {"plain_storm", "horizon_plain_storm_1.jpg", false, true, 0.60, tiltDeg(100, 773, 1840, 784),
        0.0, 0.0, 1.0, 0.55},
       {"lake_pier_dusk", "horizon_lake_pier_dusk_1.jpg", false, true, 0.45, tiltDeg(175, 1597, 5300, 1612),
        0.0, 0.0, 1.0, 0.38},
-      {"desert_dunes", "horizon_desert_dunes_1.jpg", false, true, 0.58, 0.0, 0.0, 0.0, 1.0, 0.50},
+      {"desert_dunes", "horizon_desert_dunes_1.jpg", false, true, 0.58, 0.0, 0.0, 0.0, 1.0, 0.50, true},
       {"sea_dune_grass", "horizon_sea_dune_grass_1.jpg", true, true, 0.32, tiltDeg(70, 345, 1610, 325),
        0.72, 0.0, 1.0, 0.12},
       {"beach_bridge_cables", "horizon_beach_bridge_cables_1.jpg", true, true, 0.82, 0.0, 0.0, 0.0, 1.0, 0.70},
@@ -206,6 +206,7 @@ std::vector<CorpusSequence> forwardCorpus(const CorpusOptions& o) {
         s.scene = CorpusScene::photo;
         s.profile = profile;
         s.hard = p.hard;
+        s.horizon_visible = !p.terrain_skyline;
         s.tilt_deg = p.tilt_deg;
         s.photo_file = file;
         s.camera = baseCamera(o, ++seed);

@@ -34,6 +34,10 @@ struct CorpusPhoto {
   double tilt_deg;
   /// Clean sky (chosen by eye): the sky of the known-line composites and the sky-only views.
   double sky_left, sky_top, sky_right, sky_bottom;
+  /// The skyline in view is terrain, not the horizon (a jagged ridge, a dune crest hiding it but
+  /// at one edge): SPEC section 4 wants no valid line on it ("a jagged or partial skyline that is
+  /// not the horizon"), so the photo's views count as views without a horizon.
+  bool terrain_skyline = false;
 };
 const std::vector<CorpusPhoto>& corpusPhotos();
 
