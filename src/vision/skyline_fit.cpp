@@ -77,8 +77,8 @@ Line adaptiveTukeyFit(const std::vector<cv::Point2d>& pts, const std::vector<dou
 
 /// Inliers (within scale_px) of ws.points_ to `line`, their residual RMS and the lag-one
 /// correlation of their residuals along the line (samples `stride_px` apart).
-void inlierStats(const Line& line, const cv::Point2d& centre, double scale_px, double stride_px,
-                 SkylineWorkspace& ws, Refit& r) {
+void inlierStats(const Line& line, const cv::Point2d& centre, double scale_px, double stride_px, SkylineWorkspace& ws,
+                 Refit& r) {
   double sq = 0.0;
   int inl = 0;
   std::vector<cv::Point2d>& along = ws.along_;  // (position along the line, residual) of the inliers

@@ -28,9 +28,9 @@ namespace monoalt::vision {
 /// 4. Valid only with enough coverage and separation, not dark, and a smooth strip (sky) at the
 ///    top of the support circle, smooth more often than the part below the line; straight at the
 ///    pixel (a ridge, a dune crest or a field edge is not, nor a treeline that wanders smoothly
-///    about its line) and with ground below it, not more
-///    sky (a cable or a bridge across the sky). A winner refused for either of the last two
-///    gives way to the next candidates by score (the horizon below a cable).
+///    about its line) and with ground below it, not more sky (a cable or a bridge across the
+///    sky). A winner refused for either of the last two gives way to the next candidates by
+///    score (the horizon below a cable).
 /// Evidence is weighted by distance from the image centre only (`support_radius_px`), so the
 /// part of the scene that decides the line turns rigidly with the camera: a rolling aircraft
 /// sees the same line turn, not a different one. A horizon farther than support_radius_px from
@@ -91,7 +91,7 @@ enum class SkylineStatus {
   low_contrast,    ///< the two sides' colours overlap
   sky_textured,    ///< the side above holds no smooth sky, or no more than below: ground or sky only
   low_confidence,
-  not_straight,    ///< the boundary is not a straight line (max_rms_px, wander_rms_px): a ridge, a crest, a field edge
+  not_straight,    ///< not a straight line (max_rms_px, wander_rms_px): a ridge, a crest, a field edge
   not_horizon      ///< sky below the line too (max_ground_smooth_fraction): a cable or a branch in the sky
 };
 const char* skylineStatusName(SkylineStatus s);
