@@ -15,6 +15,12 @@ namespace {
 constexpr double kBlindMemory_s = 1.0;
 // Skyline fixes within that time (of ~60 frames) that make the skyline "working" there.
 constexpr int kWorkingFixes = 10;
+// The visual gyro's yaw grows less certain with the change: on simulated flights it read the yaw
+// 4-14 % low, and at 2-5 deg/s it was worse than the vectors' (a view panned rather than
+// rotated, in part). Its sigma for a pair grows by this times the change: at 0.3 deg/s the two
+// are averaged, at a few degrees a second the vectors' own yaw dominates (a trial's flights:
+// never more than 0.004 deg/s worse than the vectors alone in median, better in p95).
+constexpr double kGyroYawScaleError = 0.5;
 }  // namespace
 
 DownwardPipeline::DownwardPipeline(const SessionSettings& settings, gps::GroundSpeedEstimator speed,
@@ -85,28 +91,40 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
           a1 = both->second;
         }
       }
+      // The rotation homography is built at the aircraft's attitude, measured from the skyline's
+      // level-flight position like the geometry's tilt: a skyline that sits off the centre for
+      // good (a shore, a tree line, the mounting) is not pitch. One level for both field times,
+      // so the rotation between them, a difference, is untouched.
+      std::optional<vision::Attitude> l0 = a0, l1 = a1;
+      if (l0 && l1) {
+        l0->pitch_deg -= level_pitch_deg_;
+        l1->pitch_deg -= level_pitch_deg_;
+      }
       std::optional<std::pair<vision::Attitude, vision::Attitude>> turned;
       std::optional<vision::YawPrior> yaw_prior;
       if (gyro) {
         if (const auto both = gyro->between(previous_utc_s_, t)) {
-          // The gyro's yaw change too, where its track saw yaw: fused with the vectors' own.
+          // The gyro's yaw change too, where its track saw yaw: fused with the vectors' own. Its
+          // sigma grows with the change (kGyroYawScaleError), so a scale error of the gyro
+          // cannot pull a fast turn's yaw off the vectors'.
           const double yaw_change = both->second.yaw_deg - both->first.yaw_deg;
           if (std::isfinite(yaw_change) && attitude_.gyro_yaw_sigma_deg > 0.0) {
-            yaw_prior = vision::YawPrior{yaw_change, attitude_.gyro_yaw_sigma_deg};
+            yaw_prior = vision::YawPrior{yaw_change, std::hypot(attitude_.gyro_yaw_sigma_deg,
+                                                                 kGyroYawScaleError * yaw_change)};
           }
           vision::Attitude r0;
           r0.roll_deg = both->first.roll_deg - both->second.roll_deg;
           r0.pitch_deg = both->first.pitch_deg - both->second.pitch_deg;
           // At the skyline's attitude where it has one: the homography depends on it a little.
-          vision::Attitude r1 = a1 ? *a1 : vision::Attitude{};
+          vision::Attitude r1 = l1 ? *l1 : vision::Attitude{};
           r0.roll_deg += r1.roll_deg;
           r0.pitch_deg += r1.pitch_deg;
           turned = std::make_pair(r0, r1);
         }
       }
       const bool gyro_first = attitude_.rotation_source == AttitudeSettings::RotationSource::gyro;
-      if (a0 && a1 && !(gyro_first && turned)) {
-        rotation = std::make_pair(*a0, *a1);
+      if (l0 && l1 && !(gyro_first && turned)) {
+        rotation = std::make_pair(*l0, *l1);
       } else if (turned) {
         rotation = turned;
       }

@@ -119,6 +119,9 @@ TEST_P(AttitudeFlights, CompensationMeetsTheIssueBounds) {
   EXPECT_LE(quantile(e.roll, 0.5), 0.3);
   EXPECT_LE(quantile(e.pitch, 0.5), 0.3);
   EXPECT_LE(quantile(e.yaw, 0.5), 0.3);
+  // 0.03-0.05 deg/s on these flights; a homography built at a skyline's offset read as pitch
+  // (18 degrees on the shore flight) put 1.3 deg/s of error into the yaw.
+  EXPECT_LE(quantile(e.yaw, 0.5), 0.1);
   // Both cameras see the yaw: the two measurements together are better than the vectors' alone
   // (0.036-0.044 against 0.042-0.080 deg/s median on these flights), and the altitude no worse.
   EXPECT_LT(quantile(e.yaw, 0.5), quantile(v.yaw, 0.5));
@@ -140,7 +143,11 @@ INSTANTIATE_TEST_SUITE_P(Gentle, AttitudeFlights,
                                            Flight{"ridge30_farm", "hills", "aerial_farm_road_nir_1.jpg", 30,
                                                   "horizon_mountains_meadow_1.jpg", "photo"},
                                            Flight{"haze40_roads", "flat", "aerial_construction_roads_1.jpg", 40,
-                                                  "horizon_aerial_city_tilted_haze_1.jpg", "photo"}),
+                                                  "horizon_aerial_city_tilted_haze_1.jpg", "photo"},
+                                           // The island's shore 160-200 px below the centre: a
+                                           // skyline off the centre for good, not pitch.
+                                           Flight{"shore30_roads", "flat", "aerial_construction_roads_1.jpg", 30,
+                                                  "horizon_sea_island_1.jpg", "photo"}),
                          [](const ::testing::TestParamInfo<Flight>& p) { return std::string(p.param.name); });
 
 }  // namespace
