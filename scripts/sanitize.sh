@@ -48,16 +48,19 @@ run_tsan() {
   stamp "tsan: configure and build build-tsan"
   configure build-tsan thread -DMONOALT_BUILD_TESTS=ON
   cmake --build build-tsan -j"$jobs" --target monoalt test_daemon test_runtime test_capture test_video_file_source \
-    test_mavlink_daemon test_mavlink_attitude
+    test_mavlink_daemon
   stamp "tsan: daemon and threaded unit tests"
   # One at a time: TSan slows the code 5-15x and the real-time file source is held to its
   # schedule. Left out: the daemon tests that assert real-time figures a TSan-slowed pipeline
   # does not reach: 60 frames compared with a live GPS speed, and no frame dropped by a pipeline
   # catching up after its source came back, and live altitudes from a GGA-only log that ends with
-  # the video; the same threads run under TSan in the other Daemon tests.
+  # the video; the same threads run under TSan in the other Daemon tests. Nor the autopilot-
+  # attitude accuracy test (MavlinkAttitude): its live pairs, paired anew after the drops a
+  # TSan-slowed pipeline makes, failed in one of five runs on a clean clone; its threads (the
+  # MAVLink link, the daemon) run under TSan in MavlinkLink and MavlinkDaemon.
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/sanitizers/tsan.supp \
     ctest --test-dir build-tsan \
-    -R '^(Daemon|ControlSocket|Recorder|RealtimeFileSource|OpenFrameSource|VideoFileSource|MavlinkLink|MavlinkDaemon|MavlinkAttitude)\.' \
+    -R '^(Daemon|ControlSocket|Recorder|RealtimeFileSource|OpenFrameSource|VideoFileSource|MavlinkLink|MavlinkDaemon)\.' \
     -E '^Daemon\.(AutoOverGpsfakeMatchesReplay|AFileSourceThatErrorsAndVanishesComesBackAtThePresent|AGgaOnlyReceiverOverGpsd)' --output-on-failure -j1 --timeout 900
   stamp "tsan: done"
 }

@@ -222,8 +222,8 @@ TEST(MavlinkAttitude, TheAutopilotsAttitudeCompensatesTheDownwardPairs) {
   const Columns replayed = readCsvColumns(dir + "/replay/altitude.csv");
   // Pair by pair, by frame number: a loaded machine (or TSan) can drop a frame or two in the live
   // pipeline, which the recording still holds. The rotation removed and what the vision made of
-  // it (direction, disparity) are the daemon's; the altitude is too wherever the two had the same
-  // GPS speed.
+  // it (direction, disparity) are the daemon's; the altitude is too wherever those and the GPS
+  // speed are the same.
   std::map<double, std::size_t> live_row;
   for (std::size_t j = 0; j < on.altitude.at("frame").size(); ++j) live_row[on.altitude.at("frame")[j]] = j;
   ASSERT_GE(live_row.size(), replayed.at("frame").size() * 95 / 100);
@@ -243,14 +243,15 @@ TEST(MavlinkAttitude, TheAutopilotsAttitudeCompensatesTheDownwardPairs) {
       equal = equal && (a == b || (std::isnan(a) && std::isnan(b)));
     }
     same += equal ? 1 : 0;
-    if (replayed.at("speed_mps")[i] == on.altitude.at("speed_mps")[j]) {
+    // Where the vision differs (a pair the loaded daemon made from other samples), so may the altitude.
+    if (equal && replayed.at("speed_mps")[i] == on.altitude.at("speed_mps")[j]) {
       ++same_speed;
       same_altitude += replayed.at("altitude_raw_m")[i] == on.altitude.at("altitude_raw_m")[j] ? 1 : 0;
     }
   }
   std::printf(
       "[mavlink attitude] replay of the recording: %zu of %zu valid pairs with the daemon's rotation, "
-      "direction and disparity; %zu of the %zu with its GPS speed with its altitude\n",
+      "direction and disparity; %zu of the %zu of those with its GPS speed with its altitude\n",
       same, rows, same_altitude, same_speed);
   EXPECT_GE(same, rows * 98 / 100);
   EXPECT_EQ(same_altitude, same_speed);
