@@ -87,18 +87,15 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
     if (attitude_.mode == AttitudeSettings::Mode::skyline) {
       if (attitude) {
         if (const auto both = attitude->between(previous_utc_s_, t)) {
+          // The attitude is measured from the skyline's level-flight position, for the rotation
+          // homography as for the geometry's tilt: a skyline that sits off the centre for good
+          // (a shore, a tree line, the mounting) is not pitch. One level for both field times,
+          // so the rotation between them, a difference, is untouched.
           a0 = both->first;
           a1 = both->second;
+          a0->pitch_deg -= level_pitch_deg_;
+          a1->pitch_deg -= level_pitch_deg_;
         }
-      }
-      // The rotation homography is built at the aircraft's attitude, measured from the skyline's
-      // level-flight position like the geometry's tilt: a skyline that sits off the centre for
-      // good (a shore, a tree line, the mounting) is not pitch. One level for both field times,
-      // so the rotation between them, a difference, is untouched.
-      std::optional<vision::Attitude> l0 = a0, l1 = a1;
-      if (l0 && l1) {
-        l0->pitch_deg -= level_pitch_deg_;
-        l1->pitch_deg -= level_pitch_deg_;
       }
       std::optional<std::pair<vision::Attitude, vision::Attitude>> turned;
       std::optional<vision::YawPrior> yaw_prior;
@@ -116,15 +113,15 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
           r0.roll_deg = both->first.roll_deg - both->second.roll_deg;
           r0.pitch_deg = both->first.pitch_deg - both->second.pitch_deg;
           // At the skyline's attitude where it has one: the homography depends on it a little.
-          vision::Attitude r1 = l1 ? *l1 : vision::Attitude{};
+          vision::Attitude r1 = a1 ? *a1 : vision::Attitude{};
           r0.roll_deg += r1.roll_deg;
           r0.pitch_deg += r1.pitch_deg;
           turned = std::make_pair(r0, r1);
         }
       }
       const bool gyro_first = attitude_.rotation_source == AttitudeSettings::RotationSource::gyro;
-      if (l0 && l1 && !(gyro_first && turned)) {
-        rotation = std::make_pair(*l0, *l1);
+      if (a0 && a1 && !(gyro_first && turned)) {
+        rotation = std::make_pair(*a0, *a1);
       } else if (turned) {
         rotation = turned;
       }
@@ -153,9 +150,7 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
                                   std::abs(compensation_result_.pitch_change_deg)) / dt;
       last_rate_utc_s_ = t;
     }
-    // The tilt of the geometry is measured from the level-flight position of the skyline; the
-    // rotation removed above is a difference, untouched by it.
-    if (a1 && !from_autopilot) a1->pitch_deg -= level_pitch_deg_;
+    // The skyline's a1 is already measured from its level (above); the autopilot's is absolute.
     s = estimator_.update(motion, previous_utc_s_, t, speed, a1 ? &*a1 : nullptr);
     s.utc_s = frame.utc_s;
     if (attitude_.mode == AttitudeSettings::Mode::skyline || used_autopilot_) {
