@@ -1000,9 +1000,12 @@ TEST(Daemon, DacWritesThatFailInAutoForceManualAndTheDacIsReopened) {
                               "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log"},
                              log, 16 << 10);
   ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
-  // The reopen follows at once (the CSV opens again): the status keeps the count and the error.
-  const std::string failed = waitStatus(
-      socket, 12.0, [](const std::string& s) { return s.find(" failed writes, the last: ") != std::string::npos; });
+  // The reopen follows on the next control tick (the CSV opens again): the status keeps the count
+  // and the error. Between the failed write and that tick the status says FAILED, and a slow
+  // machine (TSan) can ask just then: wait for the reopen itself.
+  const std::string failed = waitStatus(socket, 12.0, [](const std::string& s) {
+    return s.find(" failed writes, the last: ") != std::string::npos && s.find("dac: ok") != std::string::npos;
+  });
   ASSERT_NE(failed.find(" failed writes, the last: " + dac + ": D/A CSV write failed: File too large"),
             std::string::npos)
       << failed << readFile(log);
