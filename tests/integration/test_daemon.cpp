@@ -554,7 +554,9 @@ TEST(Daemon, GpsdKilledAndRestartedInAutoAlarmsRecoversAndWaitsForTheOperator) {
   EXPECT_GE(fake->wait(10.0), 0);
   fake.reset();
   const std::string lost = waitStatus(socket, 3.0, [](const std::string& s) {
-    return s.find("mode: MANUAL") != std::string::npos && s.find("  gps: gpsd") != std::string::npos;
+    // MANUAL is visible at once, the neutral pitch from the next control tick: wait for both.
+    return s.find("mode: MANUAL") != std::string::npos && s.find("  gps: gpsd") != std::string::npos &&
+           s.find("pitch_v: 2.500") != std::string::npos;
   });
   ASSERT_NE(lost.find("mode: MANUAL"), std::string::npos) << lost << readFile(log);
   EXPECT_NE(lost.find("pitch_v: 2.500"), std::string::npos) << lost;
@@ -1330,8 +1332,10 @@ TEST(Daemon, ADacWriteThatHangsRaisesItsAlarmGoesManualAndNeverHangsTheStop) {
                       log);
   ASSERT_EQ(autoOnceTheLogHasAFix(socket, log).output, "OK AUTO\n") << readFile(log);
   reader.drain(false);
-  const std::string hung = waitStatus(
-      socket, 15.0, [](const std::string& s) { return s.find("a write has not returned for") != std::string::npos; });
+  // The alarm is raised just before the mode goes MANUAL: wait for both.
+  const std::string hung = waitStatus(socket, 15.0, [](const std::string& s) {
+    return s.find("a write has not returned for") != std::string::npos && s.find("mode: MANUAL") != std::string::npos;
+  });
   ASSERT_NE(hung.find("dac: csv:" + fifo + ": a write has not returned for"), std::string::npos) << hung << readFile(log);
   EXPECT_NE(hung.find("the outputs are frozen at their last voltages; take over on the transmitter"), std::string::npos)
       << hung;
