@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "monoalt/core/time.hpp"
 #include "monoalt/core/units.hpp"
@@ -72,7 +73,6 @@ SkylineSample ForwardPipeline::process(const core::Frame& frame) {
   // field is converted to BGR rather than reduced to its luma.
   if (image.type() == CV_8UC2) cv::cvtColor(view, colour_, cv::COLOR_YUV2BGR_YUYV);
   const cv::Mat& input = image.type() == CV_8UC2 ? colour_ : view;
-  s.result = vision::detectSkyline(input, params_, workspace_);
   if (gyro_on_) {
     // The horizon the gyro weights the near ground below: the tracked one, else level.
     vision::GyroHint hint;
@@ -82,13 +82,21 @@ SkylineSample ForwardPipeline::process(const core::Frame& frame) {
     }
     s.gyro = gyro_.update(input, s.field_utc_s, hint);
   }
+  // A live track is carried to this field first: the detector is told where the horizon should
+  // be, so that of two parallel lines (the horizon and a rail, a field edge) it keeps the tracked
+  // one in a field where the other scores higher.
+  std::optional<vision::SkylinePrior> prior;
+  if (track_.live) {
+    predictTrack(s.gyro);
+    prior = vision::SkylinePrior{track_.roll_deg, track_.offset_px, track_.roll_tolerance_deg,
+                                 track_.offset_tolerance_px};
+  }
+  s.result = vision::detectSkyline(input, params_, workspace_, prior ? &*prior : nullptr);
   const vision::SkylineResult& r = s.result;
   const bool plausible = r.valid && std::abs(r.roll_deg) <= gate_.max_abs_roll_deg;
   bool accepted = false;
   if (track_.live) {
-    predictTrack(s.gyro);
-    accepted = plausible && std::abs(r.roll_deg - track_.roll_deg) <= track_.roll_tolerance_deg &&
-               std::abs(r.horizon_offset_px - track_.offset_px) <= track_.offset_tolerance_px;
+    accepted = plausible && prior->admits(r.roll_deg, r.horizon_offset_px);
     s.off_track = plausible && !accepted;
   } else {
     accepted = confirmedByPersistence(s, plausible);

@@ -149,7 +149,31 @@ void judge(const cv::Mat& image, const Geometry& geo, const Radial& radial, cons
 
 }  // namespace
 
+bool SkylinePrior::admits(double roll_deg_, double offset_px_) const {
+  return std::abs(roll_deg_ - roll_deg) <= roll_tolerance_deg && std::abs(offset_px_ - offset_px) <= offset_tolerance_px;
+}
+
 SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, SkylineWorkspace& ws) {
+  return detectSkyline(image, params, ws, nullptr);
+}
+
+namespace {
+
+/// The candidates `use` admits other than `skip`, refined ones only (a score), best score first.
+template <typename Use>
+int candidatesByScore(const SkylineWorkspace& ws, int skip, Use use, std::array<int, kMaxCandidates>& order) {
+  int n = 0;
+  for (int c = 0; c < static_cast<int>(ws.candidates_.size()); ++c)
+    if (c != skip && ws.candidates_[c].score > 0.0 && use(ws.candidates_[c])) order[n++] = c;
+  std::sort(order.begin(), order.begin() + n,
+            [&ws](int a, int b) { return ws.candidates_[a].score > ws.candidates_[b].score; });
+  return n;
+}
+
+}  // namespace
+
+SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, SkylineWorkspace& ws,
+                            const SkylinePrior* prior) {
   SkylineResult res;
   const std::optional<Geometry> geo = inputGeometry(image, params);
   if (!geo) return res;
@@ -170,24 +194,38 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
 
   // Refine the winner on the full-resolution image, in its own projection.
   judge(image, *geo, radial, params, winner, evidence, ws, res);
-  if (res.status != SkylineStatus::not_straight && res.status != SkylineStatus::not_horizon) return res;
-
-  // A line-like thing that is not the horizon: the next candidates by score may be (the horizon
-  // below a cable). The winner's refusal stands if none is valid.
   std::array<int, kMaxCandidates> order{};
-  int n = 0;
-  for (int c = 0; c < res.candidates; ++c)
-    if (c != winner && ws.candidates_[c].score > 0.0) order[n++] = c;
-  std::sort(order.begin(), order.begin() + n,
-            [&ws](int a, int b) { return ws.candidates_[a].score > ws.candidates_[b].score; });
-  for (int k = 0; k < std::min(n, params.fallback_candidates); ++k) {
-    SkylineResult next;
-    next.candidates = res.candidates;
-    judge(image, *geo, radial, params, order[k], evidence, ws, next);
-    if (next.valid && next.rms_px <= 0.5 * params.max_rms_px) return next;
+  if (res.status == SkylineStatus::not_straight || res.status == SkylineStatus::not_horizon) {
+    // A line-like thing that is not the horizon: the next candidates by score may be (the horizon
+    // below a cable). The winner's refusal stands if none is valid.
+    const int n = candidatesByScore(ws, winner, [](const SkylineCandidate&) { return true; }, order);
+    for (int k = 0; k < std::min(n, params.fallback_candidates); ++k) {
+      SkylineResult next;
+      next.candidates = res.candidates;
+      judge(image, *geo, radial, params, order[k], evidence, ws, next);
+      if (next.valid && next.rms_px <= 0.5 * params.max_rms_px) {
+        res = next;
+        break;
+      }
+    }
+  }
+  if (!prior || (res.valid && prior->admits(res.roll_deg, res.horizon_offset_px))) return res;
+
+  // The caller expects the line elsewhere (the tracked horizon, carried on by the gyro), and this
+  // one is not there or not valid: a valid candidate where it is expected is the horizon seen
+  // again (a rail or a field edge parallel to it won this field). None: this result stands.
+  const int n = candidatesByScore(
+      ws, winner, [prior](const SkylineCandidate& c) { return prior->admits(c.roll_deg, c.offset_px); }, order);
+  for (int k = 0; k < n; ++k) {
+    SkylineResult near;
+    near.candidates = res.candidates;
+    judge(image, *geo, radial, params, order[k], evidence, ws, near);
+    if (near.valid && prior->admits(near.roll_deg, near.horizon_offset_px)) {
+      near.from_prior = true;
+      return near;
+    }
   }
   return res;
 }
 
 }  // namespace monoalt::vision
-

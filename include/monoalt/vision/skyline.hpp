@@ -132,6 +132,16 @@ struct SkylineResult {
   double sky_texture = 0.0, ground_texture = 0.0;  ///< mean |gradient| on the 4-px grid
   double sky_smooth_fraction = 0.0;     ///< smooth cells above the line (support circle)
   double ground_smooth_fraction = 0.0;  ///< smooth cells below it
+  /// The line is a candidate near the prior given, the best one being elsewhere or refused.
+  bool from_prior = false;
+};
+
+/// Where the caller expects the horizon (the tracked one, carried on by the visual gyro) and how
+/// far from there a line may be to be it.
+struct SkylinePrior {
+  double roll_deg = 0.0, offset_px = 0.0;
+  double roll_tolerance_deg = 0.0, offset_tolerance_px = 0.0;
+  [[nodiscard]] bool admits(double roll_deg, double offset_px) const;
 };
 
 /// A coarse (8-px) grid cell: centre relative to the image centre, radial weight, mean features.
@@ -178,5 +188,12 @@ struct SkylineWorkspace {
 /// Finds the sky/ground boundary and fits a line to it. `image` is 8-bit grey or BGR: a whole
 /// frame (row_scale 1) or one field (row_scale 2). Results are in full-frame pixel geometry.
 SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, SkylineWorkspace& workspace);
+
+/// The same with a prior (or none: the same result): where the best line is not valid or not
+/// where `prior` admits, the valid candidate it admits, best score first, if there is one
+/// (`from_prior`); else the line found without it. The candidates are the same either way: a
+/// prior chooses among them, it never makes a line.
+SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, SkylineWorkspace& workspace,
+                            const SkylinePrior* prior);
 
 }  // namespace monoalt::vision

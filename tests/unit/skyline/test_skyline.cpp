@@ -357,6 +357,58 @@ TEST(Skyline, FrameToFramePrecisionUnderSensorNoise) {
   }
 }
 
+// A prior chooses among the detector's candidates and never makes a line. The storm photo holds
+// more than one line parallel to the guard rail (its two edges, a field edge below it): told
+// where one of the other lines is expected, the detector returns it if it is valid, else what it
+// finds without a prior; told of a place where no line is, or of the line it finds anyway, it
+// returns what it finds without a prior.
+TEST(Skyline, APriorChoosesTheValidCandidateWhereItExpectsTheLineAndNeverMakesOne) {
+  const RotatableScene scene = loadScene("horizon_plain_storm_1.jpg", 0.6);
+  ASSERT_FALSE(scene.scaled.empty());
+  const SkylineParams params;
+  SkylineWorkspace ws;
+  for (const double roll_deg : {-8.0, 0.0, 5.0, 12.0}) {
+    const cv::Mat view = rotatedView(scene, roll_deg);
+    const SkylineResult free = detectSkyline(view, params, ws);
+    ASSERT_TRUE(free.valid) << roll_deg << " " << skylineStatusName(free.status);
+    EXPECT_FALSE(free.from_prior);
+    const auto expectFree = [&](const SkylineResult& r, const char* what) {
+      EXPECT_FALSE(r.from_prior) << roll_deg << " " << what;
+      EXPECT_EQ(r.valid, free.valid) << roll_deg << " " << what;
+      EXPECT_EQ(r.roll_deg, free.roll_deg) << roll_deg << " " << what;
+      EXPECT_EQ(r.horizon_offset_px, free.horizon_offset_px) << roll_deg << " " << what;
+    };
+    // The other parallel lines: scored candidates of the same roll, 30 px or more away.
+    const std::vector<SkylineCandidate> candidates = ws.candidates_;
+    int others = 0, kept = 0;
+    for (const SkylineCandidate& c : candidates) {
+      if (c.score <= 0.0 || std::abs(c.roll_deg - free.roll_deg) > 1.5 ||
+          std::abs(c.offset_px - free.horizon_offset_px) < 30.0) {
+        continue;
+      }
+      ++others;
+      const SkylinePrior there{c.roll_deg, c.offset_px, 1.0, 8.0};
+      const SkylineResult r = detectSkyline(view, params, ws, &there);
+      if (r.from_prior) {
+        ++kept;
+        EXPECT_TRUE(r.valid) << roll_deg;
+        EXPECT_TRUE(there.admits(r.roll_deg, r.horizon_offset_px))
+            << roll_deg << ": " << r.roll_deg << " deg " << r.horizon_offset_px << " px";
+      } else {
+        expectFree(r, "(a candidate there, not valid)");
+      }
+    }
+    EXPECT_GE(others, 1) << roll_deg;
+    EXPECT_GE(kept, 1) << roll_deg << ": no other valid line kept of " << others;
+    // Where no candidate is (the sky, 150 px above the view's centre), the free result stands.
+    const SkylinePrior nowhere{free.roll_deg, -150.0, 1.0, 8.0};
+    expectFree(detectSkyline(view, params, ws, &nowhere), "(nowhere)");
+    // The line found anyway: the same result.
+    const SkylinePrior here{free.roll_deg, free.horizon_offset_px, 1.0, 8.0};
+    expectFree(detectSkyline(view, params, ws, &here), "(here)");
+  }
+}
+
 TEST(Skyline, BadInputIsInvalid) {
   SkylineWorkspace ws;
   EXPECT_EQ(detectSkyline(cv::Mat(), SkylineParams{}, ws).status, SkylineStatus::bad_input);

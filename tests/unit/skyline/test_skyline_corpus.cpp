@@ -189,11 +189,12 @@ const RowBound kBounds[] = {
     // skyline); refused as not straight (8 / 1 false lines before that rule).
     {"photo mountains_meadow", kBlind, kBlind},
     {"line mountains_meadow", kMet, kMet},
-    // TODO(issue 13): target median <= 0.3 degree, >= 90 % found (gated); today 240 / 160 right,
-    // median 1.26 / 1.20 degree. The detector alternates between the horizon and a parallel field
-    // edge 55 px below it (both within 2 degrees of roll, so "right" here, the photo's offset being
-    // unknown); the track keeps the horizon and refuses the jumps (off_track).
-    {"photo plain_storm", {240, 0, 1.3, 1.5}, {160, 0, 1.3, 1.5}},
+    // TODO(issue 13): target median <= 0.3 degree; today 1.26 / 1.17 degree. The detector takes
+    // the guard rail for the horizon (1.2 degrees off its roll; the faint land-sky line above is
+    // not among its candidates) and alternates with a parallel field edge 55 px below it (both
+    // "right" here, within 2 degrees, the photo's offset being unknown). The track keeps the line
+    // it holds: 160 right (gated) before the detector was told where the track expects it.
+    {"photo plain_storm", {240, 0, 1.3, 1.5}, {228, 0, 1.2, 1.5}},
     {"line plain_storm", kMet, kMet},
     {"photo lake_pier_dusk", kMet, kMet},
     {"line lake_pier_dusk", kMet, kMet},
@@ -216,18 +217,20 @@ const RowBound kBounds[] = {
     {"line aerial_city_tilted_haze", kMet, kMet},
     {"ground meadow_woods (jpeg)", kBlind, kBlind},
     {"ground textures", kBlind, kBlind},
-    // TODO(issue 13): target >= 90 % found (gated), median <= 0.3, p95 <= 1 degree; today 698 / 600
-    // right of the 720 frames with a horizon (96.9 / 83.3 %), no false line, median 0.32 / 0.30,
-    // p95 1.37 / 1.36 degree (the storm's guard rail, 1.2 degrees off the horizon's roll).
-    {"TOTAL plain photos", {698, 0, 0.33, 1.4}, {600, 0, 0.3, 1.4}},
+    // TODO(issue 13): target median <= 0.3, p95 <= 1 degree; today 698 / 668 right of the 720
+    // frames with a horizon (96.9 / 92.8 %), no false line, median 0.32 / 0.32, p95 1.37 / 1.35
+    // degree (the storm's guard rail, 1.2 degrees off the horizon's roll). Before the track's
+    // prior: 600 right (83.3 %), median 0.30, the storm's rail being refused on a third of its
+    // frames; its 68 frames more count 1.2 degrees each.
+    {"TOTAL plain photos", {698, 0, 0.33, 1.4}, {kTarget, 0, 0.32, 1.4}},
     // TODO(issue 13): no false line (raw); today 1 (on the bridge cables' sky).
     {"TOTAL line composites", {kTarget, 1, 0.3, 1.0}, kMet},
     {"TOTAL no horizon", kBlind, kBlind},
     // TODO(issue 13): target >= 90 % found, no false line; today 0 right of 720, 9 / 0 false.
     {"TOTAL hard photos", {0, 9, kFree, kFree}, {0, 0, kFree, kFree}},
-    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2314 / 2162 right
-    // of 3060, 10 / 0 false, p95 1.28 / 1.16 degrees.
-    {"TOTAL all with a horizon", {2314, 10, 0.3, 1.3}, {2162, 0, 0.3, 1.2}},
+    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2314 / 2234 right
+    // of 3060, 10 / 0 false, p95 1.28 / 1.17 degrees.
+    {"TOTAL all with a horizon", {2314, 10, 0.3, 1.3}, {2234, 0, 0.3, 1.2}},
 };
 
 void expectSide(const std::string& what, const CorpusScore& s, const SideBound& b) {
@@ -271,15 +274,27 @@ TEST_F(SkylineCorpus, NoValidLineWhereNoHorizonIsVisible) {
   }
 }
 
-// The two runs see the same field: the pipeline's line is the detector's, and the gate only ever
-// withholds one (for the first frames, after a jump, or off the tracked horizon), never makes one.
-TEST_F(SkylineCorpus, TheGateOnlyWithholdsTheDetectorsLines) {
+// The two runs see the same field: the pipeline's line is the detector's, or, where the track
+// expects the horizon elsewhere, another of its candidates that is valid there (from_prior); the
+// gate only ever withholds a line (for the first frames, after a jump, or off the tracked
+// horizon), never makes one.
+TEST_F(SkylineCorpus, TheGateOnlyWithholdsTheDetectorsLinesOrKeepsTheTrackedOne) {
+  int kept = 0, kept_false = 0;
   for (const SequenceRun& run : *runs_) {
     ASSERT_EQ(run.raw.size(), run.gated.size());
     int withheld = 0;
     for (std::size_t k = 0; k < run.raw.size(); ++k) {
       const FrameOutcome& r = run.raw[k];
       const FrameOutcome& g = run.gated[k];
+      if (g.result.from_prior) {
+        // The detector's own line was refused or away from the track: another candidate.
+        EXPECT_TRUE(g.valid) << run.sequence->name << " frame " << k;
+        EXPECT_TRUE(!r.valid || r.roll_deg != g.roll_deg || r.offset_px != g.offset_px)
+            << run.sequence->name << " frame " << k;
+        ++kept;
+        kept_false += isFalseLine(g) ? 1 : 0;
+        continue;
+      }
       EXPECT_EQ(r.valid, g.valid || g.unconfirmed || g.off_track) << run.sequence->name << " frame " << k;
       EXPECT_EQ(r.roll_deg, g.roll_deg) << run.sequence->name << " frame " << k;
       EXPECT_EQ(r.offset_px, g.offset_px) << run.sequence->name << " frame " << k;
@@ -291,6 +306,8 @@ TEST_F(SkylineCorpus, TheGateOnlyWithholdsTheDetectorsLines) {
       EXPECT_GE(withheld, 2) << run.sequence->name;
     }
   }
+  std::printf("lines kept on the track where the detector's best was elsewhere: %d (%d false)\n", kept, kept_false);
+  EXPECT_EQ(kept_false, 0);
 }
 
 }  // namespace
