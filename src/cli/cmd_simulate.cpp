@@ -137,7 +137,9 @@ void addSimulate(CLI::App& app, Commands& commands) {
                   "GPS speed and course are this old at their fix time, s")
       ->capture_default_str()->check(CLI::Range(0.0, 2.0));
   sub->add_option("--seed", args->flight.seed, "Random seed")->capture_default_str();
-  sub->add_option("--codec", args->codec, "ffv1 (lossless), h264 or mjpeg")->capture_default_str()
+  sub->add_option("--codec", args->codec, "ffv1 (lossless, for measuring the pipeline), h264 (x264 CRF 23: small files, about "
+                  "0.3 Mbit/s on simulated scenes, which smooths the ground's texture and costs the "
+                  "altitude 1-2 % median) or mjpeg (a capture card's software, about 6 Mbit/s)")->capture_default_str()
       ->check(CLI::IsMember({"ffv1", "h264", "mjpeg"}));
   sub->add_option("--horizon", args->horizon,
                   "Landscape photograph for a forward camera (sky above, ground below); none: no forward camera");
