@@ -61,6 +61,7 @@ std::string altitudeRow(int frame, const altitude::AltitudeSample& s) {
   cell(r, formatValue(s.yaw_rate_deg_s, 4));
   cell(r, formatValue(s.height_m, 3));
   cell(r, s.attitude_known ? "1" : "0");
+  cell(r, s.yaw_source);
   return r;
 }
 

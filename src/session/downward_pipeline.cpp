@@ -21,6 +21,19 @@ constexpr int kWorkingFixes = 10;
 // are averaged, at a few degrees a second the vectors' own yaw dominates (a trial's flights:
 // never more than 0.004 deg/s worse than the vectors alone in median, better in p95).
 constexpr double kGyroYawScaleError = 0.5;
+
+/// altitude.csv's yaw_source: how the yaw removed from a compensated pair was measured.
+const char* yawSource(const vision::CompensationResult& c, bool estimate_yaw, bool autopilot) {
+  if (autopilot && c.roll_pitch) return "autopilot";
+  if (!estimate_yaw) return "none";
+  switch (c.yaw_prior) {
+    case vision::CompensationResult::Prior::fused: return "fused";
+    case vision::CompensationResult::Prior::refused: return "vectors_not_gyro";
+    case vision::CompensationResult::Prior::alone: return "gyro";
+    case vision::CompensationResult::Prior::none: break;
+  }
+  return std::isfinite(c.vector_yaw_deg) ? "vectors" : "none";
+}
 }  // namespace
 
 DownwardPipeline::DownwardPipeline(const SessionSettings& settings, gps::GroundSpeedEstimator speed,
@@ -159,6 +172,7 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
       s.roll_rate_deg_s = c.roll_pitch ? c.roll_change_deg / dt : core::kNaN;
       s.pitch_rate_deg_s = c.roll_pitch ? c.pitch_change_deg / dt : core::kNaN;
       s.yaw_rate_deg_s = attitude_.compensation.estimate_yaw || used_autopilot_ ? c.yaw_change_deg / dt : core::kNaN;
+      s.yaw_source = yawSource(c, attitude_.compensation.estimate_yaw, used_autopilot_);
     }
   }
   std::swap(previous_, current_);

@@ -8,6 +8,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <sstream>
+#include <string>
 
 #include "support/process.hpp"
 #include "support/test_data.hpp"
@@ -41,6 +44,21 @@ Figures figures(const std::string& out, const std::string& bundle) {
   }
   return {100.0 * double(alt_err.size()) / double(n - 1), quantile(alt_err, 0.5), quantile(alt_err, 0.95),
           quantile(dir_err, 0.5)};
+}
+
+/// altitude.csv's yaw_source column: how many pairs (frame 0 has none) say each way.
+std::map<std::string, int> yawSources(const std::string& out) {
+  std::map<std::string, int> n;
+  std::istringstream in(readFile(out + "/altitude.csv"));
+  std::string line;
+  std::getline(in, line);
+  const std::size_t column = static_cast<std::size_t>(std::count(line.begin(), line.end(), ','));
+  EXPECT_EQ(line.substr(line.rfind(',') + 1), "yaw_source");
+  std::getline(in, line);  // frame 0
+  while (std::getline(in, line)) {
+    if (static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')) == column) ++n[line.substr(line.rfind(',') + 1)];
+  }
+  return n;
 }
 
 struct Flight {
@@ -129,6 +147,22 @@ TEST_P(AttitudeFlights, CompensationMeetsTheIssueBounds) {
   const Figures vf = figures(dir + "/vectors_yaw", bundle);
   EXPECT_LE(on.alt_p95, vf.alt_p95 * 1.05);
   EXPECT_LE(on.alt_med, vf.alt_med * 1.05);
+
+  // Each pair says how its yaw was measured: with the gyro working, mostly both cameras together;
+  // with its yaw left out, the vectors alone; with compensation off, none removed.
+  const std::map<std::string, int> fused = yawSources(dir + "/skyline"), alone = yawSources(dir + "/vectors_yaw"),
+                                   none = yawSources(dir + "/off");
+  const auto count = [](const std::map<std::string, int>& m, const char* k) {
+    const auto it = m.find(k);
+    return it == m.end() ? 0 : it->second;
+  };
+  const int pairs = static_cast<int>(e.pairs) - 1;
+  std::printf("[attitude] %-12s yaw_source: fused %d, vectors_not_gyro %d, vectors %d, gyro %d, none %d of %d\n",
+              f.name, count(fused, "fused"), count(fused, "vectors_not_gyro"), count(fused, "vectors"),
+              count(fused, "gyro"), count(fused, "none"), pairs);
+  EXPECT_GE(count(fused, "fused"), pairs / 2);
+  EXPECT_EQ(count(alone, "vectors"), pairs);
+  EXPECT_EQ(count(none, "none"), pairs);
 
   // The pitch law flies the vertical height: delta_h = target - height_m, said in control.csv.
   auto ctl = readCsvColumns(dir + "/skyline/control.csv");

@@ -44,6 +44,10 @@ struct AltitudeSample {
   double roll_rate_deg_s = core::kNaN;  ///< rotation removed from the vectors (NaN: none)
   double pitch_rate_deg_s = core::kNaN;
   double yaw_rate_deg_s = core::kNaN;
+  /// How the yaw removed was measured (altitude.csv's yaw_source): none, vectors (the downward
+  /// vectors alone), fused (the vectors and the forward camera's gyro averaged), vectors_not_gyro
+  /// (the two disagreed: the vectors'), gyro (too few vectors: the gyro's alone), autopilot.
+  const char* yaw_source = "none";
 };
 
 class AltitudeEstimator {

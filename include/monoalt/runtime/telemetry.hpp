@@ -32,7 +32,7 @@ private:
 /// the vertical height and whether the skyline's roll and pitch entered the geometry.
 inline constexpr const char* kAltitudeHeader =
     "frame,utc,valid,direction_deg,feature_blocks,trusted_blocks,direction_blocks,disparity_px,speed_mps,"
-    "baseline_m,altitude_raw_m,altitude_m,roll_rate_deg_s,pitch_rate_deg_s,yaw_rate_deg_s,height_m,attitude";
+    "baseline_m,altitude_raw_m,altitude_m,roll_rate_deg_s,pitch_rate_deg_s,yaw_rate_deg_s,height_m,attitude,yaw_source";
 /// SPEC section 8's columns, then which height the pitch law used (vertical or depth).
 inline constexpr const char* kControlHeader = "utc,mode,delta_h_m,pitch_v,roll_v,height_used";
 inline constexpr const char* kSkylineHeader = "frame,utc,valid,roll_deg,horizon_offset_px,confidence,reason";

@@ -83,10 +83,10 @@ TEST(TelemetryHeaders, StartWithTheSpecTextExtrasAfter) {
   const std::string spec_altitude =
       "frame,utc,valid,direction_deg,feature_blocks,trusted_blocks,direction_blocks,disparity_px,"
       "speed_mps,baseline_m,altitude_raw_m,altitude_m";
-  EXPECT_EQ(std::string(kAltitudeHeader), spec_altitude + ",roll_rate_deg_s,pitch_rate_deg_s,yaw_rate_deg_s,height_m,attitude");
+  EXPECT_EQ(std::string(kAltitudeHeader), spec_altitude + ",roll_rate_deg_s,pitch_rate_deg_s,yaw_rate_deg_s,height_m,attitude,yaw_source");
   EXPECT_EQ(std::string(kControlHeader), "utc,mode,delta_h_m,pitch_v,roll_v,height_used");
   EXPECT_STREQ(kSkylineHeader, "frame,utc,valid,roll_deg,horizon_offset_px,confidence,reason");
-  EXPECT_EQ(columnCount(kAltitudeHeader), 17u);
+  EXPECT_EQ(columnCount(kAltitudeHeader), 18u);
   EXPECT_EQ(columnCount(kControlHeader), 6u);
 }
 
@@ -105,14 +105,15 @@ TEST(AltitudeRow, ValidSampleHasTheColumnsInHeaderOrder) {
   s.altitude_m = 29.9876;
   s.reason = "not written";
   const std::string row = altitudeRow(7, s);
-  EXPECT_EQ(columnCount(row), 17u) << row;
-  EXPECT_EQ(row, "7,45296.123456,1,12.346,150,120,90,5.1235,14.5000,0.48333,30.123,29.988,nan,nan,nan,nan,0");
+  EXPECT_EQ(columnCount(row), 18u) << row;
+  EXPECT_EQ(row, "7,45296.123456,1,12.346,150,120,90,5.1235,14.5000,0.48333,30.123,29.988,nan,nan,nan,nan,0,none");
   s.roll_rate_deg_s = 4.79486;
   s.pitch_rate_deg_s = -0.9382;
   s.yaw_rate_deg_s = 0.04;
   s.height_m = 29.9012;
   s.attitude_known = true;
-  EXPECT_EQ(altitudeRow(7, s), row.substr(0, row.size() - 18) + ",4.7949,-0.9382,0.0400,29.901,1");
+  s.yaw_source = "fused";
+  EXPECT_EQ(altitudeRow(7, s), row.substr(0, row.size() - 23) + ",4.7949,-0.9382,0.0400,29.901,1,fused");
 }
 
 TEST(AltitudeRow, InvalidSampleWritesZeroAndNan) {
@@ -120,8 +121,8 @@ TEST(AltitudeRow, InvalidSampleWritesZeroAndNan) {
   s.utc_s = 100.0;
   s.reason = "no pair, with, commas";  // reason is not a column
   const std::string row = altitudeRow(0, s);
-  EXPECT_EQ(columnCount(row), 17u) << row;
-  EXPECT_EQ(row, "0,100.000000,0,nan,0,0,0,nan,nan,nan,nan,nan,nan,nan,nan,nan,0");
+  EXPECT_EQ(columnCount(row), 18u) << row;
+  EXPECT_EQ(row, "0,100.000000,0,nan,0,0,0,nan,nan,nan,nan,nan,nan,nan,nan,nan,0,none");
 }
 
 TEST(AltitudeRow, NegativeZeroDirectionPrintsZero) {
