@@ -47,8 +47,8 @@ run_asan() {
 run_tsan() {
   stamp "tsan: configure and build build-tsan"
   configure build-tsan thread -DMONOALT_BUILD_TESTS=ON
-  cmake --build build-tsan -j"$jobs" --target monoalt test_daemon test_runtime test_capture test_video_file_source \
-    test_mavlink_daemon
+  cmake --build build-tsan -j"$jobs" --target monoalt test_daemon_control test_daemon_faults test_daemon_gpsd \
+    test_daemon_gps_time test_runtime test_capture test_video_file_source test_mavlink_daemon
   stamp "tsan: daemon and threaded unit tests"
   # One at a time: TSan slows the code 5-15x and the real-time file source is held to its
   # schedule. Left out: the daemon tests that assert real-time figures a TSan-slowed pipeline

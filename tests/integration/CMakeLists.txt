@@ -10,8 +10,14 @@ add_dependencies(test_attitude_flights monoalt)
 # The daemon against a real gpsd (gpsfake): each test bounded by a ctest timeout, never a hang.
 # RUN_SERIAL: gpsfake paces the log in real time; a second test beside it on a 2-core machine
 # makes it fall behind the video (no fix after t: no altitude), which is right but not the test.
-monoalt_test(test_daemon SOURCES test_daemon.cpp LIBS monoalt::control LABELS "integration;slow" TIMEOUT 180 RUN_SERIAL)
-add_dependencies(test_daemon monoalt)
+# Four programs by theme, suite Daemon in each (scripts/sanitize.sh builds them for its tsan stage).
+add_library(monoalt_daemon_test_support STATIC daemon_test_support.cpp)
+target_link_libraries(monoalt_daemon_test_support PUBLIC monoalt_test_support PRIVATE monoalt_warnings monoalt_sanitize)
+foreach(name IN ITEMS test_daemon_control test_daemon_faults test_daemon_gpsd test_daemon_gps_time)
+  monoalt_test(${name} SOURCES ${name}.cpp LIBS monoalt_daemon_test_support monoalt::control LABELS "integration;slow"
+    TIMEOUT 180 RUN_SERIAL)
+  add_dependencies(${name} monoalt)
+endforeach()
 # GPS input that cannot fool replay (issue 14): absurd speeds, date-less logs, logs off the video.
 monoalt_test(test_gps_input SOURCES test_gps_input.cpp LIBS monoalt::gps LABELS integration)
 add_dependencies(test_gps_input monoalt)
