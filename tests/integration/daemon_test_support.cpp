@@ -24,8 +24,9 @@ const std::string& flightBundle() {
     const std::string d =
         scratchDir(std::string("daemon_flight_") + ::testing::UnitTest::GetInstance()->current_test_info()->name()) +
         "/flight";
-    const CommandResult r = runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_construction_roads_1.jpg") +
-                                       "' --out '" + d + "' --altitude 30 --speed 12 --duration 12 --seed 11 --codec h264");
+    const CommandResult r =
+        runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_construction_roads_1.jpg") + "' --out '" +
+                   d + "' --altitude 30 --speed 12 --duration 12 --seed 11 --codec h264");
     EXPECT_EQ(r.exit_code, 0) << r.output;
     return d;
   }();

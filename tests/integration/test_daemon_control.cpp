@@ -18,20 +18,19 @@
 #include "daemon_test_support.hpp"
 #include "support/test_data.hpp"
 
-
 namespace monoalt::test {
 namespace {
 
 using namespace std::chrono_literals;
 
-
 TEST(Daemon, WithoutDevicesItRunsRaisesAlarmsNamingThemAndRefusesAuto) {
   const std::string dir = scratchDir("daemon_no_devices");
   const std::string socket = dir + "/ctl.sock", log = dir + "/run.log";
-  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--socket", socket, "--set", "capture.down.device=/dev/video99",
-                       "--set", "capture.forward.device=/dev/video98", "--set", "dac.device=/dev/comedi99", "--set",
-                       "gps.host=127.0.0.1", "--set", "gps.port=" + std::to_string(freeLoopbackPort())},
-                      log);
+  ChildProcess daemon(
+      {monoaltBinary(), "run", "--headless", "--socket", socket, "--set", "capture.down.device=/dev/video99", "--set",
+       "capture.forward.device=/dev/video98", "--set", "dac.device=/dev/comedi99", "--set", "gps.host=127.0.0.1",
+       "--set", "gps.port=" + std::to_string(freeLoopbackPort())},
+      log);
   const std::string status = waitStatus(socket, 10.0, [](const std::string& s) {
     return s.find("/dev/video99") != std::string::npos && s.find("/dev/video98") != std::string::npos;
   });
@@ -69,7 +68,7 @@ TEST(Daemon, WithoutDevicesItRunsRaisesAlarmsNamingThemAndRefusesAuto) {
 /// An "X server" on 127.0.0.1:6000+N that takes each connection and hangs up at once, as a server
 /// that refuses the client does: DISPLAY=127.0.0.1:N then connects but no window can open.
 class HangUpXServer {
-public:
+ public:
   HangUpXServer() {
     for (int n = 50; n < 400 && display_ < 0; ++n) {
       fd_ = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -99,7 +98,7 @@ public:
   HangUpXServer& operator=(const HangUpXServer&) = delete;
   [[nodiscard]] int display() const { return display_; }
 
-private:
+ private:
   int fd_ = -1, display_ = -1;
   std::jthread thread_;
 };
@@ -121,7 +120,8 @@ TEST(Daemon, WithoutAUsableDisplayItRunsHeadlessWithOneWarning) {
   const std::vector<Case> cases = {
       {"unset", {"-u", "DISPLAY", "-u", "WAYLAND_DISPLAY"}, "DISPLAY and WAYLAND_DISPLAY are not set"},
       {"nowhere", {"-u", "WAYLAND_DISPLAY", "DISPLAY=:" + std::to_string(absent)}, "no X server"},
-      {"refused", {"-u", "WAYLAND_DISPLAY", "DISPLAY=127.0.0.1:" + std::to_string(refusing.display())},
+      {"refused",
+       {"-u", "WAYLAND_DISPLAY", "DISPLAY=127.0.0.1:" + std::to_string(refusing.display())},
        "cannot open a window"},
   };
   for (const Case& c : cases) {
@@ -186,8 +186,8 @@ TEST(Daemon, RefusesAutoWithoutGpsFix) {
   const std::string dir = scratchDir("daemon_no_gps");
   const std::string socket = dir + "/ctl.sock", log = dir + "/run.log";
   ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket, "--set",
-                       "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.host=127.0.0.1", "--set",
-                       "gps.port=" + std::to_string(freeLoopbackPort())},
+                       "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.host=127.0.0.1",
+                       "--set", "gps.port=" + std::to_string(freeLoopbackPort())},
                       log);
   // No GPS: the playback waits for its first fix, and says so.
   const std::string status =

@@ -18,12 +18,10 @@
 #include "daemon_test_support.hpp"
 #include "support/test_data.hpp"
 
-
 namespace monoalt::test {
 namespace {
 
 using namespace std::chrono_literals;
-
 
 // A crash while the D/A is open (a fault in any thread, an abort) leaves both outputs neutral:
 // the fatal-signal handler writes 2.5 V on the already-open D/A, then the process dies of the
@@ -37,10 +35,10 @@ TEST(Daemon, AFatalSignalInAutoDrivesBothOutputsNeutralThenDiesOfIt) {
     SCOPED_TRACE(strsignal(sig));
     const std::string dir = scratchDir("daemon_fatal_signal_" + std::to_string(sig));
     const std::string socket = dir + "/ctl.sock", dac = dir + "/dac.csv", log = dir + "/run.log";
-    ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket, "--set",
-                         "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log", "--set",
-                         "control.target_altitude_m=40"},
-                        log);
+    ChildProcess daemon(
+        {monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--socket", socket, "--set", "dac.kind=csv",
+         "--set", "dac.csv_path=" + dac, "--set", "gps.source=nmea_log", "--set", "control.target_altitude_m=40"},
+        log);
     const CommandResult go = autoOnceTheLogHasAFix(socket, log);
     ASSERT_EQ(go.output, "OK AUTO\n") << readFile(log);
     const std::string in_auto = waitStatus(socket, 5.0, [](const std::string& s) {
@@ -87,10 +85,10 @@ TEST(Daemon, AStalledFileSourceRaisesItsCameraAlarmAndTheFailsafeUntilFramesRetu
     csv += row;
   }
   writeFile(stalled + "/down.csv", csv);
-  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", stalled, "--record", dir + "/flights/{utc}",
-                       "--socket", socket, "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set",
-                       "gps.source=nmea_log"},
-                      log);
+  ChildProcess daemon(
+      {monoaltBinary(), "run", "--headless", "--from-bundle", stalled, "--record", dir + "/flights/{utc}", "--socket",
+       socket, "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log"},
+      log);
   const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
     return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
   });
@@ -104,7 +102,8 @@ TEST(Daemon, AStalledFileSourceRaisesItsCameraAlarmAndTheFailsafeUntilFramesRetu
   }
   ASSERT_EQ(go.output, "OK AUTO\n") << readFile(log);
   const std::string alarm = "no frame for more than 1.000 s (capture.stall_alarm_s)";
-  const std::string during = waitStatus(socket, 12.0, [&](const std::string& s) { return s.find(alarm) != std::string::npos; });
+  const std::string during =
+      waitStatus(socket, 12.0, [&](const std::string& s) { return s.find(alarm) != std::string::npos; });
   ASSERT_NE(during.find(alarm), std::string::npos) << during << readFile(log);
   EXPECT_NE(during.find("  down camera: file:" + stalled + "/down.mkv (real time): " + alarm), std::string::npos)
       << during;
@@ -305,7 +304,8 @@ TEST(Daemon, AFileSourceThatErrorsAndVanishesComesBackAtThePresent) {
   // No burst: the outage's frames (about 30) played at once into the 4-frame queue drop most. A
   // quiet machine drops none; one loaded by other builds (load 5 on 2 cores) a frame or two.
   std::size_t drops = 0;
-  for (const std::string& line : splitLines(text)) drops += line.find("oldest queued frame dropped") != std::string::npos;
+  for (const std::string& line : splitLines(text))
+    drops += line.find("oldest queued frame dropped") != std::string::npos;
   EXPECT_LE(drops, 3U) << text;
   EXPECT_EQ(text.find("is not after the last one"), std::string::npos) << text;
   // The recording: the frames before the cut, then a gap, then frames from the present on.
@@ -324,7 +324,7 @@ TEST(Daemon, AFileSourceThatErrorsAndVanishesComesBackAtThePresent) {
 /// The read end of a FIFO with a 4 KiB buffer, drained by a thread while `draining` is set: a D/A
 /// "device" whose writes block as soon as the test stops reading.
 class StallingReader {
-public:
+ public:
   explicit StallingReader(const std::string& path) {
     EXPECT_EQ(::mkfifo(path.c_str(), 0600), 0) << path;
     fd_ = ::open(path.c_str(), O_RDONLY | O_NONBLOCK);  // the writer's open then does not block
@@ -351,7 +351,7 @@ public:
   void drain(bool on) { draining_ = on; }
   [[nodiscard]] std::size_t bytesRead() const { return read_; }
 
-private:
+ private:
   int fd_ = -1;
   std::atomic<bool> draining_{true}, done_{false};
   std::atomic<std::size_t> read_{0};
@@ -376,7 +376,8 @@ TEST(Daemon, ADacWriteThatHangsRaisesItsAlarmGoesManualAndNeverHangsTheStop) {
   const std::string hung = waitStatus(socket, 15.0, [](const std::string& s) {
     return s.find("a write has not returned for") != std::string::npos && s.find("mode: MANUAL") != std::string::npos;
   });
-  ASSERT_NE(hung.find("dac: csv:" + fifo + ": a write has not returned for"), std::string::npos) << hung << readFile(log);
+  ASSERT_NE(hung.find("dac: csv:" + fifo + ": a write has not returned for"), std::string::npos)
+      << hung << readFile(log);
   EXPECT_NE(hung.find("the outputs are frozen at their last voltages; take over on the transmitter"), std::string::npos)
       << hung;
   EXPECT_NE(hung.find("mode: MANUAL"), std::string::npos) << hung;

@@ -12,22 +12,21 @@
 #include "daemon_test_support.hpp"
 #include "support/test_data.hpp"
 
-
 namespace monoalt::test {
 namespace {
 
 using namespace std::chrono_literals;
-
 
 TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {
   const std::string flight = flightBundle();
   const std::string dir = scratchDir("daemon_nmea_log");
   const std::string socket = dir + "/ctl.sock", rec = dir + "/rec", log = dir + "/run.log";
   // gps.host points where no gpsd listens: the fixes can only come from the log.
-  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket,
-                       "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log",
-                       "--set", "gps.host=127.0.0.1", "--set", "gps.port=" + std::to_string(freeLoopbackPort())},
-                      log);
+  ChildProcess daemon(
+      {monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket, "--set",
+       "dac.kind=csv", "--set", "dac.csv_path=" + dir + "/dac.csv", "--set", "gps.source=nmea_log", "--set",
+       "gps.host=127.0.0.1", "--set", "gps.port=" + std::to_string(freeLoopbackPort())},
+      log);
   const CommandResult go = autoOnceTheLogHasAFix(socket, log);
   EXPECT_EQ(go.output, "OK AUTO\n") << readFile(log);
   daemon.signal(SIGTERM);
@@ -44,8 +43,9 @@ TEST(Daemon, PlaysTheBundlesNmeaLogOnTheRecordedClockWithoutGpsd) {
 
 TEST(Daemon, AnUnreadableNmeaLogIsAOneLineErrorAtStart) {
   const std::string dir = scratchDir("daemon_bad_nmea_log");
-  const CommandResult r = runMonoalt("run --headless --socket '" + dir + "/ctl.sock' --set dac.kind=csv --set dac.csv_path='" +
-                                     dir + "/dac.csv' --set gps.source=nmea_log --set gps.nmea_log=/nonexistent/gps.nmea");
+  const CommandResult r =
+      runMonoalt("run --headless --socket '" + dir + "/ctl.sock' --set dac.kind=csv --set dac.csv_path='" + dir +
+                 "/dac.csv' --set gps.source=nmea_log --set gps.nmea_log=/nonexistent/gps.nmea");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("/nonexistent/gps.nmea: cannot read NMEA log"), std::string::npos) << r.output;
 }
@@ -168,9 +168,8 @@ TEST(Daemon, AGgaOnlyReceiverOverGpsdIsDatedByTheFramesAndItsRecordingReplays) {
   // One sentence per 0.1 s epoch now: gpsfake at 0.1 s a sentence keeps the log's own time.
   ChildProcess fake({"gpsfake", "-1", "-q", "-c", "0.1", "-P", std::to_string(port), flight + "/gps.nmea"},
                     dir + "/gpsfake.log");
-  const std::string playing = waitStatus(socket, 30.0, [](const std::string& s) {
-    return s.find("end of the recorded video") != std::string::npos;
-  });
+  const std::string playing = waitStatus(
+      socket, 30.0, [](const std::string& s) { return s.find("end of the recorded video") != std::string::npos; });
   daemon.signal(SIGTERM);
   ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
   const std::string text = readFile(log);

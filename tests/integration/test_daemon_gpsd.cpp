@@ -17,7 +17,6 @@
 #include "monoalt/control/laws.hpp"
 #include "support/test_data.hpp"
 
-
 namespace monoalt::test {
 namespace {
 
@@ -54,9 +53,9 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   ASSERT_TRUE(tcpAccepts(port)) << readFile(dir + "/gpsfake.log");
   std::this_thread::sleep_until(fake_start + 2500ms);
 
-  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket", socket,
-                       "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.host=127.0.0.1", "--set",
-                       "gps.port=" + std::to_string(port)},
+  ChildProcess daemon({monoaltBinary(), "run", "--headless", "--from-bundle", flight, "--record", rec, "--socket",
+                       socket, "--set", "dac.kind=csv", "--set", "dac.csv_path=" + dac, "--set", "gps.host=127.0.0.1",
+                       "--set", "gps.port=" + std::to_string(port)},
                       log);
   const std::string ready = waitStatus(socket, 10.0, [](const std::string& s) {
     return s.find("gps: fix") != std::string::npos && statusNumber(s, R"(age ([-0-9.]+) s)") < 0.3;
@@ -103,7 +102,7 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   EXPECT_EQ(rows.back().pitch_v, 2.5);  // SIGTERM: both outputs neutral
   EXPECT_EQ(rows.back().roll_v, 2.5);
 
-  const double t_auto = logUtc(text, "", "mode AUTO") ;
+  const double t_auto = logUtc(text, "", "mode AUTO");
   const double t_loss = logUtc(text, "mode AUTO", "ALARM gps:");
   const auto first_auto = std::find_if(rows.begin(), rows.end(), [](const DacRow& r) { return r.mode == "AUTO"; });
   ASSERT_NE(first_auto, rows.end());
@@ -177,8 +176,8 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
     ASSERT_EQ(live["utc"][i], replayed["utc"][j]) << "frame " << f;
     if (live["utc"][i] >= compare_until) continue;
     for (const char* c : {"direction_deg", "feature_blocks", "trusted_blocks", "direction_blocks"}) {
-      EXPECT_TRUE(same(live[c][i], replayed[c][j])) << c << " of frame " << f << ": live " << live[c][i] << ", replay "
-                                                    << replayed[c][j];
+      EXPECT_TRUE(same(live[c][i], replayed[c][j]))
+          << c << " of frame " << f << ": live " << live[c][i] << ", replay " << replayed[c][j];
     }
     const double v_live = live["speed_mps"][i], v_rep = replayed["speed_mps"][j];
     if (std::isnan(v_live)) {
@@ -193,7 +192,8 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
       const double h_live = live["altitude_raw_m"][i], h_rep = replayed["altitude_raw_m"][j];
       if (std::isfinite(h_rep)) {
         const double print = 0.0005 * (1.0 + v_live / v_rep) + h_rep * 0.00005 * (1.0 / v_rep + 1.0 / v_live);
-        EXPECT_NEAR(h_live, h_rep * v_live / v_rep, print) << "frame " << f << ": speed live " << v_live << ", replay " << v_rep;
+        EXPECT_NEAR(h_live, h_rep * v_live / v_rep, print)
+            << "frame " << f << ": speed live " << v_live << ", replay " << v_rep;
       }
       max_speed_diff = std::max(max_speed_diff, std::abs(v_live / v_rep - 1.0));
       // Live's speed is one replay had within the hold time (the newest fix's, up to
@@ -244,7 +244,8 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
   std::size_t compared = 0, newest = 0;
   for (const DacRow& r : rows) {
     if (r.mode != "AUTO" || r.utc_s < t_auto_row || r.utc_s >= compare_until) continue;
-    const auto k = static_cast<std::size_t>(std::upper_bound(rep_utc.begin(), rep_utc.end(), r.utc_s) - rep_utc.begin());
+    const auto k =
+        static_cast<std::size_t>(std::upper_bound(rep_utc.begin(), rep_utc.end(), r.utc_s) - rep_utc.begin());
     ASSERT_GE(k, 2U);
     bool ok = false;
     std::ostringstream seen;
@@ -263,11 +264,12 @@ TEST(Daemon, AutoOverGpsfakeMatchesReplayFailsafeOnGpsLossAndStopsCleanly) {
     ++compared;
   }
   EXPECT_GE(compared, 60U) << "too little AUTO time compared (drops? see the log)";
-  std::printf("[ daemon   ] %zu AUTO samples, %zu of them Table 1 of the newest frame's height; %zu frames compared"
-              " with replay, %zu with a speed, which parts by at most %.4f %% (%.4f %% after the filter's first %.1f s);"
-              " gps lost at %.3f, %zu neutral samples after\n",
-              compared, newest, vision_compared, speed_compared, 100.0 * max_speed_diff, 100.0 * max_speed_diff_settled,
-              kFilterStart_s, t_loss, after);
+  std::printf(
+      "[ daemon   ] %zu AUTO samples, %zu of them Table 1 of the newest frame's height; %zu frames compared"
+      " with replay, %zu with a speed, which parts by at most %.4f %% (%.4f %% after the filter's first %.1f s);"
+      " gps lost at %.3f, %zu neutral samples after\n",
+      compared, newest, vision_compared, speed_compared, 100.0 * max_speed_diff, 100.0 * max_speed_diff_settled,
+      kFilterStart_s, t_loss, after);
   if (std::regex_search(text, m, std::regex(R"(down: [0-9]+ frames, [0-9]+ dropped, latency[^\n]*)"))) {
     std::printf("[ daemon   ] %s\n", m[0].str().c_str());
   }
