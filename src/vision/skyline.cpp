@@ -106,6 +106,7 @@ void describe(const Radial& radial, const SkylineParams& params, const SkylineCa
   const SmoothFractions smooth = smoothFractions(radial, fit.line, ws, params.max_sky_texture);
   res.sky_smooth_fraction = smooth.above;
   res.ground_smooth_fraction = smooth.below;
+  res.far_sky_grey = smooth.far_grey;
 }
 
 /// The validity rules: confidence from coverage and separation, then the first rule the result
@@ -199,11 +200,15 @@ SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, S
     // A line-like thing that is not the horizon: the next candidates by score may be (the horizon
     // below a cable). The winner's refusal stands if none is valid.
     const int n = candidatesByScore(ws, winner, [](const SkylineCandidate&) { return true; }, order);
+    // A next line counts only with the sky coming down to it, as it does under a cable: the band
+    // just above it about as bright as the sky far above. The edge of a dark road below a horizon
+    // refused for the smooth road under it has the road above it, not sky.
     for (int k = 0; k < std::min(n, params.fallback_candidates); ++k) {
       SkylineResult next;
       next.candidates = res.candidates;
       judge(image, *geo, radial, params, order[k], evidence, ws, next);
-      if (next.valid && next.rms_px <= 0.5 * params.max_rms_px) {
+      if (next.valid && next.rms_px <= 0.5 * params.max_rms_px &&
+          std::abs(next.sky_mean_grey - next.far_sky_grey) <= params.max_fallback_sky_step) {
         res = next;
         break;
       }

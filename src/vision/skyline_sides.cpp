@@ -144,11 +144,12 @@ SmoothFractions smoothFractions(const Radial& radial, const Line& line, const Sk
   }
   const double mean_below = n_b > 0 ? s_b / n_b : 0.0;
   const float thr = static_cast<float>(std::min(max_sky_texture, 0.5 * mean_below));
-  double n_a = 0.0, sm_a = 0.0, sm_b = 0.0;
+  double n_a = 0.0, sm_a = 0.0, sm_b = 0.0, g_a = 0.0;
   for (const SkylineCell& c : ws.cells_) {
     const float d = c.x * sp + c.y * cp - rho;
     if (d < -gap && d <= far_limit) {
       n_a += c.w;
+      g_a += c.w * c.g;
       if (c.t < thr) sm_a += c.w;
     } else if (d > gap && c.t < thr) {
       sm_b += c.w;
@@ -157,6 +158,7 @@ SmoothFractions smoothFractions(const Radial& radial, const Line& line, const Sk
   SmoothFractions f;
   f.above = n_a > 0 ? sm_a / n_a : 0.0;
   f.below = n_b > 0 ? sm_b / n_b : 0.0;
+  f.far_grey = n_a > 0 ? g_a / n_a : 0.0;
   return f;
 }
 

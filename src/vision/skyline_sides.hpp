@@ -21,6 +21,7 @@ Sides sideStats(const Radial& radial, const Line& line, const SkylineWorkspace& 
 /// Fractions (by radial weight) of smooth coarse cells above and below a line.
 struct SmoothFractions {
   double above = 0.0, below = 0.0;
+  double far_grey = 0.0;  ///< mean grey of the strip above (the sky's, where it is sky)
 };
 
 /// Smooth: texture under half the mean texture below the line and under `max_sky_texture`. Above

@@ -98,6 +98,23 @@ cv::Mat skySource(const cv::Mat& photo, const cv::Rect2d& sky) {
   return out;
 }
 
+/// `ground` washed out by haze (halfway to a pale grey), with a dark road (asphalt grey, a white
+/// centre line) across its centred square, 12 % of
+/// the square's side below its centre (where the line scene puts the horizon: about 100 px below
+/// it in the view) and `tilt_deg` off the horizontal.
+cv::Mat withRoad(const cv::Mat& ground, double tilt_deg) {
+  cv::Mat out;
+  cv::addWeighted(ground, 0.5, cv::Mat(ground.size(), ground.type(), cv::Scalar(190, 195, 195)), 0.5, 0.0, out);
+  const double side = std::min(out.cols, out.rows);
+  const cv::Point2d centre(0.5 * out.cols, 0.5 * out.rows + 0.12 * side);
+  const double t = tilt_deg * kPi / 180.0;
+  const cv::Point2d along(std::cos(t), -std::sin(t));
+  const int width = std::max(2, static_cast<int>(0.05 * side));
+  cv::line(out, centre - side * along, centre + side * along, {40, 40, 42}, width, cv::LINE_AA);
+  cv::line(out, centre - side * along, centre + side * along, {230, 230, 230}, std::max(1, width / 12), cv::LINE_AA);
+  return out;
+}
+
 sim::ForwardCameraSimulator makeSimulator(const CorpusSequence& s) {
   const cv::Mat none;
   switch (s.scene) {
@@ -105,7 +122,9 @@ sim::ForwardCameraSimulator makeSimulator(const CorpusSequence& s) {
       return sim::ForwardCameraSimulator(sim::HorizonScene::photo, image(s.photo_file), none, s.camera, s.attitude);
     case CorpusScene::line:
       return sim::ForwardCameraSimulator(sim::HorizonScene::line, skySource(image(s.photo_file), s.sky),
-                                         image(s.ground_file), s.camera, s.attitude);
+                                         std::isfinite(s.road_tilt_deg) ? withRoad(image(s.ground_file), s.road_tilt_deg)
+                                                                        : image(s.ground_file),
+                                         s.camera, s.attitude);
     case CorpusScene::ground_only:
       return sim::ForwardCameraSimulator(sim::HorizonScene::photo,
                                          s.photo_file.empty() ? image(s.ground_file) : image(s.photo_file), none,
@@ -260,6 +279,25 @@ std::vector<CorpusSequence> forwardCorpus(const CorpusOptions& o) {
     s.camera = baseCamera(o, ++seed);
     s.attitude = rolledProfile(0.0, seed);
     add(std::move(s));
+  }
+  for (const double road_tilt_deg : {0.0, 6.0}) {
+    // A new user's scene: a dark road below the horizon, parallel to it or 6 degrees off, its
+    // edges stronger than the horizon's (pale haze over washed-out ground).
+    for (const std::string& texture : {std::string("aerial_construction_roads_1.jpg")}) {
+      CorpusSequence s;
+      s.name = "line/road_" + std::to_string(static_cast<int>(road_tilt_deg)) + "deg/" +
+               texture.substr(0, texture.size() - 4);
+      s.group = "line road below the horizon";
+      s.scene = CorpusScene::line;
+      s.profile = "line";
+      s.photo_file = "horizon/horizon_aerial_city_tilted_haze_1.jpg";
+      s.ground_file = "textures/" + texture;
+      s.sky = {0.0, 0.0, 0.35, 0.08};
+      s.camera = baseCamera(o, ++seed);
+      s.attitude = lineProfile(0.0, seed);
+      s.road_tilt_deg = road_tilt_deg;
+      add(std::move(s));
+    }
   }
   {
     // Woods over a meadow, no sky in view (the mountain photo below its ridge), through a lossy

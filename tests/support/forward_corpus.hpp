@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -65,6 +66,9 @@ struct CorpusSequence {
   /// Over 0: each frame through JPEG at this quality, as a lossy capture or video codec leaves it
   /// (blocks, fine texture smoothed away).
   int jpeg_quality = 0;
+  /// Line scenes: a dark road painted on the ground, this many degrees off the horizon's roll,
+  /// about 100 px below it (NaN: none). A strong straight edge below a fainter horizon.
+  double road_tilt_deg = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct CorpusOptions {

@@ -30,7 +30,8 @@ namespace monoalt::vision {
 ///    pixel (a ridge, a dune crest or a field edge is not, nor a treeline that wanders smoothly
 ///    about its line) and with ground below it, not more sky (a cable or a bridge across the
 ///    sky). A winner refused for either of the last two gives way to the next candidates by
-///    score (the horizon below a cable).
+///    score (the horizon below a cable), if the sky comes down to them (the band just above as
+///    bright as the strip far above: not a road's edge under a horizon refused for the road).
 /// Evidence is weighted by distance from the image centre only (`support_radius_px`), so the
 /// part of the scene that decides the line turns rigidly with the camera: a rolling aircraft
 /// sees the same line turn, not a different one. A horizon farther than support_radius_px from
@@ -80,6 +81,9 @@ struct SkylineParams {
   /// A winner refused as not straight or not the horizon: the next candidates by score are tried,
   /// and one counts only if straighter still (half max_rms_px), second choices being suspect.
   int fallback_candidates = 2;
+  /// ... and only if the band just above it is within this many grey levels of the strip far
+  /// above (the sky comes down to it, as under a cable; a road's edge has the road above it).
+  double max_fallback_sky_step = 40.0;
 };
 
 enum class SkylineStatus {
@@ -132,6 +136,7 @@ struct SkylineResult {
   double sky_texture = 0.0, ground_texture = 0.0;  ///< mean |gradient| on the 4-px grid
   double sky_smooth_fraction = 0.0;     ///< smooth cells above the line (support circle)
   double ground_smooth_fraction = 0.0;  ///< smooth cells below it
+  double far_sky_grey = 0.0;            ///< mean grey of the strip farthest above the line (sky test)
   /// The line is a candidate near the prior given, the best one being elsewhere or refused.
   bool from_prior = false;
 };

@@ -178,23 +178,27 @@ struct RowBound {
 // build/tests/unit/skyline/test_skyline_corpus). A change of the detector that improves a row
 // tightens its bound here; one that makes a row worse fails.
 const RowBound kBounds[] = {
-    // TODO(issue 13): target >= 90 % found (gated), median <= 0.3 degree; today 218 / 208 right,
-    // median 0.32 (the photo's own tilt is known to about 0.1 degree). 221 / 211 before the
-    // wandering-boundary rule, which refuses three noised frames of the island's shore (rms 2.1-
-    // 2.2 px, residual correlation 0.31-0.50) with every smoothed treeline of "ground meadow_woods".
-    {"photo sea_island", {218, 0, 0.33, 1.0}, {208, 0, 0.33, 1.0}},
+    // TODO(issue 13): target >= 90 % found (gated), median <= 0.3 degree; today 216 / 207 right,
+    // median 0.32: a constant -0.33 degree (sd 0.02-0.07 per profile), the island's shoreline
+    // being the line within the support circle, not the sea line beside it (the photo's own tilt
+    // is known to 0.1 degree). 221 / 211 before the wandering-boundary rule, which refuses three
+    // noised frames of the shore (rms 2.1-2.2 px, residual correlation 0.31-0.50) with every
+    // smoothed treeline of "ground meadow_woods"; 218 / 208 before a fallback line needed the sky
+    // above it (the road below the horizon, below).
+    {"photo sea_island", {216, 0, 0.33, 1.0}, {207, 0, 0.33, 1.0}},
     {"line sea_island", kMet, kMet},
     {"sky only", kBlind, kBlind},
     // The ridge is the only skyline in view, no horizon (SPEC section 4: no valid line on a jagged
     // skyline); refused as not straight (8 / 1 false lines before that rule).
     {"photo mountains_meadow", kBlind, kBlind},
     {"line mountains_meadow", kMet, kMet},
-    // TODO(issue 13): target median <= 0.3 degree; today 1.26 / 1.17 degree. The detector takes
+    // TODO(issue 13): target median <= 0.3 degree; today 1.30 / 1.30 degree. The detector takes
     // the guard rail for the horizon (1.2 degrees off its roll; the faint land-sky line above is
     // not among its candidates) and alternates with a parallel field edge 55 px below it (both
     // "right" here, within 2 degrees, the photo's offset being unknown). The track keeps the line
-    // it holds: 160 right (gated) before the detector was told where the track expects it.
-    {"photo plain_storm", {240, 0, 1.3, 1.5}, {228, 0, 1.2, 1.5}},
+    // it holds: 160 right (gated) before the detector was told where the track expects it, 240 /
+    // 228 before a fallback line needed the sky above it (the rail has a dark field above it).
+    {"photo plain_storm", {222, 0, 1.35, 1.5}, {211, 0, 1.35, 1.5}},
     {"line plain_storm", kMet, kMet},
     {"photo lake_pier_dusk", kMet, kMet},
     {"line lake_pier_dusk", kMet, kMet},
@@ -215,22 +219,29 @@ const RowBound kBounds[] = {
     {"line earth_limb_orbit", kMet, kMet},
     {"ground aerial_city_tilted_haze", kBlind, kBlind},
     {"line aerial_city_tilted_haze", kMet, kMet},
+    // TODO(issue 13): target >= 90 % found; today 1 / 0 right of 120. A trial's scene: a dark road
+    // about 100 px below the horizon (parallel to it, or 6 degrees off) on washed-out ground. The
+    // horizon is refused as not_horizon (the smooth road and ground below it are counted as sky
+    // under a cable); the road's lower edge, next by score, was then taken for the horizon (118 /
+    // 112 false lines of 120) until a fallback line needed the sky above it.
+    {"line road below the horizon", {1, 0, 0.3, 1.0}, {0, 0, 0.3, 1.0}},
     {"ground meadow_woods (jpeg)", kBlind, kBlind},
     {"ground textures", kBlind, kBlind},
-    // TODO(issue 13): target median <= 0.3, p95 <= 1 degree; today 698 / 668 right of the 720
-    // frames with a horizon (96.9 / 92.8 %), no false line, median 0.32 / 0.32, p95 1.37 / 1.35
+    // TODO(issue 13): target median <= 0.3, p95 <= 1 degree; today 678 / 650 right of the 720
+    // frames with a horizon (94.2 / 90.3 %), no false line, median 0.31 / 0.31, p95 1.38 / 1.37
     // degree (the storm's guard rail, 1.2 degrees off the horizon's roll). Before the track's
     // prior: 600 right (83.3 %), median 0.30, the storm's rail being refused on a third of its
-    // frames; its 68 frames more count 1.2 degrees each.
-    {"TOTAL plain photos", {698, 0, 0.33, 1.4}, {kTarget, 0, 0.32, 1.4}},
+    // frames; 698 / 668 before a fallback line needed the sky above it.
+    {"TOTAL plain photos", {678, 0, 0.33, 1.4}, {kTarget, 0, 0.32, 1.4}},
     // TODO(issue 13): no false line (raw); today 1 (on the bridge cables' sky).
     {"TOTAL line composites", {kTarget, 1, 0.3, 1.0}, kMet},
     {"TOTAL no horizon", kBlind, kBlind},
     // TODO(issue 13): target >= 90 % found, no false line; today 0 right of 720, 9 / 0 false.
     {"TOTAL hard photos", {0, 9, kFree, kFree}, {0, 0, kFree, kFree}},
-    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2314 / 2234 right
-    // of 3060, 10 / 0 false, p95 1.28 / 1.17 degrees.
-    {"TOTAL all with a horizon", {2314, 10, 0.3, 1.3}, {2234, 0, 0.3, 1.2}},
+    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2295 / 2216 right
+    // of 3180, 10 / 0 false, p95 1.30 / 1.30 degrees (the storm's rail lines, 1.2-1.4 degrees off,
+    // are the upper tail: 1.28 / 1.17 when 18 more of them were taken as fallbacks).
+    {"TOTAL all with a horizon", {2295, 10, 0.3, 1.31}, {2216, 0, 0.3, 1.31}},
 };
 
 void expectSide(const std::string& what, const CorpusScore& s, const SideBound& b) {
