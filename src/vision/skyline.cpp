@@ -150,8 +150,9 @@ void judge(const cv::Mat& image, const Geometry& geo, const Radial& radial, cons
 
 }  // namespace
 
-bool SkylinePrior::admits(double roll_deg_, double offset_px_) const {
-  return std::abs(roll_deg_ - roll_deg) <= roll_tolerance_deg && std::abs(offset_px_ - offset_px) <= offset_tolerance_px;
+bool SkylinePrior::admits(double line_roll_deg, double line_offset_px) const {
+  return std::abs(line_roll_deg - roll_deg) <= roll_tolerance_deg &&
+         std::abs(line_offset_px - offset_px) <= offset_tolerance_px;
 }
 
 SkylineResult detectSkyline(const cv::Mat& image, const SkylineParams& params, SkylineWorkspace& ws) {

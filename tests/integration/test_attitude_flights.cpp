@@ -9,8 +9,8 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <sstream>
 #include <string>
+#include <vector>
 
 #include "support/process.hpp"
 #include "support/test_data.hpp"
@@ -49,14 +49,13 @@ Figures figures(const std::string& out, const std::string& bundle) {
 /// altitude.csv's yaw_source column: how many pairs (frame 0 has none) say each way.
 std::map<std::string, int> yawSources(const std::string& out) {
   std::map<std::string, int> n;
-  std::istringstream in(readFile(out + "/altitude.csv"));
-  std::string line;
-  std::getline(in, line);
-  const std::size_t column = static_cast<std::size_t>(std::count(line.begin(), line.end(), ','));
-  EXPECT_EQ(line.substr(line.rfind(',') + 1), "yaw_source");
-  std::getline(in, line);  // frame 0
-  while (std::getline(in, line)) {
-    if (static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')) == column) ++n[line.substr(line.rfind(',') + 1)];
+  const std::vector<std::string> lines = splitLines(readFile(out + "/altitude.csv"));
+  if (lines.size() < 2) return n;
+  const auto last = [](const std::string& line) { return line.substr(line.rfind(',') + 1); };
+  const auto commas = [](const std::string& line) { return std::count(line.begin(), line.end(), ','); };
+  EXPECT_EQ(last(lines[0]), "yaw_source");
+  for (std::size_t i = 2; i < lines.size(); ++i) {  // after the header and frame 0
+    if (commas(lines[i]) == commas(lines[0])) ++n[last(lines[i])];
   }
   return n;
 }

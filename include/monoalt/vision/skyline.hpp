@@ -146,7 +146,7 @@ struct SkylineResult {
 struct SkylinePrior {
   double roll_deg = 0.0, offset_px = 0.0;
   double roll_tolerance_deg = 0.0, offset_tolerance_px = 0.0;
-  [[nodiscard]] bool admits(double roll_deg, double offset_px) const;
+  [[nodiscard]] bool admits(double line_roll_deg, double line_offset_px) const;
 };
 
 /// A coarse (8-px) grid cell: centre relative to the image centre, radial weight, mean features.
