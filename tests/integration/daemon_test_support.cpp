@@ -99,9 +99,10 @@ CommandResult autoOnceTheLogHasAFix(const std::string& socket, const std::string
   return go;
 }
 
-std::unique_ptr<ChildProcess> startGpsfake(const std::string& nmea, int port, const std::string& log) {
+std::unique_ptr<ChildProcess> startGpsfake(const std::string& nmea, int port, const std::string& log,
+                                           const std::string& cycle_s) {
   auto fake = std::make_unique<ChildProcess>(
-      std::vector<std::string>{"gpsfake", "-1", "-q", "-c", "0.0333", "-P", std::to_string(port), nmea}, log);
+      std::vector<std::string>{"gpsfake", "-1", "-q", "-c", cycle_s, "-P", std::to_string(port), nmea}, log);
   for (int i = 0; i < 100 && !tcpAccepts(port); ++i) std::this_thread::sleep_for(100ms);
   EXPECT_TRUE(tcpAccepts(port)) << readFile(log);
   if (!tcpAccepts(port)) return nullptr;

@@ -56,9 +56,11 @@ double logUtc(const std::string& log, const std::string& after, const std::strin
 /// test failure and an empty result.
 CommandResult autoOnceTheLogHasAFix(const std::string& socket, const std::string& log);
 
-/// gpsfake serving `nmea` in real time (10 Hz epochs of 3 sentences) on 127.0.0.1:`port`, once
-/// it accepts connections (nullptr and a test failure if it never does).
-std::unique_ptr<ChildProcess> startGpsfake(const std::string& nmea, int port, const std::string& log);
+/// gpsfake serving `nmea` once, one sentence every `cycle_s` (the default keeps the log's own time
+/// for 10 Hz epochs of 3 sentences), on 127.0.0.1:`port`, once it accepts connections (nullptr
+/// and a test failure if it never does).
+std::unique_ptr<ChildProcess> startGpsfake(const std::string& nmea, int port, const std::string& log,
+                                           const std::string& cycle_s = "0.0333");
 
 std::vector<std::string> gpsfakeDaemon(const std::string& flight, const std::string& dir, int port);
 

@@ -162,17 +162,20 @@ TEST(Daemon, AGgaOnlyReceiverOverGpsdIsDatedByTheFramesAndItsRecordingReplays) {
   }
   writeFile(flight + "/gps.nmea", gga_only);
   const int port = freeLoopbackPort();
-  std::vector<std::string> args = gpsfakeDaemon(flight, dir, port);
-  ChildProcess daemon(args, log);
-  ASSERT_FALSE(waitStatus(socket, 10.0, [](const std::string& s) { return !s.empty(); }).empty()) << readFile(log);
-  // One sentence per 0.1 s epoch now: gpsfake at 0.1 s a sentence keeps the log's own time.
-  ChildProcess fake({"gpsfake", "-1", "-q", "-c", "0.1", "-P", std::to_string(port), flight + "/gps.nmea"},
-                    dir + "/gpsfake.log");
+  // One sentence per 0.1 s epoch now: gpsfake at 0.1 s a sentence keeps the log's own time. It
+  // serves before the daemon starts, as in the other gpsfake tests.
+  auto fake = startGpsfake(flight + "/gps.nmea", port, dir + "/gpsfake.log", "0.1");
+  ASSERT_TRUE(fake);
+  ChildProcess daemon(gpsfakeDaemon(flight, dir, port), log);
   const std::string playing = waitStatus(
       socket, 30.0, [](const std::string& s) { return s.find("end of the recorded video") != std::string::npos; });
   daemon.signal(SIGTERM);
   ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
-  const std::string text = readFile(log);
+  // What gpsfake said, and how many sentences reached the daemon (its recording keeps them all):
+  // none is gpsd's silence, some without a fix is the daemon's.
+  const std::string text = readFile(log) + "gpsfake " + (fake->running() ? "still running" : "exited") +
+                           ", its log:\n" + readFile(dir + "/gpsfake.log") + "sentences recorded by the daemon: " +
+                           std::to_string(splitLines(readFile(rec + "/gps.nmea")).size()) + "\n";
   std::size_t warnings = 0;
   for (const std::string& line : splitLines(text)) {
     if (line.find("reports without a date (GGA without RMC or ZDA)") != std::string::npos) ++warnings;
