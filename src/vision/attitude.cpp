@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "monoalt/core/units.hpp"
@@ -31,18 +32,20 @@ double median(std::vector<double> v) {
   return *mid;
 }
 
-/// Least-squares v(t) = c0 + c1 dt + c2 dt^2 (between() gives it at least four points); the mean
-/// if the points are degenerate.
-cv::Vec3d localFit(const std::vector<double>& dt, const std::vector<double>& v) {
+/// Least-squares v(t) = c0 + c1 dt + c2 dt^2, or without c2 for `linear` (between() gives it at
+/// least four points, two for a line); the mean if the points are degenerate.
+cv::Vec3d localFit(const std::vector<double>& dt, const std::vector<double>& v, bool linear) {
+  const int n = linear ? 2 : 3;
   cv::Matx33d a = cv::Matx33d::zeros();
   cv::Vec3d b(0, 0, 0);
   for (std::size_t i = 0; i < dt.size(); ++i) {
     const double basis[3] = {1.0, dt[i], dt[i] * dt[i]};
-    for (int r = 0; r < 3; ++r) {
+    for (int r = 0; r < n; ++r) {
       b[r] += basis[r] * v[i];
-      for (int c = 0; c < 3; ++c) a(r, c) += basis[r] * basis[c];
+      for (int c = 0; c < n; ++c) a(r, c) += basis[r] * basis[c];
     }
   }
+  if (linear) a(2, 2) = 1.0;  // c2 = 0
   cv::Vec3d c;
   if (!cv::solve(a, b, c, cv::DECOMP_CHOLESKY)) return {b[0] / a(0, 0), 0.0, 0.0};
   return c;
@@ -85,20 +88,30 @@ std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_
   std::vector<double> dt, roll, pitch, yaw;
   bool before = false, after = false, has_yaw = true;
   int left = 0, right = 0;
+  double last_utc_s = -std::numeric_limits<double>::infinity();
   for (const AttitudeFix& f : fixes_) {
     const double d = f.utc_s - tm;
     if (std::abs(d) > reach) continue;
     before = before || (f.utc_s <= t0_s && t0_s - f.utc_s <= params_.max_gap_s);
     after = after || (f.utc_s >= t1_s && f.utc_s - t1_s <= params_.max_gap_s);
     (d < 0.0 ? left : right) += 1;
+    last_utc_s = std::max(last_utc_s, f.utc_s);
     dt.push_back(d);
     roll.push_back(f.roll_deg);
     pitch.push_back(f.pitch_deg);
     yaw.push_back(f.yaw_deg);
     has_yaw = has_yaw && std::isfinite(f.yaw_deg);
   }
-  if (!before || !after || left < 2 || right < params_.min_fixes_after || left + right < 4) return std::nullopt;
-  const cv::Vec3d r = localFit(dt, roll), p = localFit(dt, pitch);
+  // The forward frame that covers the pair lost its skyline: the pair is measured now (the
+  // session does not wait longer), along the line of the fixes before, at most max_lead_s ahead.
+  const bool lead = !after && before && left >= 2 && t1_s - last_utc_s <= params_.max_lead_s;
+  if (!before || (!after && !lead)) return std::nullopt;
+  // Where the skyline dropped a frame or two around the pair, fewer fixes are left: the fit
+  // through those on both sides (at most max_gap_s from the fields) still measures the rotation,
+  // where nothing would leave the pair as level as without compensation. A quadratic through
+  // three (a line curves off a gust's roll by a sixth of its rotation), a line through two.
+  const bool linear = lead || left + right < 3;
+  const cv::Vec3d r = localFit(dt, roll, linear), p = localFit(dt, pitch, linear);
   Attitude a0, a1;
   a0.roll_deg = evaluate(r, t0_s - tm);
   a0.pitch_deg = evaluate(p, t0_s - tm);
@@ -106,7 +119,7 @@ std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_
   a1.pitch_deg = evaluate(p, t1_s - tm);
   a0.yaw_deg = a1.yaw_deg = std::numeric_limits<double>::quiet_NaN();
   if (has_yaw) {
-    const cv::Vec3d y = localFit(dt, yaw);
+    const cv::Vec3d y = localFit(dt, yaw, linear);
     a0.yaw_deg = evaluate(y, t0_s - tm);
     a1.yaw_deg = evaluate(y, t1_s - tm);
   }

@@ -55,6 +55,10 @@ struct AttitudeSmoothingParams {
   /// Fixes after the pair's middle the fit needs: 2 for a fit centred on the pair, 1 to measure a
   /// pair as soon as the first fix after its second field is in (the fit then leans on the past).
   int min_fixes_after = 2;
+  /// A pair whose second field is at most this after the last fix, with none after it (the
+  /// forward frame that covers the pair lost its skyline): its rotation is extrapolated along a
+  /// line through the fixes before, rather than left as level. 0: never.
+  double max_lead_s = 1001.0 / 30000.0;
 };
 
 /// Skyline attitudes over time, queried at the downward fields' exposure times (the cameras are
@@ -66,8 +70,11 @@ public:
   /// Roll and pitch at two field times from ONE local quadratic fit centred between them, so that
   /// their difference is the fitted rate times the interval: the rotation between the fields is
   /// what the compensation needs, and a single fit halves its noise. Needs a fix at or before
-  /// t0 and one at or after t1 (no extrapolation), two on each side of the middle. Yaw is fitted
-  /// the same way where every fix of the fit has one, else it is NaN at both times.
+  /// t0 and one at or after t1 within max_gap_s, and normally two on each side of the middle
+  /// (min_fixes_after after it); across a skyline dropout, what is left (a quadratic through
+  /// three fixes, a line through two). Without a fix after t1, a line through those before when
+  /// the last is at most max_lead_s before t1; no other extrapolation.
+  /// Yaw is fitted the same way where every fix of the fit has one, else it is NaN at both times.
   [[nodiscard]] std::optional<std::pair<Attitude, Attitude>> between(double t0_s, double t1_s) const;
   /// True once fixes later than utc_s + half_window_s have arrived: a pair ending at utc_s is then final.
   [[nodiscard]] bool settled(double utc_s) const;

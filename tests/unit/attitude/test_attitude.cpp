@@ -237,10 +237,57 @@ TEST(AttitudeHistory, OneFitBetweenTwoFieldsRecoversTheRotation) {
   EXPECT_NEAR(both->second.pitch_deg - both->first.pitch_deg, pitch(t1) - pitch(t0), 1e-9);
   EXPECT_TRUE(h.settled(t1));
   EXPECT_FALSE(h.settled(0.0137 + 39 * period - 0.05));
-  // No extrapolation: before the first fix and after the last there is no attitude.
+  // Before the first fix there is no attitude; after the last, a pair ending at most one frame
+  // (max_lead_s) after it is extrapolated along the line of the fixes before (the forward frame
+  // that covers it lost its skyline), a pair ending later has none.
+  const double last = 0.0137 + 39 * period;
   EXPECT_FALSE(h.between(0.0, period).has_value());
-  EXPECT_FALSE(h.between(0.0137 + 39 * period, 0.0137 + 40 * period).has_value());
+  const auto lead = h.between(last - 0.1 * period, last + 0.9 * period);
+  ASSERT_TRUE(lead.has_value());
+  const double rotation = roll(last + 0.9 * period) - roll(last - 0.1 * period);
+  EXPECT_NEAR(lead->second.roll_deg - lead->first.roll_deg, rotation, 0.1 * std::abs(rotation));
+  EXPECT_FALSE(h.between(last + 0.5 * period, last + 1.5 * period).has_value());
   EXPECT_FALSE(h.between(5.0, 5.0 + period).has_value());
+}
+
+TEST(AttitudeHistory, AFewFramesWithoutASkylineAreBridgedByALine) {
+  // A gusty roll (8 deg/s at its fastest) whose skyline drops out for one, then two forward
+  // frames before the pair; the first forward fix after the pair is in, as the session
+  // measures it by default (min_fixes_after 1). Measured as level, the pair would keep its whole
+  // rotation (0.27 degree between the fields at the fastest).
+  AttitudeSmoothingParams params;
+  params.min_fixes_after = 1;
+  const double period = 1001.0 / 30000.0;
+  auto roll = [](double t) { return 4.0 * std::sin(2.0 * t); };
+  auto pitch = [](double t) { return 1.5 * std::cos(3.0 * t); };
+  for (int missing = 1; missing <= 2; ++missing) {
+    for (double phase = 0.0; phase < 1.0; phase += 0.25) {
+      AttitudeHistory h(params);
+      const double t0 = 1.0 + phase * period, t1 = t0 + period;
+      for (int k = 0; k < 60; ++k) {
+        const double t = 0.01 + k * period;
+        // The frames whose fields fall around the pair are lost; the first after t1 is kept.
+        if (t > t0 - missing * period && t < t1) continue;
+        if (t > t1 + period) break;
+        h.add({t, roll(t), pitch(t)});
+      }
+      const auto both = h.between(t0, t1);
+      ASSERT_TRUE(both.has_value()) << missing << " frames missing, phase " << phase;
+      // The rotation left in the pair, against the whole of it (measured as level): a tenth
+      // with one frame lost, up to a quarter with two (25.3 % at worst here: a line through two
+      // fixes four frames apart bends off the gust).
+      const double true_roll = roll(t1) - roll(t0), true_pitch = pitch(t1) - pitch(t0);
+      const double left = std::hypot(both->second.roll_deg - both->first.roll_deg - true_roll,
+                                     both->second.pitch_deg - both->first.pitch_deg - true_pitch);
+      EXPECT_LT(left, (missing == 1 ? 0.1 : 0.3) * std::hypot(true_roll, true_pitch))
+          << missing << " frames missing, phase " << phase;
+      EXPECT_NEAR(both->second.roll_deg, roll(t1), 0.05);
+    }
+  }
+  // Past max_gap_s there is nothing to bridge: no attitude rather than a guess.
+  AttitudeHistory h(params);
+  for (double t : {0.80, 0.83, 0.87, 1.10, 1.13}) h.add({t, roll(t), pitch(t)});
+  EXPECT_FALSE(h.between(0.95, 0.95 + period).has_value());
 }
 
 TEST(AttitudeHistory, SmoothingCutsTheSkylinesFrameToFrameNoise) {

@@ -475,15 +475,19 @@ std::vector<altitude::AltitudeSample> flySkylineLost(const SessionSettings& sett
 TEST(FlightSession, WithholdPolicyGivesNoAltitudeRightAfterTheSkylineIsLost) {
   // down.without_skyline: withhold (the rule before issue 13): a rotation taken for translation
   // would be a wrong altitude, so the pairs just after the loss are withheld; once the skyline
-  // has been gone for long, pairs are measured as level.
+  // has been gone for long, pairs are measured as level. The pair whose second field is within
+  // a frame of the last fix is extrapolated from the fixes before (max_lead_s), not blind.
   SessionSettings withhold = defaults();
   withhold.attitude.without_skyline = AttitudeSettings::WithoutSkyline::withhold;
   const double lost_utc = kStart_s + 1.2;
-  int withheld = 0, level_after = 0, valid_before = 0;
+  int withheld = 0, level_after = 0, valid_before = 0, led = 0;
   for (const auto& s : flySkylineLost(withhold, lost_utc)) {
     if (s.utc_s < kStart_s + 0.3) continue;  // the first pairs wait for the skyline to confirm
     if (s.utc_s < lost_utc - 0.2) {
       valid_before += s.valid && s.attitude_known;
+    } else if (s.utc_s > lost_utc && s.utc_s < lost_utc + withhold.attitude.smoothing.max_lead_s && s.attitude_known) {
+      EXPECT_TRUE(s.valid) << s.reason;
+      ++led;
     } else if (s.utc_s > lost_utc && s.utc_s < lost_utc + 0.5) {
       EXPECT_FALSE(s.valid) << s.utc_s - lost_utc;
       EXPECT_EQ(s.reason, "no skyline attitude for the pair") << s.utc_s - lost_utc;
@@ -495,6 +499,7 @@ TEST(FlightSession, WithholdPolicyGivesNoAltitudeRightAfterTheSkylineIsLost) {
     }
   }
   EXPECT_GT(valid_before, 15);
+  EXPECT_LE(led, 1);
   EXPECT_GT(withheld, 10);
   EXPECT_GT(level_after, 5);
 }
