@@ -42,8 +42,9 @@ down:                          # downward camera and the altitude pipeline (SPEC
                                #   altitude waits this long for the later fixes
   attitude_wait: frame         # frame (default): a frame waits for the forward field covering its second
                                #   field (~33 ms) | window: for the fixes attitude_window_s after it
-  rotation_source: gyro        # gyro (default): the rotation between fields from the forward visual gyro,
-                               #   the skyline where the gyro fails | skyline: the skyline first
+  rotation_source: fused       # fused (default): the rotation between fields from the skyline and the
+                               #   forward visual gyro, weighted by their errors, either where the other
+                               #   fails | gyro: the gyro first | skyline: the skyline first
   without_skyline: level       # level (default): a pair the skyline gives no attitude for is measured as
                                #   level, yaw removed, flagged attitude 0 | withhold: no altitude (see below)
   max_rate_without_skyline_deg_s: 1.0  # withhold only: a pair without skyline attitude has no altitude while

@@ -173,12 +173,14 @@ const std::vector<KeySpec>& registry() {
                                                                         {"mavlink", AttitudeSettings::Mode::mavlink}});
                  }});
     k.push_back({"down.rotation_source",
-                 "gyro|skyline, gyro: the rotation between two downward fields from the forward visual gyro, "
-                 "the skyline's fixes where it fails; skyline: the skyline first, the gyro where it is missing",
+                 "gyro|skyline|fused, gyro: the rotation between two downward fields from the forward visual "
+                 "gyro, the skyline's fixes where it fails; skyline: the skyline first, the gyro where it is "
+                 "missing; fused: both where both have it, weighted by the errors of their fits",
                  [](const YAML::Node& n, Settings& s) {
                    s.attitude.rotation_source = toEnum<AttitudeSettings::RotationSource>(
                        n, {{"skyline", AttitudeSettings::RotationSource::skyline},
-                           {"gyro", AttitudeSettings::RotationSource::gyro}});
+                           {"gyro", AttitudeSettings::RotationSource::gyro},
+                           {"fused", AttitudeSettings::RotationSource::fused}});
                  }});
     k.push_back({"forward.gyro", "bool, true: run the visual gyro (the rotation between forward fields) on every "
                                  "forward field",

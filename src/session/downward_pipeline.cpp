@@ -34,6 +34,47 @@ const char* yawSource(const vision::CompensationResult& c, bool estimate_yaw, bo
   }
   return std::isfinite(c.vector_yaw_deg) ? "vectors" : "none";
 }
+
+// The least error either rotation is credited with: a fit to a perfectly smooth track has almost
+// no residual, and one source must not take all the weight on that alone (0.0005 degree is
+// 0.007 px on the downward camera).
+constexpr double kMinRotationError_deg = 0.0005;
+
+// Neither fit's residuals show every error of its rotation: the gyro's roll and pitch changes
+// are off by a few percent in scale (1-2 % low on a trial's clean-horizon flight), the skyline's
+// by more where its line is not a clean horizon (a shoreline beside the sea line, haze), errors
+// that stay smooth over the fit. Each source's error for a pair grows by its share of the change.
+// Measured on seventeen simulated flights, nine where the sources differ (docs/attitude.md):
+// against gyro first, the altitude's p95 is lower on seven (by 2-12 %), equal on one, 3 % higher
+// on one; the median lower on six (3-18 %), 8-21 % higher on three (the sea-and-island views
+// and a level road flight, where the skyline's rotation is the poorer).
+constexpr double kGyroScaleError = 0.05;
+constexpr double kSkylineScaleError = 0.1;
+
+/// The change of one axis between the fields from the skyline and from the gyro, weighted by
+/// their inverse variances; the gyro's where either error is unknown (a fit through its fixes).
+double fuseChange(double sky_change, double sky_error, double gyro_change, double gyro_error) {
+  if (!std::isfinite(sky_error) || !std::isfinite(gyro_error)) return gyro_change;
+  const double ws = 1.0 / std::pow(std::max(sky_error, kMinRotationError_deg), 2.0);
+  const double wg = 1.0 / std::pow(std::max(gyro_error, kMinRotationError_deg), 2.0);
+  return (ws * sky_change + wg * gyro_change) / (ws + wg);
+}
+
+/// RotationSource::fused: the rotation between the fields from both, at the skyline's attitude.
+std::pair<vision::Attitude, vision::Attitude> fuseRotations(const vision::Attitude& a0, const vision::Attitude& a1,
+                                                            const vision::RotationError& sky_error,
+                                                            const std::pair<vision::Attitude, vision::Attitude>& turned,
+                                                            const vision::RotationError& gyro_error) {
+  vision::Attitude r0 = a1;
+  const double gr = turned.second.roll_deg - turned.first.roll_deg;
+  const double gp = turned.second.pitch_deg - turned.first.pitch_deg;
+  const double sr = a1.roll_deg - a0.roll_deg, sp = a1.pitch_deg - a0.pitch_deg;
+  r0.roll_deg -= fuseChange(sr, std::hypot(sky_error.roll_deg, kSkylineScaleError * sr), gr,
+                            std::hypot(gyro_error.roll_deg, kGyroScaleError * gr));
+  r0.pitch_deg -= fuseChange(sp, std::hypot(sky_error.pitch_deg, kSkylineScaleError * sp), gp,
+                             std::hypot(gyro_error.pitch_deg, kGyroScaleError * gp));
+  return {r0, a1};
+}
 }  // namespace
 
 DownwardPipeline::DownwardPipeline(const SessionSettings& settings, gps::GroundSpeedEstimator speed,
@@ -98,8 +139,9 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
       }
     }
     if (attitude_.mode == AttitudeSettings::Mode::skyline) {
+      vision::RotationError sky_error, gyro_error;
       if (attitude) {
-        if (const auto both = attitude->between(previous_utc_s_, t)) {
+        if (const auto both = attitude->between(previous_utc_s_, t, &sky_error)) {
           // The attitude is measured from the skyline's level-flight position, for the rotation
           // homography as for the geometry's tilt: a skyline that sits off the centre for good
           // (a shore, a tree line, the mounting) is not pitch. One level for both field times,
@@ -113,7 +155,7 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
       std::optional<std::pair<vision::Attitude, vision::Attitude>> turned;
       std::optional<vision::YawPrior> yaw_prior;
       if (gyro) {
-        if (const auto both = gyro->between(previous_utc_s_, t)) {
+        if (const auto both = gyro->between(previous_utc_s_, t, &gyro_error)) {
           // The gyro's yaw change too, where its track saw yaw: fused with the vectors' own. Its
           // sigma grows with the change (kGyroYawScaleError), so a scale error of the gyro
           // cannot pull a fast turn's yaw off the vectors'.
@@ -132,8 +174,10 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
           turned = std::make_pair(r0, r1);
         }
       }
-      const bool gyro_first = attitude_.rotation_source == AttitudeSettings::RotationSource::gyro;
-      if (a0 && a1 && !(gyro_first && turned)) {
+      const auto source = attitude_.rotation_source;
+      if (a0 && a1 && turned && source == AttitudeSettings::RotationSource::fused) {
+        rotation = fuseRotations(*a0, *a1, sky_error, *turned, gyro_error);
+      } else if (a0 && a1 && !(source != AttitudeSettings::RotationSource::skyline && turned)) {
         rotation = std::make_pair(*a0, *a1);
       } else if (turned) {
         rotation = turned;

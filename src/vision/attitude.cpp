@@ -53,6 +53,30 @@ cv::Vec3d localFit(const std::vector<double>& dt, const std::vector<double>& v, 
 
 double evaluate(const cv::Vec3d& c, double dt) { return c[0] + dt * (c[1] + dt * c[2]); }
 
+/// The 1-sigma error of the fitted change v(dt1) - v(dt0), from the fit's residuals (their
+/// variance over the degrees of freedom, through the normal matrix); NaN without a residual
+/// degree of freedom (as many fixes as parameters: the fit passes through them).
+double changeError(const std::vector<double>& dt, const std::vector<double>& v, const cv::Vec3d& c, bool linear,
+                   double dt0, double dt1) {
+  const int k = linear ? 2 : 3, n = static_cast<int>(dt.size());
+  if (n <= k) return std::numeric_limits<double>::quiet_NaN();
+  cv::Matx33d a = cv::Matx33d::zeros();
+  double rss = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double basis[3] = {1.0, dt[i], dt[i] * dt[i]};
+    for (int r = 0; r < k; ++r) {
+      for (int col = 0; col < k; ++col) a(r, col) += basis[r] * basis[col];
+    }
+    const double e = v[i] - evaluate(c, dt[i]);
+    rss += e * e;
+  }
+  if (linear) a(2, 2) = 1.0;
+  const cv::Vec3d g(0.0, dt1 - dt0, linear ? 0.0 : dt1 * dt1 - dt0 * dt0);
+  cv::Vec3d x;
+  if (!cv::solve(a, g, x, cv::DECOMP_CHOLESKY)) return std::numeric_limits<double>::quiet_NaN();
+  return std::sqrt(std::max(0.0, rss / (n - k) * g.dot(x)));
+}
+
 }  // namespace
 
 cv::Matx33d downwardCameraToWorld(const Attitude& a) { return bodyToWorld(a) * kCameraToBody; }
@@ -83,7 +107,8 @@ int AttitudeHistory::fixesNear(double utc_s, double within_s) const {
                                         [&](const AttitudeFix& f) { return std::abs(f.utc_s - utc_s) <= within_s; }));
 }
 
-std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_s, double t1_s) const {
+std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_s, double t1_s,
+                                                                      RotationError* error) const {
   const double tm = 0.5 * (t0_s + t1_s), reach = params_.half_window_s + 0.5 * std::abs(t1_s - t0_s);
   std::vector<double> dt, roll, pitch, yaw;
   bool before = false, after = false, has_yaw = true;
@@ -118,6 +143,10 @@ std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_
   a1.roll_deg = evaluate(r, t1_s - tm);
   a1.pitch_deg = evaluate(p, t1_s - tm);
   a0.yaw_deg = a1.yaw_deg = std::numeric_limits<double>::quiet_NaN();
+  if (error) {
+    error->roll_deg = changeError(dt, roll, r, linear, t0_s - tm, t1_s - tm);
+    error->pitch_deg = changeError(dt, pitch, p, linear, t0_s - tm, t1_s - tm);
+  }
   if (has_yaw) {
     const cv::Vec3d y = localFit(dt, yaw, linear);
     a0.yaw_deg = evaluate(y, t0_s - tm);

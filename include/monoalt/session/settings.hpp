@@ -59,13 +59,14 @@ struct AttitudeSettings {
   /// faster than max_rate_without_skyline_deg_s (the rule before issue 13).
   enum class WithoutSkyline { level, withhold };
   /// Where the rotation between two downward fields comes from first: the skyline's fixes, or
-  /// the visual gyro's track; the other is the fallback.
-  enum class RotationSource { skyline, gyro };
+  /// the visual gyro's track, the other being the fallback; or both where both have it, weighted
+  /// by the errors of their fits (fused).
+  enum class RotationSource { skyline, gyro, fused };
   Mode mode = Mode::skyline;  ///< off: the paper's level-camera geometry, nothing removed
   ControlHeight control_height = ControlHeight::vertical;
   Wait wait = Wait::frame;
   WithoutSkyline without_skyline = WithoutSkyline::level;
-  RotationSource rotation_source = RotationSource::gyro;
+  RotationSource rotation_source = RotationSource::fused;
   bool gyro = true;  ///< run the visual gyro on every forward field
   /// The visual gyro's yaw change over a downward pair, its 1-sigma error: fused with the vectors'
   /// own estimate (CompensationParams::yaw_agreement_sigmas). 0: the vectors' yaw alone.

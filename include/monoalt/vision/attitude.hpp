@@ -61,6 +61,15 @@ struct AttitudeSmoothingParams {
   double max_lead_s = 1001.0 / 30000.0;
 };
 
+/// The 1-sigma error of the roll and pitch change between two field times that
+/// AttitudeHistory::between gives, from its fit's residuals: small where the fixes follow a
+/// smooth motion, large where they jump (two lines taken in turn). NaN where the fit passes
+/// through its fixes (no residual to judge by).
+struct RotationError {
+  double roll_deg = std::numeric_limits<double>::quiet_NaN();
+  double pitch_deg = std::numeric_limits<double>::quiet_NaN();
+};
+
 /// Skyline attitudes over time, queried at the downward fields' exposure times (the cameras are
 /// not synchronised). Fixes must arrive in time order.
 class AttitudeHistory {
@@ -75,7 +84,9 @@ public:
   /// three fixes, a line through two). Without a fix after t1, a line through those before when
   /// the last is at most max_lead_s before t1; no other extrapolation.
   /// Yaw is fitted the same way where every fix of the fit has one, else it is NaN at both times.
-  [[nodiscard]] std::optional<std::pair<Attitude, Attitude>> between(double t0_s, double t1_s) const;
+  /// `error` (optional): the rotation's error from the fit (RotationError).
+  [[nodiscard]] std::optional<std::pair<Attitude, Attitude>> between(double t0_s, double t1_s,
+                                                                     RotationError* error = nullptr) const;
   /// True once fixes later than utc_s + half_window_s have arrived: a pair ending at utc_s is then final.
   [[nodiscard]] bool settled(double utc_s) const;
   /// Fixes within `within_s` of utc_s: how well the skyline is working around then.

@@ -290,6 +290,47 @@ TEST(AttitudeHistory, AFewFramesWithoutASkylineAreBridgedByALine) {
   EXPECT_FALSE(h.between(0.95, 0.95 + period).has_value());
 }
 
+TEST(AttitudeHistory, TheRotationsErrorIsWhatItsFixesScatterBy) {
+  // The error between() gives with the rotation, against the rotation's actual error: on fixes
+  // with 0.02 degree of noise it is calibrated (the errors over it have an rms near one); on
+  // fixes that jump between two lines 0.5 degree apart (a skyline taking a rail and the horizon
+  // in turn) it is many times larger, so that a fusion leaves such a rotation to the gyro.
+  const double period = 1001.0 / 30000.0;
+  auto roll = [](double t) { return 3.0 * std::sin(1.5 * t); };
+  for (const bool jumps : {false, true}) {
+    cv::RNG rng(11);
+    AttitudeHistory h;
+    double z2 = 0.0, mean_error = 0.0;
+    int n = 0;
+    for (int k = 0; k < 400; ++k) {
+      const double t = 0.01 + k * period;
+      const double jump = jumps && k % 2 == 1 ? 0.5 : 0.0;
+      h.add({t, roll(t) + rng.gaussian(0.02) + jump, rng.gaussian(0.02) + 0.4 * jump});
+      const double t1 = t - 0.11, t0 = t1 - period;
+      if (k < 10) continue;
+      RotationError e;
+      const auto both = h.between(t0, t1, &e);
+      ASSERT_TRUE(both.has_value());
+      ASSERT_TRUE(std::isfinite(e.roll_deg) && std::isfinite(e.pitch_deg));
+      const double err = both->second.roll_deg - both->first.roll_deg - (roll(t1) - roll(t0));
+      z2 += err * err / (e.roll_deg * e.roll_deg);
+      mean_error += e.roll_deg;
+      ++n;
+    }
+    mean_error /= n;
+    const double z_rms = std::sqrt(z2 / n);
+    std::printf("%s: rotation error given %.5f deg, actual over given rms %.2f\n", jumps ? "two lines" : "smooth",
+                mean_error, z_rms);
+    if (!jumps) {
+      EXPECT_GT(z_rms, 0.6);
+      EXPECT_LT(z_rms, 1.6);
+      EXPECT_LT(mean_error, 0.006);
+    } else {
+      EXPECT_GT(mean_error, 0.05);
+    }
+  }
+}
+
 TEST(AttitudeHistory, SmoothingCutsTheSkylinesFrameToFrameNoise) {
   // 0.02 degree of noise per fix; the rotation between two fields must come out far finer.
   cv::RNG rng(3);
