@@ -148,7 +148,10 @@ void addSimulate(CLI::App& app, Commands& commands) {
                   "texture along an exactly known line (roll and offset truth)")
       ->capture_default_str()->check(CLI::IsMember({"photo", "line"}));
   sub->add_option("--horizon-row", args->forward.photo_centre_row,
-                  "photo scene: row of the photograph at the view centre when level, fraction of its height")
+                  "photo scene: row of the photograph at the view centre when level, fraction of its height "
+                  "from the top; the row the photo's horizon lies on puts it at the centre. The photo is "
+                  "scaled so that the largest circle about that point within it covers the view at any roll "
+                  "and 8 degrees of pitch: a row near the top or bottom zooms in")
       ->capture_default_str()->check(CLI::Range(0.05, 0.95));
   sub->add_option("--forward-focal", args->forward.focal_length_px, "Forward camera focal length, frame pixels")
       ->capture_default_str()->check(CLI::Range(10.0, 1e5));
