@@ -84,7 +84,12 @@ int runSimulate(SimulateArgs& a) {
         a.flight.attitude);
     opt.forward = forward.get();
   }
-  runtime::writeSimulatedBundle(simulator, a.camera, opt);
+  const std::vector<std::string> removed = runtime::writeSimulatedBundle(simulator, a.camera, opt);
+  if (!removed.empty()) {
+    std::string names;
+    for (const std::string& n : removed) names += (names.empty() ? "" : ", ") + n;
+    spdlog::warn("{}: removed {} of an earlier flight (this one has no forward camera)", a.out, names);
+  }
   if (!a.quiet) spdlog::info("wrote {} ({} frames)", a.out, simulator.frameCount());
   return 0;
 }

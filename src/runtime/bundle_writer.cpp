@@ -35,10 +35,20 @@ std::string cameraYaml(const char* name, int width, int height, bool interlaced,
 
 }  // namespace
 
-void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraParams& camera,
-                          const BundleWriteOptions& options) {
+std::vector<std::string> writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraParams& camera,
+                                              const BundleWriteOptions& options) {
   fs::create_directories(options.dir);
   const sim::ForwardCameraSimulator* forward = options.forward;
+  // A forward camera left from an earlier flight in this directory would be replayed against
+  // this one's downward video: a roll this flight never had compensated.
+  std::vector<std::string> removed;
+  if (!forward) {
+    for (const char* name : {"forward.mkv", "forward.csv", "forward_truth.csv"}) {
+      std::error_code ec;
+      if (fs::remove(options.dir + "/" + name, ec)) removed.emplace_back(name);
+      if (ec) throw std::runtime_error(options.dir + "/" + name + ": cannot remove: " + ec.message());
+    }
+  }
   const int down_frames = sim.frameCount();
   const int total_frames = down_frames + (forward ? forward->frameCount() : 0);
   capture::VideoFileWriter video(options.dir + "/down.mkv", options.codec,
@@ -101,6 +111,7 @@ void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraPara
   }
   writeText(options.dir + "/gps.nmea", sim.nmeaLog());
   writeText(options.dir + "/flight.yaml", yaml);
+  return removed;
 }
 
 }  // namespace monoalt::runtime

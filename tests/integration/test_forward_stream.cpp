@@ -33,6 +33,14 @@ std::string simulateWithForward(const std::string& dir, const std::string& forwa
   return bundle;
 }
 
+/// The same flight without a forward camera into `dir`/flight, 1 s; the command's result.
+CommandResult simulateWithoutForward(const std::string& dir) {
+  const CommandResult r = runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_farm_road_nir_1.jpg") +
+                                     "' --out '" + dir + "/flight' --seed 3 --duration 1");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  return r;
+}
+
 /// Every control.csv row's roll voltage is the roll law applied to the latest valid skyline no
 /// older than the failsafe time, else neutral (SPEC section 7). Returns the rows checked in AUTO.
 int expectRollLawRowByRow(const std::string& out_dir, double timeout_s = 0.5) {
@@ -196,6 +204,28 @@ TEST(ForwardStream, BundleWithoutForwardCameraReplaysItsAltitude) {
   auto alt = readCsvColumns(dir + "/out/altitude.csv");
   EXPECT_EQ(ctl["utc"].size(), alt["frame"].size());
   for (double v : ctl["roll_v"]) EXPECT_EQ(v, 2.5);
+}
+
+TEST(ForwardStream, AFlightWithoutForwardCameraSimulatedOverOneWithItDoesNotKeepItsForwardFiles) {
+  // A new user's slip from the last trial: the second flight rewrote the downward files and left
+  // the first one's forward camera, whose roll replay then removed from the second flight's pairs
+  // (median 50.7 % off, with no word). The forward files go, and simulate says so.
+  const std::string dir = scratchDir("forward_stale");
+  simulateWithForward(
+      dir, "--horizon '" + dataPath("horizon/horizon_lake_pier_dusk_1.jpg") + "' --roll-amplitude 20 --roll-period 2",
+      1.0);
+  ASSERT_TRUE(fs::exists(dir + "/flight/forward.mkv"));
+  const CommandResult again = simulateWithoutForward(dir);
+  EXPECT_NE(again.err.find("warning: " + dir +
+                           "/flight: removed forward.mkv, forward.csv, forward_truth.csv of "
+                           "an earlier flight (this one has no forward camera)"),
+            std::string::npos)
+      << again.output;
+  for (const char* f : {"forward.mkv", "forward.csv", "forward_truth.csv"})
+    EXPECT_FALSE(fs::exists(dir + "/flight/" + f));
+  const CommandResult r = runMonoalt("replay --quiet '" + dir + "/flight' --out '" + dir + "/out'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("forward camera    none"), std::string::npos) << r.output;
 }
 
 TEST(ForwardStream, ForwardVideoWithoutItsCsvOrWithADisagreeingOneIsAnError) {

@@ -4,6 +4,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "monoalt/capture/media_writer.hpp"
 #include "monoalt/sim/flight.hpp"
@@ -22,7 +23,9 @@ struct BundleWriteOptions {
 };
 
 /// Renders every frame and writes the bundle. Throws std::runtime_error naming the file on failure.
-void writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraParams& camera,
-                          const BundleWriteOptions& options);
+/// Into a directory that holds an earlier bundle, the forward camera's files this session does not
+/// write (it has none) are removed, so that no flight mixes two: their names are returned.
+std::vector<std::string> writeSimulatedBundle(const sim::FlightSimulator& sim, const sim::CameraParams& camera,
+                                              const BundleWriteOptions& options);
 
 }  // namespace monoalt::runtime
