@@ -89,6 +89,7 @@ void AltitudeFilter::initialise(double utc_s, double altitude_m) {
   p01_ = 0.0;
   p11_ = kInitialClimbSigma_mps * kInitialClimbSigma_mps;
   rejected_in_row_ = 0;
+  confirmed_ = false;
 }
 
 FilterOutput AltitudeFilter::updateKalman(double utc_s, double altitude_m) {
@@ -139,7 +140,11 @@ FilterOutput AltitudeFilter::updateKalman(double utc_s, double altitude_m) {
   }
 
   if (gated_out) {
-    if (rejected_in_row_ >= kMaxRejectedInRow) {
+    // A state no measurement has confirmed yet (one sample since the start or a restart) is no
+    // better than the one that disagrees with it: the first pair of a flight measured in a gust
+    // without attitude held the filter 40 % off for six frames while the raw altitude was right.
+    // The newer one is believed; of three, the two that agree win.
+    if (!confirmed_ || rejected_in_row_ >= kMaxRejectedInRow) {
       initialise(last_utc_s_, altitude_m);  // the gate has been wrong for too long: believe it
       return {h_, hdot_, true};
     }
@@ -163,6 +168,7 @@ FilterOutput AltitudeFilter::updateKalman(double utc_s, double altitude_m) {
   p01_ = a * (c * p00 + p01) + k0 * k1 * r;
   p11_ = c * c * p00 + 2.0 * c * p01 + p11 + k1 * k1 * r;
   rejected_in_row_ = 0;
+  confirmed_ = true;
   last_update_utc_s_ = last_utc_s_;
   return {h_, hdot_, true};
 }

@@ -50,6 +50,7 @@ private:
   double h_ = 0.0, hdot_ = 0.0;
   double p00_ = 0.0, p01_ = 0.0, p11_ = 0.0;
   int rejected_in_row_ = 0;
+  bool confirmed_ = false;  ///< kalman: a measurement agreed with the state since initialise()
 };
 
 }  // namespace monoalt::altitude

@@ -140,6 +140,31 @@ TEST(AltitudeFilterKalman, OutlierSpikeIsGated) {
   EXPECT_NEAR(after.altitude_m, 30.0, 0.01);
 }
 
+TEST(AltitudeFilterKalman, AStartNoMeasurementConfirmsIsNotHeldAgainstTheNext) {
+  // The last trial: the first pair of a gusty flight, measured without attitude, read 17.8 m at a
+  // true 30 m; the filter held 17.8 m for six frames while every raw value was right (the pitch
+  // law acts on the filtered height). One sample cannot out-vote the next: the newer is taken.
+  AltitudeFilter f(kalmanParams());
+  EXPECT_EQ(f.update(kT0_s, 17.8).altitude_m, 17.8);
+  for (int i = 1; i < 10; ++i) {
+    const FilterOutput out = f.update(kT0_s + i * kDt_s, 30.0);
+    EXPECT_TRUE(out.accepted) << i;
+    EXPECT_NEAR(out.altitude_m, 30.0, 0.01) << i;
+  }
+  // A good start and a spike right after it: the spike passes once (of two samples neither can
+  // be told the outlier), and the next good one, agreeing with nothing confirmed, is taken again.
+  AltitudeFilter g(kalmanParams());
+  g.update(kT0_s, 30.0);
+  EXPECT_EQ(g.update(kT0_s + kDt_s, 60.0).altitude_m, 60.0);
+  EXPECT_EQ(g.update(kT0_s + 2 * kDt_s, 30.0).altitude_m, 30.0);
+  const FilterOutput confirmed = g.update(kT0_s + 3 * kDt_s, 30.0);
+  EXPECT_TRUE(confirmed.accepted);
+  // Confirmed, the state gates a spike again.
+  const FilterOutput spike = g.update(kT0_s + 4 * kDt_s, 60.0);
+  EXPECT_FALSE(spike.accepted);
+  EXPECT_NEAR(spike.altitude_m, 30.0, 0.01);
+}
+
 TEST(AltitudeFilterKalman, SustainedStepReinitialisesAfterFiveRejections) {
   AltitudeFilter f(kalmanParams());
   int i = 0;
