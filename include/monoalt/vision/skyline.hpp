@@ -64,7 +64,10 @@ struct SkylineParams {
   double max_sky_texture = 4.0;
   double min_sky_smooth_fraction = 0.5;   ///< smooth cells above the line, at least
   double min_smooth_margin = 0.15;        ///< ... and this much more often than below it
-  double min_confidence = 0.3;
+  /// Under this, a line is not believed (`low_confidence`). No right line of the forward corpus
+  /// (3870 frames) scores under 0.35; a straight ridge taken across the sea beside it scored
+  /// 0.300-0.314 (a trial's view, 15.7 degrees off), a cloud bank's horizon 0.338 at the least.
+  double min_confidence = 0.33;
   /// A horizon is straight: the final fit's inlier RMS over this (full-frame px; twice this for a
   /// boundary seen in texture only, fitted on the 4-px grid) is a terrain skyline (a ridge, a dune
   /// crest) or a boundary on the ground, not the horizon.

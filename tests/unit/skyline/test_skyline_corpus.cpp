@@ -206,13 +206,16 @@ const RowBound kBounds[] = {
     // partial skyline); refused as not straight.
     {"photo desert_dunes", kBlind, kBlind},
     {"line desert_dunes", kMet, kMet},
-    // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 5 / 0 false (grass stalks).
-    {"photo sea_dune_grass", {0, 5, kFree, kFree}, {0, 0, kFree, kFree}},
+    // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 4 / 0 false (grass stalks;
+    // 5 before min_confidence 0.33).
+    {"photo sea_dune_grass", {0, 4, kFree, kFree}, {0, 0, kFree, kFree}},
     {"line sea_dune_grass", kMet, kMet},
     // TODO(issue 13): target >= 90 % found, no false line; today 0 right, 4 / 0 false (a cable).
     {"photo beach_bridge_cables", {0, 4, kFree, kFree}, {0, 0, kFree, kFree}},
-    // TODO(issue 13): target no false line (raw); today 176 / 165 right of 180, 1 / 0 false.
-    {"line beach_bridge_cables", {176, 1, 0.3, 1.0}, kMet},
+    // TODO(issue 13): target no false line (raw); today 175 / 165 right of 180, 1 / 0 false (176
+    // raw before min_confidence went from 0.3 to 0.33, which refuses a trial's straight ridge
+    // taken across the sea, 15.7 degrees off on 31 of 120 frames, at 0.300-0.314).
+    {"line beach_bridge_cables", {175, 1, 0.3, 1.0}, kMet},
     // TODO(issue 13): target >= 90 % found; today none: the limb's curve is refused as not straight
     // (31 / 8 right before that rule).
     {"photo earth_limb_orbit", {0, 0, kFree, kFree}, {0, 0, kFree, kFree}},
@@ -236,12 +239,14 @@ const RowBound kBounds[] = {
     // TODO(issue 13): no false line (raw); today 1 (on the bridge cables' sky).
     {"TOTAL line composites", {kTarget, 1, 0.3, 1.0}, kMet},
     {"TOTAL no horizon", kBlind, kBlind},
-    // TODO(issue 13): target >= 90 % found, no false line; today 0 right of 720, 9 / 0 false.
-    {"TOTAL hard photos", {0, 9, kFree, kFree}, {0, 0, kFree, kFree}},
-    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2295 / 2216 right
-    // of 3180, 10 / 0 false, p95 1.30 / 1.30 degrees (the storm's rail lines, 1.2-1.4 degrees off,
-    // are the upper tail: 1.28 / 1.17 when 18 more of them were taken as fallbacks).
-    {"TOTAL all with a horizon", {2295, 10, 0.3, 1.31}, {2216, 0, 0.3, 1.31}},
+    // TODO(issue 13): target >= 90 % found, no false line; today 0 right of 720, 8 / 0 false (9
+    // before min_confidence 0.33).
+    {"TOTAL hard photos", {0, 8, kFree, kFree}, {0, 0, kFree, kFree}},
+    // TODO(issue 13): target >= 90 % found, no false line, p95 <= 1 degree; today 2294 / 2216 right
+    // of 3180, 9 / 0 false, p95 1.30 / 1.30 degrees (the storm's rail lines, 1.2-1.4 degrees off,
+    // are the upper tail: 1.28 / 1.17 when 18 more of them were taken as fallbacks). 2295 raw
+    // right and 10 false before min_confidence 0.33 (the bridge cables' line above).
+    {"TOTAL all with a horizon", {2294, 9, 0.3, 1.31}, {2216, 0, 0.3, 1.31}},
 };
 
 void expectSide(const std::string& what, const CorpusScore& s, const SideBound& b) {
