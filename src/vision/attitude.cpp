@@ -33,7 +33,7 @@ double median(std::vector<double> v) {
 }
 
 /// Least-squares v(t) = c0 + c1 dt + c2 dt^2, or without c2 for `linear` (between() gives it at
-/// least four points, two for a line); the mean if the points are degenerate.
+/// least three points, two for a line); the mean if the points are degenerate.
 cv::Vec3d localFit(const std::vector<double>& dt, const std::vector<double>& v, bool linear) {
   const int n = linear ? 2 : 3;
   cv::Matx33d a = cv::Matx33d::zeros();
