@@ -32,50 +32,55 @@ double median(std::vector<double> v) {
   return *mid;
 }
 
-/// Least-squares v(t) = c0 + c1 dt + c2 dt^2, or without c2 for `linear` (between() gives it at
-/// least three points, two for a line); the mean if the points are degenerate.
-cv::Vec3d localFit(const std::vector<double>& dt, const std::vector<double>& v, bool linear) {
-  const int n = linear ? 2 : 3;
-  cv::Matx33d a = cv::Matx33d::zeros();
-  cv::Vec3d b(0, 0, 0);
-  for (std::size_t i = 0; i < dt.size(); ++i) {
-    const double basis[3] = {1.0, dt[i], dt[i] * dt[i]};
-    for (int r = 0; r < n; ++r) {
-      b[r] += basis[r] * v[i];
-      for (int c = 0; c < n; ++c) a(r, c) += basis[r] * basis[c];
+/// A local fit v(t) = c0 + c1 dt + c2 dt^2 at the fixes' times `dt_s`, or without c2 for `linear`
+/// (between() gives it at least three fixes, two for a line): its normal matrix, one for every
+/// quantity fitted at those times.
+struct LocalFit {
+  LocalFit(const std::vector<double>& dt_s, bool linear) : times(dt_s), k(linear ? 2 : 3) {
+    for (const double d : times) {
+      const double basis[3] = {1.0, d, d * d};
+      for (int r = 0; r < k; ++r) {
+        for (int c = 0; c < k; ++c) normal(r, c) += basis[r] * basis[c];
+      }
     }
+    if (linear) normal(2, 2) = 1.0;  // c2 = 0
   }
-  if (linear) a(2, 2) = 1.0;  // c2 = 0
-  cv::Vec3d c;
-  if (!cv::solve(a, b, c, cv::DECOMP_CHOLESKY)) return {b[0] / a(0, 0), 0.0, 0.0};
-  return c;
-}
 
-double evaluate(const cv::Vec3d& c, double dt) { return c[0] + dt * (c[1] + dt * c[2]); }
-
-/// The 1-sigma error of the fitted change v(dt1) - v(dt0), from the fit's residuals (their
-/// variance over the degrees of freedom, through the normal matrix); NaN without a residual
-/// degree of freedom (as many fixes as parameters: the fit passes through them).
-double changeError(const std::vector<double>& dt, const std::vector<double>& v, const cv::Vec3d& c, bool linear,
-                   double dt0, double dt1) {
-  const int k = linear ? 2 : 3, n = static_cast<int>(dt.size());
-  if (n <= k) return std::numeric_limits<double>::quiet_NaN();
-  cv::Matx33d a = cv::Matx33d::zeros();
-  double rss = 0.0;
-  for (int i = 0; i < n; ++i) {
-    const double basis[3] = {1.0, dt[i], dt[i] * dt[i]};
-    for (int r = 0; r < k; ++r) {
-      for (int col = 0; col < k; ++col) a(r, col) += basis[r] * basis[col];
+  /// Least-squares coefficients of `v`; the mean if the fixes are degenerate.
+  [[nodiscard]] cv::Vec3d fit(const std::vector<double>& v) const {
+    cv::Vec3d b(0, 0, 0);
+    for (std::size_t i = 0; i < times.size(); ++i) {
+      const double basis[3] = {1.0, times[i], times[i] * times[i]};
+      for (int r = 0; r < k; ++r) b[r] += basis[r] * v[i];
     }
-    const double e = v[i] - evaluate(c, dt[i]);
-    rss += e * e;
+    cv::Vec3d c;
+    if (!cv::solve(normal, b, c, cv::DECOMP_CHOLESKY)) return {b[0] / normal(0, 0), 0.0, 0.0};
+    return c;
   }
-  if (linear) a(2, 2) = 1.0;
-  const cv::Vec3d g(0.0, dt1 - dt0, linear ? 0.0 : dt1 * dt1 - dt0 * dt0);
-  cv::Vec3d x;
-  if (!cv::solve(a, g, x, cv::DECOMP_CHOLESKY)) return std::numeric_limits<double>::quiet_NaN();
-  return std::sqrt(std::max(0.0, rss / (n - k) * g.dot(x)));
-}
+
+  /// The 1-sigma error of the fitted change v(dt1) - v(dt0) of `v` fitted as `c`, from the fit's
+  /// residuals (their variance over the degrees of freedom, through the normal matrix); NaN
+  /// without a residual degree of freedom (as many fixes as parameters: the fit passes through).
+  [[nodiscard]] double changeError(const std::vector<double>& v, const cv::Vec3d& c, double dt0, double dt1) const {
+    const int n = static_cast<int>(times.size());
+    if (n <= k) return std::numeric_limits<double>::quiet_NaN();
+    double rss = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const double e = v[i] - evaluate(c, times[i]);
+      rss += e * e;
+    }
+    const cv::Vec3d g(0.0, dt1 - dt0, k == 2 ? 0.0 : dt1 * dt1 - dt0 * dt0);
+    cv::Vec3d x;
+    if (!cv::solve(normal, g, x, cv::DECOMP_CHOLESKY)) return std::numeric_limits<double>::quiet_NaN();
+    return std::sqrt(std::max(0.0, rss / (n - k) * g.dot(x)));
+  }
+
+  static double evaluate(const cv::Vec3d& c, double d) { return c[0] + d * (c[1] + d * c[2]); }
+
+  const std::vector<double>& times;  ///< the fixes' times from the pair's middle, s
+  int k;
+  cv::Matx33d normal = cv::Matx33d::zeros();
+};
 
 }  // namespace
 
@@ -113,14 +118,12 @@ std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_
   std::vector<double> dt, roll, pitch, yaw;
   bool before = false, after = false, has_yaw = true;
   int left = 0, right = 0;
-  double last_utc_s = -std::numeric_limits<double>::infinity();
   for (const AttitudeFix& f : fixes_) {
     const double d = f.utc_s - tm;
     if (std::abs(d) > reach) continue;
     before = before || (f.utc_s <= t0_s && t0_s - f.utc_s <= params_.max_gap_s);
     after = after || (f.utc_s >= t1_s && f.utc_s - t1_s <= params_.max_gap_s);
     (d < 0.0 ? left : right) += 1;
-    last_utc_s = std::max(last_utc_s, f.utc_s);
     dt.push_back(d);
     roll.push_back(f.roll_deg);
     pitch.push_back(f.pitch_deg);
@@ -128,29 +131,32 @@ std::optional<std::pair<Attitude, Attitude>> AttitudeHistory::between(double t0_
     has_yaw = has_yaw && std::isfinite(f.yaw_deg);
   }
   // The forward frame that covers the pair lost its skyline: the pair is measured now (the
-  // session does not wait longer), along the line of the fixes before, at most max_lead_s ahead.
-  const bool lead = !after && before && left >= 2 && t1_s - last_utc_s <= params_.max_lead_s;
+  // session does not wait longer), along the line of the fixes before, at most max_lead_s ahead
+  // of the last (fixes are in time order).
+  const bool lead = !after && left >= 2 && t1_s - (tm + dt.back()) <= params_.max_lead_s;
   if (!before || (!after && !lead)) return std::nullopt;
   // Where the skyline dropped a frame or two around the pair, fewer fixes are left: the fit
   // through those on both sides (at most max_gap_s from the fields) still measures the rotation,
   // where nothing would leave the pair as level as without compensation. A quadratic through
   // three (a line curves off a gust's roll by a sixth of its rotation), a line through two.
   const bool linear = lead || left + right < 3;
-  const cv::Vec3d r = localFit(dt, roll, linear), p = localFit(dt, pitch, linear);
+  const LocalFit fit(dt, linear);
+  const cv::Vec3d r = fit.fit(roll), p = fit.fit(pitch);
+  const double d0 = t0_s - tm, d1 = t1_s - tm;
   Attitude a0, a1;
-  a0.roll_deg = evaluate(r, t0_s - tm);
-  a0.pitch_deg = evaluate(p, t0_s - tm);
-  a1.roll_deg = evaluate(r, t1_s - tm);
-  a1.pitch_deg = evaluate(p, t1_s - tm);
+  a0.roll_deg = LocalFit::evaluate(r, d0);
+  a0.pitch_deg = LocalFit::evaluate(p, d0);
+  a1.roll_deg = LocalFit::evaluate(r, d1);
+  a1.pitch_deg = LocalFit::evaluate(p, d1);
   a0.yaw_deg = a1.yaw_deg = std::numeric_limits<double>::quiet_NaN();
   if (error) {
-    error->roll_deg = changeError(dt, roll, r, linear, t0_s - tm, t1_s - tm);
-    error->pitch_deg = changeError(dt, pitch, p, linear, t0_s - tm, t1_s - tm);
+    error->roll_deg = fit.changeError(roll, r, d0, d1);
+    error->pitch_deg = fit.changeError(pitch, p, d0, d1);
   }
   if (has_yaw) {
-    const cv::Vec3d y = localFit(dt, yaw, linear);
-    a0.yaw_deg = evaluate(y, t0_s - tm);
-    a1.yaw_deg = evaluate(y, t1_s - tm);
+    const cv::Vec3d y = fit.fit(yaw);
+    a0.yaw_deg = LocalFit::evaluate(y, d0);
+    a1.yaw_deg = LocalFit::evaluate(y, d1);
   }
   return std::make_pair(a0, a1);
 }
