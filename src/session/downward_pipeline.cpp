@@ -174,10 +174,12 @@ altitude::AltitudeSample DownwardPipeline::process(const core::Frame& frame, con
           turned = std::make_pair(r0, r1);
         }
       }
+      // Both sources: fused, or the one rotation_source puts first; one source: that one.
       const auto source = attitude_.rotation_source;
-      if (a0 && a1 && turned && source == AttitudeSettings::RotationSource::fused) {
+      const bool skyline = a0 && a1;
+      if (skyline && turned && source == AttitudeSettings::RotationSource::fused) {
         rotation = fuseRotations(*a0, *a1, sky_error, *turned, gyro_error);
-      } else if (a0 && a1 && !(source != AttitudeSettings::RotationSource::skyline && turned)) {
+      } else if (skyline && (!turned || source == AttitudeSettings::RotationSource::skyline)) {
         rotation = std::make_pair(*a0, *a1);
       } else if (turned) {
         rotation = turned;
