@@ -24,21 +24,20 @@ double median(std::vector<double> v) {
   return v.empty() ? std::nan("") : v[v.size() / 2];
 }
 
-/// A simulated flight (2 s unless the arguments say) with a forward camera; returns the bundle directory.
-std::string simulateWithForward(const std::string& dir, const std::string& forward_args, double duration_s = 2.0) {
-  const std::string bundle = dir + "/flight";
-  const CommandResult r = runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_farm_road_nir_1.jpg") +
-                                     "' --out '" + bundle + "' --seed 3 --duration " + std::to_string(duration_s) + " " + forward_args);
-  EXPECT_EQ(r.exit_code, 0) << r.output;
-  return bundle;
-}
-
-/// The same flight without a forward camera into `dir`/flight, 1 s; the command's result.
-CommandResult simulateWithoutForward(const std::string& dir) {
-  const CommandResult r = runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_farm_road_nir_1.jpg") +
-                                     "' --out '" + dir + "/flight' --seed 3 --duration 1");
+/// A simulated flight (2 s unless the arguments say) into `dir`/flight, with a forward camera if
+/// `forward_args` give one; the command's result.
+CommandResult simulateFlight(const std::string& dir, const std::string& forward_args, double duration_s = 2.0) {
+  const CommandResult r =
+      runMonoalt("simulate --quiet --texture '" + dataPath("textures/aerial_farm_road_nir_1.jpg") + "' --out '" + dir +
+                 "/flight' --seed 3 --duration " + std::to_string(duration_s) + " " + forward_args);
   EXPECT_EQ(r.exit_code, 0) << r.output;
   return r;
+}
+
+/// The same with a forward camera; returns the bundle directory.
+std::string simulateWithForward(const std::string& dir, const std::string& forward_args, double duration_s = 2.0) {
+  simulateFlight(dir, forward_args, duration_s);
+  return dir + "/flight";
 }
 
 /// Every control.csv row's roll voltage is the roll law applied to the latest valid skyline no
@@ -215,7 +214,7 @@ TEST(ForwardStream, AFlightWithoutForwardCameraSimulatedOverOneWithItDoesNotKeep
       dir, "--horizon '" + dataPath("horizon/horizon_lake_pier_dusk_1.jpg") + "' --roll-amplitude 20 --roll-period 2",
       1.0);
   ASSERT_TRUE(fs::exists(dir + "/flight/forward.mkv"));
-  const CommandResult again = simulateWithoutForward(dir);
+  const CommandResult again = simulateFlight(dir, "", 1.0);
   EXPECT_NE(again.err.find("warning: " + dir +
                            "/flight: removed forward.mkv, forward.csv, forward_truth.csv of "
                            "an earlier flight (this one has no forward camera)"),
