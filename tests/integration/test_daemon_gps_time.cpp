@@ -171,17 +171,18 @@ TEST(Daemon, AGgaOnlyReceiverOverGpsdIsDatedByTheFramesAndItsRecordingReplays) {
       socket, 30.0, [](const std::string& s) { return s.find("end of the recorded video") != std::string::npos; });
   daemon.signal(SIGTERM);
   ASSERT_EQ(daemon.wait(20.0), 0) << readFile(log);
-  // What gpsfake said, and how many sentences reached the daemon (its recording keeps them all):
-  // none is gpsd's silence, some without a fix is the daemon's.
-  const std::string text = readFile(log) + "gpsfake " + (fake->running() ? "still running" : "exited") +
-                           ", its log:\n" + readFile(dir + "/gpsfake.log") + "sentences recorded by the daemon: " +
-                           std::to_string(splitLines(readFile(rec + "/gps.nmea")).size()) + "\n";
+  const std::string text = readFile(log);
+  // On failure, the daemon's log and what gpsfake said, and how many sentences reached the daemon
+  // (its recording keeps them all): none is gpsd's silence, some without a fix is the daemon's.
+  const std::string why = text + "gpsfake " + (fake->running() ? "still running" : "exited") + ", its log:\n" +
+                          readFile(dir + "/gpsfake.log") + "sentences recorded by the daemon: " +
+                          std::to_string(splitLines(readFile(rec + "/gps.nmea")).size()) + "\n";
   std::size_t warnings = 0;
   for (const std::string& line : splitLines(text)) {
     if (line.find("reports without a date (GGA without RMC or ZDA)") != std::string::npos) ++warnings;
   }
-  EXPECT_EQ(warnings, 1U) << text;
-  EXPECT_NE(text.find("playback: started by the GPS's first fix"), std::string::npos) << text;
+  EXPECT_EQ(warnings, 1U) << why;
+  EXPECT_NE(text.find("playback: started by the GPS's first fix"), std::string::npos) << why;
 
   auto live = readCsvColumns(rec + "/live/altitude.csv");
   auto truth = readCsvColumns(flight + "/truth.csv");
@@ -202,14 +203,14 @@ TEST(Daemon, AGgaOnlyReceiverOverGpsdIsDatedByTheFramesAndItsRecordingReplays) {
     ASSERT_NE(t, true_altitude.end());
     errors.push_back(std::abs(live["altitude_m"][i] / t->second - 1.0));
   }
-  ASSERT_FALSE(errors.empty()) << text;
+  ASSERT_FALSE(errors.empty()) << why;
   std::sort(errors.begin(), errors.end());
   std::printf("[ daemon   ] GGA only over gpsd: %zu pairs, %zu valid, median error %.3f %%\n", pairs, valid,
               100.0 * errors[errors.size() / 2]);
   // Quiet, 170 of 173 pairs are valid; with the machine loaded (load 8 on 2 cores) the video
   // decodes slower than real time and the pairs that come after the log's end lose their speed.
-  EXPECT_GT(pairs, 100U) << playing << text;
-  EXPECT_GE(valid, pairs / 2) << text;
+  EXPECT_GT(pairs, 100U) << playing << why;
+  EXPECT_GE(valid, pairs / 2) << why;
   // Speed from the GGA positions alone, no receiver speed: it carries the position noise.
   EXPECT_LT(errors[errors.size() / 2], 0.015);
 
